@@ -27,6 +27,7 @@ camera.
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 import threading
@@ -36,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_int
+from ._validation import MAX_SIDE, check_int
 from .camera import Camera, _pixel_directions
 from .gbuffer import GBuffer
 from .graph import Stage, register_stage
@@ -57,6 +58,11 @@ _DEGENERATE_RELATIVE_AREA = 1e-12
 #: Candidate pixels stamped at once (per size class chunk): bounds the temporary memory to
 #: about 20 bytes times this.
 _CHUNK_CANDIDATES = 1 << 17
+#: Triangles whose pixel box holds at least this many pixels are stamped as dense boxes, in
+#: bands of _DENSE_ROWS rows, and depth-tested with one elementwise minimum per band (others
+#: as lists of covered fragments, depth-tested with one scatter-minimum per work unit).
+_DENSE_MIN_PIXELS = 4096
+_DENSE_ROWS = 16
 #: Layers beyond this are refused (each costs a full-resolution buffer set).
 _MAX_LAYERS = 64
 #: Worker threads for fragment generation (the machine has 2 cores), and the mesh size below
@@ -93,6 +99,28 @@ def _size_classes(n: np.ndarray) -> np.ndarray:
     step = np.maximum(1 << np.maximum(octave - 2, 0), 1)
     rounded = ((n + step - 1) // step) * step
     return np.where(small, n, rounded)
+
+
+#: The size classes of box sides 1.._MAX_SIDE (_size_classes), and each side's class number.
+_CLASS_SIZES = np.unique(_size_classes(np.arange(1, MAX_SIDE + 1)))
+_CLASS_OF_SIDE = np.searchsorted(_CLASS_SIZES, _size_classes(np.arange(MAX_SIDE + 1)))
+assert len(_CLASS_SIZES) <= 256
+
+
+def _class_key(bw: np.ndarray, bh: np.ndarray) -> np.ndarray:
+    """The size class of boxes ``bw x bh`` (int64, at most MAX_SIDE) as one uint16
+    (class of the width times 256 plus class of the height): a stable argsort of uint16 is
+    a radix sort."""
+    return (_take(_CLASS_OF_SIDE, bw) * 256 + _take(_CLASS_OF_SIDE, bh)).astype(np.uint16)
+
+
+def _sort_by_class(st: dict) -> dict:
+    """``st`` with its triangles sorted by size class (and the key as ``st["class"]``)."""
+    key = _class_key(st["bw"], st["bh"])
+    order = np.argsort(key, kind="stable")
+    out = {name: _take(arr, order) for name, arr in st.items()}
+    out["class"] = _take(key, order)
+    return out
 
 
 def _clip(tri: np.ndarray, src: np.ndarray, dist: np.ndarray):
@@ -174,7 +202,9 @@ def _face_geometry(v):
     ``(F,)`` (structure of arrays: contiguous 1-D work is several times faster than ``(F, 3, 3)``
     axis operations). A face is invalid when a vertex is not finite, its area is below
     ``_DEGENERATE_RELATIVE_AREA`` of its longest edge squared, or its plane passes through the
-    eye (seen edge-on, it covers nothing). Normals are ``(F, 3)``.
+    eye (seen edge-on, it covers nothing). Returns the validity, the number of degenerate
+    faces, the unit normal as 3 component arrays, the plane offset and the camera-facing
+    normals ``(F, 3)``.
     """
     ax, ay, az, bx, by, bz, cx, cy, cz = v
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
@@ -198,13 +228,18 @@ def _face_geometry(v):
     good = ok & (offset != 0)
     # facing normal: n . (eye - P) = -offset must be positive
     sign = np.where(offset > 0, -1.0, 1.0)
-    normal = np.stack([nx, ny, nz], axis=1)
-    facing = normal * sign[:, None]
-    return good, int(len(ok) - np.count_nonzero(ok)), normal, offset, facing
+    facing = np.empty((len(ok), 3))
+    for c, comp in enumerate((nx, ny, nz)):
+        np.multiply(comp, sign, out=facing[:, c])
+    return good, int(len(ok) - np.count_nonzero(ok)), (nx, ny, nz), offset, facing
 
 
 def _setup_faces(vertices_eye, faces, face_ids, camera: Camera):
-    """Per-triangle stamping set-up of the faces ``face_ids`` (one thread's share)."""
+    """Per-triangle set-up of the faces ``face_ids`` (one thread's share).
+
+    Returns the share's stamping work units ``(kernel, (st, cw, ch, rows))``, the faces'
+    camera-facing normals and the number of degenerate faces.
+    """
     vcomp = [np.ascontiguousarray(vertices_eye[:, c]) for c in range(3)]
     fcomp = [_take(np.ascontiguousarray(faces[:, k]), face_ids) for k in range(3)]
     v = [_take(vcomp[c], fcomp[k]) for k in range(3) for c in range(3)]  # ax, ay, az, bx, ...
@@ -212,25 +247,27 @@ def _setup_faces(vertices_eye, faces, face_ids, camera: Camera):
     planes = _inverse_depth_planes(camera, normal, offset)
     local = np.flatnonzero(good)
     snapped, src = _clip_and_project([_take(c, local) for c in v], local, camera)
-    return _stamp_setup(snapped, src, camera, planes, face_ids), facing, n_bad
+    small, big = _stamp_setup(snapped, src, camera, planes, face_ids)
+    units = [(_stamp_chunk, u) for u in _units(small)]
+    if big is not None:
+        units += [(_stamp_dense, u) for u in _units(_sort_by_class(_dense_bands(big, _DENSE_ROWS)))]
+    return units, facing, n_bad
 
 
-def _inverse_depth_planes(camera: Camera, normal: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """Per face ``(F, 3)`` coefficients ``(a, b, c)`` with ``1/depth = a x + b y + c`` at pixel ``(y, x)``.
+def _inverse_depth_planes(camera: Camera, normal, offset: np.ndarray):
+    """Per face coefficients ``(a, b, c)``, each ``(F,)``, with ``1/depth = a x + b y + c`` at
+    pixel ``(y, x)``.
 
     From ``n . (dir * depth) = offset`` with ``dir = ((x + 0.5 - W/2) s, -(y + 0.5 - H/2) s, -1)``.
     """
     s = camera.pixel_size
+    nx, ny, nz = normal
     with np.errstate(invalid="ignore", divide="ignore"):
         inv_off = 1.0 / offset
-        a = normal[:, 0] * s * inv_off
-        b = -normal[:, 1] * s * inv_off
-        c = (
-            normal[:, 0] * s * (0.5 - camera.width / 2.0)
-            - normal[:, 1] * s * (0.5 - camera.height / 2.0)
-            - normal[:, 2]
-        ) * inv_off
-    return np.stack([a, b, c], axis=1)
+        a = nx * s * inv_off
+        b = -ny * s * inv_off
+        c = (nx * s * (0.5 - camera.width / 2.0) - ny * s * (0.5 - camera.height / 2.0) - nz) * inv_off
+    return a, b, c
 
 
 def _clip_and_project(v, src, camera: Camera):
@@ -305,15 +342,14 @@ def _clip_and_project(v, src, camera: Camera):
     return X + Y, out_src
 
 
-def _stamp_setup(snapped, src, camera: Camera, planes, face_ids) -> dict:
-    """Per-triangle stamping arrays of snapped triangles (one entry per live triangle).
+def _stamp_setup(snapped, src, camera: Camera, planes, face_ids):
+    """Per-triangle stamping arrays of snapped triangles: ``(small, big)``.
 
     ``snapped`` is the 6 component arrays ``(X0, X1, X2, Y0, Y1, Y2)`` of _clip_and_project;
     ``src`` indexes ``planes`` and ``face_ids`` (the faces' indices in the caller's mesh).
-    Returns a dict of equal-length arrays: the pixel box (``x_lo``, ``y_lo``, ``bw``, ``bh``),
-    the edge functions at its first pixel centre and their per-pixel steps (``E0_e``, ``A_e``,
-    ``B_e`` for the three edges), ``1/depth`` there and its steps (``inv0``, ``pa``, ``pb``),
-    and the face index ``gid``.
+    Triangles whose pixel box is empty are dropped; those whose box holds at least
+    _DENSE_MIN_PIXELS pixels are ``big`` (or None), the others ``small``, sorted by size class
+    (see _edges for the arrays).
     """
     W, H = camera.width, camera.height
     S = float(_SUBPIXEL)
@@ -329,14 +365,33 @@ def _stamp_setup(snapped, src, camera: Camera, planes, face_ids) -> dict:
     x_hi = np.minimum(np.floor((np.maximum(np.maximum(X0, X1), X2) - half) / S), W - 1)
     y_lo = np.maximum(np.ceil((np.minimum(np.minimum(Y0, Y1), Y2) - half) / S), 0)
     y_hi = np.minimum(np.floor((np.maximum(np.maximum(Y0, Y1), Y2) - half) / S), H - 1)
-    live = np.flatnonzero((area2 != 0) & (x_lo <= x_hi) & (y_lo <= y_hi))
-    X = [_take(X0, live), _take(X1, live), _take(X2, live)]
-    Y = [_take(Y0, live), _take(Y1, live), _take(Y2, live)]
-    src = _take(src, live)
-    x_lo, x_hi, y_lo, y_hi = (_take(a, live) for a in (x_lo, x_hi, y_lo, y_hi))
-    bw = (x_hi - x_lo + 1).astype(np.int64)
-    bh = (y_hi - y_lo + 1).astype(np.int64)
+    bw = x_hi - x_lo + 1
+    bh = y_hi - y_lo + 1
+    live = (area2 != 0) & (bw > 0) & (bh > 0)
+    big = live & (bw * bh >= _DENSE_MIN_PIXELS)
+    small = np.flatnonzero(live & ~big)
+    key = _class_key(bw.astype(np.int64)[small], bh.astype(np.int64)[small])
+    order = np.argsort(key, kind="stable")  # a radix sort: the keys are uint16
+    arrays = (X0, X1, X2, Y0, Y1, Y2, x_lo, y_lo, bw, bh, src)
+    out_small = _edges(arrays, _take(small, order), planes, face_ids)
+    out_small["class"] = _take(key, order)
+    big = np.flatnonzero(big)
+    out_big = _edges(arrays, big, planes, face_ids, vertices=True) if big.size else None
+    return out_small, out_big
 
+
+def _edges(arrays, idx, planes, face_ids, vertices=False) -> dict:
+    """The stamping arrays of the triangles ``idx``, in that order.
+
+    A dict of equal-length arrays: the pixel box (``x_lo``, ``y_lo``, ``bw``, ``bh``), the edge
+    functions at its first pixel centre and their per-pixel steps (``E0_e``, ``A_e``, ``B_e``
+    for the three edges), ``1/depth`` there and its steps (``inv0``, ``pa``, ``pb``), the face
+    index ``gid``, and with ``vertices`` the oriented snapped vertices (``X_k``, ``Y_k``).
+    """
+    S = float(_SUBPIXEL)
+    half = S / 2.0
+    X0, X1, X2, Y0, Y1, Y2, x_lo, y_lo, bw, bh, src = (_take(a, idx) for a in arrays)
+    X, Y = (X0, X1, X2), (Y0, Y1, Y2)
     # edge functions E(p) = A (px - ax) + B (py - ay) for edges (0,1), (1,2), (2,0), at the
     # bounding box's first pixel centre, plus the top-left bias: an edge is top-left when the
     # interior lies to its right (A > 0) or below a horizontal edge (A == 0, B > 0); a centre
@@ -344,77 +399,96 @@ def _stamp_setup(snapped, src, camera: Camera, planes, face_ids) -> dict:
     # are integers below 2^50, exact in float64.
     p0x = x_lo * S + half
     p0y = y_lo * S + half
-    E0, A, B = [], [], []
-    for i, j in ((0, 1), (1, 2), (2, 0)):
+    st = {"x_lo": x_lo, "y_lo": y_lo, "bw": bw.astype(np.int64), "bh": bh.astype(np.int64)}
+    for e, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):
         a = Y[i] - Y[j]
         b = X[j] - X[i]
         topleft = (a > 0) | ((a == 0) & (b > 0))
-        E0.append(a * (p0x - X[i]) + b * (p0y - Y[i]) + topleft)
-        A.append(a * S)
-        B.append(b * S)
-
+        st[f"E0_{e}"] = a * (p0x - X[i]) + b * (p0y - Y[i]) + topleft
+        st[f"A_{e}"] = a * S
+        st[f"B_{e}"] = b * S
+        if vertices:
+            st[f"X_{e}"], st[f"Y_{e}"] = X[e], Y[e]
     # 1/depth at the box origin and its steps per pixel (_inverse_depth_planes)
-    pa, pb = planes[src, 0], planes[src, 1]
-    inv0 = pa * x_lo + pb * y_lo + planes[src, 2]
-    gid = face_ids[src].astype(np.uint32)
-
-    st = {"x_lo": x_lo, "y_lo": y_lo, "bw": bw, "bh": bh, "inv0": inv0, "pa": pa, "pb": pb, "gid": gid}
-    for e in range(3):
-        st[f"E0_{e}"], st[f"A_{e}"], st[f"B_{e}"] = E0[e], A[e], B[e]
+    pa, pb, pc = (_take(c, src) for c in planes)
+    st["inv0"] = pa * x_lo + pb * y_lo + pc
+    st["pa"], st["pb"] = pa, pb
+    st["gid"] = _take(face_ids, src).astype(np.uint32)
     return st
 
 
-def _split_rows(st: dict, max_candidates: int) -> dict | None:
-    """Cut triangles whose box holds more than ``max_candidates`` pixels into row bands.
+def _dense_bands(st: dict, rows: int) -> dict:
+    """Cut the triangles of ``st`` (with their vertices) into bands of ``rows`` rows.
 
-    Returns the bands as a new stamping dict (or None) and sets the cut triangles' box height
-    to 0 in ``st`` (an empty box stamps nothing). A band is the same triangle with its box
-    starting ``k`` rows lower: the edge functions and ``1/depth`` at the new origin are the old
-    ones plus ``k`` row steps (exact: integer steps of exact integers for the edges). Bands
-    balance the work between threads and bound the memory of one stamp.
+    Each band's box is narrowed to the triangle's extent within the band's rows (a long thin
+    triangle has a wide box but narrow bands). Returns the bands as a new stamping dict,
+    without the vertices. A band is the same triangle with its box origin moved by ``(sx, sy)`` pixels: the edge
+    functions and ``1/depth`` there are the old ones plus ``sx`` column and ``sy`` row steps
+    (exact for the edges: integer steps of exact integers, all below 2^51).
     """
-    big = np.flatnonzero(st["bw"] * st["bh"] > max_candidates)
-    if big.size == 0:
-        return None
-    rows = np.maximum(1, max_candidates // st["bw"][big])  # rows per band
-    bands = -(-st["bh"][big] // rows)  # ceil
-    owner = np.repeat(big, bands)
-    k = np.arange(owner.size) - np.repeat(np.cumsum(bands) - bands, bands)  # band number
-    shift = k * np.repeat(rows, bands)
-    out = {}
-    for name, arr in st.items():
-        extra = arr[owner]
-        if name == "y_lo":
-            extra = extra + shift
-        elif name == "bh":
-            extra = np.minimum(np.repeat(rows, bands), extra - shift)
-        elif name == "inv0":
-            extra = extra + st["pb"][owner] * shift
-        elif name.startswith("E0_"):
-            extra = extra + st["B_" + name[3:]][owner] * shift
-        out[name] = extra
-    st["bh"][big] = 0
+    S = float(_SUBPIXEL)
+    half = S / 2.0
+    count = -(-st["bh"] // rows)  # bands per triangle (ceil)
+    owner = np.repeat(np.arange(count.size), count)
+    k = np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count)  # band number
+    sy = k * rows
+    bh = np.minimum(rows, st["bh"][owner] - sy)
+    # the closed triangle within the band's pixel-centre rows [Ya, Yb] is a convex polygon
+    # whose x extent is reached at a vertex inside the slab or where an edge crosses Ya or Yb
+    Ya = (st["y_lo"][owner] + sy) * S + half
+    Yb = Ya + (bh - 1) * S
+    X = [st[f"X_{e}"][owner] for e in range(3)]
+    Y = [st[f"Y_{e}"][owner] for e in range(3)]
+    lo = np.full(owner.size, np.inf)
+    hi = np.full(owner.size, -np.inf)
+
+    def extend(where, x):
+        np.minimum(lo, x, out=lo, where=where)
+        np.maximum(hi, x, out=hi, where=where)
+
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for i in range(3):
+            extend((Y[i] >= Ya) & (Y[i] <= Yb), X[i])
+            j = (i + 1) % 3
+            for Yc in (Ya, Yb):
+                crosses = ((Y[i] - Yc) * (Y[j] - Yc) <= 0) & (Y[i] != Y[j])
+                extend(crosses, X[i] + (X[j] - X[i]) * ((Yc - Y[i]) / (Y[j] - Y[i])))
+        # pixel columns whose centre is in [lo, hi], widened by one pixel for the rounding of
+        # the crossings, within the triangle's box
+        x_box = st["x_lo"][owner]
+        x_lo = np.maximum(np.ceil((lo - half) / S) - 1, x_box)
+        x_hi = np.minimum(np.floor((hi - half) / S) + 1, x_box + st["bw"][owner] - 1)
+    live = np.flatnonzero(x_hi >= x_lo)  # False for NaN (a band missing the triangle)
+    owner, sy, bh, x_lo, x_hi = owner[live], sy[live], bh[live], x_lo[live], x_hi[live]
+    sx = x_lo - st["x_lo"][owner]
+    out = {name: arr[owner] for name, arr in st.items() if name[:2] not in ("X_", "Y_")}
+    out["x_lo"] = x_lo
+    out["y_lo"] = out["y_lo"] + sy
+    out["bw"] = (x_hi - x_lo + 1).astype(np.int64)
+    out["bh"] = bh
+    out["inv0"] = out["inv0"] + out["pa"] * sx + out["pb"] * sy
+    for e in range(3):
+        out[f"E0_{e}"] = out[f"E0_{e}"] + out[f"A_{e}"] * sx + out[f"B_{e}"] * sy
     return out
 
 
-def _chunks(st: dict):
-    """Work units ``(st, cw, ch, triangle indices)``: triangles grouped by box size class, at
-    most _CHUNK_CANDIDATES candidate pixels per unit."""
-    if len(st["gid"]) == 0:
+def _units(st: dict):
+    """Work units ``(st, cw, ch, rows)`` of a dict sorted by size class (``st["class"]``): the
+    triangles of one class, at most _CHUNK_CANDIDATES candidate pixels per unit, are the slice
+    ``rows`` of ``st``'s arrays (views: no gathers per unit)."""
+    key = st["class"]
+    if key.size == 0:
         return []
-    cw = _size_classes(st["bw"])
-    ch = _size_classes(st["bh"])
-    class_key = cw * 65536 + ch
-    order = np.argsort(class_key, kind="stable")
-    bounds = np.flatnonzero(np.diff(class_key[order])) + 1
-    starts = np.concatenate([[0], bounds]).astype(np.int64)
-    ends = np.concatenate([bounds, [len(order)]]).astype(np.int64)
+    bounds = np.flatnonzero(np.diff(key)) + 1
+    starts = [0] + bounds.tolist()
+    ends = bounds.tolist() + [key.size]
     units = []
     for s0, s1 in zip(starts, ends):
-        cwi, chi = int(cw[order[s0]]), int(ch[order[s0]])
+        iw, ih = divmod(int(key[s0]), 256)
+        cwi, chi = int(_CLASS_SIZES[iw]), int(_CLASS_SIZES[ih])
         step = max(1, _CHUNK_CANDIDATES // (cwi * chi))
         for c0 in range(s0, s1, step):
-            units.append((st, cwi, chi, order[c0 : min(c0 + step, s1)]))
+            units.append((st, cwi, chi, slice(c0, min(c0 + step, s1))))
     return units
 
 
@@ -427,53 +501,74 @@ class _Scratch:
         self.f_acc, self.f_tmp, self.f_tmp2 = (np.empty(cap, np.float64) for _ in range(3))
         self.u_gid = np.empty(cap, np.uint32)
         self.b_ok = np.empty(cap, bool)
+        self.b_mask = np.empty(cap, bool)
+
+
+@functools.lru_cache(maxsize=512)
+def _offsets(cwi: int, chi: int, width: int):
+    """Pixel offsets of the ``chi x cwi`` candidates of a box, row-major: ``dx``, ``dy``
+    (float64) and the pixel-index offset ``dy * width + dx`` (int64), each ``(cwi * chi,)``."""
+    dx = np.tile(np.arange(cwi, dtype=np.float64), chi)
+    dy = np.repeat(np.arange(chi, dtype=np.float64), cwi)
+    pix = (dy * width + dx).astype(np.int64)
+    for a in (dx, dy, pix):
+        a.flags.writeable = False
+    return dx, dy, pix
 
 
 def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc: _Scratch):
-    """Covered fragments of the triangles ``t`` of one size class: ``(pixel int64, key uint64)``."""
+    """Covered fragments of the triangles ``st[...][t]`` (a slice) of one size class: ``(pixel int64, key uint64)``."""
     W = camera.width
     near, far = camera.near, camera.far
     per = cwi * chi
-    dx = np.arange(cwi, dtype=np.float64)
-    dy = np.arange(chi, dtype=np.float64)
-    # offset r within a triangle's (chi, cwi) grid -> pixel offsets and pixel-index offset
-    lut_x = np.tile(dx, chi)
-    lut_y = np.repeat(dy, cwi)
-    lut_pix = (lut_y * W + lut_x).astype(np.int64)
+    n_t = t.stop - t.start
+    lut_x, lut_y, lut_pix = _offsets(cwi, chi, W)
     # inside edge e  <=>  E0 + B dy + A dx > 0  <=>  (E0 + B dy) > -(A dx): one broadcast
-    # comparison of two small arrays per edge, no big temporary.
-    mask = None
+    # comparison of a (chi, n) and a (cwi, n) array per edge. Triangles are the last axis, so
+    # the inner loops run over the chunk's triangles rather than over a box's few pixels.
+    dx = np.arange(cwi, dtype=np.float64)[:, None]
+    dy = np.arange(chi, dtype=np.float64)[:, None]
+    if per * n_t <= sc.b_mask.size:
+        mask = sc.b_mask[: per * n_t].reshape(chi, cwi, n_t)
+        inside = sc.b_ok[: per * n_t].reshape(chi, cwi, n_t)
+    else:  # a band whose size class rounds up past the chunk size
+        mask, inside = np.empty((chi, cwi, n_t), bool), np.empty((chi, cwi, n_t), bool)
     for e in range(3):
-        neg_col = -(_take(st[f"A_{e}"], t)[:, None] * dx[None, :])  # (n, cw)
-        row = _take(st[f"E0_{e}"], t)[:, None] + _take(st[f"B_{e}"], t)[:, None] * dy[None, :]
+        neg_col = dx * -st[f"A_{e}"][t]  # (cwi, n)
+        row = dy * st[f"B_{e}"][t]
+        row += st[f"E0_{e}"][t]  # (chi, n)
         if e == 0:  # candidates beyond the (clamped) bounding box are outside
-            neg_col[dx[None, :] >= _take(st["bw"], t)[:, None]] = np.inf
-            row[dy[None, :] >= _take(st["bh"], t)[:, None]] = -np.inf
-        inside = np.greater(row[:, :, None], neg_col[:, None, :])
-        mask = inside if mask is None else np.logical_and(mask, inside, out=mask)
+            neg_col[dx >= st["bw"][t]] = np.inf
+            row[dy >= st["bh"][t]] = -np.inf
+            np.greater(row[:, None, :], neg_col[None, :, :], out=mask)
+        else:
+            np.greater(row[:, None, :], neg_col[None, :, :], out=inside)
+            mask &= inside
+    # back to triangle-major order (one small bool transpose), so that a triangle's fragments
+    # stay together: the depth test's scatter then walks the image coherently
     flat = np.flatnonzero(mask)  # 1-D nonzero is far faster than 3-D
     n = flat.size
     if n == 0:
         return None
     # gathers come from this chunk's small per-triangle arrays
-    local = np.floor_divide(flat, per, out=sc.i_local[:n])
-    rem = np.multiply(local, per, out=sc.i_rem[:n])
-    np.subtract(flat, rem, out=rem)
-    inv = _take(_take(st["inv0"], t), local, out=sc.f_acc[:n])
+    rem = np.floor_divide(flat, n_t, out=sc.i_rem[:n])
+    local = np.multiply(rem, n_t, out=sc.i_local[:n])
+    np.subtract(flat, local, out=local)
+    inv = _take(st["inv0"][t], local, out=sc.f_acc[:n])
     tmp, tmp2 = sc.f_tmp[:n], sc.f_tmp2[:n]
-    _take(_take(st["pa"], t), local, out=tmp)
+    _take(st["pa"][t], local, out=tmp)
     _take(lut_x, rem, out=tmp2)
     tmp *= tmp2
     inv += tmp
-    _take(_take(st["pb"], t), local, out=tmp)
+    _take(st["pb"][t], local, out=tmp)
     _take(lut_y, rem, out=tmp2)
     tmp *= tmp2
     inv += tmp
     depth = np.divide(1.0, inv, out=inv)  # exact perspective-correct depth
-    base = (_take(st["y_lo"], t) * W + _take(st["x_lo"], t)).astype(np.int64)
+    base = (st["y_lo"][t] * W + st["x_lo"][t]).astype(np.int64)
     pix = _take(base, local)
     pix += _take(lut_pix, rem, out=sc.i_tmp[:n])
-    gid_c = _take(_take(st["gid"], t), local, out=sc.u_gid[:n])
+    gid_c = _take(st["gid"][t], local, out=sc.u_gid[:n])
     ok = np.greater_equal(depth, near, out=sc.b_ok[:n])
     ok &= depth <= far
     if not ok.all():
@@ -484,6 +579,48 @@ def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
     halves[:, _HI] = depth.astype(np.float32).view(np.uint32)
     halves[:, 1 - _HI] = gid_c
     return pix, key
+
+
+def _stamp_dense(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc: _Scratch):
+    """Depth-test keys of the bands ``st[...][t]`` (a slice) of one size class as dense boxes.
+
+    Returns ``[(y_lo, x_lo, keys)]``: ``keys`` is the band's ``(bh, bw)`` box of uint64 keys,
+    the empty key where a pixel is not covered. For big triangles a box wastes few
+    candidates, and the depth test is then one elementwise minimum per box, not a scatter.
+    """
+    near, far = camera.near, camera.far
+    n_t = t.stop - t.start
+    dx = np.arange(cwi, dtype=np.float64)
+    dy = np.arange(chi, dtype=np.float64)
+    bw, bh = st["bw"][t], st["bh"][t]
+    mask = np.empty((n_t, chi, cwi), bool)
+    inside = np.empty((n_t, chi, cwi), bool)
+    for e in range(3):
+        neg_col = -(st[f"A_{e}"][t][:, None] * dx[None, :])  # (n, cw)
+        row = st[f"E0_{e}"][t][:, None] + st[f"B_{e}"][t][:, None] * dy[None, :]
+        out = mask if e == 0 else inside
+        np.greater(row[:, :, None], neg_col[:, None, :], out=out)
+        if e:
+            mask &= inside
+    # exact perspective-correct depth of every candidate
+    row = st["inv0"][t][:, None] + st["pb"][t][:, None] * dy[None, :]
+    col = st["pa"][t][:, None] * dx[None, :]
+    depth = np.add(row[:, :, None], col[:, None, :])
+    with np.errstate(divide="ignore"):
+        np.divide(1.0, depth, out=depth)
+    mask &= np.greater_equal(depth, near, out=inside)
+    mask &= np.less_equal(depth, far, out=inside)
+    keys = np.empty((n_t, chi, cwi), dtype=np.uint64)
+    halves = keys.view(np.uint32).reshape(n_t, chi, cwi, 2)
+    halves[..., _HI] = depth.astype(np.float32).view(np.uint32)
+    halves[..., 1 - _HI] = st["gid"][t][:, None, None]
+    np.copyto(keys, _EMPTY_KEY, where=~mask)
+    y_lo, x_lo = st["y_lo"][t].astype(np.int64), st["x_lo"][t].astype(np.int64)
+    return [
+        (int(y_lo[i]), int(x_lo[i]), keys[i, : bh[i], : bw[i]])
+        for i in range(n_t)
+        if bh[i] > 0 and bw[i] > 0
+    ]
 
 
 def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
@@ -536,21 +673,22 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
     try:
         setup = lambda ids: _setup_faces(vertices_eye, faces, ids, camera)  # noqa: E731
         parts = list(pool.map(setup, shares)) if pool else [setup(shares[0])]
-        units = []
-        for part in parts:  # each share's triangles, and its big ones cut into bands
-            bands = _split_rows(part[0], _CHUNK_CANDIDATES)
-            units += _chunks(part[0]) + (_chunks(bands) if bands is not None else [])
+        units = [unit for part in parts for unit in part[0]]
         local = threading.local()
 
         def stamp(unit):
             sc = getattr(local, "scratch", None)
             if sc is None:
                 sc = local.scratch = _Scratch(_CHUNK_CANDIDATES)
-            return _stamp_chunk(*unit, camera, sc)
+            kernel, args = unit
+            return kernel is _stamp_dense, kernel(*args, camera, sc)
 
-        # biggest units first, so that the last ones to finish are small
-        units.sort(key=lambda u: -u[1] * u[2] * len(u[3]))
-        frags = [f for f in (pool.map(stamp, units) if pool else map(stamp, units)) if f is not None]
+        frags, boxes = [], []
+        for dense, out in map(stamp, units):
+            if dense:
+                boxes += out
+            elif out is not None:
+                frags.append(out)
     finally:
         if pool:
             pool.shutdown()
@@ -573,11 +711,15 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
     depth = np.full((layers, H * W), np.inf, dtype=np.float32)
     face = np.full((layers, H * W), -1, dtype=np.int32)
     for k in range(layers):
-        if not frags:
+        if not frags and not boxes:
             break
         zkey = np.full(H * W, _EMPTY_KEY, dtype=np.uint64)
         for pix, key in frags:
             np.minimum.at(zkey, pix, key)
+        z2 = zkey.reshape(H, W)
+        for y, x, box in boxes:
+            view = z2[y : y + box.shape[0], x : x + box.shape[1]]
+            np.minimum(view, box, out=view)
         # the key's halves as strided views: the empty key's low half is 0xFFFFFFFF, i.e. face
         # -1 as int32; its high half is the float32 depth
         halves = zkey.view(np.uint32)
@@ -591,6 +733,12 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
                 if behind.any():
                     peeled.append((pix[behind], key[behind]))
             frags = peeled
+            peeled = []
+            for y, x, box in boxes:
+                behind = box > z2[y : y + box.shape[0], x : x + box.shape[1]]
+                if behind.any():
+                    peeled.append((y, x, np.where(behind, box, _EMPTY_KEY)))
+            boxes = peeled
     depth = depth.reshape(layers, H, W)
     face = face.reshape(layers, H, W)
     # normals and positions, in row bands on the worker threads (both are page-fault and
