@@ -63,6 +63,9 @@ _CHUNK_CANDIDATES = 1 << 17
 #: as lists of covered fragments, depth-tested with one scatter-minimum per work unit).
 _DENSE_MIN_PIXELS = 4096
 _DENSE_ROWS = 16
+#: A layer with fewer covered pixels than this fraction gets its normals and positions by a
+#: NaN fill and a scatter of the covered pixels.
+_SPARSE_FILL = 0.25
 #: Layers beyond this are refused (each costs a full-resolution buffer set).
 _MAX_LAYERS = 64
 #: Worker threads for fragment generation (the machine has 2 cores), and the mesh size below
@@ -71,7 +74,9 @@ _THREADS = max(1, min(2, os.cpu_count() or 1))
 _THREAD_MIN_FACES = 2048
 #: Which uint32 half of a uint64 holds the high bits.
 _HI = 1 if sys.byteorder == "little" else 0
-_EMPTY_KEY = np.uint64(0xFFFFFFFFFFFFFFFF)
+#: The key of an empty pixel: float32 +inf depth bits and face -1 (0xFFFFFFFF), above every
+#: fragment's key (fragments have finite depths), and already the G-buffer's empty values.
+_EMPTY_KEY = np.uint64((0x7F800000 << 32) | 0xFFFFFFFF)
 
 
 def _take(a: np.ndarray, idx: np.ndarray, **kwargs) -> np.ndarray:
@@ -708,23 +713,22 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
 
     # depth test and peeling on the fragment parts as they are (no concatenation):
     # ufunc.at holds the GIL, so it runs here, on one thread
-    depth = np.full((layers, H * W), np.inf, dtype=np.float32)
-    face = np.full((layers, H * W), -1, dtype=np.int32)
+    depth = np.empty((layers, H * W), dtype=np.float32)
+    face = np.empty((layers, H * W), dtype=np.int32)
+    zkey = np.empty(H * W, dtype=np.uint64)
+    z2 = zkey.reshape(H, W)
+    # the key's halves as strided views: the high half is the float32 depth, the low half
+    # the face as int32 (the empty key's halves are inf and -1)
+    halves = zkey.view(np.uint32)
     for k in range(layers):
-        if not frags and not boxes:
-            break
-        zkey = np.full(H * W, _EMPTY_KEY, dtype=np.uint64)
+        zkey.fill(_EMPTY_KEY)
         for pix, key in frags:
             np.minimum.at(zkey, pix, key)
-        z2 = zkey.reshape(H, W)
         for y, x, box in boxes:
             view = z2[y : y + box.shape[0], x : x + box.shape[1]]
             np.minimum(view, box, out=view)
-        # the key's halves as strided views: the empty key's low half is 0xFFFFFFFF, i.e. face
-        # -1 as int32; its high half is the float32 depth
-        halves = zkey.view(np.uint32)
         face[k] = halves[1 - _HI :: 2].view(np.int32)
-        np.copyto(depth[k], halves[_HI::2].view(np.float32), where=face[k] >= 0)
+        depth[k] = halves[_HI::2].view(np.float32)
         if k + 1 < layers:
             # the next layer is the nearest of the fragments behind this one
             peeled = []
@@ -741,25 +745,40 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
             boxes = peeled
     depth = depth.reshape(layers, H, W)
     face = face.reshape(layers, H, W)
-    # normals and positions, in row bands on the worker threads (both are page-fault and
-    # memory bound; NumPy releases the GIL)
+    # normals and positions, per layer in row bands on the worker threads (memory bound;
+    # NumPy releases the GIL). A mostly empty layer is filled with NaN, then its covered
+    # pixels are scattered.
     normal_out = np.empty((layers, H, W, 3), dtype=np.float32)
     position = np.empty((layers, H, W, 3), dtype=np.float32)
     dirs = _pixel_directions(camera, "<f4")
+    sparse = [np.count_nonzero(face[k] >= 0) < _SPARSE_FILL * H * W for k in range(layers)]
 
-    def fill(rows):
-        f = face[:, rows]
-        _take(facing32, f, axis=0, out=normal_out[:, rows])
-        # position = direction * depth, so that z_eye = -depth exactly; NaN where empty
-        masked = np.where(f < 0, np.float32(np.nan), depth[:, rows])
-        np.multiply(dirs[None, rows], masked[..., None], out=position[:, rows])
+    def fill(task):
+        k, rows = task
+        f, d = face[k, rows], depth[k, rows]
+        n_out, p_out = normal_out[k, rows], position[k, rows]
+        if not sparse[k]:
+            _take(facing32, f, axis=0, out=n_out)
+            # position = direction * depth, so that z_eye = -depth exactly; NaN where empty
+            masked = np.where(f < 0, np.float32(np.nan), d)
+            np.multiply(dirs[rows], masked[..., None], out=p_out)
+            return
+        n_out.fill(np.nan)
+        p_out.fill(np.nan)
+        cov = np.flatnonzero(f.ravel() >= 0)
+        if cov.size:
+            n_out.reshape(-1, 3)[cov] = _take(facing32, _take(f.ravel(), cov), axis=0)
+            p_out.reshape(-1, 3)[cov] = (
+                _take(dirs[rows].reshape(-1, 3), cov, axis=0) * _take(d.ravel(), cov)[:, None]
+            )
 
-    bands = [slice(i * H // n_threads, (i + 1) * H // n_threads) for i in range(n_threads)]
+    tasks = [(k, slice(i * H // n_threads, (i + 1) * H // n_threads)) for k in range(layers) for i in range(n_threads)]
     if n_threads > 1:
         with ThreadPoolExecutor(n_threads) as pool:
-            list(pool.map(fill, bands))
+            list(pool.map(fill, tasks))
     else:
-        fill(bands[0])
+        for task in tasks:
+            fill(task)
     return GBuffer(
         depth=depth,
         position=position,
