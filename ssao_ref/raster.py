@@ -30,7 +30,6 @@ from __future__ import annotations
 import functools
 import os
 import sys
-import threading
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -628,6 +627,83 @@ def _stamp_dense(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
     ]
 
 
+def _stamp_all(units, camera: Camera):
+    """Run the stamping work units: the fragment lists ``[(pix, key)]`` and dense boxes
+    ``[(y_lo, x_lo, keys)]`` of all triangles."""
+    sc = _Scratch(_CHUNK_CANDIDATES)
+    frags, boxes = [], []
+    for kernel, args in units:
+        out = kernel(*args, camera, sc)
+        if kernel is _stamp_dense:
+            boxes += out
+        elif out is not None:
+            frags.append(out)
+    return frags, boxes
+
+
+def _peel(frags, boxes, layers: int, depth: np.ndarray, face: np.ndarray):
+    """Depth test and depth peeling; yields after writing each layer ``k`` of ``depth`` and
+    ``face`` ``(L, H, W)``.
+
+    Layer 0 is the minimum key per pixel; layer k+1 is the minimum among the fragments whose
+    key exceeds layer k's at their pixel. The fragment parts are used as they are (no
+    concatenation); ``ufunc.at`` holds the GIL, so this runs on one thread.
+    """
+    H, W = depth.shape[1:]
+    zkey = np.empty(H * W, dtype=np.uint64)
+    z2 = zkey.reshape(H, W)
+    # the key's halves as strided views: the high half is the float32 depth, the low half
+    # the face as int32 (the empty key's halves are inf and -1)
+    halves = zkey.view(np.uint32)
+    for k in range(layers):
+        zkey.fill(_EMPTY_KEY)
+        for pix, key in frags:
+            np.minimum.at(zkey, pix, key)
+        for y, x, box in boxes:
+            view = z2[y : y + box.shape[0], x : x + box.shape[1]]
+            np.minimum(view, box, out=view)
+        face[k].reshape(-1)[:] = halves[1 - _HI :: 2].view(np.int32)
+        depth[k].reshape(-1)[:] = halves[_HI::2].view(np.float32)
+        if k + 1 < layers:
+            # the next layer is the nearest of the fragments behind this one
+            peeled = []
+            for pix, key in frags:
+                behind = key > _take(zkey, pix)
+                if behind.any():
+                    peeled.append((pix[behind], key[behind]))
+            frags = peeled
+            peeled = []
+            for y, x, box in boxes:
+                behind = box > z2[y : y + box.shape[0], x : x + box.shape[1]]
+                if behind.any():
+                    peeled.append((y, x, np.where(behind, box, _EMPTY_KEY)))
+            boxes = peeled
+        yield k
+
+
+def _fill_layer(layer, rows: slice, dirs: np.ndarray, facing32: np.ndarray, sparse: bool):
+    """Normals and positions of the pixel rows ``rows`` of one layer.
+
+    ``layer`` is the layer's ``(face, depth, normal, position)``. A mostly empty (``sparse``)
+    layer is filled with NaN, then its covered pixels are scattered.
+    """
+    face, depth, normal, position = (a[rows] for a in layer)
+    if not sparse:
+        _take(facing32, face, axis=0, out=normal)
+        # position = direction * depth, so that z_eye = -depth exactly; NaN where empty
+        masked = np.where(face < 0, np.float32(np.nan), depth)
+        np.multiply(dirs[rows], masked[..., None], out=position)
+        return
+    normal.fill(np.nan)
+    position.fill(np.nan)
+    cov = np.flatnonzero(face.ravel() >= 0)
+    if cov.size:
+        normal.reshape(-1, 3)[cov] = _take(facing32, _take(face.ravel(), cov), axis=0)
+        position.reshape(-1, 3)[cov] = (
+            _take(dirs[rows].reshape(-1, 3), cov, axis=0) * _take(depth.ravel(), cov)[:, None]
+        )
+
+
 def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
     """Rasterize a triangle mesh into a depth-peeled G-buffer.
 
@@ -668,124 +744,46 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped below
         vertices_eye = vertices @ eye_from_world[:3, :3].T + eye_from_world[:3, 3]
     n_faces = len(faces)
-    # Phase 1, per-triangle set-up: the threads share the faces (interleaved).
-    # Phase 2, stamping: size-class chunks (big triangles cut into row bands) are handed to the
-    # threads as they free up, which balances the work. NumPy releases the GIL in the array
-    # work.
+    # Threads: NumPy releases the GIL in array work, so the per-triangle set-up (big arrays)
+    # runs on the threads, each with a share of the faces (interleaved). Stamping does many
+    # small operations; two threads doing those spend their time handing the GIL back and
+    # forth (measured: slower than one), so it runs here on one thread. The normals and
+    # positions of each finished layer are filled on the pool while the next one is peeled.
     n_threads = _THREADS if n_faces >= _THREAD_MIN_FACES else 1
     shares = [np.arange(i, n_faces, n_threads) for i in range(n_threads)]
-    pool = ThreadPoolExecutor(n_threads) if n_threads > 1 else None
-    try:
+    with ThreadPoolExecutor(n_threads) as pool:
         setup = lambda ids: _setup_faces(vertices_eye, faces, ids, camera)  # noqa: E731
-        parts = list(pool.map(setup, shares)) if pool else [setup(shares[0])]
-        units = [unit for part in parts for unit in part[0]]
-        local = threading.local()
-
-        def stamp(unit):
-            sc = getattr(local, "scratch", None)
-            if sc is None:
-                sc = local.scratch = _Scratch(_CHUNK_CANDIDATES)
-            kernel, args = unit
-            return kernel is _stamp_dense, kernel(*args, camera, sc)
-
-        frags, boxes = [], []
-        for dense, out in map(stamp, units):
-            if dense:
-                boxes += out
-            elif out is not None:
-                frags.append(out)
-    finally:
-        if pool:
-            pool.shutdown()
-    facing = np.empty((n_faces + 1, 3))
-    for ids, part in zip(shares, parts):
-        facing[ids] = part[1]
-    facing[-1] = np.nan  # index -1: empty pixels
-    facing32 = facing.astype(np.float32)
-    n_bad = sum(p[2] for p in parts)
-    if n_bad:
-        warnings.warn(
-            f"rasterize: dropped {n_bad} degenerate triangle(s) of {n_faces} "
-            "(zero area, repeated or non-finite vertices)",
-            DegenerateTriangleWarning,
-            stacklevel=2,
-        )
-
-    # depth test and peeling on the fragment parts as they are (no concatenation):
-    # ufunc.at holds the GIL, so it runs here, on one thread
-    depth = np.empty((layers, H * W), dtype=np.float32)
-    face = np.empty((layers, H * W), dtype=np.int32)
-    zkey = np.empty(H * W, dtype=np.uint64)
-    z2 = zkey.reshape(H, W)
-    # the key's halves as strided views: the high half is the float32 depth, the low half
-    # the face as int32 (the empty key's halves are inf and -1)
-    halves = zkey.view(np.uint32)
-    for k in range(layers):
-        zkey.fill(_EMPTY_KEY)
-        for pix, key in frags:
-            np.minimum.at(zkey, pix, key)
-        for y, x, box in boxes:
-            view = z2[y : y + box.shape[0], x : x + box.shape[1]]
-            np.minimum(view, box, out=view)
-        face[k] = halves[1 - _HI :: 2].view(np.int32)
-        depth[k] = halves[_HI::2].view(np.float32)
-        if k + 1 < layers:
-            # the next layer is the nearest of the fragments behind this one
-            peeled = []
-            for pix, key in frags:
-                behind = key > _take(zkey, pix)
-                if behind.any():
-                    peeled.append((pix[behind], key[behind]))
-            frags = peeled
-            peeled = []
-            for y, x, box in boxes:
-                behind = box > z2[y : y + box.shape[0], x : x + box.shape[1]]
-                if behind.any():
-                    peeled.append((y, x, np.where(behind, box, _EMPTY_KEY)))
-            boxes = peeled
-    depth = depth.reshape(layers, H, W)
-    face = face.reshape(layers, H, W)
-    # normals and positions, per layer in row bands on the worker threads (memory bound;
-    # NumPy releases the GIL). A mostly empty layer is filled with NaN, then its covered
-    # pixels are scattered.
-    normal_out = np.empty((layers, H, W, 3), dtype=np.float32)
-    position = np.empty((layers, H, W, 3), dtype=np.float32)
-    dirs = _pixel_directions(camera, "<f4")
-    sparse = [np.count_nonzero(face[k] >= 0) < _SPARSE_FILL * H * W for k in range(layers)]
-
-    def fill(task):
-        k, rows = task
-        f, d = face[k, rows], depth[k, rows]
-        n_out, p_out = normal_out[k, rows], position[k, rows]
-        if not sparse[k]:
-            _take(facing32, f, axis=0, out=n_out)
-            # position = direction * depth, so that z_eye = -depth exactly; NaN where empty
-            masked = np.where(f < 0, np.float32(np.nan), d)
-            np.multiply(dirs[rows], masked[..., None], out=p_out)
-            return
-        n_out.fill(np.nan)
-        p_out.fill(np.nan)
-        cov = np.flatnonzero(f.ravel() >= 0)
-        if cov.size:
-            n_out.reshape(-1, 3)[cov] = _take(facing32, _take(f.ravel(), cov), axis=0)
-            p_out.reshape(-1, 3)[cov] = (
-                _take(dirs[rows].reshape(-1, 3), cov, axis=0) * _take(d.ravel(), cov)[:, None]
+        parts = list(pool.map(setup, shares))
+        frags, boxes = _stamp_all([unit for part in parts for unit in part[0]], camera)
+        facing = np.empty((n_faces + 1, 3))
+        for ids, part in zip(shares, parts):
+            facing[ids] = part[1]
+        facing[-1] = np.nan  # index -1: empty pixels
+        n_bad = sum(p[2] for p in parts)
+        if n_bad:
+            warnings.warn(
+                f"rasterize: dropped {n_bad} degenerate triangle(s) of {n_faces} "
+                "(zero area, repeated or non-finite vertices)",
+                DegenerateTriangleWarning,
+                stacklevel=2,
             )
-
-    tasks = [(k, slice(i * H // n_threads, (i + 1) * H // n_threads)) for k in range(layers) for i in range(n_threads)]
-    if n_threads > 1:
-        with ThreadPoolExecutor(n_threads) as pool:
-            list(pool.map(fill, tasks))
-    else:
-        for task in tasks:
-            fill(task)
-    return GBuffer(
-        depth=depth,
-        position=position,
-        normal=normal_out.reshape(layers, H, W, 3),
-        face=face,
-        camera=camera,
-    )
+        depth = np.empty((layers, H, W), dtype=np.float32)
+        face = np.empty((layers, H, W), dtype=np.int32)
+        normal = np.empty((layers, H, W, 3), dtype=np.float32)
+        position = np.empty((layers, H, W, 3), dtype=np.float32)
+        dirs = _pixel_directions(camera, "<f4")
+        facing32 = facing.astype(np.float32)
+        pending = []
+        for k, _ in enumerate(_peel(frags, boxes, layers, depth, face)):
+            # layer k is final: its normals and positions, in row bands on the pool
+            sparse = np.count_nonzero(face[k] >= 0) < _SPARSE_FILL * H * W
+            out = (face[k], depth[k], normal[k], position[k])
+            for i in range(n_threads):
+                rows = slice(i * H // n_threads, (i + 1) * H // n_threads)
+                pending.append(pool.submit(_fill_layer, out, rows, dirs, facing32, sparse))
+        for task in pending:
+            task.result()
+    return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
 
 
 # ----------------------------------------------------------------------------- render stage
