@@ -641,63 +641,80 @@ def _stamp_all(units, camera: Camera):
     return frags, boxes
 
 
-def _peel(frags, boxes, layers: int, depth: np.ndarray, face: np.ndarray):
-    """Depth test and depth peeling; yields after writing each layer ``k`` of ``depth`` and
-    ``face`` ``(L, H, W)``.
+def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
+    """Depth test and depth peeling into ``out = (depth, face, normal, position)``.
 
     Layer 0 is the minimum key per pixel; layer k+1 is the minimum among the fragments whose
-    key exceeds layer k's at their pixel. The fragment parts are used as they are (no
-    concatenation); ``ufunc.at`` holds the GIL, so this runs on one thread.
+    key exceeds layer k's at their pixel. The keys of a layer go to one of two buffers; while
+    the next layer is resolved into the other one here (``ufunc.at`` holds the GIL, so this
+    runs on one thread), the pool unpacks the finished layer and fills its normals and
+    positions (_fill_layer). The fragment parts are used as they are (no concatenation).
     """
-    H, W = depth.shape[1:]
-    zkey = np.empty(H * W, dtype=np.uint64)
-    z2 = zkey.reshape(H, W)
-    # the key's halves as strided views: the high half is the float32 depth, the low half
-    # the face as int32 (the empty key's halves are inf and -1)
-    halves = zkey.view(np.uint32)
-    for k in range(layers):
+    L, H, W = out[0].shape
+    buffers = [np.empty(H * W, dtype=np.uint64) for _ in range(2)]  # the second is untouched for L = 1
+    tasks = []
+    for k in range(L):
+        zkey, prev = buffers[k % 2], buffers[(k + 1) % 2]
+        if k >= 2:  # the tasks of layer k - 2 still read this buffer
+            for task in tasks[k - 2]:
+                task.result()
         zkey.fill(_EMPTY_KEY)
-        for pix, key in frags:
-            np.minimum.at(zkey, pix, key)
-        for y, x, box in boxes:
-            view = z2[y : y + box.shape[0], x : x + box.shape[1]]
-            np.minimum(view, box, out=view)
-        face[k].reshape(-1)[:] = halves[1 - _HI :: 2].view(np.int32)
-        depth[k].reshape(-1)[:] = halves[_HI::2].view(np.float32)
-        if k + 1 < layers:
-            # the next layer is the nearest of the fragments behind this one
+        z2, p2 = zkey.reshape(H, W), prev.reshape(H, W)
+        if k:  # the fragments behind layer k - 1
             peeled = []
             for pix, key in frags:
-                behind = key > _take(zkey, pix)
+                behind = key > _take(prev, pix)
                 if behind.any():
                     peeled.append((pix[behind], key[behind]))
             frags = peeled
-            peeled = []
-            for y, x, box in boxes:
-                behind = box > z2[y : y + box.shape[0], x : x + box.shape[1]]
-                if behind.any():
-                    peeled.append((y, x, np.where(behind, box, _EMPTY_KEY)))
-            boxes = peeled
-        yield k
+        for pix, key in frags:
+            np.minimum.at(zkey, pix, key)
+        live = []
+        for y, x, box in boxes:
+            h, w = box.shape
+            view = z2[y : y + h, x : x + w]
+            if k == 0:
+                np.minimum(view, box, out=view)
+                live.append((y, x, box))
+                continue
+            behind = box > p2[y : y + h, x : x + w]
+            if behind.any():  # (a masked np.minimum is many times slower than np.where)
+                box = np.where(behind, box, _EMPTY_KEY)
+                np.minimum(view, box, out=view)
+                live.append((y, x, box))
+        boxes = live
+        bands = [slice(i * H // n_threads, (i + 1) * H // n_threads) for i in range(n_threads)]
+        layer = tuple(a[k] for a in out)
+        tasks.append([pool.submit(_fill_layer, z2, layer, rows, dirs, facing32) for rows in bands])
+    for group in tasks:
+        for task in group:
+            task.result()
 
 
-def _fill_layer(layer, rows: slice, dirs: np.ndarray, facing32: np.ndarray, sparse: bool):
-    """Normals and positions of the pixel rows ``rows`` of one layer.
+def _fill_layer(z2: np.ndarray, layer, rows: slice, dirs: np.ndarray, facing32: np.ndarray):
+    """Unpack the keys ``z2`` (H, W) of the pixel rows ``rows`` of one layer into the layer's
+    ``(depth, face, normal, position)``.
 
-    ``layer`` is the layer's ``(face, depth, normal, position)``. A mostly empty (``sparse``)
-    layer is filled with NaN, then its covered pixels are scattered.
+    The keys' halves are strided views: the high half is the float32 depth, the low half the
+    face as int32 (the empty key's halves are inf and -1). In a mostly empty layer the normals
+    and positions are filled with NaN, then the covered pixels are scattered.
     """
-    face, depth, normal, position = (a[rows] for a in layer)
-    if not sparse:
+    depth, face, normal, position = (a[rows] for a in layer)
+    halves = z2[rows].view(np.uint32)
+    face[:] = halves[..., 1 - _HI :: 2].view(np.int32)
+    depth[:] = halves[..., _HI::2].view(np.float32)
+    covered = face >= 0
+    n_covered = np.count_nonzero(covered)
+    if n_covered >= _SPARSE_FILL * covered.size:
         _take(facing32, face, axis=0, out=normal)
         # position = direction * depth, so that z_eye = -depth exactly; NaN where empty
-        masked = np.where(face < 0, np.float32(np.nan), depth)
+        masked = np.where(covered, depth, np.float32(np.nan))
         np.multiply(dirs[rows], masked[..., None], out=position)
         return
     normal.fill(np.nan)
     position.fill(np.nan)
-    cov = np.flatnonzero(face.ravel() >= 0)
-    if cov.size:
+    if n_covered:
+        cov = np.flatnonzero(covered)
         normal.reshape(-1, 3)[cov] = _take(facing32, _take(face.ravel(), cov), axis=0)
         position.reshape(-1, 3)[cov] = (
             _take(dirs[rows].reshape(-1, 3), cov, axis=0) * _take(depth.ravel(), cov)[:, None]
@@ -773,16 +790,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         position = np.empty((layers, H, W, 3), dtype=np.float32)
         dirs = _pixel_directions(camera, "<f4")
         facing32 = facing.astype(np.float32)
-        pending = []
-        for k, _ in enumerate(_peel(frags, boxes, layers, depth, face)):
-            # layer k is final: its normals and positions, in row bands on the pool
-            sparse = np.count_nonzero(face[k] >= 0) < _SPARSE_FILL * H * W
-            out = (face[k], depth[k], normal[k], position[k])
-            for i in range(n_threads):
-                rows = slice(i * H // n_threads, (i + 1) * H // n_threads)
-                pending.append(pool.submit(_fill_layer, out, rows, dirs, facing32, sparse))
-        for task in pending:
-            task.result()
+        _peel(frags, boxes, (depth, face, normal, position), dirs, facing32, pool, n_threads)
     return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
 
 
