@@ -656,8 +656,7 @@ def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
     for k in range(L):
         zkey, prev = buffers[k % 2], buffers[(k + 1) % 2]
         if k >= 2:  # the tasks of layer k - 2 still read this buffer
-            for task in tasks[k - 2]:
-                task.result()
+            _finish(tasks[k - 2])
         zkey.fill(_EMPTY_KEY)
         z2, p2 = zkey.reshape(H, W), prev.reshape(H, W)
         if k:  # the fragments behind layer k - 1
@@ -683,12 +682,24 @@ def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
                 np.minimum(view, box, out=view)
                 live.append((y, x, box))
         boxes = live
-        bands = [slice(i * H // n_threads, (i + 1) * H // n_threads) for i in range(n_threads)]
         layer = tuple(a[k] for a in out)
-        tasks.append([pool.submit(_fill_layer, z2, layer, rows, dirs, facing32) for rows in bands])
-    for group in tasks:
-        for task in group:
-            task.result()
+        n_bands = 2 * n_threads
+        bands = [slice(i * H // n_bands, (i + 1) * H // n_bands) for i in range(n_bands)]
+        args = [(z2, layer, rows, dirs, facing32) for rows in bands]
+        tasks.append([(pool.submit(_fill_layer, *a), a) for a in args])
+    for group in tasks[-2:]:  # the others were finished above
+        _finish(group)
+
+
+def _finish(tasks) -> None:
+    """Wait for ``[(future, args)]`` of _fill_layer; the ones no worker has started yet run
+    here (newest first) instead of waiting for a worker."""
+    for future, args in reversed(tasks):
+        if not future.cancelled() and future.cancel():
+            _fill_layer(*args)
+    for future, _ in tasks:
+        if not future.cancelled():
+            future.result()
 
 
 def _fill_layer(z2: np.ndarray, layer, rows: slice, dirs: np.ndarray, facing32: np.ndarray):
