@@ -532,11 +532,10 @@ def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
     # the inner loops run over the chunk's triangles rather than over a box's few pixels.
     dx = np.arange(cwi, dtype=np.float64)[:, None]
     dy = np.arange(chi, dtype=np.float64)[:, None]
-    if per * n_t <= sc.b_mask.size:
-        mask = sc.b_mask[: per * n_t].reshape(chi, cwi, n_t)
-        inside = sc.b_ok[: per * n_t].reshape(chi, cwi, n_t)
-    else:  # a band whose size class rounds up past the chunk size
-        mask, inside = np.empty((chi, cwi, n_t), bool), np.empty((chi, cwi, n_t), bool)
+    if per * n_t > sc.b_mask.size:  # one box bigger than a chunk: scratch for it alone
+        sc = _Scratch(per * n_t)
+    mask = sc.b_mask[: per * n_t].reshape(chi, cwi, n_t)
+    inside = sc.b_ok[: per * n_t].reshape(chi, cwi, n_t)
     for e in range(3):
         neg_col = dx * -st[f"A_{e}"][t]  # (cwi, n)
         row = dy * st[f"B_{e}"][t]

@@ -10,6 +10,8 @@ from ssao_ref import Camera, DegenerateTriangleWarning, builtin_scene, builtin_s
 from ssao_ref._embree import build_scene, first_hits
 from ssao_ref.testing.invariants import check_gbuffer
 
+from conftest import RASTER_CONFIGS
+
 EPS32 = 2.0**-24
 #: Continuation offset of the Embree rays, relative to the scene extent: 100x Embree's ~1e-7
 #: rounding. Surfaces closer than this along a ray (coplanar faces, a crease) are coincident
@@ -279,3 +281,55 @@ def test_gbuffer_refuses_nan_or_non_positive_depth_and_bad_layers():
     for k in (-1, 2):
         with pytest.raises(ValueError, match="k must be"):
             gb.layer(k)
+
+
+def _sphere_over_box(subdivisions=4):
+    sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    ground = trimesh.creation.box(extents=(6.0, 0.2, 6.0))
+    ground.apply_translation((0.0, -1.1, 0.0))
+    v = np.vstack([sphere.vertices, ground.vertices])
+    f = np.vstack([sphere.faces, ground.faces + len(sphere.vertices)])
+    return trimesh.Trimesh(v, f, process=False)
+
+
+def _random_soup(seed, n=300):
+    rng = np.random.default_rng(seed)
+    vertices = (rng.uniform(-2, 2, (n, 1, 3)) + rng.normal(size=(n, 3, 3))).reshape(-1, 3)
+    return trimesh.Trimesh(vertices, np.arange(3 * n).reshape(n, 3), process=False)
+
+
+PATH_CASES = {
+    "default": lambda: (builtin_scene("default").mesh, builtin_scene("default").camera.resized(200, 150)),
+    "colonnade": lambda: (builtin_scene("colonnade").mesh, builtin_scene("colonnade").camera.resized(160, 120)),
+    "grazing-floor": lambda: (
+        builtin_scene("grazing-floor").mesh,
+        builtin_scene("grazing-floor").camera.resized(160, 120),
+    ),
+    "sphere-over-box": lambda: (
+        _sphere_over_box(),
+        Camera(256, 256, eye=(0.0, 1.0, 3.5), target=(0.0, -0.3, 0.0)),
+    ),
+    "soup": lambda: (_random_soup(3), Camera(120, 90, eye=(1.0, 2.0, 6.0), target=(0, 0, 0), near=0.01)),
+}
+
+
+@pytest.mark.parametrize("config", [c for c in RASTER_CONFIGS if c != "default"])
+@pytest.mark.parametrize("case", sorted(PATH_CASES))
+def test_rasterize_kernels_threads_and_fills_agree(case, config, raster_config):
+    """Every internal path gives the same G-buffer: the fragment-list and dense-box kernels,
+    any band height and chunk size, the dense and sparse fills, one or two threads.
+
+    Coverage is exact integer arithmetic in every path, so faces (and with them normals) must
+    be identical. Depth is the same float64 plane evaluated from a different box origin, so it
+    may differ by 1 float32 ulp, and position (direction x depth) with it.
+    """
+    mesh, camera = PATH_CASES[case]()
+    expected = rasterize(mesh, camera, layers=4)
+    with raster_config(config):
+        got = rasterize(mesh, camera, layers=4)
+    np.testing.assert_array_equal(got.face, expected.face)
+    np.testing.assert_array_equal(got.normal, expected.normal)
+    np.testing.assert_array_max_ulp(got.depth, expected.depth, maxulp=1)
+    covered = expected.face >= 0
+    assert np.isnan(got.position[~covered]).all()
+    np.testing.assert_array_max_ulp(got.position[covered], expected.position[covered], maxulp=2)

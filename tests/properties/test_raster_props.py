@@ -12,10 +12,16 @@ from ssao_ref.testing import strategies as sst
 from ssao_ref.testing.invariants import check_gbuffer
 
 
-@given(sst.planar_triangulations())
-def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(case):
+#: The rasterizer's kernels (tests/conftest.py): the size-based choice, every triangle as a
+#: fragment list, every triangle as dense boxes in bands of 16 or of 1 row.
+KERNELS = st.sampled_from(["default", "fragments", "dense", "dense-rows-1"])
+
+
+@given(sst.planar_triangulations(), KERNELS)
+def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(raster_config, case, kernel):
     mesh, camera = case
-    gb = rasterize(mesh, camera, layers=2)
+    with raster_config(kernel):
+        gb = rasterize(mesh, camera, layers=2)
     check_gbuffer(gb)
     # the triangulated plane fills the view: none missed ...
     assert (gb.face[0] >= 0).all(), f"{(gb.face[0] < 0).sum()} pixels missed"
@@ -27,8 +33,9 @@ def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(case):
     st.integers(1, 6).map(lambda s: 2**s),  # grid spacing in pixels
     st.integers(8, 40),
     st.booleans(),
+    KERNELS,
 )
-def test_fill_rule_on_a_pixel_aligned_grid(spacing, size, diagonal_flip):
+def test_fill_rule_on_a_pixel_aligned_grid(raster_config, spacing, size, diagonal_flip, kernel):
     """Vertices exactly on pixel centres and edges through rows of centres: the worst case."""
     from ssao_ref import Camera
 
@@ -47,7 +54,8 @@ def test_fill_rule_on_a_pixel_aligned_grid(spacing, size, diagonal_flip):
             a, b, d, e = r * n + c, r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1
             faces += [[a, b, e], [a, e, d]] if diagonal_flip else [[a, b, d], [b, e, d]]
     mesh = trimesh.Trimesh(vertices, faces, process=False)
-    gb = rasterize(mesh, cam, layers=2)
+    with raster_config(kernel):
+        gb = rasterize(mesh, cam, layers=2)
     # the grid spans the image from pixel -spacing+0.5 to beyond the far edge
     assert (gb.face[0] >= 0).all()
     assert (gb.face[1] < 0).all()
