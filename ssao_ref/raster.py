@@ -11,18 +11,26 @@ are over clip planes, triangle size classes and chunks of a size class):
 3. ``eye -> px``; snap the vertices to a 1/1024 pixel grid, so that edge functions are exact
    integers held in float64 and the top-left fill rule is exact: a pixel centre on an edge
    shared by two triangles belongs to exactly one of them.
-4. Group triangles by the size of their pixel bounding box; for each size class stamp the
-   candidate pixel centres of all its triangles as one array, keep those inside all three
-   edges (top-left rule).
-5. Each covered fragment gets its exact perspective-correct depth from its face's eye-space
+4. Small triangles (pixel box below _DENSE_MIN_PIXELS pixels) are sorted by the size class
+   of their box; for each class the candidate pixel centres of all its triangles are tested
+   against the three edges (top-left rule) as one array, and the covered ones become a list
+   of fragments. Big triangles are cut into bands of rows, each band's box narrowed to the
+   triangle's extent, and stamped as dense boxes (not-covered entries hold the empty key).
+5. Each covered pixel gets its exact perspective-correct depth from its face's eye-space
    plane (``1/depth`` is affine in pixel coordinates), packed with the face index into a
    uint64 key ``(float32 depth bits << 32) | face``; positive float32 bit patterns sort like
-   the numbers, so ``np.minimum.at`` on the keys is a depth test that also breaks ties by face.
+   the numbers, so the minimum key is a depth test that also breaks ties by face:
+   ``np.minimum.at`` for the fragment lists, one ``np.minimum`` per dense box.
 6. Depth peeling: layer 0 is the minimum key per pixel; layer k+1 is the minimum among the
-   fragments whose key exceeds layer k's at their pixel. The fragments are generated once.
+   keys exceeding layer k's at their pixel. The fragments and boxes are generated once.
+7. Each layer's keys are unpacked into depth and face, and its normals (the faces'
+   camera-facing normals) and positions (pixel ray times depth) filled in.
 
 Triangles are double-sided: back faces are drawn, and every normal is turned to face the
 camera.
+
+Threads (see rasterize): the per-triangle set-up (steps 1-3 and the sorting of step 4) and
+step 7 run on a pool; steps 4-6 run on the calling thread.
 """
 
 from __future__ import annotations
@@ -62,13 +70,13 @@ _CHUNK_CANDIDATES = 1 << 17
 #: as lists of covered fragments, depth-tested with one scatter-minimum per work unit).
 _DENSE_MIN_PIXELS = 4096
 _DENSE_ROWS = 16
-#: A layer with fewer covered pixels than this fraction gets its normals and positions by a
-#: NaN fill and a scatter of the covered pixels.
+#: A band of a layer with fewer covered pixels than this fraction gets its normals and
+#: positions by a NaN fill and a scatter of the covered pixels.
 _SPARSE_FILL = 0.25
 #: Layers beyond this are refused (each costs a full-resolution buffer set).
 _MAX_LAYERS = 64
-#: Worker threads for fragment generation (the machine has 2 cores), and the mesh size below
-#: which one thread is faster than two.
+#: Worker threads for the set-up and the fills (the machine has 2 cores), and the mesh size
+#: below which the set-up is faster on one thread than split in two.
 _THREADS = max(1, min(2, os.cpu_count() or 1))
 _THREAD_MIN_FACES = 2048
 #: Which uint32 half of a uint64 holds the high bits.
@@ -426,9 +434,10 @@ def _dense_bands(st: dict, rows: int) -> dict:
 
     Each band's box is narrowed to the triangle's extent within the band's rows (a long thin
     triangle has a wide box but narrow bands). Returns the bands as a new stamping dict,
-    without the vertices. A band is the same triangle with its box origin moved by ``(sx, sy)`` pixels: the edge
-    functions and ``1/depth`` there are the old ones plus ``sx`` column and ``sy`` row steps
-    (exact for the edges: integer steps of exact integers, all below 2^51).
+    without the vertices. A band is the same triangle with its box origin moved by
+    ``(sx, sy)`` pixels: the edge functions and ``1/depth`` there are the old ones plus ``sx``
+    column and ``sy`` row steps (exact for the edges: integer steps of exact integers, all
+    below 2^51).
     """
     S = float(_SUBPIXEL)
     half = S / 2.0
@@ -521,7 +530,8 @@ def _offsets(cwi: int, chi: int, width: int):
 
 
 def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc: _Scratch):
-    """Covered fragments of the triangles ``st[...][t]`` (a slice) of one size class: ``(pixel int64, key uint64)``."""
+    """Covered fragments ``(pixel int64, key uint64)`` of the triangles ``st[...][t]`` (``t`` a
+    slice) of one size class, whose boxes are at most ``cwi x chi``."""
     W = camera.width
     near, far = camera.near, camera.far
     per = cwi * chi
@@ -547,8 +557,6 @@ def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
         else:
             np.greater(row[:, None, :], neg_col[None, :, :], out=inside)
             mask &= inside
-    # back to triangle-major order (one small bool transpose), so that a triangle's fragments
-    # stay together: the depth test's scatter then walks the image coherently
     flat = np.flatnonzero(mask)  # 1-D nonzero is far faster than 3-D
     n = flat.size
     if n == 0:
@@ -650,7 +658,7 @@ def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
     positions (_fill_layer). The fragment parts are used as they are (no concatenation).
     """
     L, H, W = out[0].shape
-    buffers = [np.empty(H * W, dtype=np.uint64) for _ in range(2)]  # the second is untouched for L = 1
+    buffers = [np.empty(H * W, dtype=np.uint64) for _ in range(2)]  # (untouched: free)
     tasks = []
     for k in range(L):
         zkey, prev = buffers[k % 2], buffers[(k + 1) % 2]
@@ -772,13 +780,14 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         vertices_eye = vertices @ eye_from_world[:3, :3].T + eye_from_world[:3, 3]
     n_faces = len(faces)
     # Threads: NumPy releases the GIL in array work, so the per-triangle set-up (big arrays)
-    # runs on the threads, each with a share of the faces (interleaved). Stamping does many
-    # small operations; two threads doing those spend their time handing the GIL back and
-    # forth (measured: slower than one), so it runs here on one thread. The normals and
-    # positions of each finished layer are filled on the pool while the next one is peeled.
-    n_threads = _THREADS if n_faces >= _THREAD_MIN_FACES else 1
-    shares = [np.arange(i, n_faces, n_threads) for i in range(n_threads)]
-    with ThreadPoolExecutor(n_threads) as pool:
+    # runs on the pool, each thread with a share of the faces (interleaved; one share for a
+    # small mesh). Stamping does many small operations; two threads doing those spend their
+    # time handing the GIL back and forth (measured: slower than one), so it runs here. The
+    # normals and positions of each finished layer are filled on the pool while the next
+    # layer is peeled.
+    n_shares = _THREADS if n_faces >= _THREAD_MIN_FACES else 1
+    shares = [np.arange(i, n_faces, n_shares) for i in range(n_shares)]
+    with ThreadPoolExecutor(_THREADS) as pool:
         setup = lambda ids: _setup_faces(vertices_eye, faces, ids, camera)  # noqa: E731
         parts = list(pool.map(setup, shares))
         frags, boxes = _stamp_all([unit for part in parts for unit in part[0]], camera)
@@ -800,7 +809,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         position = np.empty((layers, H, W, 3), dtype=np.float32)
         dirs = _pixel_directions(camera, "<f4")
         facing32 = facing.astype(np.float32)
-        _peel(frags, boxes, (depth, face, normal, position), dirs, facing32, pool, n_threads)
+        _peel(frags, boxes, (depth, face, normal, position), dirs, facing32, pool, _THREADS)
     return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
 
 

@@ -236,8 +236,7 @@ def test_rasterize_float_depth_layers_are_front_to_back_on_colonnade():
 
 @pytest.mark.parametrize("name", builtin_scene_names())
 def test_rasterize_single_layer_equals_layer_0_of_peeling(name):
-    """layers=1 skips back faces hidden behind the front faces' z-buffer (a conservative tile
-    test); the result must be bit-identical to layer 0 of a peeled render."""
+    """layers=1 must be bit-identical to layer 0 of a peeled render."""
     scene = builtin_scene(name)
     cam = scene.camera.resized(200, 150)
     one = rasterize(scene.mesh, cam, layers=1)
@@ -298,13 +297,15 @@ def _random_soup(seed, n=300):
     return trimesh.Trimesh(vertices, np.arange(3 * n).reshape(n, 3), process=False)
 
 
+def _builtin(name, width, height):
+    scene = builtin_scene(name)
+    return scene.mesh, scene.camera.resized(width, height)
+
+
 PATH_CASES = {
-    "default": lambda: (builtin_scene("default").mesh, builtin_scene("default").camera.resized(200, 150)),
-    "colonnade": lambda: (builtin_scene("colonnade").mesh, builtin_scene("colonnade").camera.resized(160, 120)),
-    "grazing-floor": lambda: (
-        builtin_scene("grazing-floor").mesh,
-        builtin_scene("grazing-floor").camera.resized(160, 120),
-    ),
+    "default": lambda: _builtin("default", 200, 150),
+    "colonnade": lambda: _builtin("colonnade", 160, 120),
+    "grazing-floor": lambda: _builtin("grazing-floor", 160, 120),
     "sphere-over-box": lambda: (
         _sphere_over_box(),
         Camera(256, 256, eye=(0.0, 1.0, 3.5), target=(0.0, -0.3, 0.0)),
