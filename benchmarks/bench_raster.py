@@ -1,11 +1,12 @@
 """Rasterizer speed against Embree primary rays, and peak memory.
 
-    python benchmarks/bench_raster.py [--size 1024] [--repeat 7] [--memory-size 2048]
+    python benchmarks/bench_raster.py [--size 1024] [--repeat 15] [--memory-size 2048]
 
-Scene: an icosphere of subdivision 6 (81,920 triangles) over a ground box (12): 81,932 triangles,
-the issue's example of "about 100k". Baseline (the anchor): one primary ray per pixel centre with embreex on 2 threads,
-``output=1`` (face and distance: what exact visibility needs). Reported: medians of interleaved
-runs and the ratios ``rasterize(layers=1) / embree`` (target <= 1.5) and
+Scene: an icosphere of subdivision 6 (81,920 triangles) over a ground box (12): 81,932
+triangles, the issue's example of "about 100k". Baseline (the anchor): one primary ray per
+pixel centre with embreex on 2 threads, ``output=1`` (face and distance: what exact visibility
+needs). Reported: medians of interleaved runs (the order of the three alternates between
+repeats, so that none always follows another) and the ratios ``rasterize(layers=1) / embree`` (target <= 1.5) and
 ``rasterize(layers=4) / rasterize(layers=1)`` (target <= 2), then the peak traced memory of
 ``rasterize`` at ``--memory-size`` (target < 1.5 GB). The results are checked against Embree
 before anything is timed.
@@ -36,7 +37,7 @@ def scene():
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--size", type=int, default=1024)
-    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--memory-size", type=int, default=2048)
     args = ap.parse_args()
     mesh = scene()
@@ -55,16 +56,17 @@ def main():
     assert agree >= 0.999, agree
 
     times = {"embree": [], "layers=1": [], "layers=4": []}
-    for _ in range(args.repeat):
-        t = time.perf_counter()
-        first_hits(tscene, origins, dirs)
-        times["embree"].append(time.perf_counter() - t)
-        t = time.perf_counter()
-        rasterize(mesh, cam, layers=1)
-        times["layers=1"].append(time.perf_counter() - t)
-        t = time.perf_counter()
-        rasterize(mesh, cam, layers=4)
-        times["layers=4"].append(time.perf_counter() - t)
+    runs = {
+        "embree": lambda: first_hits(tscene, origins, dirs),
+        "layers=1": lambda: rasterize(mesh, cam, layers=1),
+        "layers=4": lambda: rasterize(mesh, cam, layers=4),
+    }
+    orders = [list(runs), list(runs)[::-1], ["layers=1", "embree", "layers=4"]]
+    for i in range(args.repeat):
+        for name in orders[i % len(orders)]:
+            t = time.perf_counter()
+            runs[name]()
+            times[name].append(time.perf_counter() - t)
     med = {k: float(np.median(v)) for k, v in times.items()}
     print(f"{len(mesh.faces)} triangles, {args.size}x{args.size}, {covered.sum()} covered pixels, "
           f"face agreement with Embree {agree:.5f}")
@@ -81,7 +83,7 @@ def main():
         _, peak = tracemalloc.get_traced_memory()
         tracemalloc.stop()
         print(f"peak traced memory at {args.memory_size}x{args.memory_size}, layers={layers}: "
-              f"{peak / 2**30:.2f} GiB  (target < 1.5 GB for layers=1)")
+              f"{peak / 2**30:.2f} GiB  (target < 1.5 GB)")
 
 
 if __name__ == "__main__":
