@@ -63,7 +63,9 @@ _GUARD_PX = 2**13
 #: well-defined normal (its unit normal would carry errors above ~1e-4 rad) and is degenerate.
 _DEGENERATE_RELATIVE_AREA = 1e-12
 #: Candidate pixels stamped at once (per size class chunk): bounds the temporary memory to
-#: about 20 bytes times this.
+#: about 40 bytes times this, as long as the small triangles' boxes (below _DENSE_MIN_PIXELS,
+#: rounded up to a size class: at most 1.5625 times that) fit in a chunk; a bigger box gets a
+#: scratch of its own.
 _CHUNK_CANDIDATES = 1 << 17
 #: Triangles whose pixel box holds at least this many pixels are stamped as dense boxes, in
 #: bands of _DENSE_ROWS rows, and depth-tested with one elementwise minimum per band (others
@@ -82,8 +84,10 @@ _THREAD_MIN_FACES = 2048
 #: Which uint32 half of a uint64 holds the high bits.
 _HI = 1 if sys.byteorder == "little" else 0
 #: The key of an empty pixel: float32 +inf depth bits and face -1 (0xFFFFFFFF), above every
-#: fragment's key (fragments have finite depths), and already the G-buffer's empty values.
+#: fragment's key (fragments have finite depths, _far_limit), and already the G-buffer's
+#: empty values.
 _EMPTY_KEY = np.uint64((0x7F800000 << 32) | 0xFFFFFFFF)
+assert _DENSE_MIN_PIXELS * 1.5625 <= _CHUNK_CANDIDATES  # small boxes fit in a chunk
 
 
 def _take(a: np.ndarray, idx: np.ndarray, **kwargs) -> np.ndarray:
@@ -274,7 +278,7 @@ def _inverse_depth_planes(camera: Camera, normal, offset: np.ndarray):
     """
     s = camera.pixel_size
     nx, ny, nz = normal
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         inv_off = 1.0 / offset
         a = nx * s * inv_off
         b = -ny * s * inv_off
@@ -435,9 +439,11 @@ def _dense_bands(st: dict, rows: int) -> dict:
     Each band's box is narrowed to the triangle's extent within the band's rows (a long thin
     triangle has a wide box but narrow bands). Returns the bands as a new stamping dict,
     without the vertices. A band is the same triangle with its box origin moved by
-    ``(sx, sy)`` pixels: the edge functions and ``1/depth`` there are the old ones plus ``sx``
-    column and ``sy`` row steps (exact for the edges: integer steps of exact integers, all
-    below 2^51).
+    ``(sx, sy)`` pixels: the edge functions there are the old ones plus ``sx`` column and
+    ``sy`` row steps (exact: integer steps of exact integers, all below 2^51). ``1/depth``
+    keeps the triangle's origin, with the shift as ``ox``, ``oy``: _stamp_dense evaluates it
+    in the fragment kernel's order from the same origin, so both kernels give bitwise the same
+    depth (and the same near and far discards).
     """
     S = float(_SUBPIXEL)
     half = S / 2.0
@@ -471,7 +477,7 @@ def _dense_bands(st: dict, rows: int) -> dict:
         x_box = st["x_lo"][owner]
         x_lo = np.maximum(np.ceil((lo - half) / S) - 1, x_box)
         x_hi = np.minimum(np.floor((hi - half) / S) + 1, x_box + st["bw"][owner] - 1)
-    live = np.flatnonzero(x_hi >= x_lo)  # False for NaN (a band missing the triangle)
+    live = np.flatnonzero(x_hi >= x_lo)  # (every band meets its triangle; kept as a guard)
     owner, sy, bh, x_lo, x_hi = owner[live], sy[live], bh[live], x_lo[live], x_hi[live]
     sx = x_lo - st["x_lo"][owner]
     out = {name: arr[owner] for name, arr in st.items() if name[:2] not in ("X_", "Y_")}
@@ -479,7 +485,7 @@ def _dense_bands(st: dict, rows: int) -> dict:
     out["y_lo"] = out["y_lo"] + sy
     out["bw"] = (x_hi - x_lo + 1).astype(np.int64)
     out["bh"] = bh
-    out["inv0"] = out["inv0"] + out["pa"] * sx + out["pb"] * sy
+    out["ox"], out["oy"] = sx, sy.astype(np.float64)
     for e in range(3):
         out[f"E0_{e}"] = out[f"E0_{e}"] + out[f"A_{e}"] * sx + out[f"B_{e}"] * sy
     return out
@@ -506,8 +512,8 @@ def _units(st: dict):
 
 
 class _Scratch:
-    """Per-thread buffers for the fragment arithmetic of one chunk (allocated once, reused:
-    no page faults in the loop)."""
+    """Buffers for the fragment arithmetic of one chunk (allocated once per call, reused: no
+    page faults in the loop)."""
 
     def __init__(self, cap: int):
         self.i_local, self.i_rem, self.i_tmp = (np.empty(cap, np.int64) for _ in range(3))
@@ -517,10 +523,17 @@ class _Scratch:
         self.b_mask = np.empty(cap, bool)
 
 
-@functools.lru_cache(maxsize=512)
 def _offsets(cwi: int, chi: int, width: int):
     """Pixel offsets of the ``chi x cwi`` candidates of a box, row-major: ``dx``, ``dy``
-    (float64) and the pixel-index offset ``dy * width + dx`` (int64), each ``(cwi * chi,)``."""
+    (float64) and the pixel-index offset ``dy * width + dx`` (int64), each ``(cwi * chi,)``.
+    Small classes (the many) are cached."""
+    if cwi * chi <= 1024:
+        return _offsets_cached(cwi, chi, width)
+    return _offsets_cached.__wrapped__(cwi, chi, width)
+
+
+@functools.lru_cache(maxsize=256)
+def _offsets_cached(cwi: int, chi: int, width: int):
     dx = np.tile(np.arange(cwi, dtype=np.float64), chi)
     dy = np.repeat(np.arange(chi, dtype=np.float64), cwi)
     pix = (dy * width + dx).astype(np.int64)
@@ -529,11 +542,18 @@ def _offsets(cwi: int, chi: int, width: int):
     return dx, dy, pix
 
 
-def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc: _Scratch):
+def _far_limit(camera: Camera) -> float:
+    """Fragments deeper than this are discarded: the far plane, or the largest float32 (so
+    that a stored depth is finite even with ``far = inf``, where a plane seen exactly at its
+    horizon has ``1/depth = 0``)."""
+    return min(camera.far, float(np.finfo(np.float32).max))
+
+
+def _stamp_chunk(st: dict, cwi: int, chi: int, t: slice, camera: Camera, sc: _Scratch):
     """Covered fragments ``(pixel int64, key uint64)`` of the triangles ``st[...][t]`` (``t`` a
     slice) of one size class, whose boxes are at most ``cwi x chi``."""
     W = camera.width
-    near, far = camera.near, camera.far
+    near, far = camera.near, _far_limit(camera)
     per = cwi * chi
     n_t = t.stop - t.start
     lut_x, lut_y, lut_pix = _offsets(cwi, chi, W)
@@ -575,7 +595,8 @@ def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
     _take(lut_y, rem, out=tmp2)
     tmp *= tmp2
     inv += tmp
-    depth = np.divide(1.0, inv, out=inv)  # exact perspective-correct depth
+    with np.errstate(divide="ignore"):  # 1/depth = 0 at a plane's horizon: depth inf, discarded
+        depth = np.divide(1.0, inv, out=inv)  # exact perspective-correct depth
     base = (st["y_lo"][t] * W + st["x_lo"][t]).astype(np.int64)
     pix = _take(base, local)
     pix += _take(lut_pix, rem, out=sc.i_tmp[:n])
@@ -592,14 +613,15 @@ def _stamp_chunk(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
     return pix, key
 
 
-def _stamp_dense(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc: _Scratch):
-    """Depth-test keys of the bands ``st[...][t]`` (a slice) of one size class as dense boxes.
+def _stamp_dense(st: dict, cwi: int, chi: int, t: slice, camera: Camera, sc: _Scratch):
+    """Depth-test keys of the bands ``st[...][t]`` (``t`` a slice) of one size class as dense
+    boxes.
 
     Returns ``[(y_lo, x_lo, keys)]``: ``keys`` is the band's ``(bh, bw)`` box of uint64 keys,
     the empty key where a pixel is not covered. For big triangles a box wastes few
     candidates, and the depth test is then one elementwise minimum per box, not a scatter.
     """
-    near, far = camera.near, camera.far
+    near, far = camera.near, _far_limit(camera)
     n_t = t.stop - t.start
     dx = np.arange(cwi, dtype=np.float64)
     dy = np.arange(chi, dtype=np.float64)
@@ -613,17 +635,19 @@ def _stamp_dense(st: dict, cwi: int, chi: int, t: np.ndarray, camera: Camera, sc
         np.greater(row[:, :, None], neg_col[:, None, :], out=out)
         if e:
             mask &= inside
-    # exact perspective-correct depth of every candidate
-    row = st["inv0"][t][:, None] + st["pb"][t][:, None] * dy[None, :]
-    col = st["pa"][t][:, None] * dx[None, :]
-    depth = np.add(row[:, :, None], col[:, None, :])
+    # exact perspective-correct depth of every candidate, (inv0 + pa x) + pb y with (x, y) the
+    # offset from the triangle's box origin, as in _stamp_chunk
+    col = st["inv0"][t][:, None] + st["pa"][t][:, None] * (st["ox"][t][:, None] + dx[None, :])
+    row = st["pb"][t][:, None] * (st["oy"][t][:, None] + dy[None, :])
+    depth = np.add(col[:, None, :], row[:, :, None])
     with np.errstate(divide="ignore"):
         np.divide(1.0, depth, out=depth)
     mask &= np.greater_equal(depth, near, out=inside)
     mask &= np.less_equal(depth, far, out=inside)
     keys = np.empty((n_t, chi, cwi), dtype=np.uint64)
     halves = keys.view(np.uint32).reshape(n_t, chi, cwi, 2)
-    halves[..., _HI] = depth.astype(np.float32).view(np.uint32)
+    with np.errstate(over="ignore"):  # candidates outside the triangle may have any depth
+        halves[..., _HI] = depth.astype(np.float32).view(np.uint32)
     halves[..., 1 - _HI] = st["gid"][t][:, None, None]
     np.copyto(keys, _EMPTY_KEY, where=~mask)
     y_lo, x_lo = st["y_lo"][t].astype(np.int64), st["x_lo"][t].astype(np.int64)
@@ -683,9 +707,9 @@ def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
                 np.minimum(view, box, out=view)
                 live.append((y, x, box))
                 continue
-            behind = box > p2[y : y + h, x : x + w]
-            if behind.any():  # (a masked np.minimum is many times slower than np.where)
-                box = np.where(behind, box, _EMPTY_KEY)
+            # the keys behind layer k - 1 (a masked np.minimum is many times slower)
+            box = np.where(box > p2[y : y + h, x : x + w], box, _EMPTY_KEY)
+            if box.min() < _EMPTY_KEY:  # else nothing is left: the box is dropped
                 np.minimum(view, box, out=view)
                 live.append((y, x, box))
         boxes = live
@@ -765,10 +789,14 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
     interpolated from the snapped vertices but computed exactly (in float64, then stored as
     float32) from the face's eye-space plane, ``1/depth = a x + b y + c``, so it is
     perspective-correct and agrees with a ray cast through the pixel centre to float32
-    rounding. Triangles crossing the near plane are clipped; fragments beyond ``far`` are
-    discarded. Degenerate triangles (area below 1e-12 of the longest edge squared, or
-    non-finite vertices) are dropped with one :class:`DegenerateTriangleWarning`.
-    Coplanar overlapping faces give separate layers, ordered by face index.
+    rounding. (Towards a plane's horizon the terms cancel: the float64 error of ``1/depth`` is
+    about 2^-52 (|a x| + |b y| + |c|), which stays below float32 rounding of the depth out to
+    depths of about 10^8 times the plane's distance from the eye.) Triangles crossing the near
+    plane are clipped; fragments beyond ``far`` (or beyond the largest float32, so that every
+    stored depth is finite) are discarded. Degenerate triangles (area below 1e-12 of the
+    longest edge squared, or non-finite vertices) are dropped with one
+    :class:`DegenerateTriangleWarning`. Coplanar overlapping faces give separate layers,
+    ordered by face index.
     """
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")

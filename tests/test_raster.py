@@ -311,26 +311,52 @@ PATH_CASES = {
         Camera(256, 256, eye=(0.0, 1.0, 3.5), target=(0.0, -0.3, 0.0)),
     ),
     "soup": lambda: (_random_soup(3), Camera(120, 90, eye=(1.0, 2.0, 6.0), target=(0, 0, 0), near=0.01)),
+    # a ground plane reaching the horizon under a rolled camera with far = inf: 1/depth is a
+    # sum of O(1) terms cancelling to almost 0, the case most sensitive to evaluation order
+    "horizon": lambda: (_ground(1e12), _level_camera(161, 101, far=np.inf, roll=np.arctan(0.25))),
 }
+
+
+def _ground(half_size):
+    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float) * half_size
+    return trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
+
+
+def _level_camera(width, height, far, roll=0.0):
+    up = (np.sin(roll), np.cos(roll), 0.0)
+    return Camera(
+        width, height, fov_y_deg=50.0, near=0.1, far=far, eye=(0, 1.0, 0), target=(0, 1.0, -1.0), up=up
+    )
 
 
 @pytest.mark.parametrize("config", [c for c in RASTER_CONFIGS if c != "default"])
 @pytest.mark.parametrize("case", sorted(PATH_CASES))
 def test_rasterize_kernels_threads_and_fills_agree(case, config, raster_config):
-    """Every internal path gives the same G-buffer: the fragment-list and dense-box kernels,
-    any band height and chunk size, the dense and sparse fills, one or two threads.
+    """Every internal path gives bitwise the same G-buffer: the fragment-list and dense-box
+    kernels, any band height and chunk size, the dense and sparse fills, one or two threads.
 
-    Coverage is exact integer arithmetic in every path, so faces (and with them normals) must
-    be identical. Depth is the same float64 plane evaluated from a different box origin, so it
-    may differ by 1 float32 ulp, and position (direction x depth) with it.
+    Coverage is exact integer arithmetic in every path, and both kernels evaluate a pixel's
+    ``1/depth`` in the same order from the triangle's own box origin, so the near and far
+    discards, the depths and the depth test agree exactly.
     """
     mesh, camera = PATH_CASES[case]()
     expected = rasterize(mesh, camera, layers=4)
     with raster_config(config):
         got = rasterize(mesh, camera, layers=4)
-    np.testing.assert_array_equal(got.face, expected.face)
-    np.testing.assert_array_equal(got.normal, expected.normal)
-    np.testing.assert_array_max_ulp(got.depth, expected.depth, maxulp=1)
-    covered = expected.face >= 0
-    assert np.isnan(got.position[~covered]).all()
-    np.testing.assert_array_max_ulp(got.position[covered], expected.position[covered], maxulp=2)
+    for name in ("face", "depth", "normal", "position"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
+
+
+@pytest.mark.parametrize("half_size", [1e5, 1e6, 1e12])
+def test_rasterize_with_infinite_far_leaves_the_exact_horizon_empty(half_size):
+    """far = inf, a level camera with an odd height: the horizon passes exactly through the
+    centres of the middle row, where 1/depth = 0. Those pixels are discarded (a stored depth is
+    always finite); the rows below see the ground at finite depth."""
+    camera = _level_camera(48, 101, far=np.inf)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no divide-by-zero or invalid-value RuntimeWarning
+        gb = rasterize(_ground(half_size), camera, layers=2)
+    check_gbuffer(gb)
+    assert (gb.face[0, 50] == -1).all() and np.isinf(gb.depth[0, 50]).all()
+    assert (gb.face[0, 51:] >= 0).all() and np.isfinite(gb.depth[0, 51:]).all()
+    assert (gb.face[0, :50] == -1).all()
