@@ -56,8 +56,8 @@ class GBuffer:
             raise ValueError(f"face must be an integer array, got dtype {self.face.dtype}")
         # depth is positive, +inf where empty: NaN, zero, negative or -inf depth is refused
         # (a kernel would otherwise take it silently for an empty pixel)
-        bad = ~(d > 0)
-        if bad.any():
+        if not (d > 0).all():
+            bad = ~(d > 0)
             first = tuple(int(i) for i in np.argwhere(bad)[0])
             raise ValueError(
                 f"depth must be > 0 (or +inf where empty); {int(bad.sum())} value(s) are not, "
