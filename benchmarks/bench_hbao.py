@@ -11,8 +11,8 @@ and as the ratio of the medians; the load average (``os.getloadavg``) before and
 printed, since other users of the machine move both sides.
 
 Checks before timing: the result is finite, in [0, 1], zero on empty pixels, and a plane gives
-zero (bias 0). Peak memory: ``tracemalloc`` peak of one run at 4x4 and at 8x8 directions x
-steps (it must not grow with them).
+zero (bias 0). Peak memory: ``tracemalloc`` peak of one run at 4x4, 8x8 and 16x16
+directions x steps (it must not grow with them).
 
 Run: ``python benchmarks/bench_hbao.py [--size 1024] [--repeats 9] [--threads 1,2]``
 """
@@ -80,13 +80,10 @@ def run_baseline(src: np.ndarray, idx: list[np.ndarray], outs: list[np.ndarray],
             list(pool.map(work, range(threads)))
 
 
-def median_time(fn, repeats):
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts)), ts
+def seconds(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
 
 
 def main():
@@ -128,8 +125,8 @@ def main():
         assert np.array_equal(hbao(gb, radius=args.radius), occ)
         t_ours, t_base = [], []
         for _ in range(args.repeats):  # alternate, so load changes hit both
-            t_ours.append(median_time(lambda: hbao(gb, radius=args.radius), 1)[0])
-            t_base.append(median_time(lambda: run_baseline(src, idx, outs, threads), 1)[0])
+            t_ours.append(seconds(lambda: hbao(gb, radius=args.radius)))
+            t_base.append(seconds(lambda: run_baseline(src, idx, outs, threads)))
         mo, mb = float(np.median(t_ours)), float(np.median(t_base))
         per_round = float(np.median(np.array(t_ours) / np.array(t_base)))
         print(f"{threads:7d} {mo:13.3f} {mb:16.3f} {per_round:23.2f}x {mo / mb:15.2f}x")

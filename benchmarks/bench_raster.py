@@ -6,10 +6,10 @@ Scene: an icosphere of subdivision 6 (81,920 triangles) over a ground box (12): 
 triangles, the issue's example of "about 100k". Baseline (the anchor): one primary ray per
 pixel centre with embreex on 2 threads, ``output=1`` (face and distance: what exact visibility
 needs). Reported: medians of interleaved runs (the order of the three alternates between
-repeats, so that none always follows another) and the ratios ``rasterize(layers=1) / embree`` (target <= 1.5) and
-``rasterize(layers=4) / rasterize(layers=1)`` (target <= 2), then the peak traced memory of
-``rasterize`` at ``--memory-size`` (target < 1.5 GB). The results are checked against Embree
-before anything is timed.
+repeats, so that none always follows another) and the ratios ``rasterize(layers=1) / embree``
+(target <= 1.5) and ``rasterize(layers=4) / rasterize(layers=1)`` (target <= 2), then the
+peak traced memory of ``rasterize`` at ``--memory-size`` (target < 1.5 GB). The results are
+checked against Embree before anything is timed.
 """
 
 from __future__ import annotations
@@ -23,15 +23,13 @@ import trimesh
 
 from ssao_ref import Camera, rasterize
 from ssao_ref._embree import build_scene, first_hits
+from ssao_ref.scene import _concatenate
 
 
 def scene():
     sphere = trimesh.creation.icosphere(subdivisions=6, radius=1.0)
     ground = trimesh.creation.box(extents=(6.0, 0.2, 6.0))
-    ground.apply_translation((0.0, -1.1, 0.0))
-    v = np.vstack([sphere.vertices, ground.vertices])
-    f = np.vstack([sphere.faces, ground.faces + len(sphere.vertices)])
-    return trimesh.Trimesh(v, f, process=False)
+    return _concatenate([sphere, ground.apply_translation((0.0, -1.1, 0.0))])
 
 
 def main():

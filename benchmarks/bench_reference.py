@@ -140,13 +140,9 @@ def main():
     # (key, label, function, rays, baseline key)
     runs = [
         ("raw", f"raw embreex OCCLUDED, samples={args.samples}", small.raw, small.n_rays, None),
-        ("tasks", f"  reference tasks (gen + trace)", small.run_tasks, small.n_rays, "raw"),
-        ("call", f"  reference_ao call (scene cached)", lambda: call(args.samples),
-         n_pix * (args.samples // min(args.samples, ref.REPLICATES))
-         * min(args.samples, ref.REPLICATES), "raw"),
-        ("cold", f"  reference_ao call (cold: BVH build)", cold_call,
-         n_pix * (args.samples // min(args.samples, ref.REPLICATES))
-         * min(args.samples, ref.REPLICATES), "raw"),
+        ("tasks", "  reference tasks (gen + trace)", small.run_tasks, small.n_rays, "raw"),
+        ("call", "  reference_ao call (scene cached)", lambda: call(args.samples), small.n_rays, "raw"),
+        ("cold", "  reference_ao call (cold: BVH build)", cold_call, small.n_rays, "raw"),
         ("raw256", f"raw embreex OCCLUDED, samples=256 ({len(big.tasks)} tasks)", big.raw,
          big.n_rays, None),
         ("tasks256", "  reference tasks (gen + trace)", big.run_tasks, big.n_rays, "raw256"),

@@ -22,19 +22,9 @@ import time
 import numpy as np
 
 from ssao_ref import builtin_scene, builtin_scene_names, render
+from ssao_ref.cli import _parse_size
 
-bil = importlib.import_module("ssao_ref.bilateral")
-try:  # registers the hbao stage (ssao_ref's __init__ may not import it yet)
-    importlib.import_module("ssao_ref.hbao")
-except ImportError as exc:  # pragma: no cover - until the HBAO issue lands
-    raise SystemExit(f"separable_vs_exact.py needs ssao_ref.hbao: {exc}") from None
-
-
-def _parse_size(text):
-    if text is None:
-        return None
-    w, h = (int(v) for v in text.lower().split("x"))
-    return w, h
+bil = importlib.import_module("ssao_ref.bilateral")  # the module (ssao_ref.bilateral is the function)
 
 
 def compare(scene, params) -> dict:
@@ -42,9 +32,7 @@ def compare(scene, params) -> dict:
     result = render(scene, effects=["hbao"])
     occ = result["hbao_occlusion"]
     gb = result.gbuffer
-    depth = gb.depth[0]
-    if depth.shape != occ.shape:
-        depth = depth[gb.camera.inner]
+    depth = gb.depth[0]  # (the built-in scenes have no guard band: the shapes agree)
     kw = params.filter_kwargs()
     kw.pop("separable")
     t0 = time.perf_counter()
@@ -80,7 +68,7 @@ def main(argv=None) -> int:
     params = bil.BlurParams(radius=args.radius, sigma_spatial=args.sigma_spatial,
                             depth_threshold=args.depth_threshold)
     names = args.scenes.split(",") if args.scenes else builtin_scene_names()
-    size = _parse_size(args.size)
+    size = _parse_size(args.size) if args.size else None
     print(f"# blur parameters: radius {params.radius}, sigma_spatial {params.sigma_spatial}, "
           f"range {params.range}, depth_threshold {params.resolved_depth_threshold}, "
           f"relative {params.relative}, window {params.window}, border {params.border}; "

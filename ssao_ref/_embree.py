@@ -45,7 +45,6 @@ __all__ = [
     "cached_scene",
     "clear_scene_cache",
     "first_hits",
-    "occluded",
     "map_ordered",
     "THREADS",
     "CHUNK_RAYS",
@@ -95,15 +94,11 @@ class TraceScene:
     extent : float
         The largest absolute coordinate of the shifted vertices (half the largest side of the
         bounding box), the scale of Embree's float32 rounding errors.
-    n_faces : int
-        Number of triangles; Embree's ``primID`` indexes the ``faces`` given to
-        :func:`build_scene`.
     """
 
     embree: object
     shift: np.ndarray
     extent: float
-    n_faces: int
 
 
 class Hits(NamedTuple):
@@ -169,7 +164,7 @@ def build_scene(vertices, faces, *, shift=None) -> TraceScene:
     scene.run(
         np.zeros((1, 3), np.float32), np.array([[0.0, 0.0, 1.0]], np.float32), query="OCCLUDED"
     )
-    return TraceScene(embree=scene, shift=shift, extent=extent, n_faces=int(len(faces)))
+    return TraceScene(embree=scene, shift=shift, extent=extent)
 
 
 _CACHE: OrderedDict = OrderedDict()
@@ -231,7 +226,7 @@ def clear_scene_cache() -> None:
         _CACHE.clear()
 
 
-def _prepare(scene: TraceScene, origins, dirs, tfar):
+def _prepare(origins, dirs, tfar):
     origins = np.asarray(origins)
     dirs = np.asarray(dirs)
     if origins.ndim != 2 or origins.shape[1] != 3:
@@ -290,8 +285,8 @@ def map_ordered(fn, tasks, *, window: int | None = None):
         yield pending.popleft().result()
 
 
-def occluded(scene: TraceScene, origins, dirs, tfar=None) -> np.ndarray:
-    """Whether each ray hits a triangle at a distance in ``[0, tfar]``.
+def first_hits(scene: TraceScene, origins, dirs, tfar=None) -> Hits:
+    """The nearest hit of each ray at a distance in ``[0, tfar]``.
 
     Parameters
     ----------
@@ -305,35 +300,6 @@ def occluded(scene: TraceScene, origins, dirs, tfar=None) -> np.ndarray:
 
     Returns
     -------
-    (n,) bool
-        True where the ray is blocked.
-    """
-    origins, dirs, tfar, n = _prepare(scene, origins, dirs, tfar)
-    out = np.empty(n, dtype=bool)
-
-    def work(a, b):
-        o, d, t = _chunk_inputs(scene, origins, dirs, tfar, a, b)
-        out[a:b] = scene.embree.run(o, d, dists=t, query="OCCLUDED") >= 0
-
-    _map_chunks(n, work)
-    return out
-
-
-def first_hits(scene: TraceScene, origins, dirs, tfar=None) -> Hits:
-    """The nearest hit of each ray at a distance in ``[0, tfar]``.
-
-    Parameters
-    ----------
-    scene : TraceScene
-    origins : (n, 3) float
-        Ray origins in the caller's (unshifted) coordinates.
-    dirs : (n, 3) float
-        Ray directions; ``t`` is measured in units of ``|dirs|``.
-    tfar : float or (n,) float, optional
-        Maximum hit distance (``inf`` by default).
-
-    Returns
-    -------
     Hits
         ``t`` (n,) float64 (``inf`` on a miss) and ``face`` (n,) int64 (-1 on a miss).
 
@@ -342,7 +308,7 @@ def first_hits(scene: TraceScene, origins, dirs, tfar=None) -> Hits:
     ``t`` is Embree's float32 distance converted to float64: its error is a few float32 ulps of
     the scene's coordinates (``~1e-7 * extent``), not float64 accuracy.
     """
-    origins, dirs, tfar, n = _prepare(scene, origins, dirs, tfar)
+    origins, dirs, tfar, n = _prepare(origins, dirs, tfar)
     t_out = np.empty(n, dtype=np.float64)
     face_out = np.empty(n, dtype=np.int64)
 

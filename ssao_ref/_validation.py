@@ -31,12 +31,16 @@ def as_float_array(value, name: str, *, dtype=None) -> np.ndarray:
     return a.astype(dtype, copy=False)
 
 
+def count_and_first(bad: np.ndarray) -> tuple[int, tuple[int, ...]]:
+    """How many entries of a boolean mask are set, and the index of the first (for messages)."""
+    return int(bad.sum()), tuple(int(i) for i in np.argwhere(bad)[0])
+
+
 def check_finite(a: np.ndarray, name: str) -> None:
     """Raise ValueError naming how many entries of `a` are not finite and where the first is."""
     bad = ~np.isfinite(a)
     if bad.any():
-        count = int(bad.sum())
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        count, first = count_and_first(bad)
         raise ValueError(
             f"{name} has {count} non-finite value(s); the first is {a[first]!r} at index {first}"
         )
@@ -46,8 +50,7 @@ def check_no_nan(a: np.ndarray, name: str) -> None:
     """Raise ValueError naming how many entries of `a` are NaN and where the first is."""
     bad = np.isnan(a)
     if bad.any():
-        count = int(bad.sum())
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        count, first = count_and_first(bad)
         raise ValueError(f"{name} has {count} NaN value(s); the first is at index {first}")
 
 
@@ -80,6 +83,12 @@ def check_real(
     if nonnegative and not value >= 0:
         raise ValueError(f"{name} must be >= 0, got {value}")
     return value
+
+
+def check_bool(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 def check_choice(value, name: str, choices) -> str:

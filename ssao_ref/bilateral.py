@@ -38,7 +38,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_finite, check_int, check_real
+from ._validation import (
+    as_float_array,
+    check_bool,
+    check_choice,
+    check_finite,
+    check_int,
+    check_real,
+    count_and_first,
+)
 from .graph import Stage, StageContext, register_stage
 
 __all__ = ["bilateral", "cross_bilateral", "joint_bilateral_upsample", "BlurParams"]
@@ -93,9 +101,9 @@ def _check_guide(guide, name: str, shape: tuple, dtype, *, relative: bool) -> np
         raise ValueError(f"{name} must have shape {shape}, got {g.shape}")
     bad = np.isnan(g) | (g == -np.inf)
     if bad.any():
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        count, first = count_and_first(bad)
         raise ValueError(
-            f"{name} has {int(bad.sum())} NaN or -inf value(s) (only +inf, for empty pixels, is "
+            f"{name} has {count} NaN or -inf value(s) (only +inf, for empty pixels, is "
             f"allowed); the first is {g[first]!r} at index {first}"
         )
     if relative:
@@ -511,8 +519,8 @@ def cross_bilateral(
     True
     """
     img = _check_image(image, "image")
-    relative = _check_bool(relative, "relative")
-    separable = _check_bool(separable, "separable")
+    relative = check_bool(relative, "relative")
+    separable = check_bool(separable, "separable")
     g = _check_guide(guide, "guide", img.shape, img.dtype, relative=relative)
     radius = check_int(radius, "radius", minimum=0, maximum=_MAX_RADIUS)
     sigma_spatial = check_real(sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
@@ -523,12 +531,6 @@ def cross_bilateral(
         return img.copy()
     guide_k, spec = _prepare_guide(g, kind, value, relative)
     return _bilateral_sum(img, guide_k, spec, radius, sigma_spatial, separable, window, border)
-
-
-def _check_bool(value, name: str) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
-    return bool(value)
 
 
 def joint_bilateral_upsample(
@@ -601,7 +603,7 @@ def joint_bilateral_upsample(
        SIGGRAPH 2009 Talks.
     """
     lo = _check_image(low, "low")
-    relative = _check_bool(relative, "relative")
+    relative = check_bool(relative, "relative")
     g_lo = _check_guide(guide_low, "guide_low", lo.shape, lo.dtype, relative=relative)
     g_hi = _check_guide(guide_high, "guide_high", None, lo.dtype, relative=relative)
     h, w = lo.shape
@@ -627,18 +629,15 @@ def joint_bilateral_upsample(
     cx = np.clip(np.floor(ux + 0.5).astype(np.intp), 0, w - 1)
     r = radius
     lo_pad = np.pad(lo, r, mode=border)
-    glo_pad = np.pad(np.where(np.isinf(g_lo), np.nan, g_lo).astype(dtype, copy=False), r,
-                     mode=border)
-    g_hi_k = np.where(np.isinf(g_hi), np.nan, g_hi).astype(dtype, copy=False)
+    g_lo_k, spec = _prepare_guide(g_lo, kind, value, relative)
+    g_hi_k, _ = _prepare_guide(g_hi, kind, value, relative)
+    glo_pad = np.pad(g_lo_k, r, mode=border)
     inv2s = 0.0 if math.isinf(sigma_spatial) else 0.5 / sigma_spatial**2
     # separable spatial weights f = f_y f_x, per offset: (H,) and (W,) arrays
     offsets = [int(o) for o in np.arange(-r, r + 1)]
     fy = {o: np.exp(-((cy + o) - uy) ** 2 * inv2s).astype(dtype) for o in offsets}
     fx = {o: np.exp(-((cx + o) - ux) ** 2 * inv2s).astype(dtype) for o in offsets}
-    if kind == "gaussian":
-        scale = dtype.type(0.0 if math.isinf(value) else 1.0 / (math.sqrt(2.0) * value))
-    else:
-        thr_abs = dtype.type(value)
+    thr_abs = scale = dtype.type(spec.value)
     out = np.empty((H, W), dtype)
 
     def tile(y0: int, y1: int, scratch: dict):
@@ -649,7 +648,7 @@ def joint_bilateral_upsample(
         if kind == "step":
             thr = centre * thr_abs if relative else thr_abs
         else:
-            inv_centre = scale / centre if relative else scale
+            inv_centre = scale / centre if relative else dtype.type(1)
         for oy in offsets:
             rows = (cy[y0:y1] + oy + r)[:, None]
             f_y = fy[oy][y0:y1, None]
@@ -734,8 +733,8 @@ class BlurParams:
         check_int(self.radius, "radius", minimum=0)
         check_real(self.sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
         _check_range(self.range, self.resolved_depth_threshold, self.sigma_range)
-        _check_bool(self.relative, "relative")
-        _check_bool(self.separable, "separable")
+        check_bool(self.relative, "relative")
+        check_bool(self.separable, "separable")
         check_choice(self.window, "window", WINDOWS)
         check_choice(self.border, "border", BORDERS)
 

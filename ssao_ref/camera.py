@@ -21,12 +21,18 @@ from ._validation import MAX_PIXELS, MAX_SIDE, check_int, check_real, check_vect
 __all__ = ["Camera"]
 
 
-@lru_cache(maxsize=8)
 def _pixel_directions(camera: "Camera", dtype: str) -> np.ndarray:
-    s = camera.pixel_size
-    x = (np.arange(camera.width, dtype=np.float64) + 0.5 - camera.width / 2.0) * s
-    y = -(np.arange(camera.height, dtype=np.float64) + 0.5 - camera.height / 2.0) * s
-    d = np.empty((camera.height, camera.width, 3), dtype=np.float64)
+    """The camera's pixel-centre directions (read-only, cached): they depend only on the image
+    size and the field of view, not on where the camera is."""
+    return _directions(camera.width, camera.height, camera.pixel_size, dtype)
+
+
+@lru_cache(maxsize=8)
+def _directions(width: int, height: int, pixel_size: float, dtype: str) -> np.ndarray:
+    s = pixel_size
+    x = (np.arange(width, dtype=np.float64) + 0.5 - width / 2.0) * s
+    y = -(np.arange(height, dtype=np.float64) + 0.5 - height / 2.0) * s
+    d = np.empty((height, width, 3), dtype=np.float64)
     d[..., 0] = x[None, :]
     d[..., 1] = y[:, None]
     d[..., 2] = -1.0
@@ -207,7 +213,7 @@ class Camera:
         if depth.shape[-2:] != self.shape:
             raise ValueError(f"depth must end in shape {self.shape}, got {depth.shape}")
         dtype = np.float64 if depth.dtype == np.float64 else np.float32
-        dirs = self.pixel_directions_eye(dtype)
+        dirs = _pixel_directions(self, np.dtype(dtype).str)  # read-only: only multiplied
         with np.errstate(invalid="ignore"):
             pos = dirs * depth.astype(dtype, copy=False)[..., None]
         pos[~np.isfinite(depth)] = np.nan

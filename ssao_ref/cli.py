@@ -18,13 +18,6 @@ from pathlib import Path
 EXIT_BAD_INPUT = 2
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse's own exit status is 2 too; keep its one line
-        self.print_usage(sys.stderr)
-        print(f"ssao-ref: error: {message}", file=sys.stderr)
-        raise SystemExit(EXIT_BAD_INPUT)
-
-
 def _parse_size(text: str) -> tuple[int, int]:
     m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
     if not m:
@@ -36,8 +29,11 @@ def _parse_size(text: str) -> tuple[int, int]:
 
 
 def _build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="ssao-ref", description="Reference screen-space ambient occlusion.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    # argparse reports bad arguments in one line after the usage and exits with 2 (EXIT_BAD_INPUT)
+    parser = argparse.ArgumentParser(
+        prog="ssao-ref", description="Reference screen-space ambient occlusion."
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a scene and write result.npz, report.json, PNGs")
     r.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
     r.add_argument("--out", default="out", help="output folder (default: ./out)")

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ._validation import as_float_array, check_choice, check_no_nan
+from ._validation import as_float_array, check_choice, check_no_nan, count_and_first
 from .camera import Camera
 from .gbuffer import GBuffer
 
@@ -54,8 +54,7 @@ def linear_depth(depth, camera: Camera, *, kind: str = "linear") -> np.ndarray:
                 z = 2.0 * f * n / ((f + n) - (f - n) * z_ndc)
             z = np.where(win >= 1.0, np.inf, z)  # the far plane / cleared value is empty
     if bad.any():
-        count = int(bad.sum())
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        count, first = count_and_first(bad)
         raise ValueError(
             f"depth of kind {kind!r} must be {what}; {count} pixel(s) are not, the first is "
             f"{d[first]!r} at index {first}"

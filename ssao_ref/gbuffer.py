@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_int
+from ._validation import check_int, count_and_first
 from .camera import Camera
 
 __all__ = ["GBuffer"]
@@ -57,10 +57,9 @@ class GBuffer:
         # depth is positive, +inf where empty: NaN, zero, negative or -inf depth is refused
         # (a kernel would otherwise take it silently for an empty pixel)
         if not (d > 0).all():
-            bad = ~(d > 0)
-            first = tuple(int(i) for i in np.argwhere(bad)[0])
+            count, first = count_and_first(~(d > 0))
             raise ValueError(
-                f"depth must be > 0 (or +inf where empty); {int(bad.sum())} value(s) are not, "
+                f"depth must be > 0 (or +inf where empty); {count} value(s) are not, "
                 f"the first is {d[first]!r} at index {first}"
             )
 

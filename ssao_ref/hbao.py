@@ -21,11 +21,12 @@ from __future__ import annotations
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_int, check_real
+from ._validation import as_float_array, check_bool, check_int, check_real, count_and_first
 from .gbuffer import GBuffer
 from .graph import Stage, StageContext, register_stage
 
@@ -89,15 +90,13 @@ def _check_hbao_args(radius, directions, steps, angle_bias_deg, attenuation, jit
     bias = check_real(angle_bias_deg, "angle_bias_deg")
     if not 0.0 <= bias < 90.0:
         raise ValueError(f"angle_bias_deg must be in [0, 90), got {bias}")
-    if not isinstance(attenuation, (bool, np.bool_)):
-        raise ValueError(f"attenuation must be True or False, got {attenuation!r}")
-    if not isinstance(jitter, (bool, np.bool_)):
-        raise ValueError(f"jitter must be True or False, got {jitter!r}")
+    attenuation = check_bool(attenuation, "attenuation")
+    jitter = check_bool(jitter, "jitter")
     seed = check_int(seed, "seed", minimum=0)
     if max_radius_px is not None:
         max_radius_px = check_real(max_radius_px, "max_radius_px", positive=True)
     layer = check_int(layer, "layer", minimum=0)
-    return (radius, directions, steps, bias, bool(attenuation), bool(jitter), seed,
+    return (radius, directions, steps, bias, attenuation, jitter, seed,
             max_radius_px, layer)
 
 
@@ -244,8 +243,9 @@ def hbao(gbuffer: GBuffer, *, radius=0.5, directions=8, steps=8, angle_bias_deg=
     previous per-pixel kernel at 32 x 32): 4 x 4: 0.0208 (per-pixel kernel: 0.0198), 8 x 8:
     0.0101 (0.0091); snapping alone changes it by < 0.0001; at 32 x 32 the two kernels differ
     by 0.0008. ``benchmarks/hbao_convergence.py`` (128x96, where every band takes the gather
-    path and the table is the previous kernel's exactly) with ``--path slices``: mean |error|
-    0-9 % higher at 2 x 2 to 8 x 8, equal from 16 x 16 on.
+    path) against ``--path slices`` on its four scenes: mean |error| within 10 % of each other
+    at every size, the slices mostly higher below 32 x 32 (by up to 10 %, corner with
+    attenuation) and within +-9 % from 32 x 32 on.
 
     **Angles** (slide "Calculate two angles"): with ``H = S - P`` in eye space,
     ``sin(theta_H) = H_z / |H|``: the same angle as ``atan(H_z / |H_xy|)`` but defined when
@@ -308,8 +308,8 @@ def hbao(gbuffer: GBuffer, *, radius=0.5, directions=8, steps=8, angle_bias_deg=
                                seed, max_radius_px, layer)
     if layer >= gbuffer.layers:
         raise ValueError(f"layer must be < {gbuffer.layers} (the G-buffer's layers), got {layer}")
-    dtype = np.float64 if gbuffer.depth.dtype == np.float64 else np.float32
-    depth = np.asarray(gbuffer.depth[layer], dtype=dtype)
+    depth = as_float_array(gbuffer.depth[layer], "gbuffer.depth")  # float32 unless float64
+    dtype = depth.dtype.type
     normal = np.asarray(gbuffer.normal[layer], dtype=dtype)
     cam = gbuffer.camera
     h, w = depth.shape
@@ -321,9 +321,9 @@ def hbao(gbuffer: GBuffer, *, radius=0.5, directions=8, steps=8, angle_bias_deg=
     with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as wanted
         bad = covered & ~np.isfinite(normal[..., 0] + normal[..., 1] + normal[..., 2])
     if bad.any():
-        first = tuple(int(i) for i in np.argwhere(bad)[0])
+        count, first = count_and_first(bad)
         raise ValueError(
-            f"gbuffer.normal[{layer}] is not finite at {int(bad.sum())} covered pixel(s); "
+            f"gbuffer.normal[{layer}] is not finite at {count} covered pixel(s); "
             f"the first is at index {first}"
         )
 
@@ -375,7 +375,7 @@ def hbao(gbuffer: GBuffer, *, radius=0.5, directions=8, steps=8, angle_bias_deg=
 
     rot, jit = rotation_tile(directions, jitter=jitter, seed=seed)
     setup = _Setup(
-        dtype=dtype, zsub=zsub, zsq=zsq, pad4=pad4, h4=h4, w4=w4, w=w, h=h,
+        dtype=dtype, zsub=zsub, zsq=zsq, pad4=pad4, w4=w4, w=w, h=h,
         s=cam.pixel_size, directions=directions, steps=steps, bias=math.radians(bias_deg),
         attenuation=attenuation,
     )
@@ -424,8 +424,13 @@ def hbao(gbuffer: GBuffer, *, radius=0.5, directions=8, steps=8, angle_bias_deg=
     # directions pair up and the mean stays in [0, 1]; with an odd number one direction's
     # sin(theta_H) - sin(theta_T) (up to 2 on a steep slope) is not paired and can push the mean
     # above 1. Occlusion is a fraction, so the result is clipped.
-    np.clip(out, 0.0, 1.0, out=out)
-    return out
+    return _clip_to_unit(out)
+
+
+def _clip_to_unit(out: np.ndarray) -> np.ndarray:
+    """The final clip of hbao's mean to [0, 1], in place (a function of its own so that the
+    property tests can check the unclipped kernel's bound)."""
+    return np.clip(out, 0.0, 1.0, out=out)
 
 
 def _gather_setup(depth, covered, r_px, active, radius, directions, steps, bias_deg,
@@ -447,7 +452,7 @@ def _gather_setup(depth, covered, r_px, active, radius, directions, steps, bias_
     idx_dtype = np.float32 if (dtype == np.float32 and hp * wp < 2**24) else np.float64
     return _GatherSetup(
         dtype=dtype, idx_dtype=idx_dtype, zflat=zpad.ravel(), wp=wp, pad=pad, w=w, h=h,
-        s=cam.pixel_size, radius=radius, directions=directions, steps=steps,
+        s=cam.pixel_size, directions=directions, steps=steps,
         bias=math.radians(bias_deg), attenuation=attenuation, clip=pad if clip else None,
     )
 
@@ -458,7 +463,6 @@ class _Setup:
     zsub: list  # [ry][rx] deinterleaved padded sqrt(C) z / R, flattened rows of w4
     zsq: list  # its square
     pad4: int  # empty sub-image rows above and below
-    h4: int
     w4: int
     w: int
     h: int
@@ -695,7 +699,6 @@ class _GatherSetup:
     w: int
     h: int
     s: float
-    radius: float
     directions: int
     steps: int
     bias: float
@@ -864,19 +867,13 @@ def _rise(sh, wt, hor, hnew, sink, attenuation: bool, tmp):
 
 
 def _stage_needs(params: HBAOParams) -> dict:
-    if params.layer > 0:
-        return {"gbuffer": {"layers": params.layer + 1}}
-    return {"gbuffer": {}}
+    return {"gbuffer": {"layers": params.layer + 1}}  # layer k needs k + 1 peeled layers
 
 
 def _stage_run(ctx: StageContext) -> dict:
     p: HBAOParams = ctx.params
     gbuffer = ctx.inputs["gbuffer"]["gbuffer"]
-    occ = hbao(
-        gbuffer, radius=p.radius, directions=p.directions, steps=p.steps,
-        angle_bias_deg=p.angle_bias_deg, attenuation=p.attenuation, jitter=p.jitter,
-        seed=p.seed, max_radius_px=p.max_radius_px, layer=p.layer,
-    )
+    occ = hbao(gbuffer, **dataclasses.asdict(p))  # the parameters are hbao's keywords
     rows, cols = gbuffer.camera.inner  # computed on the full buffer, cropped to the view
     # the uncropped result and its layer are for downstream stages (the blur filters the guard
     # band too, guided by the same layer's depth)

@@ -79,8 +79,6 @@ def save_result(result, out_dir) -> list[Path]:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ValueError(f"cannot create output folder {str(out)!r}: {exc}") from None
-    if not out.is_dir():
-        raise ValueError(f"--out {str(out)!r} is not a folder")
     written = []
 
     buf = io.BytesIO()

@@ -1,7 +1,9 @@
 """A vectorized NumPy rasterizer with depth peeling.
 
-The pipeline, for all triangles at once (no Python loop over triangles or pixels; the loops
-are over clip planes, triangle size classes and chunks of a size class):
+The pipeline, for all triangles at once (no Python loop over small triangles or pixels; the
+loops are over clip planes, size classes, chunks of a size class, layers, and the 16-row
+bands of big triangles: those whose pixel box holds at least 4096 pixels, so that a band's
+loop step is amortised over up to thousands of pixels):
 
 1. ``world -> eye``; drop degenerate triangles (zero area, repeated or non-finite vertices)
    with one warning that counts them.
@@ -117,25 +119,31 @@ def _size_classes(n: np.ndarray) -> np.ndarray:
     return np.where(small, n, rounded)
 
 
-#: The size classes of box sides 1.._MAX_SIDE (_size_classes), and each side's class number.
+#: The size classes of box sides 1..MAX_SIDE (_size_classes), and each side's class number.
 _CLASS_SIZES = np.unique(_size_classes(np.arange(1, MAX_SIDE + 1)))
 _CLASS_OF_SIDE = np.searchsorted(_CLASS_SIZES, _size_classes(np.arange(MAX_SIDE + 1)))
 assert len(_CLASS_SIZES) <= 256
 
 
 def _class_key(bw: np.ndarray, bh: np.ndarray) -> np.ndarray:
-    """The size class of boxes ``bw x bh`` (int64, at most MAX_SIDE) as one uint16
-    (class of the width times 256 plus class of the height): a stable argsort of uint16 is
-    a radix sort."""
+    """The size class of boxes ``bw x bh`` (int64, at most MAX_SIDE) as one uint16: class of
+    the width times 256 plus class of the height."""
     return (_take(_CLASS_OF_SIDE, bw) * 256 + _take(_CLASS_OF_SIDE, bh)).astype(np.uint16)
+
+
+def _class_order(bw: np.ndarray, bh: np.ndarray):
+    """The order that sorts boxes ``bw x bh`` by size class, and the sorted class keys (a
+    stable argsort of uint16 keys is a radix sort)."""
+    key = _class_key(bw, bh)
+    order = np.argsort(key, kind="stable")
+    return order, _take(key, order)
 
 
 def _sort_by_class(st: dict) -> dict:
     """``st`` with its triangles sorted by size class (and the key as ``st["class"]``)."""
-    key = _class_key(st["bw"], st["bh"])
-    order = np.argsort(key, kind="stable")
+    order, key = _class_order(st["bw"], st["bh"])
     out = {name: _take(arr, order) for name, arr in st.items()}
-    out["class"] = _take(key, order)
+    out["class"] = key
     return out
 
 
@@ -156,13 +164,15 @@ def _clip(tri: np.ndarray, src: np.ndarray, dist: np.ndarray):
         t = d_in / (d_in - d_out)
         return v_in + t[:, None] * (v_out - v_in)
 
-    # one vertex inside: roll it to position 0 (cyclic order, so winding is kept)
-    sel = np.flatnonzero(count == 1)
-    if sel.size:
-        first = np.argmax(inside[sel], axis=1)
+    def rolled(sel, first):  # vertex ``first`` to position 0 (cyclic: winding is kept)
         order = (first[:, None] + np.arange(3)[None, :]) % 3
         v = np.take_along_axis(tri[sel], order[:, :, None], axis=1)
-        d = np.take_along_axis(dist[sel], order, axis=1)
+        return v, np.take_along_axis(dist[sel], order, axis=1)
+
+    # one vertex inside: roll it to position 0
+    sel = np.flatnonzero(count == 1)
+    if sel.size:
+        v, d = rolled(sel, np.argmax(inside[sel], axis=1))
         p01 = cut(v[:, 0], d[:, 0], v[:, 1], d[:, 1])
         p02 = cut(v[:, 0], d[:, 0], v[:, 2], d[:, 2])
         out_tri.append(np.stack([v[:, 0], p01, p02], axis=1))
@@ -171,10 +181,7 @@ def _clip(tri: np.ndarray, src: np.ndarray, dist: np.ndarray):
     # two vertices inside: roll the outside one to position 0; the quad splits in two triangles
     sel = np.flatnonzero(count == 2)
     if sel.size:
-        first = np.argmin(inside[sel], axis=1)
-        order = (first[:, None] + np.arange(3)[None, :]) % 3
-        v = np.take_along_axis(tri[sel], order[:, :, None], axis=1)
-        d = np.take_along_axis(dist[sel], order, axis=1)
+        v, d = rolled(sel, np.argmin(inside[sel], axis=1))
         p_a = cut(v[:, 1], d[:, 1], v[:, 0], d[:, 0])  # on edge o-a
         p_b = cut(v[:, 2], d[:, 2], v[:, 0], d[:, 0])  # on edge b-o
         out_tri.append(np.stack([p_a, v[:, 1], v[:, 2]], axis=1))
@@ -381,16 +388,16 @@ def _stamp_setup(snapped, src, camera: Camera, planes, face_ids):
     x_hi = np.minimum(np.floor((np.maximum(np.maximum(X0, X1), X2) - half) / S), W - 1)
     y_lo = np.maximum(np.ceil((np.minimum(np.minimum(Y0, Y1), Y2) - half) / S), 0)
     y_hi = np.minimum(np.floor((np.maximum(np.maximum(Y0, Y1), Y2) - half) / S), H - 1)
-    bw = x_hi - x_lo + 1
-    bh = y_hi - y_lo + 1
+    bw = (x_hi - x_lo + 1).astype(np.int64)  # <= 0 for an empty box
+    bh = (y_hi - y_lo + 1).astype(np.int64)
     live = (area2 != 0) & (bw > 0) & (bh > 0)
     big = live & (bw * bh >= _DENSE_MIN_PIXELS)
     small = np.flatnonzero(live & ~big)
-    key = _class_key(bw.astype(np.int64)[small], bh.astype(np.int64)[small])
-    order = np.argsort(key, kind="stable")  # a radix sort: the keys are uint16
+    # sorted before the set-up, so that only its inputs are gathered in class order
+    order, key = _class_order(_take(bw, small), _take(bh, small))
     arrays = (X0, X1, X2, Y0, Y1, Y2, x_lo, y_lo, bw, bh, src)
     out_small = _edges(arrays, _take(small, order), planes, face_ids)
-    out_small["class"] = _take(key, order)
+    out_small["class"] = key
     big = np.flatnonzero(big)
     out_big = _edges(arrays, big, planes, face_ids, vertices=True) if big.size else None
     return out_small, out_big
@@ -415,7 +422,7 @@ def _edges(arrays, idx, planes, face_ids, vertices=False) -> dict:
     # are integers below 2^50, exact in float64.
     p0x = x_lo * S + half
     p0y = y_lo * S + half
-    st = {"x_lo": x_lo, "y_lo": y_lo, "bw": bw.astype(np.int64), "bh": bh.astype(np.int64)}
+    st = {"x_lo": x_lo, "y_lo": y_lo, "bw": bw, "bh": bh}
     for e, (i, j) in enumerate(((0, 1), (1, 2), (2, 0))):
         a = Y[i] - Y[j]
         b = X[j] - X[i]
@@ -613,7 +620,7 @@ def _stamp_chunk(st: dict, cwi: int, chi: int, t: slice, camera: Camera, sc: _Sc
     return pix, key
 
 
-def _stamp_dense(st: dict, cwi: int, chi: int, t: slice, camera: Camera, sc: _Scratch):
+def _stamp_dense(st: dict, cwi: int, chi: int, t: slice, camera: Camera):
     """Depth-test keys of the bands ``st[...][t]`` (``t`` a slice) of one size class as dense
     boxes.
 
@@ -664,11 +671,12 @@ def _stamp_all(units, camera: Camera):
     sc = _Scratch(_CHUNK_CANDIDATES)
     frags, boxes = [], []
     for kernel, args in units:
-        out = kernel(*args, camera, sc)
         if kernel is _stamp_dense:
-            boxes += out
-        elif out is not None:
-            frags.append(out)
+            boxes += _stamp_dense(*args, camera)
+        else:
+            out = _stamp_chunk(*args, camera, sc)
+            if out is not None:
+                frags.append(out)
     return frags, boxes
 
 
@@ -683,6 +691,8 @@ def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
     """
     L, H, W = out[0].shape
     buffers = [np.empty(H * W, dtype=np.uint64) for _ in range(2)]  # (untouched: free)
+    n_bands = 2 * n_threads
+    bands = [slice(i * H // n_bands, (i + 1) * H // n_bands) for i in range(n_bands)]
     tasks = []
     for k in range(L):
         zkey, prev = buffers[k % 2], buffers[(k + 1) % 2]
@@ -714,8 +724,6 @@ def _peel(frags, boxes, out, dirs, facing32, pool, n_threads: int) -> None:
                 live.append((y, x, box))
         boxes = live
         layer = tuple(a[k] for a in out)
-        n_bands = 2 * n_threads
-        bands = [slice(i * H // n_bands, (i + 1) * H // n_bands) for i in range(n_bands)]
         args = [(z2, layer, rows, dirs, facing32) for rows in bands]
         tasks.append([(pool.submit(_fill_layer, *a), a) for a in args])
     for group in tasks[-2:]:  # the others were finished above
@@ -819,10 +827,10 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         setup = lambda ids: _setup_faces(vertices_eye, faces, ids, camera)  # noqa: E731
         parts = list(pool.map(setup, shares))
         frags, boxes = _stamp_all([unit for part in parts for unit in part[0]], camera)
-        facing = np.empty((n_faces + 1, 3))
+        facing32 = np.empty((n_faces + 1, 3), dtype=np.float32)
         for ids, part in zip(shares, parts):
-            facing[ids] = part[1]
-        facing[-1] = np.nan  # index -1: empty pixels
+            facing32[ids] = part[1]
+        facing32[-1] = np.nan  # index -1: empty pixels
         n_bad = sum(p[2] for p in parts)
         if n_bad:
             warnings.warn(
@@ -836,7 +844,6 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         normal = np.empty((layers, H, W, 3), dtype=np.float32)
         position = np.empty((layers, H, W, 3), dtype=np.float32)
         dirs = _pixel_directions(camera, "<f4")
-        facing32 = facing.astype(np.float32)
         _peel(frags, boxes, (depth, face, normal, position), dirs, facing32, pool, _THREADS)
     return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
 

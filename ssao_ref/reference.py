@@ -70,7 +70,7 @@ from ._validation import as_float_array, check_choice, check_finite, check_int, 
 from .camera import Camera
 from .gbuffer import GBuffer
 from .graph import Stage, StageContext, register_stage
-from .raster import DegenerateTriangleWarning
+from .raster import DegenerateTriangleWarning, _read_mesh
 
 __all__ = [
     "ReferenceAO",
@@ -151,29 +151,16 @@ class ReferenceAO:
 
 # ------------------------------------------------------------------------------- validation
 def _check_mesh(mesh):
-    vertices = getattr(mesh, "vertices", None)
-    faces = getattr(mesh, "faces", None)
-    if vertices is None or faces is None:
-        raise ValueError(
-            f"mesh must have vertices and faces (a trimesh.Trimesh), got {type(mesh).__name__}"
-        )
-    vertices = np.asarray(vertices)
-    faces = np.asarray(faces)
+    """The rasterizer's mesh checks (_read_mesh), at least one face, and the same treatment of
+    triangles with a non-finite vertex: dropped, with one warning."""
+    vertices, faces = _read_mesh(mesh)
     if faces.size == 0:
         raise ValueError(f"mesh has no faces (vertices {vertices.shape}, faces {faces.shape})")
-    if faces.ndim != 2 or faces.shape[1] != 3:
-        raise ValueError(f"mesh.faces must be (F, 3), got shape {faces.shape}")
-    if vertices.ndim != 2 or vertices.shape[1] != 3:
-        raise ValueError(f"mesh.vertices must be (V, 3), got shape {vertices.shape}")
-    if faces.dtype.kind not in "iu" or (faces.size and (faces.min() < 0 or faces.max() >= len(vertices))):
-        raise ValueError(f"mesh.faces must index its {len(vertices)} vertices, got {faces.dtype} "
-                         f"values in [{faces.min()}, {faces.max()}]")
-    finite = np.isfinite(np.asarray(vertices, dtype=np.float64)).all(axis=1)
-    if not finite.all():
-        # as the rasterizer does: triangles with a non-finite vertex are dropped, with one warning
-        bad = ~finite[faces].all(axis=1)
-        if bad.all():
-            check_finite(np.asarray(vertices, dtype=np.float64), "mesh.vertices")
+    finite = np.isfinite(vertices).all(axis=1)
+    bad = ~finite[faces].all(axis=1)
+    if bad.all():
+        check_finite(vertices, "mesh.vertices")
+    if bad.any():
         warnings.warn(
             f"reference: dropped {int(bad.sum())} triangle(s) of {len(faces)} with non-finite "
             "vertices",
@@ -181,6 +168,7 @@ def _check_mesh(mesh):
             stacklevel=4,
         )
         faces = faces[~bad]
+    if not finite.all():
         vertices = np.where(finite[:, None], vertices, 0.0)  # unreferenced now; Embree wants finite
     return vertices, faces
 
@@ -958,8 +946,7 @@ class ReferenceParams:
 
 
 def _stage_needs(params: ReferenceParams) -> dict:
-    # layer k needs k + 1 peeled layers
-    return {"gbuffer": {"layers": params.layer + 1}} if params.layer > 0 else {"gbuffer": {}}
+    return {"gbuffer": {"layers": params.layer + 1}}  # layer k needs k + 1 peeled layers
 
 
 def _stage_run(ctx: StageContext) -> dict:

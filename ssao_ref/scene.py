@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from ._validation import check_int, check_real
 from .camera import Camera
 from .graph import get_stage, make_params
 
@@ -76,24 +77,28 @@ def _plane(size):
     return trimesh.Trimesh(vertices, faces, process=False)
 
 
-def _cylinder(radius, height, sections):
-    m = trimesh.creation.cylinder(radius=radius, height=height, sections=sections)
+def _y_up(m: trimesh.Trimesh) -> trimesh.Trimesh:
+    """A trimesh primitive built around the z axis, turned to stand on the y axis."""
     return m.apply_transform(trimesh.transformations.rotation_matrix(-math.pi / 2, [1, 0, 0]))
+
+
+def _cylinder(radius, height, sections):
+    return _y_up(trimesh.creation.cylinder(radius=radius, height=height, sections=sections))
 
 
 def _capsule(radius, height):
-    m = trimesh.creation.capsule(height=height, radius=radius)
-    return m.apply_transform(trimesh.transformations.rotation_matrix(-math.pi / 2, [1, 0, 0]))
+    return _y_up(trimesh.creation.capsule(height=height, radius=radius))
 
 
 def _torus(major_radius, minor_radius, major_sections, minor_sections):
-    m = trimesh.creation.torus(
-        major_radius=major_radius,
-        minor_radius=minor_radius,
-        major_sections=major_sections,
-        minor_sections=minor_sections,
+    return _y_up(
+        trimesh.creation.torus(
+            major_radius=major_radius,
+            minor_radius=minor_radius,
+            major_sections=major_sections,
+            minor_sections=minor_sections,
+        )
     )
-    return m.apply_transform(trimesh.transformations.rotation_matrix(-math.pi / 2, [1, 0, 0]))
 
 
 # name -> (builder, {param: (kind, default)}); kind: "pos" positive number, "int" integer >= lo,
@@ -128,14 +133,6 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _number(value, where: str, *, positive=False) -> float:
-    if not _is_number(value):
-        raise ValueError(f"{where} must be a finite number, got {value!r}")
-    if positive and not value > 0:
-        raise ValueError(f"{where} must be > 0, got {value!r}")
-    return float(value)
-
-
 def _vector(value, n: int, where: str, *, positive=False) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or len(value) != n or not all(map(_is_number, value)):
         raise ValueError(f"{where} must be a list of {n} finite numbers, got {value!r}")
@@ -159,16 +156,14 @@ def _primitive(kind: str, spec: dict, where: str) -> trimesh.Trimesh:
         value = spec.get(key, default)
         w = f"{where}.{key}"
         if pkind == "pos":
-            kwargs[key] = _number(value, w, positive=True)
+            kwargs[key] = check_real(value, w, positive=True)
         elif pkind == "vec3":
             kwargs[key] = _vector(value, 3, w, positive=True)
         elif pkind == "vec2":
             kwargs[key] = _vector(value, 2, w, positive=True)
         else:
             lo, hi = _INT_LIMITS[key]
-            if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-                raise ValueError(f"{w} must be an integer in [{lo}, {hi}], got {value!r}")
-            kwargs[key] = value
+            kwargs[key] = check_int(value, w, minimum=lo, maximum=hi)
     if kind == "torus" and not kwargs["minor_radius"] < kwargs["major_radius"]:
         raise ValueError(
             f"{where}: minor_radius ({kwargs['minor_radius']}) must be < major_radius "
@@ -210,7 +205,7 @@ def _transform(spec: dict, where: str) -> np.ndarray:
     if "scale" in spec:
         s = spec["scale"]
         if _is_number(s):
-            scale = (_number(s, f"{where}.scale", positive=True),) * 3
+            scale = (check_real(s, f"{where}.scale", positive=True),) * 3
         else:
             scale = _vector(s, 3, f"{where}.scale", positive=True)
         m = np.diag(list(scale) + [1.0]) @ m
@@ -256,14 +251,9 @@ def _camera(table: Any) -> Camera:
         kind = _CAMERA_KEYS[key]
         w = f"camera.{key}"
         if kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f"{w} must be an integer, got {value!r}")
-            kwargs[key] = value
+            kwargs[key] = check_int(value, w)
         elif kind == "num":
-            if key == "far" and value == float("inf"):
-                kwargs[key] = value
-            else:
-                kwargs[key] = _number(value, w)
+            kwargs[key] = check_real(value, w, allow_inf=key == "far")
         else:
             kwargs[key] = _vector(value, 3, w)
     width = kwargs.pop("width", 640)

@@ -4,13 +4,15 @@ Oracles: scipy.ndimage (the Gaussian-blur limit) and OpenCV (cv2.bilateralFilter
 cv2.ximgproc.jointBilateralFilter, both with BORDER_REFLECT_101), which share no code with
 ssao_ref.bilateral.
 
-Tolerances come from float rounding. A sum of n float32 terms in sequence has a relative error
-of at most n * 2^-24 (Higham, Accuracy and Stability of Numerical Algorithms, sec. 4.2); the
-numerator and the normaliser k(p) of a bilateral filter are such sums, so an output in [0, 1]
-from a window of n offsets is within ~2 n 2^-24 of the exact value: 1.8e-5 for the 15 x 15
-square window (n = 225), 1.8e-5 / 1.5 for OpenCV's radius-7 disk (n = 149, so 1.2e-5 for two
-float32 implementations, each with 0.9e-5). The errors measured are ~20x smaller (random-walk
-rounding, ~sqrt(n) 2^-24), so 1e-5 holds with a margin; float64 gets 1e-12.
+Tolerances come from float rounding. A sum of n float32 terms has a worst-case relative error
+of n 2^-24 (Higham, Accuracy and Stability of Numerical Algorithms, sec. 4.2), but rounding
+errors of either sign add like a random walk, so the typical error is about sqrt(n) 2^-24
+(ibid., sec. 2.8). The numerator and the normaliser k(p) of a bilateral filter are such sums,
+so an output in [0, 1] from a window of n offsets is typically within 2 sqrt(n) 2^-24 of the
+exact value: 1.8e-6 for the 15 x 15 square window (n = 225) and 9.7e-6 for the largest window
+tested, radius 40 (n = 6561); against OpenCV (float32 too, a radius-7 disk of n = 149 offsets)
+the two errors add: 2 x 1.5e-6. Hence 1e-5 for float32. For float64 the same estimate is at
+most 1.8e-14 (n = 6561), and 1e-12 is about 50 times that.
 """
 
 import importlib
@@ -21,7 +23,7 @@ import pytest
 import scipy.ndimage as ndi
 
 import ssao_ref
-from ssao_ref import Camera, GBuffer
+from ssao_ref import Camera
 from ssao_ref.bilateral import (
     BlurParams,
     bilateral,
@@ -419,15 +421,6 @@ def test_upsample_refuses_bad_arguments():
 
 
 # ----------------------------------------------------------------------------- the blur stage
-def _gbuffer(depth, camera):
-    position = camera.unproject(depth)[None]
-    normal = np.zeros_like(position)
-    normal[..., 2] = 1.0
-    face = np.where(np.isfinite(depth), 0, -1).astype(np.int32)[None]
-    return GBuffer(depth[None].astype(np.float32), position.astype(np.float32),
-                   normal.astype(np.float32), face, camera)
-
-
 def test_blur_stage_is_registered_with_its_contract():
     stage = stages()["blur"]
     assert stage.outputs == ("blurred_occlusion",)
@@ -449,7 +442,7 @@ def test_blur_stage_filters_hbao_with_the_depth_and_crops(guard_band, full_size_
     depth, right = _two_planes(camera.shape, split=camera.shape[1] // 2)
     depth = depth.astype(np.float32)
     depth[:3, :5] = np.inf
-    gbuffer = _gbuffer(depth, camera)
+    gbuffer = ssao_ref.gbuffer_from_depth(depth, camera)
     rng = _rng(14)
     inner = camera.inner
     occ = rng.random(camera.shape).astype(np.float32)
@@ -475,24 +468,21 @@ def test_blur_stage_filters_hbao_with_the_depth_and_crops(guard_band, full_size_
         stages()["blur"].run(bad)
 
 
-def test_blur_stage_through_render():
-    # needs the hbao stage (ssao_ref/hbao.py, another issue): runs once it exists
-    pytest.importorskip("ssao_ref.hbao")
+@pytest.mark.parametrize("guard_band", [0, 4])
+def test_blur_stage_through_render(guard_band):
     from ssao_ref import builtin_scene, render
 
     scene = builtin_scene("corner")
-    result = render(scene, effects={"blur": {"radius": 4, "sigma_spatial": 2.0}})
+    result = render(scene, effects={"gbuffer": {"guard_band": guard_band},
+                                    "blur": {"radius": 4, "sigma_spatial": 2.0}})
     assert result.stages_run[-1] == "blur"
     assert {"gbuffer", "hbao"} <= set(result.stages_run)
     out = result["blurred_occlusion"]
     hb = result["hbao_occlusion"]
     assert out.shape == hb.shape == scene.camera.shape and out.dtype == hb.dtype
     gb = result.gbuffer
-    depth = gb.depth[0]
-    if hb.shape != depth.shape:
-        depth = depth[gb.camera.inner]
-    expected = cross_bilateral(hb, depth, radius=4, sigma_spatial=2.0, depth_threshold=0.05,
-                               separable=True)
+    expected = cross_bilateral(ssao_ref.hbao(gb), gb.depth[0], radius=4, sigma_spatial=2.0,
+                               depth_threshold=0.05, separable=True)[gb.camera.inner]
     np.testing.assert_array_equal(out, expected)
 
 
@@ -503,9 +493,7 @@ def test_public_names_are_importable_from_the_module():
 
     for name in ("bilateral", "cross_bilateral", "joint_bilateral_upsample"):
         assert callable(getattr(mod, name))
-        exported = getattr(ssao_ref, name, None)
-        if exported is not None and exported is not mod:
-            assert exported is getattr(mod, name)
+        assert getattr(ssao_ref, name) is getattr(mod, name)
     assert math.isclose(mod.DEFAULT_DEPTH_THRESHOLD, 0.05)
 
 

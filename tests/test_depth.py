@@ -54,7 +54,8 @@ def test_gbuffer_from_depth_round_trips_every_kind(kind, far):
     covered = np.isfinite(depth)
     np.testing.assert_array_equal(np.isfinite(gb.depth[0]), covered)
     # float64 window depth: z = 2fn / ((f+n) - (f-n) z_ndc) loses ~ z / near * 2**-52
-    # relative, at most ~ 6 / 0.5 * 2e-16 here; 1e-12 leaves room
+    # relative; covered depths reach ~80 here, so ~ 80 / 0.5 * 2.2e-16 = 3.5e-14; 1e-12
+    # leaves room
     np.testing.assert_allclose(gb.depth[0][covered], depth[covered], rtol=1e-12)
     np.testing.assert_allclose(gb.position[0][covered], cam.unproject(depth)[covered], rtol=1e-11,
                                atol=1e-12)

@@ -8,6 +8,7 @@ import trimesh
 
 from ssao_ref import Camera, DegenerateTriangleWarning, builtin_scene, builtin_scene_names, rasterize
 from ssao_ref._embree import build_scene, first_hits
+from ssao_ref.scene import _concatenate, _plane
 from ssao_ref.testing.invariants import check_gbuffer
 
 from conftest import RASTER_CONFIGS
@@ -253,11 +254,7 @@ def test_rasterize_single_layer_equals_layer_0_on_closed_and_random_meshes(seed)
                for r, c in zip(rng.uniform(0.2, 0.8, 5), rng.uniform(-1.5, 1.5, (5, 3)))]
     n = 200
     soup = (rng.uniform(-2, 2, (n, 1, 3)) + 0.3 * rng.normal(size=(n, 3, 3))).reshape(-1, 3)
-    parts = spheres + [trimesh.Trimesh(soup, np.arange(3 * n).reshape(n, 3), process=False)]
-    v = np.vstack([p.vertices for p in parts])
-    offsets = np.cumsum([0] + [len(p.vertices) for p in parts[:-1]])
-    f = np.vstack([p.faces + o for p, o in zip(parts, offsets)])
-    mesh = trimesh.Trimesh(v, f, process=False)
+    mesh = _concatenate(spheres + [trimesh.Trimesh(soup, np.arange(3 * n).reshape(n, 3), process=False)])
     eye = 5.0 * rng.normal(size=3) / 2
     cam = Camera(160, 120, eye=tuple(eye + [0, 0, 6.0]), target=(0, 0, 0), near=0.01)
     one, two = rasterize(mesh, cam, layers=1), rasterize(mesh, cam, layers=2)
@@ -285,10 +282,7 @@ def test_gbuffer_refuses_nan_or_non_positive_depth_and_bad_layers():
 def _sphere_over_box(subdivisions=4):
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
     ground = trimesh.creation.box(extents=(6.0, 0.2, 6.0))
-    ground.apply_translation((0.0, -1.1, 0.0))
-    v = np.vstack([sphere.vertices, ground.vertices])
-    f = np.vstack([sphere.faces, ground.faces + len(sphere.vertices)])
-    return trimesh.Trimesh(v, f, process=False)
+    return _concatenate([sphere, ground.apply_translation((0.0, -1.1, 0.0))])
 
 
 def _random_soup(seed, n=300):
@@ -318,8 +312,7 @@ PATH_CASES = {
 
 
 def _ground(half_size):
-    v = np.array([[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]], float) * half_size
-    return trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], process=False)
+    return _plane((2 * half_size, 2 * half_size))
 
 
 def _level_camera(width, height, far, roll=0.0):

@@ -337,7 +337,6 @@ def test_reference_adaptive_target_stderr():
     diff = (res.occlusion - fixed.occlusion)[50:]
     comb2 = (res.stderr**2 + fixed.stderr**2)[50:]
     assert abs(diff.mean()) <= K_SIGMA * math.sqrt(comb2.sum()) / len(diff)
-    print(math.sqrt(np.mean(diff**2) / np.mean(comb2)))
     assert math.sqrt(np.mean(diff**2)) <= 1.5 * math.sqrt(np.mean(comb2))
 
 
@@ -439,6 +438,7 @@ def test_reference_memory_independent_of_samples():
     mesh = floor_mesh()
     pts = np.zeros((4000, 3))
     nrm = np.tile(UP, (4000, 1))
+    reference_ao_at(mesh, pts, nrm, samples=256)  # untraced: the per-thread workspaces exist
     peaks = []
     for samples in (256, 2048):
         tracemalloc.start()

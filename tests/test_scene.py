@@ -35,8 +35,9 @@ def test_builtin_scenes_are_mirrored_under_data_scenes():
 def test_thin_rods_are_thinner_than_two_pixels():
     scene = builtin_scene("thin-rods")
     cam = scene.camera
-    rods = [f for f in scene.mesh.split(only_watertight=False) if f.extents.min() < 0.05]
-    assert rods
+    # the rods are thin in two directions (a plane is thin in one only)
+    rods = [f for f in scene.mesh.split(only_watertight=False) if np.sort(f.extents)[1] < 0.05]
+    assert len(rods) == 8
     for rod in rods:
         depth = -(cam.eye_from_world @ np.append(rod.centroid, 1))[2]
         assert rod.extents.min() / depth * cam.focal_px < 2.0

@@ -26,7 +26,7 @@ import numpy as np
 import trimesh
 
 from ..camera import Camera
-from ..scene import _concatenate, _plane
+from ..scene import _concatenate, _cylinder, _plane
 
 __all__ = ["HardCase", "CATALOGUE", "by_name"]
 
@@ -51,13 +51,7 @@ def _grazing_floor():
 
 
 def _thin_rods():
-    upright = trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0])
-    rods = []
-    for x in np.linspace(-0.5, 0.5, 7):
-        rod = trimesh.creation.cylinder(radius=0.002, height=1.0, sections=6)  # axis z
-        rod.apply_transform(upright)  # axis y
-        rod.apply_translation((x, 0.5, 0.0))
-        rods.append(rod)
+    rods = [_cylinder(0.002, 1.0, 6).apply_translation((x, 0.5, 0.0)) for x in np.linspace(-0.5, 0.5, 7)]
     return _concatenate([_quad(4.0), *rods]), Camera(48, 36, eye=(0, 0.8, 2.5), target=(0, 0.4, 0))
 
 

@@ -1,6 +1,7 @@
 """Properties of the bilateral filters on random images, guides and parameters."""
 
 import numpy as np
+import scipy.ndimage as ndi
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -66,3 +67,5 @@ def test_cross_bilateral_with_a_constant_guide_is_a_gaussian_blur_and_separable_
     exact = cross_bilateral(image, guide, radius=radius, sigma_spatial=sigma_s, range="step", depth_threshold=0.1)
     sep = cross_bilateral(image, guide, radius=radius, sigma_spatial=sigma_s, range="step", depth_threshold=0.1, separable=True)
     np.testing.assert_allclose(sep, exact, atol=1e-12)
+    blur = ndi.gaussian_filter(image, sigma_s, radius=radius, mode="mirror") if radius else image
+    np.testing.assert_allclose(exact, blur, atol=1e-12)

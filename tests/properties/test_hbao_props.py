@@ -1,5 +1,8 @@
 """Properties of HBAO on random depth images, cameras and parameters."""
 
+import importlib
+from unittest import mock
+
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
@@ -7,6 +10,8 @@ from hypothesis import strategies as st
 from ssao_ref.depth import gbuffer_from_depth
 from ssao_ref.hbao import hbao
 from ssao_ref.testing import strategies as sst
+
+hbao_module = importlib.import_module("ssao_ref.hbao")  # (ssao_ref.hbao is the function)
 
 radii = st.floats(0.05, 5.0)
 biases = st.floats(0.0, 60.0)
@@ -31,14 +36,19 @@ def test_hbao_is_an_occlusion(dc, radius, half_directions, steps, bias, attenuat
     (1 - sin(theta_T + b)) + (1 - sin(b - theta_T)) <= 2, so the mean is <= 1; W <= 1 keeps
     that with attenuation, and every horizon rise is >= 0."""
     depth, cam = dc
-    occ = hbao(gbuffer_from_depth(depth, cam), radius=radius, directions=2 * half_directions,
-               steps=steps, angle_bias_deg=bias, attenuation=attenuation, jitter=jitter,
-               seed=seed)
+    gb = gbuffer_from_depth(depth, cam)
+    kwargs = dict(radius=radius, directions=2 * half_directions, steps=steps,
+                  angle_bias_deg=bias, attenuation=attenuation, jitter=jitter, seed=seed)
+    occ = hbao(gb, **kwargs)
     assert occ.shape == depth.shape and occ.dtype == np.float32
     assert np.isfinite(occ).all()
     assert (occ[~np.isfinite(depth)] == 0).all()
-    # float32 sines carry a few 2**-24 of rounding each; 1e-5 is > 100 of them
-    assert occ.min() >= 0.0 and occ.max() <= 1.0 + 1e-5
+    assert occ.min() >= 0.0 and occ.max() <= 1.0
+    # the bound above holds for the kernel itself, before hbao's final clip: float32 sines
+    # carry a few 2**-24 of rounding each; 1e-5 is > 100 of them
+    with mock.patch.object(hbao_module, "_clip_to_unit", lambda out: out):
+        raw = hbao(gb, **kwargs)
+    assert raw.min() >= 0.0 and raw.max() <= 1.0 + 1e-5
 
 
 @given(depth_and_camera(), radii, st.floats(0.01, 100.0), biases, st.booleans())
