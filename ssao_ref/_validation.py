@@ -99,9 +99,12 @@ def check_choice(value, name: str, choices) -> str:
 
 def check_vector3(value, name: str) -> tuple[float, float, float]:
     try:
-        a = np.asarray(value, dtype=np.float64)
+        a = np.asarray(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be 3 numbers, got {value!r}") from None
+    if a.dtype.kind not in "iuf":  # strings and booleans are not numbers
+        raise ValueError(f"{name} must be 3 numbers, got {value!r}")
+    a = a.astype(np.float64)
     if a.shape != (3,):
         raise ValueError(f"{name} must be 3 numbers, got {value!r}")
     if not np.all(np.isfinite(a)):

@@ -730,7 +730,7 @@ class BlurParams:
         return self.depth_threshold
 
     def __post_init__(self):
-        check_int(self.radius, "radius", minimum=0)
+        check_int(self.radius, "radius", minimum=0, maximum=_MAX_RADIUS)
         check_real(self.sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
         _check_range(self.range, self.resolved_depth_threshold, self.sigma_range)
         check_bool(self.relative, "relative")

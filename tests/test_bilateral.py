@@ -433,6 +433,9 @@ def test_blur_stage_is_registered_with_its_contract():
         make_params(BlurParams, {"range": "gaussian"}, "effects.blur")
     with pytest.raises(ValueError, match="effects.blur.radius must be int"):
         make_params(BlurParams, {"radius": 2.5}, "effects.blur")
+    # refused when the scene is read, with the filter's own limit, not first at render time
+    with pytest.raises(ValueError, match="effects.blur: radius must be <= 1024"):
+        make_params(BlurParams, {"radius": 2000}, "effects.blur")
 
 
 @pytest.mark.parametrize("guard_band", [0, 4])

@@ -79,6 +79,8 @@ def test_camera_guard_band_keeps_inner_pixels():
         (dict(width=10, height=10, eye=(1, 1, 1), target=(1, 1, 1)), "target"),
         (dict(width=10, height=10, up=(0, 0, -1)), "up"),
         (dict(width=10, height=10, eye=(0, float("inf"), 0)), "eye"),
+        (dict(width=10, height=10, eye=("1", "2", "3")), "eye must be 3 numbers"),
+        (dict(width=10, height=10, up=(False, True, False)), "up must be 3 numbers"),
     ],
 )
 def test_camera_rejects_bad_arguments(kwargs, match):
