@@ -21,9 +21,8 @@ import os
 import statistics
 import time
 
-import numpy as np
-
 import cv2
+import numpy as np
 
 # the module, not the function that ssao_ref may export under the same name
 bil = importlib.import_module("ssao_ref.bilateral")

@@ -126,7 +126,7 @@ def main():
         t_ours, t_base = [], []
         for _ in range(args.repeats):  # alternate, so load changes hit both
             t_ours.append(seconds(lambda: hbao(gb, radius=args.radius)))
-            t_base.append(seconds(lambda: run_baseline(src, idx, outs, threads)))
+            t_base.append(seconds(lambda threads=threads: run_baseline(src, idx, outs, threads)))
         mo, mb = float(np.median(t_ours)), float(np.median(t_base))
         per_round = float(np.median(np.array(t_ours) / np.array(t_base)))
         print(f"{threads:7d} {mo:13.3f} {mb:16.3f} {per_round:23.2f}x {mo / mb:15.2f}x")

@@ -8,9 +8,9 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 
 from .bilateral import bilateral, cross_bilateral, joint_bilateral_upsample
 from .camera import Camera
+from .depth import gbuffer_from_depth
 from .gbuffer import GBuffer
 from .graph import Result, Stage, StageRun, register_stage, render, stages
-from .depth import gbuffer_from_depth
 from .hbao import HBAOParams, hbao
 from .raster import DegenerateTriangleWarning, rasterize
 from .reference import ReferenceAO, heightfield_mesh, reference_ao, reference_ao_at

@@ -108,7 +108,7 @@ def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear") -> GBuffe
     >>> from ssao_ref import Camera
     >>> from ssao_ref.depth import gbuffer_from_depth
     >>> gb = gbuffer_from_depth(np.full((4, 6), 2.0, dtype=np.float32), Camera(6, 4))
-    >>> gb.normal[0, 2, 3].round(6).tolist()
+    >>> (gb.normal[0, 2, 3].round(6) + 0.0).tolist()  # + 0.0 turns -0.0 into 0.0
     [0.0, 0.0, 1.0]
     """
     z = linear_depth(depth, camera, kind=kind)

@@ -18,10 +18,10 @@ What this module adds to the slides, and every deviation, is listed in the Notes
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np

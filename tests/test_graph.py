@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 import ssao_ref
-from ssao_ref import Stage, builtin_scene, register_stage, render
-from ssao_ref import graph
+from ssao_ref import Stage, builtin_scene, graph, register_stage, render
 
 
 @dataclass(frozen=True)
@@ -36,7 +35,7 @@ def counting_stages(monkeypatch):
         gb = ctx.inputs["gbuffer"]["gbuffer"]
         return {f"{name}_layers": np.array(gb.layers) for name in ("probe_a", "probe_b")}
 
-    for name, layers in (("probe_a", 3), ("probe_b", 2)):
+    for name, _layers in (("probe_a", 3), ("probe_b", 2)):
         register_stage(
             counted(
                 Stage(

@@ -5,13 +5,18 @@ import warnings
 import numpy as np
 import pytest
 import trimesh
+from conftest import RASTER_CONFIGS
 
-from ssao_ref import Camera, DegenerateTriangleWarning, builtin_scene, builtin_scene_names, rasterize
+from ssao_ref import (
+    Camera,
+    DegenerateTriangleWarning,
+    builtin_scene,
+    builtin_scene_names,
+    rasterize,
+)
 from ssao_ref._embree import build_scene, first_hits
 from ssao_ref.scene import _concatenate, _plane
 from ssao_ref.testing.invariants import check_gbuffer
-
-from conftest import RASTER_CONFIGS
 
 EPS32 = 2.0**-24
 #: Continuation offset of the Embree rays, relative to the scene extent: 100x Embree's ~1e-7

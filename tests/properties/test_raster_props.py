@@ -11,7 +11,6 @@ from ssao_ref import DegenerateTriangleWarning, rasterize
 from ssao_ref.testing import strategies as sst
 from ssao_ref.testing.invariants import check_gbuffer
 
-
 #: The rasterizer's kernels (tests/conftest.py): the size-based choice, every triangle as a
 #: fragment list, every triangle as dense boxes in bands of 16 or of 1 row.
 KERNELS = st.sampled_from(["default", "fragments", "dense", "dense-rows-1"])
