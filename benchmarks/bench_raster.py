@@ -22,14 +22,14 @@ import numpy as np
 import trimesh
 
 from ssao_ref import Camera, rasterize
-from ssao_ref._embree import build_scene, first_hits
-from ssao_ref.scene import _concatenate
+from ssao_ref.meshes import concatenate
+from ssao_ref.raytrace import build_scene, first_hits
 
 
 def scene():
     sphere = trimesh.creation.icosphere(subdivisions=6, radius=1.0)
     ground = trimesh.creation.box(extents=(6.0, 0.2, 6.0))
-    return _concatenate([sphere, ground.apply_translation((0.0, -1.1, 0.0))])
+    return concatenate([sphere, ground.apply_translation((0.0, -1.1, 0.0))])
 
 
 def main():

@@ -11,7 +11,7 @@ made moments apart, and the table shows medians with the spread of the ratios):
 
 - ``tasks``: the reference's tracing tasks alone (generation + trace + counting);
 - ``call``: the whole ``reference_ao`` call (G-buffer unpacking, setup, estimates), with the
-  Embree scene cached from the previous call (:func:`ssao_ref._embree.cached_scene`);
+  Embree scene cached from the previous call (:func:`ssao_ref.raytrace.cached_scene`);
 - ``cold call``: the same with the cache cleared first, so the BVH build (~0.1 s) counts;
 - at ``samples=256`` (the default) the 65M rays are too many to store, so the baseline is the
   raw rate on the rays of ``--subset`` tasks spread over the image (every k-th task), and
@@ -30,7 +30,7 @@ import tracemalloc
 
 import numpy as np
 
-from ssao_ref import _embree
+from ssao_ref import raytrace
 from ssao_ref import reference as ref
 from ssao_ref.raster import rasterize
 from ssao_ref.scene import builtin_scene
@@ -54,7 +54,7 @@ def reference_setup(mesh, gbuffer, samples):
     m = cam.world_from_eye
     points = ref._rotate(m[:3, :3], pos_eye) + m[:3, 3]
     normals = ref._rotate(m[:3, :3], nrm_eye)
-    scene = _embree.cached_scene(mesh.vertices, mesh.faces)
+    scene = raytrace.cached_scene(mesh.vertices, mesh.faces)
     replicates = min(ref.REPLICATES, samples)
     s = ref._setup(
         scene, points, normals, np.flatnonzero(covered), radius=np.inf, weighting="cosine",
@@ -80,10 +80,10 @@ class Side:
         return self.scene.embree.run(o, d, dists=self.tfars[i], query="OCCLUDED")
 
     def raw(self):
-        return np.concatenate(list(_embree.map_ordered(self._raw_chunk, range(len(self.rays)))))
+        return np.concatenate(list(raytrace.map_ordered(self._raw_chunk, range(len(self.rays)))))
 
     def run_tasks(self):
-        for _part in _embree.map_ordered(self._trace, self.tasks):
+        for _part in raytrace.map_ordered(self._trace, self.tasks):
             pass
 
     def check(self, occlusion_of_points):
@@ -117,7 +117,7 @@ def main():
     covered = np.isfinite(gbuffer.depth[0])
     n_pix = int(covered.sum())
     print(f"scene: {len(mesh.faces)} triangles, {args.size}x{args.size}, {n_pix} covered pixels, "
-          f"{_embree.THREADS} threads, {ref._TASK_RAYS} rays per task")
+          f"{raytrace.THREADS} threads, {ref._TASK_RAYS} rays per task")
 
     small = Side(*reference_setup(mesh, gbuffer, args.samples))
     scene, s256, tasks256 = reference_setup(mesh, gbuffer, 256)
@@ -128,7 +128,7 @@ def main():
         return ref.reference_ao(mesh, gbuffer, samples=samples)
 
     def cold_call():
-        _embree.clear_scene_cache()
+        raytrace.clear_scene_cache()
         call(args.samples)
 
     # correctness: the estimates are the raw hit fractions of the stored rays, bit for bit

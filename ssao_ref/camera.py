@@ -188,13 +188,20 @@ class Camera:
         return np.array([[w / 2.0, 0.0, w / 2.0], [0.0, -h / 2.0, h / 2.0], [0.0, 0.0, 1.0]])
 
     # ------------------------------------------------------------------ rays and unprojection
-    def pixel_directions_eye(self, dtype=np.float64) -> np.ndarray:
+    def pixel_directions_eye(self, dtype=np.float64, *, writeable=True) -> np.ndarray:
         """``(H, W, 3)`` eye-space direction through each pixel centre, scaled to ``z = -1``.
 
         ``position_eye = direction * depth``; normalise it for a unit ray. The float32 version
-        is the float64 one rounded. A fresh array is returned (callers may write to it).
+        is the float64 one rounded. This is the one place the pixel-ray formula is written:
+        ``((x + 0.5 - W/2) s, -(y + 0.5 - H/2) s, -1)`` with ``s = pixel_size``.
+
+        With ``writeable=True`` (default) a fresh array is returned. With ``writeable=False``
+        it is a read-only array shared by every camera of the same size and field of view
+        (cached: the directions do not depend on where the camera is), for callers that only
+        read it.
         """
-        return _pixel_directions(self, np.dtype(dtype).str).copy()
+        dirs = _pixel_directions(self, np.dtype(dtype).str)
+        return dirs.copy() if writeable else dirs
 
     def pixel_rays_world(self) -> tuple[np.ndarray, np.ndarray]:
         """``(origin (3,), unit directions (H, W, 3))`` in world space through pixel centres."""

@@ -47,9 +47,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import MAX_SIDE, check_int
-from .camera import Camera, _pixel_directions
+from .camera import Camera
 from .gbuffer import GBuffer
 from .graph import Stage, register_stage
+from .meshes import mesh_arrays
 
 __all__ = ["rasterize", "DegenerateTriangleWarning", "GBufferParams"]
 
@@ -189,33 +190,6 @@ def _clip(tri: np.ndarray, src: np.ndarray, dist: np.ndarray):
         out_src.append(src[sel])
         out_src.append(src[sel])
     return np.concatenate(out_tri), np.concatenate(out_src)
-
-
-def _read_mesh(mesh):
-    """Vertices ``(V, 3)`` float64 and faces ``(F, 3)`` int64 of a mesh, validated."""
-    try:
-        vertices = np.asarray(mesh.vertices, dtype=np.float64)
-        faces = np.asarray(mesh.faces)
-    except AttributeError:
-        raise ValueError(
-            f"mesh must be a trimesh.Trimesh (with vertices and faces), got {type(mesh).__name__}"
-        ) from None
-    if vertices.ndim != 2 or vertices.shape[1] != 3:
-        raise ValueError(f"mesh.vertices must be (n, 3), got shape {vertices.shape}")
-    if faces.size == 0:
-        faces = faces.reshape(0, 3).astype(np.int64)
-    if faces.ndim != 2 or faces.shape[1] != 3 or faces.dtype.kind not in "iu":
-        raise ValueError(f"mesh.faces must be (m, 3) integers, got {faces.dtype} {faces.shape}")
-    if faces.size:
-        lo, hi = int(faces.min()), int(faces.max())
-        if lo < 0 or hi >= len(vertices):
-            raise ValueError(
-                f"mesh.faces refers to vertex {lo if lo < 0 else hi} but the mesh has "
-                f"{len(vertices)} vertices"
-            )
-    if len(faces) >= 2**31:
-        raise ValueError(f"mesh has {len(faces)} faces; at most 2^31 - 1 are supported")
-    return vertices, faces.astype(np.int64, copy=False)
 
 
 def _face_geometry(v):
@@ -810,7 +784,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
     layers = check_int(layers, "layers", minimum=1, maximum=_MAX_LAYERS)
     H, W = camera.shape
-    vertices, faces = _read_mesh(mesh)
+    vertices, faces = mesh_arrays(mesh)
     eye_from_world = camera.eye_from_world
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped below
         vertices_eye = vertices @ eye_from_world[:3, :3].T + eye_from_world[:3, 3]
@@ -843,7 +817,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1) -> GBuffer:
         face = np.empty((layers, H, W), dtype=np.int32)
         normal = np.empty((layers, H, W, 3), dtype=np.float32)
         position = np.empty((layers, H, W, 3), dtype=np.float32)
-        dirs = _pixel_directions(camera, "<f4")
+        dirs = camera.pixel_directions_eye(np.float32, writeable=False)
         _peel(frags, boxes, (depth, face, normal, position), dirs, facing32, pool, _THREADS)
     return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
 

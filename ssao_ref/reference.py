@@ -51,7 +51,7 @@ call with raw embreex ``OCCLUDED`` queries on the same rays); around it:
 - the per-(point, replicate) work (hash shifts, the azimuth rotation, in float32) is done
   per task, on the tracing threads; the per-point setup and the estimates run in blocks on
   them too (:func:`_by_blocks`);
-- the Embree scene is cached by mesh contents (:func:`ssao_ref._embree.cached_scene`), so
+- the Embree scene is cached by mesh contents (:func:`ssao_ref.raytrace.cached_scene`), so
   repeated calls on one scene skip the BVH build.
 """
 
@@ -65,12 +65,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _embree
+from . import raytrace
 from ._validation import as_float_array, check_choice, check_finite, check_int, check_real
 from .camera import Camera
 from .gbuffer import GBuffer
 from .graph import Stage, StageContext, register_stage
-from .raster import DegenerateTriangleWarning, _read_mesh
+from .meshes import mesh_arrays
+from .raster import DegenerateTriangleWarning
 
 __all__ = [
     "ReferenceAO",
@@ -88,7 +89,7 @@ TARGETS = ("mesh", "heightfield")
 
 #: Ray origins are moved ``RAY_OFFSET_REL * scale`` along the normal, ``scale`` being the largest
 #: absolute float32 coordinate Embree sees near the point (the mesh's half extent after
-#: :mod:`ssao_ref._embree` centres it, or the point's own coordinate if larger). Embree works in
+#: :mod:`ssao_ref.raytrace` centres it, or the point's own coordinate if larger). Embree works in
 #: float32: vertices and origins are rounded to 2**-24 relative and its ray/triangle test adds a
 #: few ulps, so a surface is only known to a few ulps of ``scale``. Measured on jittered,
 #: Delaunay-triangulated planes (tilted, translated, scaled 1e-3..1e3; points inside triangles,
@@ -151,9 +152,9 @@ class ReferenceAO:
 
 # ------------------------------------------------------------------------------- validation
 def _check_mesh(mesh):
-    """The rasterizer's mesh checks (_read_mesh), at least one face, and the same treatment of
+    """The rasterizer's mesh checks (mesh_arrays), at least one face, and the same treatment of
     triangles with a non-finite vertex: dropped, with one warning."""
-    vertices, faces = _read_mesh(mesh)
+    vertices, faces = mesh_arrays(mesh)
     if faces.size == 0:
         raise ValueError(f"mesh has no faces (vertices {vertices.shape}, faces {faces.shape})")
     finite = np.isfinite(vertices).all(axis=1)
@@ -298,7 +299,7 @@ def reference_ao_at(
     check_finite(points, "points")
     check_finite(normals, "normals")
     normals = _unit_normals(normals, "normals")
-    scene = _embree.cached_scene(vertices, faces)
+    scene = raytrace.cached_scene(vertices, faces)
     ids = np.arange(len(points), dtype=np.int64)
     return _trace_points(
         scene, points, normals, ids, radius=radius, samples=samples, weighting=weighting,
@@ -393,7 +394,7 @@ def _reference_ao(
         m = cam.world_from_eye
         points = _rotate(m[:3, :3], pos_eye) + m[:3, 3]
         normals = _rotate(m[:3, :3], nrm_eye)
-        scene = _embree.cached_scene(vertices, faces)
+        scene = raytrace.cached_scene(vertices, faces)
     else:
         hf_vertices, hf_faces = heightfield_mesh(gbuffer.depth[0], cam, radius=radius)
         points, normals = pos_eye, nrm_eye
@@ -404,7 +405,7 @@ def _reference_ao(
         # near it (the walls' near edges are surface vertices), not on the far ends.
         top = pos_eye  # the visible surface (the height field's top vertices)
         centre = 0.5 * (top.min(axis=0) + top.max(axis=0))
-        scene = _embree.cached_scene(hf_vertices, hf_faces, shift=centre)
+        scene = raytrace.cached_scene(hf_vertices, hf_faces, shift=centre)
         scale_base = float(np.max(np.abs(top - centre)))
     res = _trace_points(
         scene, points, normals, flat.astype(np.int64), radius=radius, samples=samples,
@@ -653,7 +654,7 @@ def _by_blocks(fn, n: int) -> list:
     (~1 MB) stay in cache.
     """
     bounds = [(a, min(a + _BLOCK_POINTS, n)) for a in range(0, n, _BLOCK_POINTS)]
-    return list(_embree.map_ordered(lambda ab: fn(*ab), bounds))
+    return list(raytrace.map_ordered(lambda ab: fn(*ab), bounds))
 
 
 def _setup(scene, points, normals, ids, *, radius, weighting, falloff, seed, replicates,
@@ -880,7 +881,7 @@ def _trace_points(
                 break
             tasks = list(_tasks(active, replicates, k_done, k_next))
             for (pts, k0, k1), part in zip(
-                tasks, _embree.map_ordered(functools.partial(_trace_task, s), tasks)
+                tasks, raytrace.map_ordered(functools.partial(_trace_task, s), tasks)
             ):
                 if pts[-1] - pts[0] == len(pts) - 1:  # a run of points: add in place
                     sums[pts[0] : pts[-1] + 1] += part

@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from . import meshes
 from ._validation import check_int, check_real
 from .camera import Camera
 from .graph import get_stage, make_params
@@ -70,53 +71,22 @@ class Scene:
 
 
 # ----------------------------------------------------------------------------- primitives
-def _plane(size):
-    sx, sz = size[0] / 2.0, size[1] / 2.0
-    vertices = np.array([[-sx, 0, -sz], [sx, 0, -sz], [sx, 0, sz], [-sx, 0, sz]], dtype=float)
-    faces = np.array([[0, 2, 1], [0, 3, 2]])  # counter-clockwise seen from +Y
-    return trimesh.Trimesh(vertices, faces, process=False)
-
-
-def _y_up(m: trimesh.Trimesh) -> trimesh.Trimesh:
-    """A trimesh primitive built around the z axis, turned to stand on the y axis."""
-    return m.apply_transform(trimesh.transformations.rotation_matrix(-math.pi / 2, [1, 0, 0]))
-
-
-def _cylinder(radius, height, sections):
-    return _y_up(trimesh.creation.cylinder(radius=radius, height=height, sections=sections))
-
-
-def _capsule(radius, height):
-    return _y_up(trimesh.creation.capsule(height=height, radius=radius))
-
-
-def _torus(major_radius, minor_radius, major_sections, minor_sections):
-    return _y_up(
-        trimesh.creation.torus(
-            major_radius=major_radius,
-            minor_radius=minor_radius,
-            major_sections=major_sections,
-            minor_sections=minor_sections,
-        )
-    )
-
-
 # name -> (builder, {param: (kind, default)}); kind: "pos" positive number, "int" integer >= lo,
 # "vec3"/"vec2" positive numbers
 _PRIMITIVES = {
-    "box": (lambda extents: trimesh.creation.box(extents=extents), {"extents": ("vec3", (1.0, 1.0, 1.0))}),
+    "box": (meshes.box, {"extents": ("vec3", (1.0, 1.0, 1.0))}),
     "sphere": (
-        lambda radius, subdivisions: trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius),
+        meshes.sphere,
         {"radius": ("pos", 1.0), "subdivisions": ("int", 3)},
     ),
-    "plane": (_plane, {"size": ("vec2", (1.0, 1.0))}),
+    "plane": (meshes.plane, {"size": ("vec2", (1.0, 1.0))}),
     "cylinder": (
-        _cylinder,
+        meshes.cylinder,
         {"radius": ("pos", 0.5), "height": ("pos", 1.0), "sections": ("int", 32)},
     ),
-    "capsule": (_capsule, {"radius": ("pos", 0.5), "height": ("pos", 1.0)}),
+    "capsule": (meshes.capsule, {"radius": ("pos", 0.5), "height": ("pos", 1.0)}),
     "torus": (
-        _torus,
+        meshes.torus,
         {
             "major_radius": ("pos", 1.0),
             "minor_radius": ("pos", 0.25),
@@ -218,16 +188,6 @@ def _transform(spec: dict, where: str) -> np.ndarray:
     return m
 
 
-def _concatenate(meshes: list[trimesh.Trimesh]) -> trimesh.Trimesh:
-    """Join meshes without any processing: face indices stay as each part had them, offset."""
-    vertices, faces, offset = [], [], 0
-    for m in meshes:
-        vertices.append(np.asarray(m.vertices, dtype=np.float64))
-        faces.append(np.asarray(m.faces, dtype=np.int64) + offset)
-        offset += len(m.vertices)
-    return trimesh.Trimesh(np.concatenate(vertices), np.concatenate(faces), process=False)
-
-
 _CAMERA_KEYS = {
     "width": "int",
     "height": "int",
@@ -307,7 +267,7 @@ def parse_scene(data: dict, *, base_dir: str | Path | None = None, where: str = 
         make_params(stage.params, table, f"effects.{name}")
         checked[name] = dict(table)
     return Scene(
-        mesh=_concatenate(parts),
+        mesh=meshes.concatenate(parts),
         camera=camera,
         effects=checked,
         name=data.get("name", ""),

@@ -14,8 +14,8 @@ from ssao_ref import (
     builtin_scene_names,
     rasterize,
 )
-from ssao_ref._embree import build_scene, first_hits
-from ssao_ref.scene import _concatenate, _plane
+from ssao_ref.meshes import concatenate, plane
+from ssao_ref.raytrace import build_scene, first_hits
 from ssao_ref.testing.invariants import check_gbuffer
 
 EPS32 = 2.0**-24
@@ -259,7 +259,7 @@ def test_rasterize_single_layer_equals_layer_0_on_closed_and_random_meshes(seed)
                for r, c in zip(rng.uniform(0.2, 0.8, 5), rng.uniform(-1.5, 1.5, (5, 3)))]
     n = 200
     soup = (rng.uniform(-2, 2, (n, 1, 3)) + 0.3 * rng.normal(size=(n, 3, 3))).reshape(-1, 3)
-    mesh = _concatenate(spheres + [trimesh.Trimesh(soup, np.arange(3 * n).reshape(n, 3), process=False)])
+    mesh = concatenate(spheres + [trimesh.Trimesh(soup, np.arange(3 * n).reshape(n, 3), process=False)])
     eye = 5.0 * rng.normal(size=3) / 2
     cam = Camera(160, 120, eye=tuple(eye + [0, 0, 6.0]), target=(0, 0, 0), near=0.01)
     one, two = rasterize(mesh, cam, layers=1), rasterize(mesh, cam, layers=2)
@@ -287,7 +287,7 @@ def test_gbuffer_refuses_nan_or_non_positive_depth_and_bad_layers():
 def _sphere_over_box(subdivisions=4):
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
     ground = trimesh.creation.box(extents=(6.0, 0.2, 6.0))
-    return _concatenate([sphere, ground.apply_translation((0.0, -1.1, 0.0))])
+    return concatenate([sphere, ground.apply_translation((0.0, -1.1, 0.0))])
 
 
 def _random_soup(seed, n=300):
@@ -317,7 +317,7 @@ PATH_CASES = {
 
 
 def _ground(half_size):
-    return _plane((2 * half_size, 2 * half_size))
+    return plane((2 * half_size, 2 * half_size))
 
 
 def _level_camera(width, height, far, roll=0.0):

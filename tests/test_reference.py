@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from ssao_ref import raytrace
 from ssao_ref import reference as ref
 from ssao_ref.camera import Camera
 from ssao_ref.gbuffer import GBuffer
@@ -384,7 +385,7 @@ def test_reference_task_rays_workspace_matches_fresh_arrays():
     n = 40
     normals = rng.normal(size=(n, 3))
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    scene = ref._embree.cached_scene(mesh.vertices, mesh.faces)
+    scene = raytrace.cached_scene(mesh.vertices, mesh.faces)
     for weighting in ("cosine", "uniform"):
         s = ref._setup(scene, rng.normal(size=(n, 3)), normals, np.arange(n), radius=np.inf,
                        weighting=weighting, falloff="none", seed=1, replicates=8)
@@ -405,16 +406,15 @@ def test_reference_task_rays_workspace_matches_fresh_arrays():
 def test_reference_scene_cache_follows_mesh_changes():
     # Embree scenes are cached by the mesh's contents: equal contents share a scene, and a
     # mesh edited in place is rebuilt (a stale scene would keep the old ceiling)
-    from ssao_ref import _embree
 
     mesh = quad([-50, -50, 1], [50, -50, 1], [50, 50, 1], [-50, 50, 1])
     v, f = np.array(mesh.vertices), np.array(mesh.faces)
-    a = _embree.cached_scene(v, f)
-    assert _embree.cached_scene(v.copy(), f.astype(np.int32)) is a
-    assert _embree.cached_scene(v, f, shift=[0.0, 0.0, 1.0]) is not a
+    a = raytrace.cached_scene(v, f)
+    assert raytrace.cached_scene(v.copy(), f.astype(np.int32)) is a
+    assert raytrace.cached_scene(v, f, shift=[0.0, 0.0, 1.0]) is not a
     moved = v.copy()
     moved[0, 0] += 1e-9
-    assert _embree.cached_scene(moved, f) is not a
+    assert raytrace.cached_scene(moved, f) is not a
     # through the public function: a ceiling at height 1 over a 100 x 100 quad blocks every
     # ray but those within ~0.01 rad of the horizon (cosine weight ~4e-4 of the hemisphere)
     before = reference_ao_at(mesh, [[0, 0, 0]], [UP], samples=64)

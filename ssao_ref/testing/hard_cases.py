@@ -26,7 +26,7 @@ import numpy as np
 import trimesh
 
 from ..camera import Camera
-from ..scene import _concatenate, _cylinder, _plane
+from ..meshes import concatenate, cylinder, plane
 
 __all__ = ["HardCase", "CATALOGUE", "by_name"]
 
@@ -41,7 +41,7 @@ class HardCase:
 
 
 def _quad(size=1.0, y=0.0):
-    return _plane((size, size)).apply_translation((0.0, y, 0.0))
+    return plane((size, size)).apply_translation((0.0, y, 0.0))
 
 
 def _grazing_floor():
@@ -51,15 +51,15 @@ def _grazing_floor():
 
 
 def _thin_rods():
-    rods = [_cylinder(0.002, 1.0, 6).apply_translation((x, 0.5, 0.0)) for x in np.linspace(-0.5, 0.5, 7)]
-    return _concatenate([_quad(4.0), *rods]), Camera(48, 36, eye=(0, 0.8, 2.5), target=(0, 0.4, 0))
+    rods = [cylinder(0.002, 1.0, 6).apply_translation((x, 0.5, 0.0)) for x in np.linspace(-0.5, 0.5, 7)]
+    return concatenate([_quad(4.0), *rods]), Camera(48, 36, eye=(0, 0.8, 2.5), target=(0, 0.4, 0))
 
 
 def _z_fighting():
     # two coplanar copies of a floor with a box on it: ties at equal depth everywhere
     box = trimesh.creation.box(extents=(0.5, 0.5, 0.5))
     box.apply_translation((0, 0.25, 0))
-    return _concatenate([_quad(4.0), _quad(4.0), box]), Camera(40, 30, eye=(1.5, 1.5, 1.5), target=(0, 0, 0))
+    return concatenate([_quad(4.0), _quad(4.0), box]), Camera(40, 30, eye=(1.5, 1.5, 1.5), target=(0, 0, 0))
 
 
 def _camera_inside_box():
@@ -88,17 +88,17 @@ def _extreme_depth_range():
         [[0, 1, 2], [0, 2, 3]],
         process=False,
     )
-    return _concatenate([pebble, wall]), Camera(32, 24, near=1e-3, far=1e5)
+    return concatenate([pebble, wall]), Camera(32, 24, near=1e-3, far=1e5)
 
 
 def _single_pixel_image():
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.5)
-    return _concatenate([_quad(4.0, y=-0.5), sphere]), Camera(1, 1, eye=(0, 0.3, 2), target=(0, 0, 0))
+    return concatenate([_quad(4.0, y=-0.5), sphere]), Camera(1, 1, eye=(0, 0.3, 2), target=(0, 0, 0))
 
 
 def _one_row_image():
     sphere = trimesh.creation.icosphere(subdivisions=2, radius=0.5)
-    return _concatenate([_quad(4.0, y=-0.5), sphere]), Camera(64, 1, eye=(0, 0.3, 2), target=(0, 0, 0))
+    return concatenate([_quad(4.0, y=-0.5), sphere]), Camera(64, 1, eye=(0, 0.3, 2), target=(0, 0, 0))
 
 
 def _empty_view():
@@ -109,7 +109,7 @@ def _empty_view():
 def _silhouette_at_border():
     # a box cut by the image border: samples leave the image right at a depth edge
     box = trimesh.creation.box(extents=(1.0, 1.0, 1.0)).apply_translation((0.9, 0, 0))
-    return _concatenate([_quad(6.0, y=-0.5), box]), Camera(32, 24, eye=(0, 0.5, 2.5), target=(0, 0, 0))
+    return concatenate([_quad(6.0, y=-0.5), box]), Camera(32, 24, eye=(0, 0.5, 2.5), target=(0, 0, 0))
 
 
 def _deep_crease():

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..camera import _pixel_directions
-
 __all__ = ["check_gbuffer"]
 
 
@@ -30,7 +28,7 @@ def check_gbuffer(gbuffer, *, normal_tol: float = 1e-5) -> None:
     assert np.isnan(p[~covered]).all() and np.isnan(n[~covered]).all(), "empty pixels must be NaN"
     assert np.isfinite(p[covered]).all() and np.isfinite(n[covered]).all(), "NaN in a covered pixel"
     assert np.array_equal(p[covered][:, 2], -d[covered]), "position.z must equal -depth"
-    dirs = _pixel_directions(gbuffer.camera, p.dtype.str)  # (cached, read-only)
+    dirs = gbuffer.camera.pixel_directions_eye(p.dtype, writeable=False)
     expected = np.broadcast_to(dirs, p.shape)[covered] * d[covered][:, None]
     # two float32 roundings (direction, product) on each side: at most 2 ulp apart
     np.testing.assert_allclose(p[covered], expected, rtol=2.0**-22, atol=0)

@@ -1,4 +1,4 @@
-"""A small shared wrapper around embreex: build a scene once, trace rays from two threads.
+"""The ray engine: a small shared wrapper around embreex (build a scene once, trace rays from two threads).
 
 Everything that talks to Embree goes through this module, so the float32 handling, the
 coordinate shift and the threading live in one place:
