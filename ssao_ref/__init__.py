@@ -6,22 +6,32 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 *occlusion* (0 open, 1 fully blocked); angles in the public API are degrees named ``*_deg``.
 """
 
-from .bilateral import bilateral, cross_bilateral, joint_bilateral_upsample
+from .bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
 from .camera import Camera
 from .depth import gbuffer_from_depth
 from .gbuffer import GBuffer
-from .graph import Result, Stage, StageRun, register_stage, render, stages
+from .graph import Pipeline, Result, Stage, StageRun, render
 from .hbao import HBAOParams, hbao
-from .raster import DegenerateTriangleWarning, rasterize
-from .reference import ReferenceAO, heightfield_mesh, reference_ao, reference_ao_at
+from .raster import DegenerateTriangleWarning, GBufferParams, rasterize
+from .reference import (
+    ReferenceAO,
+    ReferenceParams,
+    heightfield_mesh,
+    reference_ao,
+    reference_ao_at,
+)
 from .scene import Scene, builtin_scene, builtin_scene_names, load_scene, parse_scene
 
 __all__ = [
+    "BlurParams",
+    "GBufferParams",
+    "ReferenceParams",
     "Camera",
     "DegenerateTriangleWarning",
     "GBuffer",
     "HBAOParams",
     "ReferenceAO",
+    "Pipeline",
     "Result",
     "Scene",
     "Stage",
@@ -39,8 +49,6 @@ __all__ = [
     "rasterize",
     "reference_ao",
     "reference_ao_at",
-    "register_stage",
     "render",
-    "stages",
 ]
 __version__ = "0.1.0"

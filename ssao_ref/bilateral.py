@@ -47,7 +47,6 @@ from ._validation import (
     check_real,
     count_and_first,
 )
-from .graph import Stage, StageContext, register_stage
 
 __all__ = ["bilateral", "cross_bilateral", "joint_bilateral_upsample", "BlurParams"]
 
@@ -737,43 +736,3 @@ class BlurParams:
         check_bool(self.separable, "separable")
         check_choice(self.window, "window", WINDOWS)
         check_choice(self.border, "border", BORDERS)
-
-
-def _blur_needs(params: BlurParams) -> dict[str, dict]:
-    return {"hbao": {}, "gbuffer": {}}
-
-
-def _run_blur(ctx: StageContext) -> dict:
-    p: BlurParams = ctx.params
-    hb = ctx.inputs["hbao"]
-    occlusion = np.asarray(hb.get("full_occlusion", hb["hbao_occlusion"]))
-    gbuffer = ctx.inputs["gbuffer"]["gbuffer"]
-    depth = gbuffer.depth[hb.get("layer", 0)]  # guided by the layer HBAO was computed on
-    camera = gbuffer.camera
-    inner = camera.inner
-    crop = False
-    if occlusion.shape == depth.shape:
-        crop = True  # computed on the guard band too: filter it all, then crop
-    elif occlusion.shape == depth[inner].shape:
-        depth = depth[inner]
-    else:
-        raise ValueError(
-            f"blur: hbao_occlusion has shape {occlusion.shape}, which is neither the G-buffer's "
-            f"{depth.shape} nor its inner view {depth[inner].shape}"
-        )
-    blurred = cross_bilateral(occlusion, depth, **p.filter_kwargs())
-    if crop:
-        blurred = np.ascontiguousarray(blurred[inner])
-    return {"blurred_occlusion": blurred}
-
-
-register_stage(
-    Stage(
-        name="blur",
-        params=BlurParams,
-        run=_run_blur,
-        needs=_blur_needs,
-        outputs=("blurred_occlusion",),
-        doc="Cross-bilateral blur of the HBAO occlusion, guided by the depth of the layer HBAO ran on.",
-    )
-)

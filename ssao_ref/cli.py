@@ -99,9 +99,9 @@ def main(argv=None) -> int:
                 print(f"{name:<16} {builtin_scene(name).description}")
             return 0
         if args.command == "effects":
-            import ssao_ref
+            from .stages import PIPELINE
 
-            for name, stage in sorted(ssao_ref.stages().items()):
+            for name, stage in sorted(PIPELINE.stages.items()):
                 print(f"{name:<16} {stage.doc}")
             return 0
         return _render(args)

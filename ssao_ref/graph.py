@@ -1,8 +1,9 @@
-"""The render graph: stages, their parameters and dependencies, and :func:`render`.
+"""The render graph's machinery: stages, their parameters and dependencies, and :func:`render`.
 
-A *stage* turns its inputs (the scene and the outputs of upstream stages) into named outputs.
-An *effect* is a stage that a user asks for by name; :func:`render` runs the asked-for effects
-and every stage they need, each at most once, upstream first, and nothing else.
+A *stage* turns its inputs (the scene and the typed outputs of upstream stages) into one typed
+output (a small frozen dataclass, see :mod:`ssao_ref.stages`), from which it exports named
+arrays. An *effect* is a stage that a user asks for by name; :func:`render` runs the asked-for
+effects and every stage they need, each at most once, upstream first, and nothing else.
 
 Parameters flow two ways. A stage's own parameters come from the scene's ``[effects.NAME]``
 table (or the defaults of its parameter dataclass). A stage may also *request* parameters of
@@ -11,8 +12,13 @@ guard band); the upstream stage's ``combine`` merges those requests with its own
 (the ``gbuffer`` stage takes the maximum of each). Requests are resolved downstream first, so
 each stage runs once with parameters that satisfy all of its consumers.
 
-Later modules add stages with :func:`register_stage`; importing :mod:`ssao_ref` registers all
-of them.
+There is no global registry: a :class:`Pipeline` is an immutable table of stages. The built-in
+one, :data:`ssao_ref.stages.PIPELINE`, is declared in :mod:`ssao_ref.stages` (one entry per
+stage; the kernels know nothing of the graph); a test or an extension builds its own with
+``PIPELINE.with_stages(...)`` and calls its :meth:`Pipeline.render`.
+
+Guard bands are cropped in one place: every exported array declared on the G-buffer's frame
+(:class:`Output` ``frame="gbuffer"``) is cut to the scene camera's view by :func:`render`.
 """
 
 from __future__ import annotations
@@ -27,7 +33,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Stage", "StageRun", "Result", "register_stage", "stages", "render", "make_params"]
+__all__ = [
+    "Output",
+    "Pipeline",
+    "Result",
+    "Stage",
+    "StageContext",
+    "StageRun",
+    "make_params",
+    "render",
+    "stages",
+]
 
 
 @dataclass(frozen=True)
@@ -61,6 +77,35 @@ def _combine_equal(stage_name: str):
 
 
 @dataclass(frozen=True)
+class Output:
+    """One array a stage exports to the result (``result.npz``).
+
+    Attributes
+    ----------
+    name : str
+        The result name (``result["name"]``).
+    get : callable(value) -> numpy.ndarray
+        Takes the stage's typed output and returns the array.
+    frame : {"gbuffer", "view"}
+        ``"gbuffer"``: the array is on the G-buffer's camera (guard band included; its last two
+        axes are the G-buffer's ``(H, W)``) and :func:`render` crops it to the scene camera's
+        view. ``"view"``: already in the view (or not an image); exported as it is.
+    vector : bool
+        The array is a vector image ending in ``(H, W, 3)`` (the image axes are the two before
+        the last).
+    """
+
+    name: str
+    get: Callable[[Any], np.ndarray]
+    frame: str = "gbuffer"
+    vector: bool = False
+
+    def __post_init__(self):
+        if self.frame not in ("gbuffer", "view"):
+            raise ValueError(f"output {self.name!r}: frame must be 'gbuffer' or 'view', got {self.frame!r}")
+
+
+@dataclass(frozen=True)
 class Stage:
     """One node of the render graph.
 
@@ -70,56 +115,104 @@ class Stage:
         The stage (and effect) name, as used in ``[effects.NAME]`` and ``--effects``.
     params : type
         A frozen dataclass of the stage's parameters, every field with a default.
-    run : callable(StageContext) -> dict
-        Computes the outputs; numpy arrays among them whose names are in ``outputs`` go to
-        ``result.npz``.
+    run : callable(StageContext) -> value
+        Computes the stage's typed output (``ctx.inputs[up]`` are the upstream stages' typed
+        outputs).
     needs : callable(params) -> dict[str, dict]
         Upstream stage names mapped to the parameters requested of them (may be empty dicts).
     combine : callable(params, list of request dicts) -> params, optional
         Merges downstream requests into this stage's parameters. Default: every request must
         agree with the stage's own value.
-    outputs : tuple of str
-        Names of the arrays this stage adds to the result.
+    outputs : tuple of Output
+        The arrays this stage adds to the result.
+    doc : str
+        One line for ``ssao-ref effects``.
     """
 
     name: str
     params: type
-    run: Callable[[StageContext], dict]
+    run: Callable[[StageContext], Any]
     needs: Callable[[Any], dict] = _no_needs
     combine: Callable[[Any, Sequence[Mapping[str, Any]]], Any] | None = None
-    outputs: tuple[str, ...] = ()
+    outputs: tuple[Output, ...] = ()
     doc: str = ""
 
+    def __post_init__(self):
+        if not dataclasses.is_dataclass(self.params):
+            raise TypeError(f"stage {self.name!r}: params must be a dataclass type")
 
-_REGISTRY: dict[str, Stage] = {}
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.outputs)
 
 
-def register_stage(stage: Stage) -> Stage:
-    """Add a stage to the graph (replacing one of the same name)."""
-    if not dataclasses.is_dataclass(stage.params):
-        raise TypeError(f"stage {stage.name!r}: params must be a dataclass type")
-    for other in _REGISTRY.values():
-        shared = set(other.outputs) & set(stage.outputs)
-        if other.name != stage.name and shared:
+class Pipeline:
+    """An immutable table of stages, and the planner and runner over it.
+
+    Parameters
+    ----------
+    stages : iterable of Stage
+        Names must be unique, and so must the output names across stages.
+    """
+
+    def __init__(self, stages):
+        table: dict[str, Stage] = {}
+        writers: dict[str, str] = {}
+        for stage in stages:
+            if stage.name in table:
+                raise ValueError(f"two stages are named {stage.name!r}")
+            for out in stage.output_names:
+                if out in writers:
+                    raise ValueError(
+                        f"stage {stage.name!r} writes {out!r}, which stage {writers[out]!r} writes too"
+                    )
+                writers[out] = stage.name
+            table[stage.name] = stage
+        self._stages = types.MappingProxyType(table)
+
+    @property
+    def stages(self) -> Mapping[str, Stage]:
+        """The stages by name (read-only)."""
+        return self._stages
+
+    def with_stages(self, *stages: Stage) -> Pipeline:
+        """A new pipeline with these stages added, or replacing those of the same name."""
+        table = dict(self._stages)
+        for stage in stages:
+            table[stage.name] = stage
+        return Pipeline(table.values())
+
+    def get(self, name: str) -> Stage:
+        try:
+            return self._stages[name]
+        except KeyError:
             raise ValueError(
-                f"stage {stage.name!r} writes {sorted(shared)}, which stage {other.name!r} writes too"
-            )
-    _REGISTRY[stage.name] = stage
-    return stage
+                f"unknown effect {name!r}; known effects: {', '.join(sorted(self._stages))}"
+            ) from None
+
+    def plan(self, effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
+        """The stages to run for the asked-for ``effects`` (name -> params), upstream first."""
+        return _plan(self, effects)
+
+    def render(self, scene, *, effects=None, progress: bool = False) -> Result:
+        """:func:`render` over this pipeline's stages."""
+        return _render(self, scene, effects=effects, progress=progress)
+
+
+def _default() -> Pipeline:
+    from .stages import PIPELINE  # the stages import the kernels, which import nothing of this
+
+    return PIPELINE
 
 
 def stages() -> dict[str, Stage]:
-    """The registered stages by name."""
-    return dict(_REGISTRY)
+    """The built-in stages by name (:data:`ssao_ref.stages.PIPELINE`)."""
+    return dict(_default().stages)
 
 
 def get_stage(name: str) -> Stage:
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown effect {name!r}; known effects: {', '.join(sorted(_REGISTRY))}"
-        ) from None
+    """The built-in stage ``name``; a ValueError listing the known ones otherwise."""
+    return _default().get(name)
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -190,20 +283,28 @@ def params_dict(params) -> dict[str, Any]:
 # ---------------------------------------------------------------------------- results
 @dataclass(frozen=True)
 class StageRun:
-    """One line of the report: a stage that ran, with what parameters, for how long."""
+    """One line of the report: a stage that ran, with what parameters, for how long.
+
+    ``details`` holds what the stage reports beyond its wall time (a typed output's
+    ``report`` mapping: sub-step times, the fraction of pixels recomputed, ...).
+    """
 
     name: str
     params: dict
     seconds: float
     outputs: tuple[str, ...]
+    details: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        return {
+        d = {
             "name": self.name,
             "params": _jsonable(self.params),
             "seconds": self.seconds,
             "outputs": list(self.outputs),
         }
+        if self.details:
+            d["details"] = _jsonable(self.details)
+        return d
 
 
 def _jsonable(value):
@@ -222,15 +323,16 @@ def _jsonable(value):
 class Result:
     """What :func:`render` returns.
 
-    ``result["name"]`` gives an output array; ``result.arrays`` all of them;
-    ``result.values`` also the non-array outputs (``values["gbuffer"]["gbuffer"]`` is the full
-    :class:`~ssao_ref.GBuffer`, guard band included); ``result.report`` lists the stages that
-    ran in order, each with its parameters and wall time.
+    ``result["name"]`` gives an output array (in the scene camera's view); ``result.arrays``
+    all of them; ``result.values[stage]`` each stage's typed output (:mod:`ssao_ref.stages`:
+    ``values["gbuffer"].gbuffer`` is the full :class:`~ssao_ref.GBuffer`, guard band
+    included); ``result.report`` lists the stages that ran in order, each with its parameters
+    and wall time.
     """
 
     arrays: dict[str, np.ndarray]
     report: tuple[StageRun, ...]
-    values: dict[str, dict[str, Any]] = field(repr=False)
+    values: dict[str, Any] = field(repr=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:
@@ -250,7 +352,7 @@ class Result:
     @property
     def gbuffer(self):
         """The full G-buffer (guard band included), if the ``gbuffer`` stage ran."""
-        return self.values["gbuffer"]["gbuffer"]
+        return self.values["gbuffer"].gbuffer
 
     def report_dict(self) -> dict:
         return {
@@ -267,7 +369,7 @@ def _explicit(effects: Mapping[str, Any], name: str, stage: Stage):
     return make_params(stage.params, effects.get(name), f"effects.{name}")
 
 
-def plan(effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
+def _plan(pipeline: Pipeline, effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
     """The stages to run for the asked-for ``effects`` (name -> params), upstream first.
 
     Each stage appears once, with parameters merged from its own table and its consumers'
@@ -282,7 +384,7 @@ def plan(effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
             return
         if state.get(name) == 1:
             raise ValueError(f"the render graph has a cycle: {' -> '.join(chain + (name,))}")
-        stage = get_stage(name)
+        stage = pipeline.get(name)
         state[name] = 1
         for up in stage.needs(_explicit(effects, name, stage)):
             visit(up, chain + (name,))
@@ -296,7 +398,7 @@ def plan(effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
     requests: dict[str, list[dict]] = {name: [] for name in order}
     final: dict[str, Any] = {}
     for name in reversed(order):
-        stage = get_stage(name)
+        stage = pipeline.get(name)
         params = _explicit(effects, name, stage)
         if requests[name]:
             combine = stage.combine or _combine_equal(name)
@@ -306,11 +408,17 @@ def plan(effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
             if up not in requests:
                 raise ValueError(f"stage {name!r} needs {up!r}, which was not planned")
             requests[up].append(dict(req))
-    return [(get_stage(name), final[name]) for name in order]
+    return [(pipeline.get(name), final[name]) for name in order]
 
 
-def normalize_effects(scene_effects: Mapping[str, Any], effects) -> dict[str, Any]:
+def plan(effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
+    """:meth:`Pipeline.plan` of the built-in pipeline."""
+    return _plan(_default(), effects)
+
+
+def normalize_effects(scene_effects: Mapping[str, Any], effects, pipeline: Pipeline | None = None) -> dict[str, Any]:
     """Turn the ``effects`` argument of :func:`render` into a name -> params mapping."""
+    pipeline = pipeline or _default()
     if effects is None:
         chosen = dict(scene_effects) if scene_effects else {"gbuffer": None}
     elif isinstance(effects, str):
@@ -329,7 +437,7 @@ def normalize_effects(scene_effects: Mapping[str, Any], effects) -> dict[str, An
     if not chosen:
         raise ValueError("effects is empty: ask for at least one effect")
     for name in chosen:
-        get_stage(name)
+        pipeline.get(name)
     return chosen
 
 
@@ -350,13 +458,18 @@ def render(scene, *, effects=None, progress: bool = False) -> Result:
     Returns
     -------
     Result
-        Output arrays by name and a report of the stages that ran.
+        Output arrays by name (cropped to the scene camera's view) and a report of the stages
+        that ran.
     """
+    return _render(_default(), scene, effects=effects, progress=progress)
+
+
+def _render(pipeline: Pipeline, scene, *, effects, progress) -> Result:
     if not (hasattr(scene, "mesh") and hasattr(scene, "camera")):
         raise ValueError(f"scene must be a ssao_ref.Scene (mesh, camera, effects), got {type(scene).__name__}")
-    chosen = normalize_effects(getattr(scene, "effects", {}) or {}, effects)
-    steps = plan(chosen)
-    values: dict[str, dict[str, Any]] = {}
+    chosen = normalize_effects(getattr(scene, "effects", {}) or {}, effects, pipeline)
+    steps = _plan(pipeline, chosen)
+    values: dict[str, Any] = {}
     arrays: dict[str, np.ndarray] = {}
     report = []
     for stage, params in steps:
@@ -367,13 +480,33 @@ def render(scene, *, effects=None, progress: bool = False) -> Result:
             progress=progress,
         )
         t0 = time.perf_counter()
-        out = stage.run(ctx)
+        value = stage.run(ctx)
         seconds = time.perf_counter() - t0
-        values[stage.name] = out
-        written = []
-        for key in stage.outputs:
-            if key in out and isinstance(out[key], np.ndarray):
-                arrays[key] = out[key]
-                written.append(key)
-        report.append(StageRun(stage.name, params_dict(params), seconds, tuple(written)))
+        values[stage.name] = value
+        for out in stage.outputs:
+            arrays[out.name] = _in_view(np.asarray(out.get(value)), out, values, stage.name)
+        details = getattr(value, "report", None)
+        report.append(
+            StageRun(stage.name, params_dict(params), seconds, stage.output_names,
+                     dict(details) if details else {})
+        )
     return Result(arrays=arrays, report=tuple(report), values=values)
+
+
+def _in_view(array: np.ndarray, out: Output, values: Mapping[str, Any], stage: str) -> np.ndarray:
+    """Crop an output on the G-buffer's frame to the scene camera's view (the one crop)."""
+    if out.frame == "view":
+        return array
+    gbuffer = getattr(values.get("gbuffer"), "gbuffer", None)
+    if gbuffer is None:
+        raise ValueError(f"stage {stage!r}: output {out.name!r} is on the G-buffer's frame, but no G-buffer ran")
+    image_shape = array.shape[-3:-1] if out.vector else array.shape[-2:]
+    if image_shape != gbuffer.shape:
+        raise ValueError(
+            f"stage {stage!r}: output {out.name!r} has shape {array.shape}, not on the G-buffer's "
+            f"frame {gbuffer.shape}"
+        )
+    rows, cols = gbuffer.camera.inner
+    if out.vector:
+        return np.ascontiguousarray(array[..., rows, cols, :])
+    return np.ascontiguousarray(array[..., rows, cols])

@@ -18,7 +18,6 @@ What this module adds to the slides, and every deviation, is listed in the Notes
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -28,7 +27,6 @@ import numpy as np
 
 from ._validation import as_float_array, check_bool, check_int, check_real, count_and_first
 from .gbuffer import GBuffer
-from .graph import Stage, StageContext, register_stage
 
 __all__ = ["hbao", "HBAOParams", "rotation_tile"]
 
@@ -828,7 +826,6 @@ def _chunk(st: _GatherSetup, y, x, n, r_px, rot, jit):
     return (acc / st.directions).astype(dt)
 
 
-# ---------------------------------------------------------------------------- the stage
 def _sample_angle(sg, lin, t, quad, zsq, cm, e, den, sh, wt, tmp) -> None:
     """The per-sample algebra shared by both sampling paths, in place.
 
@@ -864,30 +861,3 @@ def _rise(sh, wt, hor, hnew, sink, attenuation: bool, tmp):
         np.multiply(tmp, wt, out=tmp)
         np.add(sink, tmp, out=sink)
     return hnew, hor
-
-
-def _stage_needs(params: HBAOParams) -> dict:
-    return {"gbuffer": {"layers": params.layer + 1}}  # layer k needs k + 1 peeled layers
-
-
-def _stage_run(ctx: StageContext) -> dict:
-    p: HBAOParams = ctx.params
-    gbuffer = ctx.inputs["gbuffer"]["gbuffer"]
-    occ = hbao(gbuffer, **dataclasses.asdict(p))  # the parameters are hbao's keywords
-    rows, cols = gbuffer.camera.inner  # computed on the full buffer, cropped to the view
-    # the uncropped result and its layer are for downstream stages (the blur filters the guard
-    # band too, guided by the same layer's depth)
-    return {"hbao_occlusion": np.ascontiguousarray(occ[rows, cols]), "full_occlusion": occ,
-            "layer": p.layer}
-
-
-register_stage(
-    Stage(
-        name="hbao",
-        params=HBAOParams,
-        run=_stage_run,
-        needs=_stage_needs,
-        outputs=("hbao_occlusion",),
-        doc="Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
-    )
-)

@@ -49,7 +49,6 @@ import numpy as np
 from ._validation import MAX_SIDE, check_int
 from .camera import Camera
 from .gbuffer import GBuffer
-from .graph import Stage, register_stage
 from .meshes import mesh_arrays
 
 __all__ = ["rasterize", "DegenerateTriangleWarning", "GBufferParams"]
@@ -837,31 +836,3 @@ class GBufferParams:
     def __post_init__(self):
         check_int(self.layers, "layers", minimum=1, maximum=_MAX_LAYERS)
         check_int(self.guard_band, "guard_band", minimum=0)
-
-
-def _combine_gbuffer(params: GBufferParams, requests) -> GBufferParams:
-    """Every consumer gets at least what it asked for: the maximum of each parameter."""
-    layers = max([params.layers] + [r.get("layers", 1) for r in requests])
-    guard = max([params.guard_band] + [r.get("guard_band", 0) for r in requests])
-    return GBufferParams(layers=layers, guard_band=guard)
-
-
-def _run_gbuffer(ctx) -> dict:
-    p: GBufferParams = ctx.params
-    camera = ctx.scene.camera.with_guard_band(p.guard_band)
-    gbuffer = rasterize(ctx.scene.mesh, camera, layers=p.layers)
-    out = {"gbuffer": gbuffer}
-    out.update(gbuffer.crop_guard_band().arrays())
-    return out
-
-
-register_stage(
-    Stage(
-        name="gbuffer",
-        params=GBufferParams,
-        run=_run_gbuffer,
-        combine=_combine_gbuffer,
-        outputs=("depth", "position", "normal", "face"),
-        doc="Rasterize the scene into a depth-peeled G-buffer (cropped to the scene's camera).",
-    )
-)

@@ -69,7 +69,6 @@ from . import raytrace
 from ._validation import as_float_array, check_choice, check_finite, check_int, check_real
 from .camera import Camera
 from .gbuffer import GBuffer
-from .graph import Stage, StageContext, register_stage
 from .meshes import mesh_arrays
 from .raster import DegenerateTriangleWarning
 
@@ -319,6 +318,7 @@ def reference_ao(
     target="mesh",
     seed=0,
     target_stderr=None,
+    progress=False,
 ) -> ReferenceAO:
     """Ray-traced ambient occlusion of the visible surface of one G-buffer layer.
 
@@ -334,6 +334,8 @@ def reference_ao(
         ``"heightfield"`` target closes layer 0, so it needs ``layer=0``.
     radius, samples, weighting, falloff, seed, target_stderr
         As in :func:`reference_ao_at`.
+    progress : bool
+        Show a tqdm progress bar over the rays (on a terminal).
     target : {"mesh", "heightfield"}
         ``"mesh"`` traces ``mesh``; ``"heightfield"`` traces :func:`heightfield_mesh` of layer
         0's depth, in eye space: the limit that screen-space HBAO reaches with unlimited
@@ -355,6 +357,7 @@ def reference_ao(
     return _reference_ao(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=target_stderr,
+        progress=progress,
     )
 
 
@@ -944,36 +947,3 @@ class ReferenceParams:
         check_int(self.layer, "layer", minimum=0)
         if self.target == "heightfield" and self.layer != 0:
             raise ValueError(f"layer must be 0 for target='heightfield', got {self.layer}")
-
-
-def _stage_needs(params: ReferenceParams) -> dict:
-    return {"gbuffer": {"layers": params.layer + 1}}  # layer k needs k + 1 peeled layers
-
-
-def _stage_run(ctx: StageContext) -> dict:
-    p: ReferenceParams = ctx.params
-    gbuffer = ctx.inputs["gbuffer"]["gbuffer"]
-    res = _reference_ao(
-        ctx.scene.mesh, gbuffer, layer=p.layer, radius=p.radius, samples=p.samples,
-        weighting=p.weighting, falloff=p.falloff, target=p.target, seed=p.seed,
-        target_stderr=p.target_stderr, progress=ctx.progress,
-    )
-    rows, cols = gbuffer.camera.inner
-    return {
-        "reference_occlusion": res.occlusion[rows, cols],
-        "reference_stderr": res.stderr[rows, cols],
-        "reference_samples": res.samples[rows, cols],
-        "reference": res,
-    }
-
-
-register_stage(
-    Stage(
-        name="reference",
-        params=ReferenceParams,
-        run=_stage_run,
-        needs=_stage_needs,
-        outputs=("reference_occlusion", "reference_stderr", "reference_samples"),
-        doc="Ray-traced ground-truth AO (Embree) with its standard error.",
-    )
-)

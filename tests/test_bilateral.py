@@ -25,12 +25,10 @@ import scipy.ndimage as ndi
 import ssao_ref
 from ssao_ref import Camera
 from ssao_ref.bilateral import (
-    BlurParams,
     bilateral,
     cross_bilateral,
     joint_bilateral_upsample,
 )
-from ssao_ref.graph import StageContext, make_params, stages
 
 cv2 = pytest.importorskip("cv2")
 
@@ -418,75 +416,6 @@ def test_upsample_refuses_bad_arguments():
     g[2, 3] = np.nan
     with pytest.raises(ValueError, match=r"guide_high has 1 NaN"):
         joint_bilateral_upsample(low, np.ones((4, 5)), g, depth_threshold=0.1)
-
-
-# ----------------------------------------------------------------------------- the blur stage
-def test_blur_stage_is_registered_with_its_contract():
-    stage = stages()["blur"]
-    assert stage.outputs == ("blurred_occlusion",)
-    assert stage.needs(BlurParams()) == {"hbao": {}, "gbuffer": {}}
-    p = make_params(BlurParams, {"radius": 3, "depth_threshold": 0.1}, "effects.blur")
-    assert p.radius == 3 and p.resolved_depth_threshold == 0.1
-    assert BlurParams().resolved_depth_threshold == 0.05
-    assert BlurParams(range="gaussian", sigma_range=0.1).resolved_depth_threshold is None
-    with pytest.raises(ValueError, match="effects.blur: sigma_range is required"):
-        make_params(BlurParams, {"range": "gaussian"}, "effects.blur")
-    with pytest.raises(ValueError, match="effects.blur.radius must be int"):
-        make_params(BlurParams, {"radius": 2.5}, "effects.blur")
-    # refused when the scene is read, with the filter's own limit, not first at render time
-    with pytest.raises(ValueError, match="effects.blur: radius must be <= 1024"):
-        make_params(BlurParams, {"radius": 2000}, "effects.blur")
-
-
-@pytest.mark.parametrize("guard_band", [0, 4])
-@pytest.mark.parametrize("full_size_occlusion", [False, True])
-def test_blur_stage_filters_hbao_with_the_depth_and_crops(guard_band, full_size_occlusion):
-    camera = Camera(40, 30, fov_y_deg=50.0).with_guard_band(guard_band)
-    depth, right = _two_planes(camera.shape, split=camera.shape[1] // 2)
-    depth = depth.astype(np.float32)
-    depth[:3, :5] = np.inf
-    gbuffer = ssao_ref.gbuffer_from_depth(depth, camera)
-    rng = _rng(14)
-    inner = camera.inner
-    occ = rng.random(camera.shape).astype(np.float32)
-    occ[~np.isfinite(depth)] = 0.0
-    hbao_out = occ if full_size_occlusion else occ[inner]
-    params = BlurParams(radius=3, sigma_spatial=1.5)
-    ctx = StageContext(scene=None, params=params,
-                       inputs={"hbao": {"hbao_occlusion": hbao_out},
-                               "gbuffer": {"gbuffer": gbuffer}})
-    out = stages()["blur"].run(ctx)["blurred_occlusion"]
-    if full_size_occlusion:
-        expected = cross_bilateral(occ, depth, radius=3, sigma_spatial=1.5,
-                                   depth_threshold=0.05, separable=True)[inner]
-    else:
-        expected = cross_bilateral(occ[inner], depth[inner], radius=3, sigma_spatial=1.5,
-                                   depth_threshold=0.05, separable=True)
-    assert out.shape == (30, 40) and out.dtype == np.float32
-    np.testing.assert_array_equal(out, expected)
-    bad = StageContext(scene=None, params=params,
-                       inputs={"hbao": {"hbao_occlusion": occ[:5, :5]},
-                               "gbuffer": {"gbuffer": gbuffer}})
-    with pytest.raises(ValueError, match="blur: hbao_occlusion has shape"):
-        stages()["blur"].run(bad)
-
-
-@pytest.mark.parametrize("guard_band", [0, 4])
-def test_blur_stage_through_render(guard_band):
-    from ssao_ref import builtin_scene, render
-
-    scene = builtin_scene("corner")
-    result = render(scene, effects={"gbuffer": {"guard_band": guard_band},
-                                    "blur": {"radius": 4, "sigma_spatial": 2.0}})
-    assert result.stages_run[-1] == "blur"
-    assert {"gbuffer", "hbao"} <= set(result.stages_run)
-    out = result["blurred_occlusion"]
-    hb = result["hbao_occlusion"]
-    assert out.shape == hb.shape == scene.camera.shape and out.dtype == hb.dtype
-    gb = result.gbuffer
-    expected = cross_bilateral(ssao_ref.hbao(gb), gb.depth[0], radius=4, sigma_spatial=2.0,
-                               depth_threshold=0.05, separable=True)[gb.camera.inner]
-    np.testing.assert_array_equal(out, expected)
 
 
 def test_public_names_are_importable_from_the_module():

@@ -5,8 +5,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-import ssao_ref
-from ssao_ref import Stage, builtin_scene, graph, register_stage, render
+from ssao_ref import Pipeline, Stage, builtin_scene, render
+from ssao_ref.graph import Output
+from ssao_ref.stages import PIPELINE
 
 
 @dataclass(frozen=True)
@@ -14,13 +15,18 @@ class _P:
     layers: int = 1
 
 
+@dataclass(frozen=True)
+class _Probe:
+    layers: np.ndarray
+
+
 @pytest.fixture
-def counting_stages(monkeypatch):
-    """Two probe stages on top of gbuffer; counts how often each stage runs."""
-    registry = dict(graph._REGISTRY)
-    monkeypatch.setattr(graph, "_REGISTRY", registry)
+def counting():
+    """The built-in pipeline plus two probe stages on top of gbuffer, every stage counted.
+
+    Returns ``(pipeline, calls)``; ``calls[name]`` counts how often stage ``name`` ran. The
+    built-in pipeline itself is not changed (a Pipeline is immutable)."""
     calls = {}
-    real = registry["gbuffer"]
 
     def counted(stage):
         def run(ctx):
@@ -29,39 +35,41 @@ def counting_stages(monkeypatch):
 
         return Stage(stage.name, stage.params, run, stage.needs, stage.combine, stage.outputs, stage.doc)
 
-    register_stage(counted(real))
-
     def probe_run(ctx):
-        gb = ctx.inputs["gbuffer"]["gbuffer"]
-        return {f"{name}_layers": np.array(gb.layers) for name in ("probe_a", "probe_b")}
+        return _Probe(np.array(ctx.inputs["gbuffer"].gbuffer.layers))
 
-    for name, _layers in (("probe_a", 3), ("probe_b", 2)):
-        register_stage(
-            counted(
-                Stage(
-                    name,
-                    _P,
-                    probe_run,
-                    needs=lambda p: {"gbuffer": {"layers": p.layers}},
-                    outputs=(f"{name}_layers",),
-                )
+    probes = [
+        counted(
+            Stage(
+                name,
+                _P,
+                probe_run,
+                needs=lambda p: {"gbuffer": {"layers": p.layers}},
+                outputs=(Output(f"{name}_layers", lambda o: o.layers, frame="view"),),
             )
         )
-    return calls
+        for name in ("probe_a", "probe_b")
+    ]
+    pipeline = PIPELINE.with_stages(counted(PIPELINE.stages["gbuffer"]), *probes)
+    assert "probe_a" not in PIPELINE.stages
+    return pipeline, calls
 
 
-def test_render_runs_only_the_asked_for_stages(counting_stages):
+def test_render_runs_only_the_asked_for_stages(counting):
+    pipeline, calls = counting
     scene = builtin_scene("corner").with_size(32, 24)
-    result = render(scene, effects=["gbuffer"])
+    result = pipeline.render(scene, effects=["gbuffer"])
     assert result.stages_run == ("gbuffer",)
-    assert "probe_a" not in counting_stages and "probe_b" not in counting_stages
-    assert counting_stages["gbuffer"] == 1
+    assert "probe_a" not in calls and "probe_b" not in calls
+    assert calls["gbuffer"] == 1
 
 
-def test_render_runs_a_shared_stage_once_with_merged_parameters(counting_stages):
+def test_render_runs_a_shared_stage_once_with_merged_parameters(counting):
+    pipeline, calls = counting
     scene = builtin_scene("corner").with_size(32, 24)
-    result = render(scene, effects={"probe_a": {"layers": 3}, "probe_b": {"layers": 2}})
-    assert counting_stages == {"gbuffer": 1, "probe_a": 1, "probe_b": 1}
+    result = pipeline.render(scene, effects={"probe_a": {"layers": 3}, "probe_b": {"layers": 2}})
+    assert calls == {"gbuffer": 1, "probe_a": 1, "probe_b": 1}
+    assert int(result["probe_a_layers"]) == int(result["probe_b_layers"]) == 3
     assert result.stages_run[0] == "gbuffer"
     # gbuffer takes the maximum of the layers its consumers asked for
     assert result.report[0].params == {"layers": 3, "guard_band": 0}
@@ -118,8 +126,9 @@ def test_result_report_is_json_ready():
         result["nope"]
 
 
-def test_registered_stages_have_documented_names():
-    assert "gbuffer" in ssao_ref.stages()
+def test_builtin_stages_have_documented_names():
+    for name, stage in PIPELINE.stages.items():
+        assert stage.name == name and stage.doc
 
 
 def test_render_default_scene_runs_only_what_hbao_needs():
@@ -138,7 +147,7 @@ def test_render_reference_and_blur_follow_the_layer_they_are_given():
     assert result.gbuffer.layers >= 2
     gb = result.gbuffer
     assert (result["reference_samples"][np.isfinite(gb.depth[1])] > 0).all()
-    blur = ssao_ref.stages()["blur"].params()
+    blur = PIPELINE.stages["blur"].params()
     expected = cross_bilateral(result["hbao_occlusion"], gb.depth[1], **blur.filter_kwargs())
     np.testing.assert_array_equal(result["blurred_occlusion"], expected)
 
@@ -148,7 +157,27 @@ def test_render_refuses_what_is_not_a_scene():
         render(None)
 
 
-def test_register_stage_refuses_an_output_name_another_stage_writes(monkeypatch):
-    monkeypatch.setattr(graph, "_REGISTRY", dict(graph._REGISTRY))
+def test_pipeline_refuses_an_output_name_another_stage_writes():
     with pytest.raises(ValueError, match="writes too"):
-        register_stage(Stage("copycat", _P, lambda ctx: {}, outputs=("depth",)))
+        PIPELINE.with_stages(Stage("copycat", _P, lambda ctx: None, outputs=(Output("depth", lambda o: o),)))
+
+
+def test_pipeline_refuses_two_stages_of_one_name():
+    stage = Stage("twin", _P, lambda ctx: None)
+    with pytest.raises(ValueError, match="two stages are named 'twin'"):
+        Pipeline([stage, stage])
+
+
+def test_stage_refuses_parameters_that_are_not_a_dataclass():
+    with pytest.raises(TypeError, match="params must be a dataclass"):
+        Stage("bad", dict, lambda ctx: None)
+
+
+def test_render_refuses_an_output_off_the_gbuffer_frame():
+    wrong = Stage(
+        "wrong", _P, lambda ctx: _Probe(np.zeros((3, 3))),
+        needs=lambda p: {"gbuffer": {}},
+        outputs=(Output("wrong_image", lambda o: o.layers),),
+    )
+    with pytest.raises(ValueError, match="not on the G-buffer's frame"):
+        PIPELINE.with_stages(wrong).render(builtin_scene("corner").with_size(8, 6), effects=["wrong"])

@@ -1,0 +1,167 @@
+"""The stages of the render graph, declared in one place.
+
+Each entry of :data:`PIPELINE` says what a stage takes (its parameter dataclass, the upstream
+stages it needs and what it asks of them), what it computes (a call of a plain kernel
+function that knows nothing of the graph) and what it gives (a typed output below, and the
+arrays exported from it). Adding a stage is one entry here plus its kernel.
+
+Data flow (DESIGN.md)::
+
+    gbuffer ──┬── reference
+              ├── hbao ── blur
+              └── ...
+
+Typed outputs:
+
+- :class:`GBufferOut`: the full depth-peeled :class:`~ssao_ref.GBuffer`, guard band included.
+- :class:`OcclusionOut`: an occlusion on the G-buffer's frame (guard band included) and the
+  G-buffer layer it belongs to (its depth guides a filter downstream).
+- :class:`ReferenceOut`: the full :class:`~ssao_ref.ReferenceAO`.
+
+Every exported array is declared on the G-buffer's frame, and :func:`ssao_ref.render` crops
+the guard band from it once (:class:`ssao_ref.graph.Output`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .bilateral import BlurParams, cross_bilateral
+from .gbuffer import GBuffer
+from .graph import Output, Pipeline, Stage, StageContext
+from .hbao import HBAOParams, hbao
+from .raster import GBufferParams, rasterize
+from .reference import ReferenceAO, ReferenceParams, reference_ao
+
+__all__ = [
+    "PIPELINE",
+    "GBufferOut",
+    "OcclusionOut",
+    "ReferenceOut",
+]
+
+
+# ------------------------------------------------------------------------------ typed outputs
+@dataclass(frozen=True)
+class GBufferOut:
+    """Output of the ``gbuffer`` stage."""
+
+    gbuffer: GBuffer  # depth-peeled layers on the guard-banded camera
+
+
+@dataclass(frozen=True)
+class OcclusionOut:
+    """An occlusion computed on the G-buffer's frame.
+
+    ``occlusion`` is ``(H + 2b, W + 2b)``, guard band included; ``layer`` is the G-buffer
+    layer whose surface it is the occlusion of (a downstream filter is guided by that layer's
+    depth).
+    """
+
+    occlusion: np.ndarray
+    layer: int
+
+
+@dataclass(frozen=True)
+class ReferenceOut:
+    """Output of the ``reference`` stage: the ray-traced estimate on the G-buffer's frame."""
+
+    reference: ReferenceAO
+
+
+# ------------------------------------------------------------------------------ gbuffer
+def _combine_gbuffer(params: GBufferParams, requests) -> GBufferParams:
+    """Every consumer gets at least what it asked for: the maximum of each parameter."""
+    layers = max([params.layers] + [r.get("layers", 1) for r in requests])
+    guard = max([params.guard_band] + [r.get("guard_band", 0) for r in requests])
+    return GBufferParams(layers=layers, guard_band=guard)
+
+
+def _run_gbuffer(ctx: StageContext) -> GBufferOut:
+    p: GBufferParams = ctx.params
+    camera = ctx.scene.camera.with_guard_band(p.guard_band)
+    return GBufferOut(rasterize(ctx.scene.mesh, camera, layers=p.layers))
+
+
+# ------------------------------------------------------------------------------ reference
+def _run_reference(ctx: StageContext) -> ReferenceOut:
+    p: ReferenceParams = ctx.params
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    return ReferenceOut(
+        reference_ao(ctx.scene.mesh, gbuffer, **dataclasses.asdict(p), progress=ctx.progress)
+    )
+
+
+# ------------------------------------------------------------------------------ hbao
+def _run_hbao(ctx: StageContext) -> OcclusionOut:
+    p: HBAOParams = ctx.params
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    # the parameters are hbao's keywords; computed on the full buffer (guard band included)
+    return OcclusionOut(hbao(gbuffer, **dataclasses.asdict(p)), layer=p.layer)
+
+
+# ------------------------------------------------------------------------------ blur
+def _run_blur(ctx: StageContext) -> OcclusionOut:
+    p: BlurParams = ctx.params
+    occ: OcclusionOut = ctx.inputs["hbao"]
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    # guided by the depth of the layer HBAO ran on; the guard band is filtered too
+    blurred = cross_bilateral(occ.occlusion, gbuffer.depth[occ.layer], **p.filter_kwargs())
+    return OcclusionOut(blurred, layer=occ.layer)
+
+
+def _layers_for(layer: int) -> dict:
+    return {"gbuffer": {"layers": layer + 1}}  # layer k needs k + 1 peeled layers
+
+
+# ------------------------------------------------------------------------------ the table
+PIPELINE = Pipeline(
+    [
+        Stage(
+            name="gbuffer",
+            params=GBufferParams,
+            run=_run_gbuffer,
+            combine=_combine_gbuffer,
+            outputs=(
+                Output("depth", lambda o: o.gbuffer.depth),
+                Output("position", lambda o: o.gbuffer.position, vector=True),
+                Output("normal", lambda o: o.gbuffer.normal, vector=True),
+                Output("face", lambda o: o.gbuffer.face),
+            ),
+            doc="Rasterize the scene into a depth-peeled G-buffer (cropped to the scene's camera).",
+        ),
+        Stage(
+            name="reference",
+            params=ReferenceParams,
+            run=_run_reference,
+            needs=lambda p: _layers_for(p.layer),
+            outputs=(
+                Output("reference_occlusion", lambda o: o.reference.occlusion),
+                Output("reference_stderr", lambda o: o.reference.stderr),
+                Output("reference_samples", lambda o: o.reference.samples),
+            ),
+            doc="Ray-traced ground-truth AO (Embree) with its standard error.",
+        ),
+        Stage(
+            name="hbao",
+            params=HBAOParams,
+            run=_run_hbao,
+            needs=lambda p: _layers_for(p.layer),
+            outputs=(Output("hbao_occlusion", lambda o: o.occlusion),),
+            doc="Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
+        ),
+        Stage(
+            name="blur",
+            params=BlurParams,
+            run=_run_blur,
+            needs=lambda p: {"hbao": {}, "gbuffer": {}},
+            outputs=(Output("blurred_occlusion", lambda o: o.occlusion),),
+            doc="Cross-bilateral blur of the HBAO occlusion, guided by the depth of the layer "
+            "HBAO ran on.",
+        ),
+    ]
+)
+"""The built-in stages. ``PIPELINE.with_stages(...)`` extends it; ``ssao_ref.render`` runs it."""

@@ -1,0 +1,107 @@
+"""The built-in stages (ssao_ref.stages): contracts, typed outputs, one crop of the guard band."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import ssao_ref
+from ssao_ref import BlurParams, Camera, builtin_scene, cross_bilateral, render
+from ssao_ref.graph import StageContext, make_params
+from ssao_ref.stages import PIPELINE, GBufferOut, OcclusionOut, ReferenceOut
+
+
+def _tilted_depth(camera: Camera) -> np.ndarray:
+    """Two tilted planes with a ~10% depth step between the halves, empty in one corner."""
+    d = camera.pixel_directions_eye()
+    left = -2.0 / (d @ np.array([0.1, 0.05, 1.0]))
+    right = -2.4 / (d @ np.array([-0.08, 0.1, 1.0]))
+    depth = np.where(np.arange(camera.shape[1])[None, :] < camera.shape[1] // 2, left, right)
+    depth = depth.astype(np.float32)
+    depth[:3, :5] = np.inf
+    return depth
+
+
+def test_every_stage_declares_params_needs_and_outputs():
+    assert set(PIPELINE.stages) >= {"gbuffer", "reference", "hbao", "blur"}
+    for name, stage in PIPELINE.stages.items():
+        assert dataclasses.is_dataclass(stage.params)
+        stage.params()  # every field has a default
+        assert set(stage.needs(stage.params())) <= set(PIPELINE.stages), name
+    assert PIPELINE.stages["blur"].needs(BlurParams()) == {"hbao": {}, "gbuffer": {}}
+    assert PIPELINE.stages["hbao"].needs(ssao_ref.HBAOParams(layer=2)) == {"gbuffer": {"layers": 3}}
+    assert PIPELINE.stages["blur"].output_names == ("blurred_occlusion",)
+
+
+def test_blur_params_resolve_and_refuse_from_the_scene_table():
+    p = make_params(BlurParams, {"radius": 3, "depth_threshold": 0.1}, "effects.blur")
+    assert p.radius == 3 and p.resolved_depth_threshold == 0.1
+    assert BlurParams().resolved_depth_threshold == 0.05
+    assert BlurParams(range="gaussian", sigma_range=0.1).resolved_depth_threshold is None
+    with pytest.raises(ValueError, match="effects.blur: sigma_range is required"):
+        make_params(BlurParams, {"range": "gaussian"}, "effects.blur")
+    with pytest.raises(ValueError, match="effects.blur.radius must be int"):
+        make_params(BlurParams, {"radius": 2.5}, "effects.blur")
+    # refused when the scene is read, with the filter's own limit, not first at render time
+    with pytest.raises(ValueError, match="effects.blur: radius must be <= 1024"):
+        make_params(BlurParams, {"radius": 2000}, "effects.blur")
+
+
+@pytest.mark.parametrize("guard_band", [0, 4])
+def test_blur_stage_filters_the_whole_frame_guided_by_the_layer_of_its_occlusion(guard_band):
+    camera = Camera(40, 30, fov_y_deg=50.0).with_guard_band(guard_band)
+    depth = _tilted_depth(camera)
+    gbuffer = ssao_ref.gbuffer_from_depth(depth, camera)
+    occ = np.random.default_rng(14).random(camera.shape).astype(np.float32)
+    occ[~np.isfinite(depth)] = 0.0
+    params = BlurParams(radius=3, sigma_spatial=1.5)
+    ctx = StageContext(scene=None, params=params,
+                       inputs={"hbao": OcclusionOut(occ, layer=0), "gbuffer": GBufferOut(gbuffer)})
+    out = PIPELINE.stages["blur"].run(ctx)
+    assert isinstance(out, OcclusionOut) and out.layer == 0
+    expected = cross_bilateral(occ, depth, radius=3, sigma_spatial=1.5, depth_threshold=0.05,
+                               separable=True)
+    assert out.occlusion.shape == camera.shape and out.occlusion.dtype == np.float32
+    np.testing.assert_array_equal(out.occlusion, expected)
+
+
+@pytest.mark.parametrize("guard_band", [0, 4])
+def test_blur_stage_through_render_is_the_filter_of_the_full_frame_cropped(guard_band):
+    scene = builtin_scene("corner")
+    result = render(scene, effects={"gbuffer": {"guard_band": guard_band},
+                                    "blur": {"radius": 4, "sigma_spatial": 2.0}})
+    assert result.stages_run[-1] == "blur"
+    assert {"gbuffer", "hbao"} <= set(result.stages_run)
+    out, hb = result["blurred_occlusion"], result["hbao_occlusion"]
+    assert out.shape == hb.shape == scene.camera.shape and out.dtype == hb.dtype
+    gb = result.gbuffer
+    assert gb.camera.guard_band == guard_band
+    expected = cross_bilateral(ssao_ref.hbao(gb), gb.depth[0], radius=4, sigma_spatial=2.0,
+                               depth_threshold=0.05, separable=True)[gb.camera.inner]
+    np.testing.assert_array_equal(out, expected)
+
+
+def test_typed_outputs_are_in_result_values_on_the_full_frame():
+    scene = builtin_scene("corner").with_size(32, 24)
+    result = render(scene, effects={"gbuffer": {"guard_band": 3}, "hbao": None,
+                                    "reference": {"samples": 8}})
+    assert isinstance(result.values["gbuffer"], GBufferOut)
+    assert isinstance(result.values["reference"], ReferenceOut)
+    hb = result.values["hbao"]
+    assert isinstance(hb, OcclusionOut) and hb.layer == 0
+    full = (24 + 6, 32 + 6)
+    assert hb.occlusion.shape == full and result.values["reference"].reference.occlusion.shape == full
+    # render cut the same inner view from each (the one crop)
+    rows, cols = result.gbuffer.camera.inner
+    np.testing.assert_array_equal(result["hbao_occlusion"], hb.occlusion[rows, cols])
+    np.testing.assert_array_equal(result["reference_samples"],
+                                  result.values["reference"].reference.samples[rows, cols])
+    np.testing.assert_array_equal(result["normal"], result.gbuffer.normal[:, rows, cols, :])
+    assert result["hbao_occlusion"].flags.c_contiguous
+
+
+def test_report_lists_each_stage_once_upstream_first():
+    result = render(builtin_scene("corner").with_size(16, 12), effects=["blur", "reference"])
+    names = result.stages_run
+    assert sorted(names) == sorted(set(names)) == ["blur", "gbuffer", "hbao", "reference"]
+    assert names.index("gbuffer") < names.index("hbao") < names.index("blur")
