@@ -9,6 +9,7 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 from .bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
 from .camera import Camera
 from .depth import gbuffer_from_depth
+from .dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
 from .gbuffer import GBuffer
 from .graph import Pipeline, Result, Stage, StageRun, render
 from .hbao import HBAOParams, hbao
@@ -28,6 +29,8 @@ __all__ = [
     "ReferenceParams",
     "Camera",
     "DegenerateTriangleWarning",
+    "DualResolution",
+    "DualResolutionParams",
     "GBuffer",
     "HBAOParams",
     "ReferenceAO",
@@ -40,6 +43,7 @@ __all__ = [
     "builtin_scene",
     "builtin_scene_names",
     "cross_bilateral",
+    "dual_resolution_ao",
     "gbuffer_from_depth",
     "hbao",
     "heightfield_mesh",

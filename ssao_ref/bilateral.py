@@ -544,6 +544,7 @@ def joint_bilateral_upsample(
     sigma_range=None,
     relative=True,
     border="edge",
+    scale=None,
 ):
     """Joint bilateral upsampling (Kopf et al. 2007) of a low-resolution image.
 
@@ -566,6 +567,12 @@ def joint_bilateral_upsample(
     border : {"reflect", "symmetric", "edge", "wrap"}
         ``numpy.pad`` mode for low-resolution pixels outside the image (default ``"edge"``, a
         texture sampler's clamp).
+    scale : float, optional
+        Low-resolution pixels per output pixel, the same on both axes, about the common image
+        centre (``0.5`` for a half-resolution buffer with twice the pixel size, even when an
+        odd output side makes the half-resolution frame half an output pixel wider on each
+        side). ``None`` (default): ``h / H`` down and ``w / W`` across, i.e. both images span
+        the same frame.
 
     Returns
     -------
@@ -583,7 +590,9 @@ def joint_bilateral_upsample(
         g(\\tilde I_p - I_{q_\\downarrow})
 
     Output pixel ``(y, x)`` has the fractional low-resolution position
-    ``p_low = ((y + 0.5) h / H - 0.5, (x + 0.5) w / W - 0.5)`` (pixel centres aligned); the
+    ``p_low = ((y + 0.5 - H/2) s_y + h/2 - 0.5, (x + 0.5 - W/2) s_x + w/2 - 0.5)`` with
+    ``s_y, s_x = scale`` or ``h / H, w / W`` (then ``p_low = ((y + 0.5) h / H - 0.5, ...)``:
+    pixel centres aligned); the
     window is the ``(2 radius + 1)^2`` low-resolution pixels around ``round(p_low)`` and
     ``f`` is a Gaussian of the *fractional* distance ``|p_low - q|``, so the result varies
     smoothly within each low-resolution pixel. ``g`` is the step or Gaussian of
@@ -622,8 +631,13 @@ def joint_bilateral_upsample(
         raise ValueError(f"low must not be empty when guide_high is not, got shape {lo.shape}")
 
     # fractional low-resolution position of each output pixel centre, and the nearest sample
-    uy = (np.arange(H, dtype=np.float64) + 0.5) * (h / H) - 0.5
-    ux = (np.arange(W, dtype=np.float64) + 0.5) * (w / W) - 0.5
+    if scale is None:  # the same frame: centres aligned
+        uy = (np.arange(H, dtype=np.float64) + 0.5) * (h / H) - 0.5
+        ux = (np.arange(W, dtype=np.float64) + 0.5) * (w / W) - 0.5
+    else:  # about the common centre
+        s = check_real(scale, "scale", positive=True)
+        uy = (np.arange(H, dtype=np.float64) + 0.5 - H / 2.0) * s + (h / 2.0 - 0.5)
+        ux = (np.arange(W, dtype=np.float64) + 0.5 - W / 2.0) * s + (w / 2.0 - 0.5)
     cy = np.clip(np.floor(uy + 0.5).astype(np.intp), 0, h - 1)
     cx = np.clip(np.floor(ux + 0.5).astype(np.intp), 0, w - 1)
     r = radius

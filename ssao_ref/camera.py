@@ -257,6 +257,28 @@ class Camera:
             guard_band=self.guard_band + b,
         )
 
+    def downsampled(self, factor: int = 2) -> "Camera":
+        """A ``ceil(W / factor) x ceil(H / factor)`` camera whose pixels are ``factor`` times
+        larger, on the same view axis (the lecture's half-resolution buffers: ``factor=2``).
+
+        Where a side is not a multiple of ``factor`` the new frame is wider than this one by
+        less than one of its pixels, shared equally by both sides (pixel centres of the two
+        images map onto each other about the common image centre; see the ``scale`` argument
+        of :func:`ssao_ref.joint_bilateral_upsample`). Defined for a camera without a guard
+        band; add one to the result with :meth:`with_guard_band`.
+        """
+        factor = check_int(factor, "factor", minimum=1)
+        if self.guard_band:
+            raise ValueError(
+                f"downsampled needs a camera without a guard band, this one has {self.guard_band}"
+            )
+        if factor == 1:
+            return self
+        w, h = -(-self.width // factor), -(-self.height // factor)
+        # pixel size factor * s: tan(fov'/2) = h * factor * s / 2
+        tan_new = h * factor * self.pixel_size / 2.0
+        return replace(self, width=w, height=h, fov_y_deg=math.degrees(2.0 * math.atan(tan_new)))
+
     @property
     def inner(self) -> tuple[slice, slice]:
         """Index ``(rows, cols)`` of the central region without the guard band."""

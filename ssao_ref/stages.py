@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bilateral import BlurParams, cross_bilateral
+from .dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
 from .gbuffer import GBuffer
 from .graph import Output, Pipeline, Stage, StageContext
 from .hbao import HBAOParams, hbao
@@ -113,6 +114,25 @@ def _run_blur(ctx: StageContext) -> OcclusionOut:
     return OcclusionOut(blurred, layer=occ.layer)
 
 
+# ------------------------------------------------------------------------------ dual resolution
+def _dual_needs(p) -> dict:
+    # the full-resolution G-buffer it needs anyway, on the same frame as its half-resolution one
+    return {"gbuffer": {"layers": p.layers, "guard_band": 2 * p.guard_band}}
+
+
+def _run_dual(ctx: StageContext) -> DualResolution:
+    p = ctx.params
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    if gbuffer.camera.guard_band != 2 * p.guard_band:
+        raise ValueError(
+            f"effects.dual_resolution.guard_band = {p.guard_band} needs a full-resolution guard "
+            f"band of {2 * p.guard_band} pixels, but effects.gbuffer.guard_band is "
+            f"{gbuffer.camera.guard_band}"
+        )
+    view = gbuffer.camera.without_guard_band()
+    return dual_resolution_ao(ctx.scene.mesh, view, gbuffer=gbuffer, **p.function_kwargs())
+
+
 def _layers_for(layer: int) -> dict:
     return {"gbuffer": {"layers": layer + 1}}  # layer k needs k + 1 peeled layers
 
@@ -161,6 +181,18 @@ PIPELINE = Pipeline(
             outputs=(Output("blurred_occlusion", lambda o: o.occlusion),),
             doc="Cross-bilateral blur of the HBAO occlusion, guided by the depth of the layer "
             "HBAO ran on.",
+        ),
+        Stage(
+            name="dual_resolution",
+            params=DualResolutionParams,
+            run=_run_dual,
+            needs=_dual_needs,
+            outputs=(
+                Output("dual_resolution_occlusion", lambda o: o.occlusion, frame="view"),
+                Output("dual_resolution_recomputed", lambda o: o.recomputed, frame="view"),
+            ),
+            doc="Dual-resolution HBAO (Bavoil & Sainz 2009): half-resolution AO, upsampled, "
+            "recomputed at full resolution where max - min AO exceeds a threshold.",
         ),
     ]
 )
