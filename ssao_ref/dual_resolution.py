@@ -89,7 +89,7 @@ class DualResolution:
     def fraction_recomputed(self) -> float:
         """Recomputed pixels over covered pixels (0 for an empty view)."""
         covered = np.count_nonzero(self.covered)
-        return float(np.count_nonzero(self.recomputed)) / covered if covered else 0.0
+        return float(np.count_nonzero(self.recomputed) / covered) if covered else 0.0
 
     @property
     def report(self) -> dict:
