@@ -1,0 +1,94 @@
+"""Benchmark: what dual resolution costs beyond the full-resolution G-buffer, and what it loses.
+
+Issue 12's target: at ``threshold=0.1`` on a 640x480 view of a ~100k-triangle scene, what
+dual resolution adds beyond the full-resolution rasterization it needs anyway (half-resolution
+rasterization and HBAO, the spread, the upsampling, the recomputed pixels) costs at most 0.5x
+of full-resolution HBAO, with an error against the ray-traced reference within 1.15x of
+full-resolution HBAO's.
+
+Input: the built-in ``default`` scene subdivided twice (~100k triangles, the same input as
+``bench_reference.py``), its own camera at ``--size`` (default 640x480), HBAO with the scene's
+radius (0.5), 8 x 8, bias 0, attenuation on. The reference is the estimand HBAO converges to
+(uniform weighting, quadratic falloff, the same radius; the mesh target), ``--samples`` rays
+per pixel.
+
+Timing: full-resolution HBAO on the full-resolution G-buffer, and ``dual_resolution_ao`` given
+that same G-buffer (so its time is exactly what it adds), alternated, medians of ``--repeats``
+runs, the ratio as the median of the per-round ratios.
+
+Run: ``python benchmarks/bench_dual_resolution.py [--size 640x480] [--repeats 7] [--samples 256]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from ssao_ref import builtin_scene, dual_resolution_ao, hbao, rasterize, reference_ao
+
+
+def rmse(a, b, covered):
+    d = (np.asarray(a, np.float64) - np.asarray(b, np.float64))[covered]
+    return float(np.sqrt(np.mean(d * d)))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", default="640x480")
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--samples", type=int, default=256)
+    ap.add_argument("--thresholds", default="0,0.05,0.1,0.2,1")
+    args = ap.parse_args(argv)
+    w, h = (int(v) for v in args.size.lower().split("x"))
+    scene = builtin_scene("default")
+    mesh = scene.mesh.subdivide().subdivide()
+    camera = scene.camera.resized(w, h)
+    params = dict(radius=0.5, directions=8, steps=8, angle_bias_deg=0.0, attenuation=True, seed=0)
+    print(f"input: default scene subdivided twice ({len(mesh.faces)} triangles), {w}x{h}, "
+          f"HBAO {params}")
+    print("load average before: %.2f %.2f %.2f" % os.getloadavg())
+    gb = rasterize(mesh, camera)
+    covered = np.isfinite(gb.depth[0])
+    full = hbao(gb, **params)
+    ref = reference_ao(mesh, gb, radius=0.5, weighting="uniform", falloff="quadratic",
+                       samples=args.samples, seed=1)
+    err_full = rmse(full, ref.occlusion, covered)
+    print(f"reference: uniform, quadratic falloff, radius 0.5, mesh, {args.samples} rays/px, "
+          f"mean stderr {ref.stderr[covered].mean():.4f}")
+    print(f"full-resolution HBAO: RMSE {err_full:.4f}")
+    print()
+    print(f"{'threshold':>9} {'recomputed':>10} {'RMSE':>7} {'RMSE/full':>9} "
+          f"{'dual s':>7} {'full s':>7} {'dual/full':>9}   sub-steps (median s)")
+    for t in (float(v) for v in args.thresholds.split(",")):
+        dual = dual_resolution_ao(mesh, camera, threshold=t, gbuffer=gb, **params)
+        err = rmse(dual.occlusion, ref.occlusion, covered)
+        t_dual, t_full, ratios, subs = [], [], [], []
+        for i in range(args.repeats):
+            order = (0, 1) if i % 2 == 0 else (1, 0)
+            times = [0.0, 0.0]
+            for which in order:
+                t0 = time.perf_counter()
+                if which == 0:
+                    d = dual_resolution_ao(mesh, camera, threshold=t, gbuffer=gb, **params)
+                else:
+                    hbao(gb, **params)
+                times[which] = time.perf_counter() - t0
+            subs.append(d.seconds)
+            t_dual.append(times[0])
+            t_full.append(times[1])
+            ratios.append(times[0] / times[1])
+        sub = {k: float(np.median([s[k] for s in subs])) for k in subs[0] if k != "raster_full"}
+        sub_text = " ".join(f"{k}={v:.3f}" for k, v in sub.items())
+        print(f"{t:9.2f} {dual.fraction_recomputed:10.3f} {err:7.4f} {err / err_full:9.3f} "
+              f"{np.median(t_dual):7.3f} {np.median(t_full):7.3f} {np.median(ratios):9.3f}   "
+              f"{sub_text}")
+    print("target at threshold 0.1: dual/full <= 0.5, RMSE/full <= 1.15")
+    print("load average after: %.2f %.2f %.2f" % os.getloadavg())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
