@@ -41,10 +41,15 @@ KERNELS = (3, 5)
 #: surface) and the layers sampled (its own ``layers``).
 _OWN_HBAO_KEYS = ("layer", "sample_layers")
 
-#: Radius, in half-resolution pixels, of the upsampling window (a 5 x 5 window, the
-#: upsampler's default) and its Gaussian's standard deviation.
-_UPSAMPLE_RADIUS = 2
-_UPSAMPLE_SIGMA = 1.0
+#: Radius, in half-resolution pixels, of the upsampling window (3 x 3: for a factor of 2 every
+#: output centre lies within half a low-resolution pixel of the window's centre, so the window
+#: reaches at least 0.5 pixel beyond it on every side) and its Gaussian's standard deviation.
+#: Measured on the benchmark input (default scene subdivided twice, 640x480, 8 x 8, bias 0;
+#: RMSE of the upsampled AO against the uniform/quadratic mesh reference, 64 rays/px):
+#: radius 0: 0.0296, radius 1 sigma 0.5: 0.0268, radius 1 sigma 1: 0.0270, radius 2 sigma 1:
+#: 0.0273 (full-resolution HBAO: 0.0276); radius 2 took 4x the time of radius 1.
+_UPSAMPLE_RADIUS = 1
+_UPSAMPLE_SIGMA = 0.5
 
 
 def _hbao_fields() -> list[dataclasses.Field]:
@@ -181,7 +186,7 @@ def dual_resolution_ao(
        silhouette against the background are recomputed.
     3. Upsample the half-resolution AO with :func:`ssao_ref.joint_bilateral_upsample` guided
        by the full-resolution depth (the step range on the relative depth difference, with
-       the blur's default threshold, 5 x 5 window).
+       the blur's default threshold, a 3 x 3 half-resolution window, see ``_UPSAMPLE_RADIUS``).
     4. Rasterize the full-resolution G-buffer (which the final shading needs anyway). Each
        full-resolution pixel belongs to the half-resolution pixel that contains its centre;
        where that pixel's spread exceeds ``threshold`` (every covered pixel when

@@ -63,8 +63,8 @@ def test_threshold_1_is_the_upsampled_half_resolution_ao(scene):
     half = hbao(half_gb, **HBAO)
     np.testing.assert_array_equal(dual.half_occlusion, half)
     full_depth = rasterize(scene.mesh, scene.camera).depth[0]
-    expected = joint_bilateral_upsample(half, half_gb.depth[0], full_depth, radius=2,
-                                        sigma_spatial=1.0, depth_threshold=DEFAULT_DEPTH_THRESHOLD,
+    expected = joint_bilateral_upsample(half, half_gb.depth[0], full_depth, radius=1,
+                                        sigma_spatial=0.5, depth_threshold=DEFAULT_DEPTH_THRESHOLD,
                                         scale=0.5)
     np.testing.assert_array_equal(dual.occlusion, expected)
     assert dual.occlusion.shape == scene.camera.shape
