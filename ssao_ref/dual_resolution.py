@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from ._params import hbao_fields, with_hbao_fields
 from ._validation import check_int, check_real
 from .bilateral import DEFAULT_DEPTH_THRESHOLD, joint_bilateral_upsample
 from .camera import Camera
@@ -50,10 +51,6 @@ _OWN_HBAO_KEYS = ("layer", "sample_layers")
 #: 0.0273 (full-resolution HBAO: 0.0276); radius 2 took 4x the time of radius 1.
 _UPSAMPLE_RADIUS = 1
 _UPSAMPLE_SIGMA = 0.5
-
-
-def _hbao_fields() -> list[dataclasses.Field]:
-    return [f for f in dataclasses.fields(HBAOParams) if f.name not in _OWN_HBAO_KEYS]
 
 
 @dataclass(frozen=True)
@@ -112,7 +109,7 @@ def _check(threshold, kernel, layers, guard_band, hbao_params) -> tuple:
         raise ValueError(f"kernel must be 3 or 5 (the lecture's 3x3 or 5x5 window), got {kernel}")
     layers = check_int(layers, "layers", minimum=1)
     guard_band = check_int(guard_band, "guard_band", minimum=0)
-    known = [f.name for f in _hbao_fields()]
+    known = [f.name for f in hbao_fields(_OWN_HBAO_KEYS)]
     for key in hbao_params:
         if key in _OWN_HBAO_KEYS:
             raise ValueError(
@@ -314,36 +311,19 @@ def _check_full_gbuffer(gbuffer, full_cam: Camera, layers: int) -> GBuffer:
     return gbuffer  # HBAO samples only the first `layers` of them
 
 
-def _make_params_class():
-    own = [
-        ("threshold", float, field(default=0.1)),
-        ("kernel", int, field(default=3)),
-        ("layers", int, field(default=1)),
-        ("guard_band", int, field(default=0)),
-    ]
-    inherited = [(f.name, f.type, field(default=f.default)) for f in _hbao_fields()]
-
-    def __post_init__(self):
-        values = dataclasses.asdict(self)
-        own_values = [values.pop(k) for k in ("threshold", "kernel", "layers", "guard_band")]
-        _check(*own_values, values)
-
-    def function_kwargs(self) -> dict:
-        """The keyword arguments of :func:`dual_resolution_ao` these parameters stand for."""
-        return dataclasses.asdict(self)
-
-    cls = dataclasses.make_dataclass(
-        "DualResolutionParams", own + inherited, frozen=True,
-        namespace={"__post_init__": __post_init__, "function_kwargs": function_kwargs},
-    )
-    cls.__module__ = __name__
-    cls.__doc__ = (
-        "Parameters of the ``dual_resolution`` stage (``[effects.dual_resolution]``): the "
-        "keyword arguments of :func:`dual_resolution_ao` (``threshold`` 0.1, ``kernel`` 3, "
-        "``layers`` 1, ``guard_band`` 0) and the HBAO parameters it passes on, with "
-        ":class:`~ssao_ref.HBAOParams`' defaults (taken from it, not repeated)."
-    )
-    return cls
+def _check_params(own: dict, hbao_values: dict) -> None:
+    _check(own["threshold"], own["kernel"], own["layers"], own["guard_band"], hbao_values)
 
 
-DualResolutionParams = _make_params_class()
+DualResolutionParams = with_hbao_fields(
+    "DualResolutionParams",
+    [("threshold", float, 0.1), ("kernel", int, 3), ("layers", int, 1), ("guard_band", int, 0)],
+    exclude=_OWN_HBAO_KEYS,
+    check=_check_params,
+    module=__name__,
+    doc="Parameters of the ``dual_resolution`` stage (``[effects.dual_resolution]``): the "
+    "keyword arguments of :func:`dual_resolution_ao` (``threshold`` 0.1, ``kernel`` 3, "
+    "``layers`` 1, ``guard_band`` 0) and the HBAO parameters it passes on, with "
+    ":class:`~ssao_ref.HBAOParams`' defaults (taken from it, not repeated).",
+    methods={"function_kwargs": lambda self: dataclasses.asdict(self)},
+)

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._params import with_hbao_fields
+from ._validation import check_bool, check_int
 from .bilateral import BlurParams, cross_bilateral
 from .dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
 from .gbuffer import GBuffer
@@ -39,6 +41,7 @@ from .reference import ReferenceAO, ReferenceParams, reference_ao
 
 __all__ = [
     "PIPELINE",
+    "MultilayerParams",
     "GBufferOut",
     "OcclusionOut",
     "ReferenceOut",
@@ -133,6 +136,72 @@ def _run_dual(ctx: StageContext) -> DualResolution:
     return dual_resolution_ao(ctx.scene.mesh, view, gbuffer=gbuffer, **p.function_kwargs())
 
 
+# ------------------------------------------------------------------------------ multilayer
+#: The guard band (pixels on each side) and radius clamp of the ``multilayer`` effect when
+#: neither ``guard_band`` nor ``max_radius_px`` is given: the lecture's ``B`` as
+#: ``(W + B) x (H + B)`` with ``B = 2 * 32`` (a 640x480 view grows by 13% / 10%).
+MULTILAYER_GUARD_BAND = 32
+
+
+def _check_multilayer(own: dict, hbao_values: dict) -> None:
+    check_int(own["layers"], "layers", minimum=1)
+    if own["guard_band"] is not None:
+        check_int(own["guard_band"], "guard_band", minimum=0)
+    check_bool(own["blur"], "blur")
+    HBAOParams(**hbao_values)
+
+
+def _multilayer_band(self) -> tuple[int, float | None]:
+    """``(guard band, radius clamp)``: the guard band given, or the clamp rounded up, or
+    :data:`MULTILAYER_GUARD_BAND`; the clamp given, or the guard band (none when 0)."""
+    clamp = self.max_radius_px
+    band = self.guard_band
+    if band is None:
+        band = MULTILAYER_GUARD_BAND if clamp is None else int(-(-clamp // 1))
+    if clamp is None and band > 0:
+        clamp = float(band)
+    return band, clamp
+
+
+MultilayerParams = with_hbao_fields(
+    "MultilayerParams",
+    [("layers", int, 3), ("guard_band", int | None, None), ("blur", bool, True)],
+    exclude=("layer", "sample_layers"),
+    check=_check_multilayer,
+    module=__name__,
+    doc="""Parameters of the ``multilayer`` effect (``[effects.multilayer]``), Bavoil and Sainz
+    2009 as the lecture's "Multi-Layer" slides state it.
+
+    ``layers`` (default 3, "usually good enough") depth-peeled layers are rendered enlarged by
+    ``guard_band`` pixels on each side (default: the radius clamp rounded up, else
+    :data:`MULTILAYER_GUARD_BAND`); HBAO samples every layer (``sample_layers=layers``) with its
+    projected radius clamped to ``max_radius_px`` (default: the guard band), so no sample of a
+    view pixel leaves the enlarged frame; with ``blur`` the cross-bilateral blur (``BlurParams``
+    defaults) filters the whole enlarged frame; the result is cropped to the view. The other
+    fields are HBAO's, with its defaults.""",
+    methods={"band": _multilayer_band},
+)
+
+
+def _multilayer_needs(p) -> dict:
+    band, _ = p.band()
+    return {"gbuffer": {"layers": p.layers, "guard_band": band}}
+
+
+def _run_multilayer(ctx: StageContext) -> OcclusionOut:
+    p = ctx.params
+    band, clamp = p.band()
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    if gbuffer.camera.guard_band < band:
+        raise ValueError(f"multilayer needs a guard band of {band} pixels, the G-buffer has "
+                         f"{gbuffer.camera.guard_band}")
+    kwargs = dict(p.hbao_kwargs(), max_radius_px=clamp)
+    occlusion = hbao(gbuffer, sample_layers=p.layers, **kwargs)
+    if p.blur:
+        occlusion = cross_bilateral(occlusion, gbuffer.depth[0], **BlurParams().filter_kwargs())
+    return OcclusionOut(occlusion, layer=0)
+
+
 def _layers_for(layer: int) -> dict:
     return {"gbuffer": {"layers": layer + 1}}  # layer k needs k + 1 peeled layers
 
@@ -181,6 +250,15 @@ PIPELINE = Pipeline(
             outputs=(Output("blurred_occlusion", lambda o: o.occlusion),),
             doc="Cross-bilateral blur of the HBAO occlusion, guided by the depth of the layer "
             "HBAO ran on.",
+        ),
+        Stage(
+            name="multilayer",
+            params=MultilayerParams,
+            run=_run_multilayer,
+            needs=_multilayer_needs,
+            outputs=(Output("multilayer_occlusion", lambda o: o.occlusion),),
+            doc="Multi-layer HBAO (Bavoil & Sainz 2009): every peeled layer sampled, on an "
+            "enlarged (guard-banded) frame with the radius clamped to it, blurred, cropped.",
         ),
         Stage(
             name="dual_resolution",
