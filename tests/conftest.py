@@ -7,18 +7,17 @@
 - ``thorough``: many examples, for a long local run (``HYPOTHESIS_PROFILE=thorough``).
 - ``derandomized``: the same examples every run, for reproducing a report.
 
-Fixture ``raster_config``: a context manager that sets the rasterizer's internal choices
-(which triangles take the dense-box kernel, bands, chunk size, sparse fill, threads), so that
-tests can run every code path on the same input and compare.
+``RASTER_TUNINGS``: named :class:`ssao_ref.raster.RasterTuning` objects (which triangles take
+the dense-box kernel, bands, chunk size, sparse fill, threads), passed as
+``rasterize(..., tuning=...)`` so that tests can run every code path on the same input and
+compare.
 """
 
-import contextlib
 import os
 
-import pytest
 from hypothesis import HealthCheck, settings
 
-from ssao_ref import raster
+from ssao_ref.raster import RasterTuning
 
 settings.register_profile(
     "ci",
@@ -33,35 +32,17 @@ settings.register_profile("derandomized", max_examples=50, deadline=None, derand
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
 
 
-#: Named settings of the rasterizer's internal choices (module constants of ssao_ref.raster).
-RASTER_CONFIGS = {
-    "default": {},
-    "fragments": {"_DENSE_MIN_PIXELS": 2**62},  # every triangle as a list of fragments
-    "dense": {"_DENSE_MIN_PIXELS": 1},  # every triangle as dense boxes in bands
-    "dense-rows-1": {"_DENSE_MIN_PIXELS": 1, "_DENSE_ROWS": 1},
-    "dense-rows-64": {"_DENSE_MIN_PIXELS": 64, "_DENSE_ROWS": 64},
-    "tiny-chunks": {"_CHUNK_CANDIDATES": 16},  # many units; boxes larger than a chunk
-    "dense-fill": {"_SPARSE_FILL": 0.0},  # normals and positions by the dense fill only
-    "sparse-fill": {"_SPARSE_FILL": 2.0},  # ... by the NaN fill and scatter only
-    "one-thread": {"_THREADS": 1},
-    "two-threads": {"_THREADS": 2, "_THREAD_MIN_FACES": 0},  # even for small meshes
+#: Named settings of the rasterizer's internal choices, one RasterTuning each: every code path
+#: on the same input, so that tests can compare them.
+RASTER_TUNINGS = {
+    "default": RasterTuning(),
+    "fragments": RasterTuning(dense_min_pixels=2**62),  # every triangle as a list of fragments
+    "dense": RasterTuning(dense_min_pixels=1),  # every triangle as dense boxes in bands
+    "dense-rows-1": RasterTuning(dense_min_pixels=1, dense_rows=1),
+    "dense-rows-64": RasterTuning(dense_min_pixels=64, dense_rows=64),
+    "tiny-chunks": RasterTuning(chunk_candidates=16),  # many units; boxes larger than a chunk
+    "dense-fill": RasterTuning(sparse_fill=0.0),  # normals and positions by the dense fill only
+    "sparse-fill": RasterTuning(sparse_fill=2.0),  # ... by the NaN fill and scatter only
+    "one-thread": RasterTuning(threads=1),
+    "two-threads": RasterTuning(threads=2, thread_min_faces=0),  # even for small meshes
 }
-
-
-@contextlib.contextmanager
-def _raster_config(name: str):
-    changes = RASTER_CONFIGS[name]
-    saved = {key: getattr(raster, key) for key in changes}
-    try:
-        for key, value in changes.items():
-            setattr(raster, key, value)
-        yield
-    finally:
-        for key, value in saved.items():
-            setattr(raster, key, value)
-
-
-@pytest.fixture(scope="session")
-def raster_config():
-    """``with raster_config(name):`` runs the rasterizer with the settings RASTER_CONFIGS[name]."""
-    return _raster_config

@@ -5,7 +5,7 @@ import warnings
 import numpy as np
 import pytest
 import trimesh
-from conftest import RASTER_CONFIGS
+from conftest import RASTER_TUNINGS
 
 from ssao_ref import (
     Camera,
@@ -15,6 +15,7 @@ from ssao_ref import (
     rasterize,
 )
 from ssao_ref.meshes import concatenate, plane
+from ssao_ref.raster import RasterTuning
 from ssao_ref.raytrace import build_scene, first_hits
 from ssao_ref.testing.invariants import check_gbuffer
 
@@ -327,9 +328,9 @@ def _level_camera(width, height, far, roll=0.0):
     )
 
 
-@pytest.mark.parametrize("config", [c for c in RASTER_CONFIGS if c != "default"])
+@pytest.mark.parametrize("config", [c for c in RASTER_TUNINGS if c != "default"])
 @pytest.mark.parametrize("case", sorted(PATH_CASES))
-def test_rasterize_kernels_threads_and_fills_agree(case, config, raster_config):
+def test_rasterize_kernels_threads_and_fills_agree(case, config):
     """Every internal path gives bitwise the same G-buffer: the fragment-list and dense-box
     kernels, any band height and chunk size, the dense and sparse fills, one or two threads.
 
@@ -339,8 +340,7 @@ def test_rasterize_kernels_threads_and_fills_agree(case, config, raster_config):
     """
     mesh, camera = PATH_CASES[case]()
     expected = rasterize(mesh, camera, layers=4)
-    with raster_config(config):
-        got = rasterize(mesh, camera, layers=4)
+    got = rasterize(mesh, camera, layers=4, tuning=RASTER_TUNINGS[config])
     for name in ("face", "depth", "normal", "position"):
         np.testing.assert_array_equal(getattr(got, name), getattr(expected, name), err_msg=name)
 
@@ -358,3 +358,25 @@ def test_rasterize_with_infinite_far_leaves_the_exact_horizon_empty(half_size):
     assert (gb.face[0, 50] == -1).all() and np.isinf(gb.depth[0, 50]).all()
     assert (gb.face[0, 51:] >= 0).all() and np.isfinite(gb.depth[0, 51:]).all()
     assert (gb.face[0, :50] == -1).all()
+
+
+def test_raster_tuning_defaults_and_validation():
+    assert RasterTuning() == RASTER_TUNINGS["default"]
+    t = RasterTuning()
+    assert (t.dense_min_pixels, t.dense_rows, t.chunk_candidates) == (4096, 16, 1 << 17)
+    assert t.sparse_fill == 0.25 and t.thread_min_faces == 2048 and 1 <= t.threads <= 2
+    for kwargs, match in [
+        (dict(dense_min_pixels=0), "dense_min_pixels must be >= 1"),
+        (dict(dense_rows=0), "dense_rows must be >= 1"),
+        (dict(dense_rows=2.0), "dense_rows must be an integer"),
+        (dict(chunk_candidates=0), "chunk_candidates must be >= 1"),
+        (dict(sparse_fill=-0.5), "sparse_fill must be >= 0"),
+        (dict(sparse_fill=float("nan")), "sparse_fill must be finite"),
+        (dict(threads=0), "threads must be >= 1"),
+        (dict(thread_min_faces=-1), "thread_min_faces must be >= 0"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            RasterTuning(**kwargs)
+    with pytest.raises(ValueError, match="tuning must be a RasterTuning"):
+        rasterize(trimesh.creation.box(), Camera(8, 8, eye=(0, 0, 3), target=(0, 0, 0)),
+                  tuning={"threads": 1})

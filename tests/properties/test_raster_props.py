@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 import trimesh
+from conftest import RASTER_TUNINGS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -11,16 +12,15 @@ from ssao_ref import DegenerateTriangleWarning, rasterize
 from ssao_ref.testing import strategies as sst
 from ssao_ref.testing.invariants import check_gbuffer
 
-#: The rasterizer's kernels (tests/conftest.py): the size-based choice, every triangle as a
-#: fragment list, every triangle as dense boxes in bands of 16 or of 1 row.
-KERNELS = st.sampled_from(["default", "fragments", "dense", "dense-rows-1"])
+#: The rasterizer's kernels (RASTER_TUNINGS in tests/conftest.py): the size-based choice,
+#: every triangle as a fragment list, every triangle as dense boxes in bands of 16 or of 1 row.
+KERNELS = st.sampled_from([RASTER_TUNINGS[k] for k in ("default", "fragments", "dense", "dense-rows-1")])
 
 
 @given(sst.planar_triangulations(), KERNELS)
-def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(raster_config, case, kernel):
+def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(case, kernel):
     mesh, camera = case
-    with raster_config(kernel):
-        gb = rasterize(mesh, camera, layers=2)
+    gb = rasterize(mesh, camera, layers=2, tuning=kernel)
     check_gbuffer(gb)
     # the triangulated plane fills the view: none missed ...
     assert (gb.face[0] >= 0).all(), f"{(gb.face[0] < 0).sum()} pixels missed"
@@ -34,7 +34,7 @@ def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(raster_config, cas
     st.booleans(),
     KERNELS,
 )
-def test_fill_rule_on_a_pixel_aligned_grid(raster_config, spacing, size, diagonal_flip, kernel):
+def test_fill_rule_on_a_pixel_aligned_grid(spacing, size, diagonal_flip, kernel):
     """Vertices exactly on pixel centres and edges through rows of centres: the worst case."""
     from ssao_ref import Camera
 
@@ -53,8 +53,7 @@ def test_fill_rule_on_a_pixel_aligned_grid(raster_config, spacing, size, diagona
             a, b, d, e = r * n + c, r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1
             faces += [[a, b, e], [a, e, d]] if diagonal_flip else [[a, b, d], [b, e, d]]
     mesh = trimesh.Trimesh(vertices, faces, process=False)
-    with raster_config(kernel):
-        gb = rasterize(mesh, cam, layers=2)
+    gb = rasterize(mesh, cam, layers=2, tuning=kernel)
     # the grid spans the image from pixel -spacing+0.5 to beyond the far edge
     assert (gb.face[0] >= 0).all()
     assert (gb.face[1] < 0).all()

@@ -1,0 +1,189 @@
+"""Rasterizer step 4-5: stamp triangles into depth-tested keys.
+
+Private to the rasterizer (:mod:`ssao_ref.raster`): imported by it only.
+
+Two kernels on the work units of :func:`~ssao_ref._raster_setup.work_units` (triangles of one
+size class, whose boxes are at most ``cw x ch`` pixels):
+
+- :func:`stamp_fragments`: the candidate pixel centres of all the unit's triangles are tested
+  against the three edges as one array; the covered ones become a list of fragments
+  ``(pixel, key)``, depth-tested later by one scatter-minimum per unit.
+- :func:`stamp_boxes`: for big triangles, cut into bands of rows: each band is a dense box of
+  keys (the empty key where not covered), depth-tested by one elementwise minimum.
+
+Each covered pixel gets its exact perspective-correct depth from its face's eye-space plane
+(``1/depth`` is affine in pixel coordinates), packed with the face index into a key
+(:func:`~ssao_ref._raster_common.pack_keys`). Fragments nearer than ``near`` or beyond
+:func:`far_limit` are discarded.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from ._raster_common import EMPTY_KEY, pack_keys, take
+from .camera import Camera
+
+__all__ = ["stamp", "stamp_fragments", "stamp_boxes", "far_limit", "Scratch"]
+
+#: Boxes of at most this many candidates have their pixel offsets cached (the many small
+#: classes); bigger ones are rare and computed per unit.
+_CACHED_OFFSETS = 1024
+
+
+def stamp(fragment_units, box_units, camera: Camera, chunk_candidates: int):
+    """Run the stamping work units: the fragment lists ``[(pix, key)]`` of ``fragment_units``
+    and the dense boxes ``[(y, x, keys)]`` of ``box_units``."""
+    sc = Scratch(chunk_candidates)
+    frags = []
+    for unit in fragment_units:
+        out = stamp_fragments(*unit, camera, sc)
+        if out is not None:
+            frags.append(out)
+    boxes = []
+    for unit in box_units:
+        boxes += stamp_boxes(*unit, camera)
+    return frags, boxes
+
+
+def far_limit(camera: Camera) -> float:
+    """Fragments deeper than this are discarded: the far plane, or the largest float32 (so
+    that a stored depth is finite even with ``far = inf``, where a plane seen exactly at its
+    horizon has ``1/depth = 0``)."""
+    return min(camera.far, float(np.finfo(np.float32).max))
+
+
+class Scratch:
+    """Buffers for the fragment arithmetic of one unit of up to ``cap`` candidates (allocated
+    once per call, reused: no page faults in the loop)."""
+
+    def __init__(self, cap: int):
+        self.i_local, self.i_rem, self.i_tmp = (np.empty(cap, np.int64) for _ in range(3))
+        self.f_acc, self.f_tmp, self.f_tmp2 = (np.empty(cap, np.float64) for _ in range(3))
+        self.u_face = np.empty(cap, np.uint32)
+        self.b_ok = np.empty(cap, bool)
+        self.b_mask = np.empty(cap, bool)
+
+
+def stamp_fragments(st, cw: int, ch: int, t: slice, camera: Camera, sc: Scratch):
+    """Covered fragments ``(pixel int64, key uint64)`` of the triangles ``t`` (a slice) of the
+    :class:`~ssao_ref._raster_setup.Stamps` ``st``, whose boxes are at most ``cw x ch``; None
+    if none is covered. ``pixel`` is the flat index ``y * W + x``."""
+    W = camera.width
+    near, far = camera.near, far_limit(camera)
+    per = cw * ch
+    n_t = t.stop - t.start
+    lut_x, lut_y, lut_pix = _offsets(cw, ch, W)
+    # inside edge e  <=>  E0 + B dy + A dx > 0  <=>  (E0 + B dy) > -(A dx): one broadcast
+    # comparison of a (ch, n) and a (cw, n) array per edge. Triangles are the last axis, so
+    # the inner loops run over the chunk's triangles rather than over a box's few pixels.
+    dx = np.arange(cw, dtype=np.float64)[:, None]
+    dy = np.arange(ch, dtype=np.float64)[:, None]
+    if per * n_t > sc.b_mask.size:  # one box bigger than a chunk: scratch for it alone
+        sc = Scratch(per * n_t)
+    mask = sc.b_mask[: per * n_t].reshape(ch, cw, n_t)
+    inside = sc.b_ok[: per * n_t].reshape(ch, cw, n_t)
+    for e in range(3):
+        neg_col = dx * -st.edge_dx[e, t]  # (cw, n)
+        row = dy * st.edge_dy[e, t]
+        row += st.edge0[e, t]  # (ch, n)
+        if e == 0:  # candidates beyond the (clamped) bounding box are outside
+            neg_col[dx >= st.box_w[t]] = np.inf
+            row[dy >= st.box_h[t]] = -np.inf
+            np.greater(row[:, None, :], neg_col[None, :, :], out=mask)
+        else:
+            np.greater(row[:, None, :], neg_col[None, :, :], out=inside)
+            mask &= inside
+    flat = np.flatnonzero(mask)  # 1-D nonzero is far faster than 3-D
+    n = flat.size
+    if n == 0:
+        return None
+    # gathers come from this chunk's small per-triangle arrays
+    rem = np.floor_divide(flat, n_t, out=sc.i_rem[:n])  # the candidate's offset in its box
+    local = np.multiply(rem, n_t, out=sc.i_local[:n])
+    np.subtract(flat, local, out=local)  # the candidate's triangle in the unit
+    inv = take(st.inv0[t], local, out=sc.f_acc[:n])
+    tmp, tmp2 = sc.f_tmp[:n], sc.f_tmp2[:n]
+    take(st.inv_dx[t], local, out=tmp)
+    take(lut_x, rem, out=tmp2)
+    tmp *= tmp2
+    inv += tmp
+    take(st.inv_dy[t], local, out=tmp)
+    take(lut_y, rem, out=tmp2)
+    tmp *= tmp2
+    inv += tmp
+    with np.errstate(divide="ignore"):  # 1/depth = 0 at a plane's horizon: depth inf, discarded
+        depth = np.divide(1.0, inv, out=inv)  # exact perspective-correct depth
+    base = (st.box_y[t] * W + st.box_x[t]).astype(np.int64)
+    pix = take(base, local)
+    pix += take(lut_pix, rem, out=sc.i_tmp[:n])
+    face = take(st.face[t], local, out=sc.u_face[:n])
+    ok = np.greater_equal(depth, near, out=sc.b_ok[:n])
+    ok &= depth <= far
+    if not ok.all():
+        pix, face, depth = pix[ok], face[ok], depth[ok]
+    return pix, pack_keys(depth, face)
+
+
+def stamp_boxes(st, cw: int, ch: int, t: slice, camera: Camera):
+    """Depth-test keys of the bands ``t`` (a slice) of the
+    :class:`~ssao_ref._raster_setup.Stamps` ``st``, whose boxes are at most ``cw x ch``, as
+    dense boxes.
+
+    Returns ``[(y, x, keys)]``: ``keys`` is the band's ``(box_h, box_w)`` box of uint64 keys
+    with its first pixel at ``(y, x)``, the empty key where a pixel is not covered. For big
+    triangles a box wastes few candidates, and the depth test is then one elementwise minimum
+    per box, not a scatter.
+    """
+    near, far = camera.near, far_limit(camera)
+    n_t = t.stop - t.start
+    dx = np.arange(cw, dtype=np.float64)
+    dy = np.arange(ch, dtype=np.float64)
+    box_w, box_h = st.box_w[t], st.box_h[t]
+    mask = np.empty((n_t, ch, cw), bool)
+    inside = np.empty((n_t, ch, cw), bool)
+    for e in range(3):
+        neg_col = -(st.edge_dx[e, t][:, None] * dx[None, :])  # (n, cw)
+        row = st.edge0[e, t][:, None] + st.edge_dy[e, t][:, None] * dy[None, :]
+        out = mask if e == 0 else inside
+        np.greater(row[:, :, None], neg_col[:, None, :], out=out)
+        if e:
+            mask &= inside
+    # exact perspective-correct depth of every candidate, (inv0 + inv_dx x) + inv_dy y with
+    # (x, y) the offset from the triangle's box origin, as in stamp_fragments
+    col = st.inv0[t][:, None] + st.inv_dx[t][:, None] * (st.origin_dx[t][:, None] + dx[None, :])
+    row = st.inv_dy[t][:, None] * (st.origin_dy[t][:, None] + dy[None, :])
+    depth = np.add(col[:, None, :], row[:, :, None])
+    with np.errstate(divide="ignore"):
+        np.divide(1.0, depth, out=depth)
+    mask &= np.greater_equal(depth, near, out=inside)
+    mask &= np.less_equal(depth, far, out=inside)
+    keys = pack_keys(depth, st.face[t][:, None, None])  # any depth where not covered
+    np.copyto(keys, EMPTY_KEY, where=~mask)
+    box_y, box_x = st.box_y[t].astype(np.int64), st.box_x[t].astype(np.int64)
+    return [
+        (int(box_y[i]), int(box_x[i]), keys[i, : box_h[i], : box_w[i]])
+        for i in range(n_t)
+        if box_h[i] > 0 and box_w[i] > 0
+    ]
+
+
+def _offsets(cw: int, ch: int, width: int):
+    """Pixel offsets of the ``ch x cw`` candidates of a box, row-major: ``dx``, ``dy``
+    (float64) and the pixel-index offset ``dy * width + dx`` (int64), each ``(cw * ch,)``.
+    Small classes (the many) are cached."""
+    if cw * ch <= _CACHED_OFFSETS:
+        return _offsets_cached(cw, ch, width)
+    return _offsets_cached.__wrapped__(cw, ch, width)
+
+
+@functools.lru_cache(maxsize=256)
+def _offsets_cached(cw: int, ch: int, width: int):
+    dx = np.tile(np.arange(cw, dtype=np.float64), ch)
+    dy = np.repeat(np.arange(ch, dtype=np.float64), cw)
+    pix = (dy * width + dx).astype(np.int64)
+    for a in (dx, dy, pix):
+        a.flags.writeable = False
+    return dx, dy, pix
