@@ -16,7 +16,7 @@ them alike, and the table reports medians. Run::
 from __future__ import annotations
 
 import argparse
-import importlib
+import functools
 import os
 import statistics
 import time
@@ -24,8 +24,7 @@ import time
 import cv2
 import numpy as np
 
-# the module, not the function that ssao_ref may export under the same name
-bil = importlib.import_module("ssao_ref.bilateral")
+from ssao_ref.bilateral import BilateralTuning, bilateral, cross_bilateral
 
 RADIUS = 7
 SIGMA_SPATIAL = 3.5  # px, radius / 2 (the blur stage's default)
@@ -44,8 +43,9 @@ def _inputs(size: int, seed: int = 0):
     return image, guide, depth
 
 
-def _cases(image, guide, depth):
+def _cases(image, guide, depth, tuning: BilateralTuning):
     d = 2 * RADIUS + 1
+    ours = functools.partial(cross_bilateral, tuning=tuning)
     border = cv2.BORDER_REFLECT_101
     return {
         # name: (callable, baseline name or None)
@@ -60,37 +60,37 @@ def _cases(image, guide, depth):
             None,
         ),
         "cross_bilateral separable, step, relative": (
-            lambda: bil.cross_bilateral(
+            lambda: ours(
                 image, depth, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL,
                 depth_threshold=DEPTH_THRESHOLD, separable=True,
             ),
             "cv2.bilateralFilter(d=15)",
         ),
         "cross_bilateral separable, gaussian": (
-            lambda: bil.cross_bilateral(
+            lambda: ours(
                 image, guide, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL, range="gaussian",
                 sigma_range=SIGMA_RANGE, relative=False, separable=True,
             ),
             "cv2.bilateralFilter(d=15)",
         ),
         "cross_bilateral exact, gaussian, disk (= joint)": (
-            lambda: bil.cross_bilateral(
+            lambda: ours(
                 image, guide, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL, range="gaussian",
                 sigma_range=SIGMA_RANGE, relative=False, window="disk",
             ),
             "cv2.ximgproc.jointBilateralFilter(d=15)",
         ),
         "cross_bilateral exact, step, relative, square": (
-            lambda: bil.cross_bilateral(
+            lambda: ours(
                 image, depth, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL,
                 depth_threshold=DEPTH_THRESHOLD,
             ),
             "cv2.ximgproc.jointBilateralFilter(d=15)",
         ),
         "bilateral exact, disk (= bilateralFilter)": (
-            lambda: bil.bilateral(
+            lambda: bilateral(
                 image, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL, sigma_range=SIGMA_RANGE,
-                window="disk",
+                window="disk", tuning=tuning,
             ),
             "cv2.bilateralFilter(d=15)",
         ),
@@ -106,17 +106,17 @@ TARGETS = {
 }
 
 
-def _check(image, guide):
+def _check(image, guide, tuning: BilateralTuning):
     """The benchmarked kernels compute what OpenCV computes (to the tests' tolerance)."""
     d = 2 * RADIUS + 1
-    ours = bil.cross_bilateral(image, guide, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL,
-                               range="gaussian", sigma_range=SIGMA_RANGE, relative=False,
-                               window="disk")
+    ours = cross_bilateral(image, guide, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL,
+                           range="gaussian", sigma_range=SIGMA_RANGE, relative=False,
+                           window="disk", tuning=tuning)
     theirs = cv2.ximgproc.jointBilateralFilter(guide, image, d, SIGMA_RANGE, SIGMA_SPATIAL,
                                                borderType=cv2.BORDER_REFLECT_101)
     err_joint = float(np.abs(ours - theirs).max())
-    ours = bil.bilateral(image, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL,
-                         sigma_range=SIGMA_RANGE, window="disk")
+    ours = bilateral(image, radius=RADIUS, sigma_spatial=SIGMA_SPATIAL,
+                     sigma_range=SIGMA_RANGE, window="disk", tuning=tuning)
     theirs = cv2.bilateralFilter(image, d, SIGMA_RANGE, SIGMA_SPATIAL,
                                  borderType=cv2.BORDER_REFLECT_101)
     err_bil = float(np.abs(ours - theirs).max())
@@ -145,11 +145,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     cv2.setNumThreads(args.threads)
-    bil._N_THREADS = args.threads  # the module's tile pool (results do not depend on it)
+    tuning = BilateralTuning(threads=args.threads)  # our tile pool (results do not depend on it)
     image, guide, depth = _inputs(args.size)
-    err_joint, err_bil = _check(image, guide)
+    err_joint, err_bil = _check(image, guide, tuning)
     load0 = os.getloadavg()[0]
-    cases = _cases(image, guide, depth)
+    cases = _cases(image, guide, depth, tuning)
     times = _time(cases, args.repeats)
     load1 = os.getloadavg()[0]
 

@@ -16,15 +16,23 @@ where the two differ by more than 0.01 occlusion. Run::
 from __future__ import annotations
 
 import argparse
-import importlib
 import time
 
 import numpy as np
 
 from ssao_ref import builtin_scene, builtin_scene_names, render
-from ssao_ref.cli import _parse_size
+from ssao_ref.bilateral import BlurParams, cross_bilateral
 
-bil = importlib.import_module("ssao_ref.bilateral")  # the module (ssao_ref.bilateral is the function)
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"WIDTHxHEIGHT"`` -> ``(width, height)``, as the command line's ``--size`` reads it."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        width = height = 0
+    if width < 1 or height < 1:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, both > 0, got {text!r}")
+    return width, height
 
 
 def compare(scene, params) -> dict:
@@ -36,9 +44,9 @@ def compare(scene, params) -> dict:
     kw = params.filter_kwargs()
     kw.pop("separable")
     t0 = time.perf_counter()
-    exact = bil.cross_bilateral(occ, depth, separable=False, **kw)
+    exact = cross_bilateral(occ, depth, separable=False, **kw)
     t1 = time.perf_counter()
-    sep = bil.cross_bilateral(occ, depth, separable=True, **kw)
+    sep = cross_bilateral(occ, depth, separable=True, **kw)
     t2 = time.perf_counter()
     covered = np.isfinite(depth)
     diff = np.abs(sep.astype(np.float64) - exact)[covered]
@@ -58,17 +66,17 @@ def compare(scene, params) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--size", help="override every scene's resolution, WIDTHxHEIGHT")
+    ap.add_argument("--size", type=parse_size, help="override every scene's resolution, WIDTHxHEIGHT")
     ap.add_argument("--scenes", help="comma-separated built-in names (default: all)")
-    ap.add_argument("--radius", type=int, default=bil.BlurParams.radius)
-    ap.add_argument("--sigma-spatial", type=float, default=bil.BlurParams.sigma_spatial)
+    ap.add_argument("--radius", type=int, default=BlurParams.radius)
+    ap.add_argument("--sigma-spatial", type=float, default=BlurParams.sigma_spatial)
     ap.add_argument("--depth-threshold", type=float, default=None)
     args = ap.parse_args(argv)
 
-    params = bil.BlurParams(radius=args.radius, sigma_spatial=args.sigma_spatial,
+    params = BlurParams(radius=args.radius, sigma_spatial=args.sigma_spatial,
                             depth_threshold=args.depth_threshold)
     names = args.scenes.split(",") if args.scenes else builtin_scene_names()
-    size = _parse_size(args.size) if args.size else None
+    size = args.size
     print(f"# blur parameters: radius {params.radius}, sigma_spatial {params.sigma_spatial}, "
           f"range {params.range}, depth_threshold {params.resolved_depth_threshold}, "
           f"relative {params.relative}, window {params.window}, border {params.border}; "

@@ -30,6 +30,7 @@ References: the VGP353 week 9 lecture notes (``shared/seed/000_eaefef7434157f96.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import threading
@@ -49,7 +50,13 @@ from ._validation import (
 )
 from .graph import Stage, StageContext, register_stage
 
-__all__ = ["bilateral", "cross_bilateral", "joint_bilateral_upsample", "BlurParams"]
+__all__ = [
+    "bilateral",
+    "cross_bilateral",
+    "joint_bilateral_upsample",
+    "BilateralTuning",
+    "BlurParams",
+]
 
 #: Border modes: ``numpy.pad`` names that need no fill value. ``"reflect"`` mirrors about the
 #: edge pixel without repeating it (d c b | a b c d | c b a), which is OpenCV's
@@ -62,20 +69,56 @@ WINDOWS = ("square", "disk")
 #: Range weights of the cross filter: the lecture's step, or a Gaussian.
 RANGES = ("step", "gaussian")
 
-#: Rows per tile on one thread: the five or six float32 work arrays of 32 x 1038 (130 KiB each)
-#: and the rows they read stay within a core's 2 MiB L2 cache.
-_TILE_ROWS = 32
-#: Rows per tile on the thread pool: larger, because the workers hand the GIL over around
-#: every NumPy call, which costs ~10 us on the reference machine (a shared 2-core VM; estimated
-#: from the 2-thread slowdown with 32-row tiles); fewer, longer calls amortise it (128 measured
-#: best among 32, 64, 128, 256 and 512 rows for the exact filter at 1024 x 1024).
-_TILE_ROWS_THREADED = 128
-#: Threads for the tile pool (NumPy ufuncs release the GIL, so tiles run in parallel). Two at
-#: most: every call hands the GIL over, which limits the scaling (not measured beyond two
-#: cores). A module attribute so that benchmarks can pin it; results do not depend on it.
-_N_THREADS = max(1, min(os.cpu_count() or 1, 2))
-#: Below this many output pixels the thread pool costs more than it saves.
-_MIN_PIXELS_FOR_THREADS = 64 * 1024
+#: Threads for the tile pool by default: NumPy ufuncs release the GIL, so tiles run in
+#: parallel; two at most, since every call hands the GIL over, which limits the scaling (not
+#: measured beyond two cores).
+_DEFAULT_THREADS = max(1, min(os.cpu_count() or 1, 2))
+
+
+@dataclass(frozen=True)
+class BilateralTuning:
+    """How the filters split their work into tiles and threads; never what they compute.
+
+    Banding and threads do not change a single bit of the result (each output pixel's sums run
+    over the window offsets in one order, whatever tile it falls in); the defaults are the
+    fastest measured on the reference machine (a shared 2-core VM).
+
+    Parameters
+    ----------
+    tile_rows : int
+        Rows per tile on one thread: the five or six float32 work arrays of 32 x 1038 (130 KiB
+        each) and the rows they read stay within a core's 2 MiB L2 cache.
+    tile_rows_threaded : int
+        Rows per tile on the thread pool: larger, because the workers hand the GIL over around
+        every NumPy call, which costs ~10 us on the reference machine (estimated from the
+        2-thread slowdown with 32-row tiles); fewer, longer calls amortise it (128 measured
+        best among 32, 64, 128, 256 and 512 rows for the exact filter at 1024 x 1024).
+    threads : int
+        Threads of the tile pool, ``min(2, os.cpu_count())`` by default; 1: no pool.
+    min_pixels_for_threads : int
+        Below this many output pixels the thread pool costs more than it saves.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ssao_ref.bilateral import BilateralTuning, bilateral
+    >>> img = np.random.default_rng(0).random((300, 300)).astype(np.float32)
+    >>> kw = dict(radius=3, sigma_spatial=1.5, sigma_range=0.2)
+    >>> one = bilateral(img, **kw, tuning=BilateralTuning(threads=1, tile_rows=7))
+    >>> bool(np.array_equal(one, bilateral(img, **kw)))
+    True
+    """
+
+    tile_rows: int = 32  # [1, ~] rows per tile on one thread
+    tile_rows_threaded: int = 128  # [1, ~] rows per tile on the thread pool
+    threads: int = _DEFAULT_THREADS  # [1, ~] threads of the tile pool
+    min_pixels_for_threads: int = 64 * 1024  # [0, ~] output pixels from which the pool is used
+
+    def __post_init__(self):
+        check_int(self.tile_rows, "tile_rows", minimum=1)
+        check_int(self.tile_rows_threaded, "tile_rows_threaded", minimum=1)
+        check_int(self.threads, "threads", minimum=1)
+        check_int(self.min_pixels_for_threads, "min_pixels_for_threads", minimum=0)
 
 
 # ============================================================================ validation
@@ -116,6 +159,14 @@ def _check_guide(guide, name: str, shape: tuple, dtype, *, relative: bool) -> np
                 f"{g[first]!r} at index {first}"
             )
     return g
+
+
+def _check_tuning(tuning) -> BilateralTuning:
+    if tuning is None:
+        return BilateralTuning()
+    if not isinstance(tuning, BilateralTuning):
+        raise ValueError(f"tuning must be a BilateralTuning or None, got {type(tuning).__name__}")
+    return tuning
 
 
 def _check_range(range, depth_threshold, sigma_range):
@@ -192,6 +243,45 @@ def _prepare_guide(guide: np.ndarray, kind: str, value: float, relative: bool):
     return g, spec
 
 
+def _centre_term(rng: _RangeSpec, centre: np.ndarray, out=None):
+    """What ``g_r`` needs of the centre ``Z_p`` (the guide at the output pixels, NaN where
+    empty), once per tile: the step's threshold, ``threshold * Z_p`` when relative; for the
+    relative Gaussian ``1 / (sqrt(2) sigma_r Z_p)``; None for the absolute Gaussian (the guide
+    carries ``1 / (sqrt(2) sigma_r)`` already)."""
+    value = centre.dtype.type(rng.value)
+    if rng.kind == "step":
+        # relative=True compares |Z_p - Z_p'| / Z_p, i.e. |Z_p - Z_p'| <= threshold * Z_p
+        # (XeGTAO, ASSAO)
+        return np.multiply(centre, value, out=out) if rng.relative else value
+    if rng.relative:  # Gaussian of (Z_p - Z_p') / Z_p
+        return np.divide(value, centre, out=out)
+    return None
+
+
+def _range_weight(diff, rng: _RangeSpec, centre_term, spatial, out, mask):
+    """The weight ``w = g_d g_r`` of one window offset, into ``out``.
+
+    ``diff`` is ``Z_p' - Z_p`` (NaN where either is empty; overwritten), ``centre_term`` is
+    :func:`_centre_term`'s, ``spatial`` the offset's ``g_d`` for the step and ``ln g_d`` for
+    the Gaussian (one ``exp`` then gives the product), ``mask`` a boolean work array of
+    ``diff``'s shape. Empty pixels get weight 0: NaN compares False (step) and ``fmax`` maps
+    the NaN exponent to ``-inf`` (Gaussian; skipped when ``rng.has_empty`` is False, where it
+    changes nothing).
+    """
+    if rng.kind == "step":
+        # lecture: g_r(Z_p - Z_p') = 1 if |Z_p - Z_p'| <= threshold, else 0
+        np.abs(diff, out=diff)
+        np.less_equal(diff, centre_term, out=mask)
+        return np.multiply(mask, spatial, out=out)
+    if centre_term is not None:
+        np.multiply(diff, centre_term, out=diff)
+    np.multiply(diff, diff, out=diff)  # (Z_p - Z_p')^2 / (2 sigma_r^2)
+    np.subtract(spatial, diff, out=diff)  # ln g_d - ...
+    if rng.has_empty:
+        np.fmax(diff, -np.inf, out=diff)  # NaN (an empty pixel) -> -inf -> weight 0
+    return np.exp(diff, out=out)
+
+
 class _Flat:
     """An (H, W) image padded by ``r`` on every side and stored flat, with ``r`` spare
     elements at each end.
@@ -237,15 +327,15 @@ class _Flat:
         return self.padded[r : r + self.H, r : r + self.W].copy()
 
 
-def _run_tiles(fn, row_start: int, row_stop: int, n_pixels: int):
+def _run_tiles(fn, row_start: int, row_stop: int, n_pixels: int, tuning: BilateralTuning):
     """Call ``fn(y0, y1, scratch)`` on tiles of rows ``[row_start, row_stop)``, on the thread
-    pool when the image is large.
+    pool when the image is large (``tuning`` says how).
 
     ``scratch`` is a dict private to the calling thread, so that a worker allocates its work
     arrays once per call and not once per tile.
     """
-    threaded = _N_THREADS > 1 and n_pixels >= _MIN_PIXELS_FOR_THREADS
-    rows = _TILE_ROWS_THREADED if threaded else _TILE_ROWS
+    threaded = tuning.threads > 1 and n_pixels >= tuning.min_pixels_for_threads
+    rows = tuning.tile_rows_threaded if threaded else tuning.tile_rows
     bounds = [(y0, min(y0 + rows, row_stop)) for y0 in np.arange(row_start, row_stop, rows).tolist()]
     if not threaded or len(bounds) < 2:
         scratch: dict = {}
@@ -259,7 +349,7 @@ def _run_tiles(fn, row_start: int, row_stop: int, n_pixels: int):
             local.scratch = {}
         fn(b[0], b[1], local.scratch)
 
-    with ThreadPoolExecutor(max_workers=min(_N_THREADS, len(bounds))) as pool:
+    with ThreadPoolExecutor(max_workers=min(tuning.threads, len(bounds))) as pool:
         list(pool.map(call, bounds))  # list() re-raises any exception from a tile
 
 
@@ -271,7 +361,8 @@ def _work(scratch: dict, name: str, size: int, dtype) -> np.ndarray:
     return a[:size]
 
 
-def _filter(img: _Flat, gde: _Flat, out: _Flat, offsets, rng: _RangeSpec, rows) -> None:
+def _filter(img: _Flat, gde: _Flat, out: _Flat, offsets, rng: _RangeSpec, rows,
+            tuning: BilateralTuning) -> None:
     """The bilateral sum ``sum w A_p' / sum w`` over ``offsets`` for padded rows ``rows``.
 
     ``img`` (the image), ``gde`` (the guide: NaN where empty and, for the absolute Gaussian,
@@ -282,9 +373,10 @@ def _filter(img: _Flat, gde: _Flat, out: _Flat, offsets, rng: _RangeSpec, rows) 
     dtype = img.flat.dtype
     Wp, r = img.Wp, img.r
     shifts = [dy * Wp + dx for dy, dx, _ in offsets]
-    ln_gd = [dtype.type(lg) for _, _, lg in offsets]  # for the Gaussian: exp(ln g_d - ...)
-    gd = [dtype.type(math.exp(lg)) for _, _, lg in offsets]  # for the step
-    thr_abs = dtype.type(rng.value)
+    if rng.kind == "step":  # the spatial factor of _range_weight: g_d, or ln g_d
+        spatial = [dtype.type(math.exp(lg)) for _, _, lg in offsets]
+    else:
+        spatial = [dtype.type(lg) for _, _, lg in offsets]
     img_flat, gde_flat, out_flat = img.flat, gde.flat, out.flat
 
     def tile(y0: int, y1: int, scratch: dict):
@@ -295,36 +387,15 @@ def _filter(img: _Flat, gde: _Flat, out: _Flat, offsets, rng: _RangeSpec, rows) 
         den = _work(scratch, "den", size, dtype)
         t = _work(scratch, "t", size, dtype)
         w = _work(scratch, "w", size, dtype)
+        mask = _work(scratch, "mask", size, np.bool_)
         num.fill(0)
         den.fill(0)
-        if rng.kind == "step":
-            mask = _work(scratch, "mask", size, np.bool_)
-            # lecture: g_r(Z_p - Z_p') = 1 if |Z_p - Z_p'| <= threshold, else 0; relative=True
-            # compares |Z_p - Z_p'| / Z_p, i.e. |Z_p - Z_p'| <= threshold * Z_p (XeGTAO, ASSAO)
-            if rng.relative:
-                thr = np.multiply(centre, thr_abs, out=_work(scratch, "c", size, dtype))
-            else:
-                thr = thr_abs
-        elif rng.relative:
-            # Gaussian of (Z_p - Z_p') / Z_p; the guide carries 1 / (sqrt(2) sigma_r) already
-            inv_centre = np.divide(dtype.type(rng.value), centre,
-                                   out=_work(scratch, "c", size, dtype))
+        centre_term = _centre_term(rng, centre, out=_work(scratch, "c", size, dtype))
         for k, shift in enumerate(shifts):
             guide_q = gde_flat[start + shift : start + shift + size]  # Z_p'
             value_q = img_flat[start + shift : start + shift + size]  # A_p'
             np.subtract(guide_q, centre, out=t)  # Z_p' - Z_p (NaN where either is empty)
-            if rng.kind == "step":
-                np.abs(t, out=t)
-                np.less_equal(t, thr, out=mask)  # NaN compares False: empties get weight 0
-                np.multiply(mask, gd[k], out=w)  # w = g_d(p' - p) g_r(Z_p - Z_p')
-            else:
-                if rng.relative:
-                    np.multiply(t, inv_centre, out=t)
-                np.multiply(t, t, out=t)  # (Z_p - Z_p')^2 / (2 sigma_r^2)
-                np.subtract(ln_gd[k], t, out=t)  # ln g_d - ...: one exp gives g_d g_r
-                if rng.has_empty:
-                    np.fmax(t, -np.inf, out=t)  # NaN (an empty pixel) -> -inf -> weight 0
-                np.exp(t, out=w)
+            _range_weight(t, rng, centre_term, spatial[k], w, mask)  # w = g_d g_r
             np.add(den, w, out=den)  # k(p) = sum g_d g_r
             np.multiply(w, value_q, out=w)
             np.add(num, w, out=num)  # sum g_d g_r A_p'
@@ -334,11 +405,11 @@ def _filter(img: _Flat, gde: _Flat, out: _Flat, offsets, rng: _RangeSpec, rows) 
         np.divide(num, den, out=result, where=den > 0)
 
     with np.errstate(over="ignore", invalid="ignore"):
-        _run_tiles(tile, rows[0], rows[1], img.H * img.W)
+        _run_tiles(tile, rows[0], rows[1], img.H * img.W, tuning)
 
 
 def _bilateral_sum(image, guide_k, spec: _RangeSpec, radius, sigma_spatial, separable, window,
-                   border) -> np.ndarray:
+                   border, tuning: BilateralTuning) -> np.ndarray:
     """The exact or separable filter of ``image`` with the prepared guide ``guide_k``."""
     r = radius
     img = _Flat(image, r, border)
@@ -346,20 +417,21 @@ def _bilateral_sum(image, guide_k, spec: _RangeSpec, radius, sigma_spatial, sepa
     out = _Flat(None, r, border, like=img)
     H = image.shape[0]
     if not separable:
-        _filter(img, gde, out, _offsets_2d(r, sigma_spatial, window), spec, (r, r + H))
+        _filter(img, gde, out, _offsets_2d(r, sigma_spatial, window), spec, (r, r + H), tuning)
         return out.inner()
     # the lecture's separable approximation: a horizontal pass, then a vertical pass over its
     # output, with the same guide. The horizontal pass also runs on the padding rows: they are
     # copies of image rows and it acts on each row alone, so its output there is the padding
     # of its output, H(pad(A)) = pad(H(A)), ready for the vertical pass.
-    _filter(img, gde, out, _offsets_1d(r, sigma_spatial, 1), spec, (0, H + 2 * r))
+    _filter(img, gde, out, _offsets_1d(r, sigma_spatial, 1), spec, (0, H + 2 * r), tuning)
     final = _Flat(None, r, border, like=img)
-    _filter(out, gde, final, _offsets_1d(r, sigma_spatial, 0), spec, (r, r + H))
+    _filter(out, gde, final, _offsets_1d(r, sigma_spatial, 0), spec, (r, r + H), tuning)
     return final.inner()
 
 
 # ============================================================================ public API
-def bilateral(image, *, radius, sigma_spatial, sigma_range, window="square", border="reflect"):
+def bilateral(image, *, radius, sigma_spatial, sigma_range, window="square", border="reflect",
+              tuning=None):
     """The classic bilateral filter of the lecture: a Gaussian blur that keeps edges.
 
     Parameters
@@ -379,6 +451,8 @@ def bilateral(image, *, radius, sigma_spatial, sigma_range, window="square", bor
     border : {"reflect", "symmetric", "edge", "wrap"}
         ``numpy.pad`` mode for pixels outside the image; ``"reflect"`` is OpenCV's
         BORDER_REFLECT_101.
+    tuning : BilateralTuning, optional
+        Tiles and threads (:class:`BilateralTuning`); the result does not depend on them.
 
     Returns
     -------
@@ -421,10 +495,11 @@ def bilateral(image, *, radius, sigma_spatial, sigma_range, window="square", bor
     sigma_range = check_real(sigma_range, "sigma_range", positive=True, allow_inf=True)
     check_choice(window, "window", WINDOWS)
     check_choice(border, "border", BORDERS)
+    tuning = _check_tuning(tuning)
     if img.size == 0 or radius == 0:
         return img.copy()
     guide, spec = _prepare_guide(img, "gaussian", sigma_range, False)
-    return _bilateral_sum(img, guide, spec, radius, sigma_spatial, False, window, border)
+    return _bilateral_sum(img, guide, spec, radius, sigma_spatial, False, window, border, tuning)
 
 
 def cross_bilateral(
@@ -440,6 +515,7 @@ def cross_bilateral(
     separable=False,
     window="square",
     border="reflect",
+    tuning=None,
 ):
     """The lecture's depth-aware bilateral filter for SSAO: ``g_r`` looks at the guide depth.
 
@@ -474,6 +550,8 @@ def cross_bilateral(
         Window of the exact filter (see :func:`bilateral`).
     border : {"reflect", "symmetric", "edge", "wrap"}
         ``numpy.pad`` mode, applied to the image and to the guide alike.
+    tuning : BilateralTuning, optional
+        Tiles and threads (:class:`BilateralTuning`); the result does not depend on them.
 
     Returns
     -------
@@ -527,10 +605,12 @@ def cross_bilateral(
     kind, value = _check_range(range, depth_threshold, sigma_range)
     check_choice(window, "window", WINDOWS)
     check_choice(border, "border", BORDERS)
+    tuning = _check_tuning(tuning)
     if img.size == 0 or radius == 0:
         return img.copy()
     guide_k, spec = _prepare_guide(g, kind, value, relative)
-    return _bilateral_sum(img, guide_k, spec, radius, sigma_spatial, separable, window, border)
+    return _bilateral_sum(img, guide_k, spec, radius, sigma_spatial, separable, window, border,
+                          tuning)
 
 
 def joint_bilateral_upsample(
@@ -545,6 +625,7 @@ def joint_bilateral_upsample(
     sigma_range=None,
     relative=True,
     border="edge",
+    tuning=None,
 ):
     """Joint bilateral upsampling (Kopf et al. 2007) of a low-resolution image.
 
@@ -567,6 +648,8 @@ def joint_bilateral_upsample(
     border : {"reflect", "symmetric", "edge", "wrap"}
         ``numpy.pad`` mode for low-resolution pixels outside the image (default ``"edge"``, a
         texture sampler's clamp).
+    tuning : BilateralTuning, optional
+        Tiles and threads (:class:`BilateralTuning`); the result does not depend on them.
 
     Returns
     -------
@@ -616,6 +699,7 @@ def joint_bilateral_upsample(
     sigma_spatial = check_real(sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
     kind, value = _check_range(range, depth_threshold, sigma_range)
     check_choice(border, "border", BORDERS)
+    tuning = _check_tuning(tuning)
     dtype = lo.dtype
     if H * W == 0:
         return np.zeros((H, W), dtype)
@@ -631,13 +715,16 @@ def joint_bilateral_upsample(
     lo_pad = np.pad(lo, r, mode=border)
     g_lo_k, spec = _prepare_guide(g_lo, kind, value, relative)
     g_hi_k, _ = _prepare_guide(g_hi, kind, value, relative)
+    # the centre comes from guide_high, whose empty pixels spec.has_empty does not know of
+    spec = dataclasses.replace(spec, has_empty=True)
     glo_pad = np.pad(g_lo_k, r, mode=border)
     inv2s = 0.0 if math.isinf(sigma_spatial) else 0.5 / sigma_spatial**2
     # separable spatial weights f = f_y f_x, per offset: (H,) and (W,) arrays
     offsets = [int(o) for o in np.arange(-r, r + 1)]
     fy = {o: np.exp(-((cy + o) - uy) ** 2 * inv2s).astype(dtype) for o in offsets}
     fx = {o: np.exp(-((cx + o) - ux) ** 2 * inv2s).astype(dtype) for o in offsets}
-    thr_abs = scale = dtype.type(spec.value)
+    # f multiplies the range weight afterwards: _range_weight's spatial factor is 1 (ln 1 = 0)
+    no_spatial = dtype.type(1) if kind == "step" else dtype.type(0)
     out = np.empty((H, W), dtype)
 
     def tile(y0: int, y1: int, scratch: dict):
@@ -645,10 +732,8 @@ def joint_bilateral_upsample(
         centre = g_hi_k[y0:y1]  # guide at p, high resolution (NaN if empty)
         num = np.zeros((n, W), dtype)
         den = np.zeros((n, W), dtype)
-        if kind == "step":
-            thr = centre * thr_abs if relative else thr_abs
-        else:
-            inv_centre = scale / centre if relative else dtype.type(1)
+        mask = np.empty((n, W), np.bool_)
+        centre_term = _centre_term(spec, centre)
         for oy in offsets:
             rows = (cy[y0:y1] + oy + r)[:, None]
             f_y = fy[oy][y0:y1, None]
@@ -657,15 +742,7 @@ def joint_bilateral_upsample(
                 value_q = lo_pad[rows, cols]  # S_q (a gather: q depends on p)
                 d = glo_pad[rows, cols]
                 np.subtract(d, centre, out=d)  # I_q - I_p (NaN where either is empty)
-                if kind == "step":
-                    np.abs(d, out=d)
-                    wgt = (d <= thr).astype(dtype)  # NaN compares False
-                else:
-                    np.multiply(d, inv_centre, out=d)
-                    np.multiply(d, d, out=d)
-                    np.negative(d, out=d)
-                    np.fmax(d, -np.inf, out=d)  # NaN (empty) -> weight 0
-                    wgt = np.exp(d, out=d)
+                wgt = _range_weight(d, spec, centre_term, no_spatial, d, mask)  # g
                 wgt *= f_y
                 wgt *= fx[ox][None, :]
                 den += wgt
@@ -676,7 +753,7 @@ def joint_bilateral_upsample(
         np.divide(num, den, out=num, where=ok)
         out[y0:y1] = np.where(ok, num, nearest)
 
-    _run_tiles(tile, 0, H, H * W)
+    _run_tiles(tile, 0, H, H * W, tuning)
     # empty output pixels (guide_high inf) take no value: 0, as every empty pixel
     out[np.isinf(g_hi)] = 0
     return out

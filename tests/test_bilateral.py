@@ -15,7 +15,7 @@ the two errors add: 2 x 1.5e-6. Hence 1e-5 for float32. For float64 the same est
 most 1.8e-14 (n = 6561), and 1e-12 is about 50 times that.
 """
 
-import importlib
+import doctest
 import math
 
 import numpy as np
@@ -25,6 +25,8 @@ import scipy.ndimage as ndi
 import ssao_ref
 from ssao_ref import Camera
 from ssao_ref.bilateral import (
+    DEFAULT_DEPTH_THRESHOLD,
+    BilateralTuning,
     BlurParams,
     bilateral,
     cross_bilateral,
@@ -490,22 +492,70 @@ def test_blur_stage_through_render(guard_band):
 
 
 def test_public_names_are_importable_from_the_module():
-    # the package __init__ exports them once the lead adds them (then the name
-    # ssao_ref.bilateral is the function, and the module lives on in sys.modules)
-    mod = importlib.import_module("ssao_ref.bilateral")
-
-    for name in ("bilateral", "cross_bilateral", "joint_bilateral_upsample"):
-        assert callable(getattr(mod, name))
-        assert getattr(ssao_ref, name) is getattr(mod, name)
-    assert math.isclose(mod.DEFAULT_DEPTH_THRESHOLD, 0.05)
+    # the package __init__ exports the filters (so the name ssao_ref.bilateral is the function,
+    # and the module is reached by ``from ssao_ref.bilateral import ...``)
+    for fn in (bilateral, cross_bilateral, joint_bilateral_upsample):
+        assert getattr(ssao_ref, fn.__name__) is fn
+    assert math.isclose(DEFAULT_DEPTH_THRESHOLD, 0.05)
 
 
 def test_docstring_examples():
-    import doctest
+    finder, runner = doctest.DocTestFinder(), doctest.DocTestRunner()
+    for obj in (bilateral, cross_bilateral, BilateralTuning):
+        for test in finder.find(obj):
+            runner.run(test)
+    failed, attempted = runner.summarize(verbose=False)
+    assert attempted >= 8 and failed == 0
 
-    mod = importlib.import_module("ssao_ref.bilateral")
-    failed, attempted = doctest.testmod(mod)
-    assert attempted >= 4 and failed == 0
+
+# ----------------------------------------------------------------------------- tiles and threads
+#: Tilings and thread counts to compare with the default: one thread in tiles of 7 rows (tiles
+#: that do not divide the image), the thread pool even for small images with tiles of 5 rows,
+#: one tile for the whole image.
+TUNINGS = {
+    "one-thread-7-rows": BilateralTuning(threads=1, tile_rows=7),
+    "pool-5-rows": BilateralTuning(threads=2, tile_rows_threaded=5, min_pixels_for_threads=0),
+    "one-tile": BilateralTuning(threads=1, tile_rows=10**6),
+}
+
+
+@pytest.mark.parametrize("tuning", list(TUNINGS))
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_results_do_not_depend_on_tiles_or_threads(tuning, dtype):
+    rng = _rng(15)
+    img = rng.random((41, 37)).astype(dtype)
+    depth = (2.0 + 0.1 * rng.random((41, 37))).astype(dtype)
+    depth[rng.random((41, 37)) < 0.1] = np.inf
+    t = TUNINGS[tuning]
+    runs = [
+        lambda **kw: bilateral(img, radius=3, sigma_spatial=1.5, sigma_range=0.2, **kw),
+        lambda **kw: cross_bilateral(img, depth, radius=3, sigma_spatial=1.5,
+                                     depth_threshold=0.03, separable=True, **kw),
+        lambda **kw: cross_bilateral(img, depth, radius=3, sigma_spatial=1.5, range="gaussian",
+                                     sigma_range=0.05, window="disk", **kw),
+        lambda **kw: joint_bilateral_upsample(img[::2, ::2], depth[::2, ::2], depth,
+                                              depth_threshold=0.03, **kw),
+    ]
+    for run in runs:
+        np.testing.assert_array_equal(run(tuning=t), run())
+
+
+def test_bilateral_tuning_is_validated():
+    t = BilateralTuning()
+    assert (t.tile_rows, t.tile_rows_threaded, t.min_pixels_for_threads) == (32, 128, 65536)
+    assert 1 <= t.threads <= 2
+    for kwargs, match in [
+        (dict(tile_rows=0), "tile_rows must be >= 1"),
+        (dict(tile_rows_threaded=0), "tile_rows_threaded must be >= 1"),
+        (dict(threads=0), "threads must be >= 1"),
+        (dict(threads=1.0), "threads must be an integer"),
+        (dict(min_pixels_for_threads=-1), "min_pixels_for_threads must be >= 0"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            BilateralTuning(**kwargs)
+    img = np.zeros((4, 4), np.float32)
+    with pytest.raises(ValueError, match="tuning must be a BilateralTuning"):
+        bilateral(img, radius=1, sigma_spatial=1.0, sigma_range=1.0, tuning={"threads": 1})
 
 
 def test_filters_refuse_an_unbounded_radius():
