@@ -110,7 +110,12 @@ def clip_and_snap(tri_eye, src: np.ndarray, camera: Camera):
 
 
 def _px_from_eye(x_eye, y_eye, depth, camera: Camera):
-    """Snapped pixel coordinates ``rint(px * SUBPIXEL)`` of eye-space points at ``depth``."""
+    """Snapped pixel coordinates ``rint(px * SUBPIXEL)`` of eye-space points at ``depth``.
+
+    The pixel coordinates are :meth:`Camera.project_eye`'s, in the same operations (so the
+    same bits), written here on component arrays: calling it on stacked ``(n, 3, 3)``
+    vertices made this step 3x slower (measured 17 vs 5.5 ms for 82k triangles).
+    """
     f = camera.focal_px
     S = float(SUBPIXEL)
     x_px = x_eye / depth * f + camera.width / 2.0

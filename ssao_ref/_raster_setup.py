@@ -204,9 +204,9 @@ def _edge_setup(arrays, idx, inv_depth, face_ids, vertices=False) -> Stamps:
         a = ys[i] - ys[j]
         b = xs[j] - xs[i]
         topleft = (a > 0) | ((a == 0) & (b > 0))
-        edge0[e] = a * (p0x - xs[i]) + b * (p0y - ys[i]) + topleft
-        edge_dx[e] = a * S
-        edge_dy[e] = b * S
+        np.add(a * (p0x - xs[i]) + b * (p0y - ys[i]), topleft, out=edge0[e])
+        np.multiply(a, S, out=edge_dx[e])
+        np.multiply(b, S, out=edge_dy[e])
     # 1/depth at the box origin and its steps per pixel (inverse_depth_planes)
     pa, pb, pc = (take(c, src) for c in inv_depth)
     return Stamps(
