@@ -53,7 +53,7 @@ def _two_planes(shape=(48, 64), split=30, seed=0):
     that the depth within each plane varies like a real one, with a step of ~10% between them.
     """
     cam = Camera(shape[1], shape[0], fov_y_deg=50.0)
-    d = cam.pixel_directions_eye()
+    d = cam.pixel_directions_eye(writeable=False)
     n_left = np.array([0.1, 0.05, 1.0])
     n_right = np.array([-0.08, 0.1, 1.0])
     depth_left = -2.0 / (d @ n_left)  # plane n . x = -2 (in front of the camera)

@@ -36,7 +36,7 @@ def embree_layers(mesh, camera, layers):
     origin, dirs_world = camera.pixel_rays_world()
     dirs = dirs_world.reshape(-1, 3)
     n = len(dirs)
-    d_eye = camera.pixel_directions_eye().reshape(-1, 3)
+    d_eye = camera.pixel_directions_eye(writeable=False).reshape(-1, 3)
     depth_per_t = 1.0 / np.linalg.norm(d_eye, axis=1)  # depth = t * (-d_z / |d|)
     offset = OFFSET * scene.extent
     faces = np.full((layers, n), -1)
@@ -63,7 +63,7 @@ def exact_plane_depth(mesh, camera, face):
     tri = mesh.vertices[mesh.faces] @ camera.eye_from_world[:3, :3].T + camera.eye_from_world[:3, 3]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     offset = np.einsum("ij,ij->i", n, tri[:, 0])
-    d = camera.pixel_directions_eye()
+    d = camera.pixel_directions_eye(writeable=False)
     f = np.where(face >= 0, face, 0)
     depth = offset[f] / np.einsum("lhwc,hwc->lhw", n[f], d)
     return np.where(face >= 0, depth, np.nan), np.abs(
@@ -149,7 +149,7 @@ def test_rasterize_clips_triangles_crossing_the_near_plane():
     cam = Camera(64, 48, eye=(0, 1.0, 0), target=(0, 0.5, -3.0), near=1.5, far=1000.0)
     gb = rasterize(floor, cam)
     check_gbuffer(gb)
-    d = cam.pixel_directions_eye() @ cam.world_from_eye[:3, :3].T  # world direction, eye-z = -1
+    d = cam.pixel_directions_eye(writeable=False) @ cam.world_from_eye[:3, :3].T  # world direction, eye-z = -1
     with np.errstate(divide="ignore"):
         expected = np.where(d[..., 1] < 0, 1.0 / -d[..., 1], np.inf)  # depth to the plane y = 0
     hit = np.asarray(cam.eye) + d * np.where(np.isfinite(expected), expected, 0)[..., None]

@@ -39,13 +39,14 @@ def test_fill_rule_on_a_pixel_aligned_grid(spacing, size, diagonal_flip, kernel)
     from ssao_ref import Camera
 
     cam = Camera(size, size, fov_y_deg=60.0)
-    # a fronto-parallel plane at depth 1 whose vertices project onto pixel centres
-    s = cam.pixel_size
+    # a fronto-parallel plane at depth 1 whose vertices project onto pixel centres, from
+    # -spacing to beyond the far edge: the pixel rays of a camera with a guard band of 2
+    # spacings, whose pixel (y + pad, x + pad) is the camera's pixel (y, x)
+    pad = 2 * spacing
+    dirs = cam.with_guard_band(pad).pixel_directions_eye(writeable=False)
     n = size // spacing + 3
-    idx = np.arange(-1, n - 1) * spacing
-    xs = (idx + 0.5 - size / 2) * s
-    ys = -(idx + 0.5 - size / 2) * s
-    X, Y = np.meshgrid(xs, ys)
+    idx = np.arange(-1, n - 1) * spacing + pad
+    X, Y = np.meshgrid(dirs[pad, idx, 0], dirs[idx, pad, 1])
     vertices = np.stack([X.ravel(), Y.ravel(), -np.ones(X.size)], axis=1)
     faces = []
     for r in range(n - 1):
