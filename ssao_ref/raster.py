@@ -192,8 +192,10 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
     n_shares = tuning.threads if n_faces >= tuning.thread_min_faces else 1
     shares = [np.arange(i, n_faces, n_shares) for i in range(n_shares)]
     with ThreadPoolExecutor(tuning.threads) as pool:
+        # 1-4: face planes, clip, snap, triangle set-up (each share on the pool)
         set_up = lambda ids: _set_up(vertices_eye, faces, ids, camera, tuning)  # noqa: E731
         parts = list(pool.map(set_up, shares))
+        # 4-5: stamp the fragment lists and dense boxes of keys (on this thread)
         frags, boxes = _raster_stamp.stamp(
             [unit for part in parts for unit in part.fragment_units],
             [unit for part in parts for unit in part.box_units],
@@ -212,6 +214,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
                 DegenerateTriangleWarning,
                 stacklevel=2,
             )
+        # 6-7: depth test and peeling (on this thread); the fill of each layer (on the pool)
         depth = np.empty((layers, H, W), dtype=np.float32)
         face = np.empty((layers, H, W), dtype=np.int32)
         normal = np.empty((layers, H, W, 3), dtype=np.float32)
