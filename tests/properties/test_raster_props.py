@@ -4,6 +4,7 @@ import warnings
 
 import numpy as np
 import trimesh
+from conftest import RASTER_TUNINGS
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -11,16 +12,15 @@ from ssao_ref import DegenerateTriangleWarning, rasterize
 from ssao_ref.testing import strategies as sst
 from ssao_ref.testing.invariants import check_gbuffer
 
-#: The rasterizer's kernels (tests/conftest.py): the size-based choice, every triangle as a
-#: fragment list, every triangle as dense boxes in bands of 16 or of 1 row.
-KERNELS = st.sampled_from(["default", "fragments", "dense", "dense-rows-1"])
+#: The rasterizer's kernels (RASTER_TUNINGS in tests/conftest.py): the size-based choice,
+#: every triangle as a fragment list, every triangle as dense boxes in bands of 16 or of 1 row.
+KERNELS = st.sampled_from([RASTER_TUNINGS[k] for k in ("default", "fragments", "dense", "dense-rows-1")])
 
 
 @given(sst.planar_triangulations(), KERNELS)
-def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(raster_config, case, kernel):
+def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(case, kernel):
     mesh, camera = case
-    with raster_config(kernel):
-        gb = rasterize(mesh, camera, layers=2)
+    gb = rasterize(mesh, camera, layers=2, tuning=kernel)
     check_gbuffer(gb)
     # the triangulated plane fills the view: none missed ...
     assert (gb.face[0] >= 0).all(), f"{(gb.face[0] < 0).sum()} pixels missed"
@@ -34,18 +34,19 @@ def test_fill_rule_covers_every_pixel_of_a_plane_exactly_once(raster_config, cas
     st.booleans(),
     KERNELS,
 )
-def test_fill_rule_on_a_pixel_aligned_grid(raster_config, spacing, size, diagonal_flip, kernel):
+def test_fill_rule_on_a_pixel_aligned_grid(spacing, size, diagonal_flip, kernel):
     """Vertices exactly on pixel centres and edges through rows of centres: the worst case."""
     from ssao_ref import Camera
 
     cam = Camera(size, size, fov_y_deg=60.0)
-    # a fronto-parallel plane at depth 1 whose vertices project onto pixel centres
-    s = cam.pixel_size
+    # a fronto-parallel plane at depth 1 whose vertices project onto pixel centres, from
+    # -spacing to beyond the far edge: the pixel rays of a camera with a guard band of 2
+    # spacings, whose pixel (y + pad, x + pad) is the camera's pixel (y, x)
+    pad = 2 * spacing
+    dirs = cam.with_guard_band(pad).pixel_directions_eye(writeable=False)
     n = size // spacing + 3
-    idx = np.arange(-1, n - 1) * spacing
-    xs = (idx + 0.5 - size / 2) * s
-    ys = -(idx + 0.5 - size / 2) * s
-    X, Y = np.meshgrid(xs, ys)
+    idx = np.arange(-1, n - 1) * spacing + pad
+    X, Y = np.meshgrid(dirs[pad, idx, 0], dirs[idx, pad, 1])
     vertices = np.stack([X.ravel(), Y.ravel(), -np.ones(X.size)], axis=1)
     faces = []
     for r in range(n - 1):
@@ -53,8 +54,7 @@ def test_fill_rule_on_a_pixel_aligned_grid(raster_config, spacing, size, diagona
             a, b, d, e = r * n + c, r * n + c + 1, (r + 1) * n + c, (r + 1) * n + c + 1
             faces += [[a, b, e], [a, e, d]] if diagonal_flip else [[a, b, d], [b, e, d]]
     mesh = trimesh.Trimesh(vertices, faces, process=False)
-    with raster_config(kernel):
-        gb = rasterize(mesh, cam, layers=2)
+    gb = rasterize(mesh, cam, layers=2, tuning=kernel)
     # the grid spans the image from pixel -spacing+0.5 to beyond the far edge
     assert (gb.face[0] >= 0).all()
     assert (gb.face[1] < 0).all()
