@@ -13,6 +13,7 @@ from .dual_resolution import DualResolution, DualResolutionParams, dual_resoluti
 from .gbuffer import GBuffer
 from .graph import Pipeline, Result, Stage, StageRun, render
 from .hbao import HBAOParams, hbao
+from .metrics import Comparison, Figures, compare, compare_result, matching_reference
 from .raster import DegenerateTriangleWarning, GBufferParams, rasterize
 from .reference import (
     ReferenceAO,
@@ -54,5 +55,11 @@ __all__ = [
     "reference_ao",
     "reference_ao_at",
     "render",
+    # oracle: metrics (issue 13)
+    "Comparison",
+    "Figures",
+    "compare",
+    "compare_result",
+    "matching_reference",
 ]
 __version__ = "0.1.0"
