@@ -1,0 +1,558 @@
+"""Reading and writing image buffers: depth, normals and AO from other implementations' files.
+
+Formats, by file suffix:
+
+==========  ===========================================================================
+suffix      what is read / written
+==========  ===========================================================================
+``.npy``    one array, any float or integer dtype
+``.npz``    one array by ``key`` (default: the only one, or the role's usual name)
+``.exr``    OpenEXR (the ``OpenEXR`` package), float32/float16 channels; ``key`` names
+            a channel or a layer (``normal`` -> ``normal.X``, ``normal.Y``, ``normal.Z``)
+``.pfm``    portable float map, grey (``Pf``) or RGB (``PF``), either byte order
+``.tif``    ``.tiff``: 32-bit float, or 16/8-bit unsigned (tifffile)
+``.png``    16-bit or 8-bit unsigned, grey or RGB(A) (imageio)
+==========  ===========================================================================
+
+Unsigned integer images are UNORM, as a GPU stores them: ``value / (2**bits - 1)`` in
+``[0, 1]`` (a 16-bit depth PNG is therefore a D16 window depth; an 8-bit normal map is
+decoded with ``2 u - 1``). Float images are read as they are. Images are returned with row 0 at
+the top (PFM, stored bottom row first, is turned over by its own convention); ``flip_y=True``
+turns the result over once more, for a buffer read back from OpenGL (bottom-left origin).
+
+Every writer writes to a temporary name in the target folder and renames it into place
+(:func:`ssao_ref.output.write_atomic`). Errors are :class:`ValueError` with one line that names
+the file.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import struct
+import tempfile
+import zipfile
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "IMAGE_SUFFIXES",
+    "read_ao",
+    "read_depth",
+    "read_image",
+    "read_normals",
+    "write_exr",
+    "write_image",
+]
+
+#: The file suffixes :func:`read_image` and :func:`write_image` know.
+IMAGE_SUFFIXES = (".npy", ".npz", ".exr", ".pfm", ".tif", ".tiff", ".png")
+
+#: The first four bytes of every OpenEXR file (checked before the library is asked, so that a
+#: file of another kind gets our one-line message rather than the library's diagnostics).
+_EXR_MAGIC = b"\x76\x2f\x31\x01"
+
+#: Keys tried, in order, when no ``key`` is given and a file holds several arrays/channels.
+_DEFAULT_KEYS = {
+    "depth": ("depth", "Z", "Y", "R"),
+    "ao": ("occlusion", "visibility", "ao", "AO", "Y", "R"),
+    "normals": ("normal", "N", "RGB"),
+}
+
+
+def _suffix(path: Path) -> str:
+    s = path.suffix.lower()
+    if s not in IMAGE_SUFFIXES:
+        raise ValueError(
+            f"{str(path)!r}: unknown image format {path.suffix or '(no suffix)'!r}; "
+            f"known: {', '.join(IMAGE_SUFFIXES)}"
+        )
+    return s
+
+
+# ------------------------------------------------------------------------------ readers
+def read_image(path, *, key: str | None = None, flip_y: bool = False, role: str | None = None) -> np.ndarray:
+    """Read an image buffer: ``(H, W)`` or ``(H, W, C)`` (``.npy``/``.npz``: any shape).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; its suffix picks the format (:data:`IMAGE_SUFFIXES`).
+    key : str, optional
+        The array of an ``.npz`` or the channel (or layer, ``normal`` for ``normal.X/Y/Z``)
+        of an ``.exr``. Default: the only one there is, else the first of the role's usual
+        names present (``depth``: depth, Z, Y, R; ``ao``: occlusion, visibility, ao, AO, Y,
+        R; ``normals``: normal, N, RGB).
+    flip_y : bool
+        Turn the image upside down (for OpenGL's bottom-left origin).
+    role : {"depth", "ao", "normals"}, optional
+        Only picks the default key.
+
+    Returns
+    -------
+    ndarray
+        float32 (float64 or float16 input keeps its float dtype, except float16 -> float32);
+        unsigned integers scaled to ``[0, 1]`` (UNORM).
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> d = tempfile.mkdtemp()
+    >>> write_image(os.path.join(d, "ao.png"), np.array([[0.0, 1.0]]), bits=16)
+    >>> read_image(os.path.join(d, "ao.png")).tolist()
+    [[0.0, 1.0]]
+    """
+    path = Path(path)
+    suffix = _suffix(path)
+    if not path.is_file():
+        raise ValueError(f"no such file: {str(path)!r}")
+    try:
+        if suffix == ".npy":
+            a = np.load(path, allow_pickle=False)
+        elif suffix == ".npz":
+            a = _read_npz(path, key, role)
+        elif suffix == ".exr":
+            a = _read_exr(path, key, role)
+        elif suffix == ".pfm":
+            a = _read_pfm(path)
+        elif suffix in (".tif", ".tiff"):
+            import tifffile
+
+            a = tifffile.imread(path)
+        else:
+            a = _read_png(path)
+    except ValueError as exc:
+        if str(exc).startswith(repr(str(path))):  # ours: it names the file already
+            raise
+        msg = _one_line(exc)
+        if "pickled" in msg:  # numpy's reading of a file that is not .npy/.npz data
+            msg = "not NumPy array data (pickled objects are refused)"
+        raise ValueError(f"cannot read {str(path)!r} as {suffix[1:].upper()}: {msg}") from None
+    except (OSError, EOFError, zipfile.BadZipFile, RuntimeError, KeyError) as exc:
+        raise ValueError(f"cannot read {str(path)!r} as {suffix[1:].upper()}: {_one_line(exc)}") from None
+    except Exception as exc:  # image libraries raise many kinds on a corrupt file
+        raise ValueError(f"cannot read {str(path)!r} as {suffix[1:].upper()}: {_one_line(exc)}") from None
+    if key is not None and suffix not in (".npz", ".exr"):
+        raise ValueError(f"{str(path)!r}: a key ({key!r}) applies only to .npz and .exr files")
+    a = _to_float(np.asarray(a), path)
+    if flip_y:
+        if a.ndim < 2:
+            raise ValueError(f"{str(path)!r}: flip_y needs an image, got shape {a.shape}")
+        a = a[::-1] if a.ndim in (2, 3) else a[..., ::-1, :, :] if a.shape[-1] in (1, 3, 4) else a[..., ::-1, :]
+        a = np.ascontiguousarray(a)
+    return a
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+def _to_float(a: np.ndarray, path: Path) -> np.ndarray:
+    if a.dtype.kind == "u":
+        return (a.astype(np.float64) / float(np.iinfo(a.dtype).max)).astype(np.float32)
+    if a.dtype.kind == "b":
+        return a.astype(np.float32)
+    if a.dtype.kind == "i":
+        return a.astype(np.float32)
+    if a.dtype.kind == "f":
+        return a if a.dtype in (np.float32, np.float64) else a.astype(np.float32)
+    raise ValueError(f"{str(path)!r}: holds {a.dtype} data, not numbers")
+
+
+def _pick(names, key, role, path, what):
+    names = list(names)
+    if key is not None:
+        if key not in names:
+            raise ValueError(f"{str(path)!r} has no {what} {key!r}; it has: {', '.join(names)}")
+        return key
+    if len(names) == 1:
+        return names[0]
+    for k in _DEFAULT_KEYS.get(role, ()):
+        if k in names:
+            return k
+    raise ValueError(
+        f"{str(path)!r} holds {len(names)} {what}s ({', '.join(names)}); name one with a key"
+    )
+
+
+def _read_npz(path: Path, key, role) -> np.ndarray:
+    with np.load(path, allow_pickle=False) as npz:
+        k = _pick(npz.files, key, role, path, "array")
+        a = npz[k]
+    if role in ("depth", "ao") and a.ndim == 3 and a.shape[0] >= 1 and a.shape[-1] not in (3, 4):
+        a = a[0]  # a layer stack (L, H, W), as result.npz holds: layer 0
+    elif role == "normals" and a.ndim == 4:
+        a = a[0]
+    return a
+
+
+def _read_exr(path: Path, key, role) -> np.ndarray:
+    import OpenEXR
+
+    with open(path, "rb") as f:
+        if f.read(4) != _EXR_MAGIC:
+            raise ValueError(f"{str(path)!r} is not an OpenEXR file (bad magic number)")
+    with OpenEXR.File(str(path), separate_channels=True) as exr:
+        channels = {name: ch.pixels for name, ch in exr.channels().items()}
+    # a "layer" is the channels named LAYER.X/Y/Z (or .R/G/B)
+    layers = {}
+    for name in channels:
+        if "." in name:
+            layers.setdefault(name.rsplit(".", 1)[0], []).append(name)
+    vector = {}
+    for layer in layers:
+        for comps in (("X", "Y", "Z"), ("R", "G", "B")):
+            full = [f"{layer}.{c}" for c in comps]
+            if all(n in channels for n in full):
+                vector[layer] = full
+                break
+    if {"R", "G", "B"} <= set(channels):
+        vector["RGB"] = ["R", "G", "B"]
+    candidates = list(channels) + [v for v in vector if v not in channels]
+    if role == "normals" and key is None:
+        vec_only = [v for v in vector if v not in channels]
+        if len(vec_only) == 1:
+            key = vec_only[0]
+    k = _pick(candidates, key, role, path, "channel")
+    if k in channels:
+        return channels[k]
+    return np.stack([channels[n] for n in vector[k]], axis=-1)
+
+
+def _read_pfm(path: Path) -> np.ndarray:
+    data = path.read_bytes()
+    # header: "PF" or "Pf", then width height, then the scale (negative: little endian),
+    # separated by whitespace; a single whitespace byte ends the header
+    fields, pos = [], 0
+    while len(fields) < 4:
+        while pos < len(data) and data[pos:pos + 1].isspace():
+            pos += 1
+        start = pos
+        while pos < len(data) and not data[pos:pos + 1].isspace():
+            pos += 1
+        if start == pos:
+            raise ValueError(f"{str(path)!r} is not a PFM file (truncated header)")
+        fields.append(data[start:pos])
+    pos += 1
+    magic = fields[0]
+    if magic not in (b"PF", b"Pf"):
+        raise ValueError(f"{str(path)!r} is not a PFM file (magic {magic[:8]!r})")
+    try:
+        w, h, scale = int(fields[1]), int(fields[2]), float(fields[3])
+    except ValueError:
+        raise ValueError(f"{str(path)!r}: bad PFM header {b' '.join(fields)[:60]!r}") from None
+    if w < 1 or h < 1 or scale == 0:
+        raise ValueError(f"{str(path)!r}: bad PFM size {w}x{h} or scale {scale}")
+    c = 3 if magic == b"PF" else 1
+    dtype = np.dtype("<f4") if scale < 0 else np.dtype(">f4")
+    need = w * h * c * 4
+    if len(data) - pos < need:
+        raise ValueError(f"{str(path)!r}: PFM data is truncated ({len(data) - pos} of {need} bytes)")
+    a = np.frombuffer(data, dtype=dtype, count=w * h * c, offset=pos).astype(np.float32)
+    a = a.reshape((h, w, c) if c == 3 else (h, w))
+    return a[::-1]  # PFM stores the bottom row first
+
+
+def read_depth(path, *, key: str | None = None, flip_y: bool = False) -> np.ndarray:
+    """A depth buffer ``(H, W)`` (:func:`read_image`; layer 0 of a stack; one channel of RGB).
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "z.npy"); np.save(p, np.ones((2, 3)))
+    >>> read_depth(p).shape
+    (2, 3)
+    """
+    a = read_image(path, key=key, flip_y=flip_y, role="depth")
+    return _single_channel(a, path, "depth")
+
+
+def read_ao(path, *, key: str | None = None, flip_y: bool = False) -> np.ndarray:
+    """An AO image ``(H, W)``; RGB(A) whose colour channels are equal gives one of them.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "ao.pfm"); write_image(p, np.full((2, 3), 0.5))
+    >>> read_ao(p).tolist()
+    [[0.5, 0.5, 0.5], [0.5, 0.5, 0.5]]
+    """
+    a = read_image(path, key=key, flip_y=flip_y, role="ao")
+    return _single_channel(a, path, "AO")
+
+
+def _single_channel(a: np.ndarray, path, what: str) -> np.ndarray:
+    if a.ndim == 3 and a.shape[-1] in (1, 2, 3, 4):
+        if a.shape[-1] in (2, 4):
+            a = a[..., : a.shape[-1] - 1]  # drop alpha
+        if a.shape[-1] > 1 and not all(np.array_equal(a[..., 0], a[..., i], equal_nan=True) for i in range(1, a.shape[-1])):
+            raise ValueError(
+                f"{str(path)!r}: the {what} image has {a.shape[-1]} colour channels that differ; "
+                "give a single-channel image (or an .exr/.npz key)"
+            )
+        a = a[..., 0]
+    if a.ndim != 2:
+        raise ValueError(f"{str(path)!r}: a {what} image must be (H, W), got shape {a.shape}")
+    return a
+
+
+def read_normals(path, *, key: str | None = None, flip_y: bool = False) -> np.ndarray:
+    """Eye-space normals ``(H, W, 3)``; UNORM (integer) images are decoded with ``2 u - 1``.
+
+    A normal buffer read back from OpenGL with ``flip_y`` keeps its vectors: only the rows move
+    (the eye-space +Y axis is up in either origin). Normals are not renormalised here.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "n.png")
+    >>> write_image(p, np.array([[[0.0, 0.0, 1.0]]]) * 0.5 + 0.5, bits=16)
+    >>> read_normals(p).round(4).tolist()
+    [[[0.0, 0.0, 1.0]]]
+    """
+    p = Path(path)
+    raw = read_image(p, key=key, flip_y=flip_y, role="normals")
+    unorm = p.suffix.lower() in (".png", ".tif", ".tiff") and _is_integer_file(p)
+    if raw.ndim == 4 and raw.shape[-1] == 3:
+        raw = raw[0]
+    if raw.ndim != 3 or raw.shape[-1] not in (3, 4):
+        raise ValueError(f"{str(p)!r}: normals must be (H, W, 3), got shape {raw.shape}")
+    n = raw[..., :3]
+    if unorm:
+        n = n * 2.0 - 1.0
+    return n
+
+
+def _is_integer_file(path: Path) -> bool:
+    if path.suffix.lower() == ".png":
+        return True  # PNG holds unsigned integers only
+    import tifffile
+
+    with tifffile.TiffFile(path) as tif:
+        return tif.pages[0].dtype.kind in "ui"
+
+
+# ------------------------------------------------------------------------------ PNG
+# Pillow (behind imageio) reads 16-bit colour PNGs as 8-bit and cannot write them, so 16-bit
+# colour PNGs are decoded here, and every PNG is encoded here (filter 0, zlib): a few lines of
+# the PNG specification (ISO/IEC 15948), exact for 8 and 16 bits.
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_CHANNELS = {0: 1, 2: 3, 4: 2, 6: 4}  # colour type -> samples per pixel (3, palette: Pillow)
+
+
+def _png_chunks(data: bytes):
+    pos = len(_PNG_SIGNATURE)
+    while pos + 8 <= len(data):
+        (length,) = struct.unpack(">I", data[pos:pos + 4])
+        kind = data[pos + 4:pos + 8]
+        yield kind, data[pos + 8:pos + 8 + length]
+        pos += 12 + length
+
+
+def _read_png(path: Path) -> np.ndarray:
+    data = path.read_bytes()
+    if not data.startswith(_PNG_SIGNATURE):
+        raise ValueError(f"{str(path)!r} is not a PNG file (bad signature)")
+    chunks = list(_png_chunks(data))
+    if not chunks or chunks[0][0] != b"IHDR" or len(chunks[0][1]) != 13:
+        raise ValueError(f"{str(path)!r}: PNG without a valid IHDR chunk")
+    w, h, depth, ctype, _, _, interlace = struct.unpack(">IIBBBBB", chunks[0][1])
+    if depth != 16 or ctype not in (2, 4, 6):
+        import imageio.v3 as iio  # 8-bit anything and 16-bit grey: Pillow reads them exactly
+
+        return iio.imread(path, extension=".png")
+    if interlace:
+        raise ValueError(f"{str(path)!r}: interlaced 16-bit colour PNGs are not supported")
+    c = _PNG_CHANNELS[ctype]
+    bpp = 2 * c
+    raw = np.frombuffer(zlib.decompress(b"".join(d for k, d in chunks if k == b"IDAT")), np.uint8)
+    stride = w * bpp
+    if raw.size != h * (stride + 1):
+        raise ValueError(f"{str(path)!r}: PNG image data has {raw.size} bytes, expected {h * (stride + 1)}")
+    rows = raw.reshape(h, stride + 1)
+    out = np.zeros((h, stride), np.int64)
+    prev = np.zeros(stride, np.int64)
+    for y in range(h):
+        f, line = rows[y, 0], rows[y, 1:].astype(np.int64)
+        if f == 0:
+            cur = line
+        elif f == 1:  # Sub: a running sum per byte of the pixel
+            cur = np.cumsum(line.reshape(w, bpp), axis=0).reshape(-1) & 255
+        elif f == 2:  # Up
+            cur = (line + prev) & 255
+        elif f in (3, 4):  # Average, Paeth: sequential along the row
+            cur = line.copy()
+            left = np.zeros(bpp, np.int64)
+            upleft = np.zeros(bpp, np.int64)
+            for x in range(w):
+                sl = slice(x * bpp, (x + 1) * bpp)
+                up = prev[sl]
+                if f == 3:
+                    pred = (left + up) >> 1
+                else:
+                    p = left + up - upleft
+                    pa, pb, pc = np.abs(p - left), np.abs(p - up), np.abs(p - upleft)
+                    pred = np.where((pa <= pb) & (pa <= pc), left, np.where(pb <= pc, up, upleft))
+                cur[sl] = (line[sl] + pred) & 255
+                left, upleft = cur[sl], up
+        else:
+            raise ValueError(f"{str(path)!r}: bad PNG filter type {int(f)} in row {y}")
+        out[y] = cur
+        prev = cur
+    b = out.astype(np.uint8).reshape(h, w, c, 2)
+    return (b[..., 0].astype(np.uint16) << 8) | b[..., 1]
+
+
+def _png_bytes(a: np.ndarray) -> bytes:
+    """PNG of a uint8/uint16 ``(H, W)`` or ``(H, W, 1..4)`` array (filter 0, zlib level 6)."""
+    if a.ndim == 2:
+        a = a[..., None]
+    h, w, c = a.shape
+    depth = 16 if a.dtype == np.uint16 else 8
+    ctype = {1: 0, 2: 4, 3: 2, 4: 6}[c]
+    rows = np.ascontiguousarray(a.astype(">u2" if depth == 16 else np.uint8)).view(np.uint8).reshape(h, -1)
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), rows], axis=1).tobytes()
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", w, h, depth, ctype, 0, 0, 0)
+    return _PNG_SIGNATURE + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b"")
+
+
+# ------------------------------------------------------------------------------ writers
+def _temp_path(path: Path) -> Path:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=path.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+def _replace_atomic(tmp: Path, path: Path) -> None:
+    with open(tmp, "rb+") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def write_exr(path, channels: dict, *, half: bool = False) -> None:
+    """Write ``(H, W)`` float arrays as the channels of one OpenEXR file (ZIP compression).
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``.exr`` file (written under a temporary name, then renamed).
+    channels : dict of str to (H, W) or (H, W, 3) array
+        Channel name -> image; an ``(H, W, 3)`` array becomes ``NAME.X``, ``NAME.Y``,
+        ``NAME.Z``. Stored as float32 (``half=True``: float16); ``inf`` and NaN are kept.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "r.exr")
+    >>> write_exr(p, {"depth": np.array([[1.0, np.inf]]), "normal": np.zeros((1, 2, 3))})
+    >>> read_image(p, key="depth").tolist(), read_image(p, key="normal").shape
+    ([[1.0, inf]], (1, 2, 3))
+    """
+    import OpenEXR
+
+    path = Path(path)
+    if not channels:
+        raise ValueError("write_exr needs at least one channel")
+    dtype = np.float16 if half else np.float32
+    flat: dict[str, np.ndarray] = {}
+    shape = None
+    for name, image in channels.items():
+        a = np.asarray(image)
+        if a.dtype.kind not in "biuf":
+            raise ValueError(f"channel {name!r} must be numeric, got dtype {a.dtype}")
+        parts = {name: a} if a.ndim == 2 else (
+            {f"{name}.{c}": a[..., i] for i, c in enumerate("XYZ")} if a.ndim == 3 and a.shape[-1] == 3 else None
+        )
+        if parts is None:
+            raise ValueError(f"channel {name!r} must be (H, W) or (H, W, 3), got shape {a.shape}")
+        for n, img in parts.items():
+            if shape is None:
+                shape = img.shape
+            if img.shape != shape:
+                raise ValueError(f"channel {n!r} has shape {img.shape}, the others {shape}")
+            flat[n] = np.ascontiguousarray(img, dtype=dtype)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    tmp = _temp_path(path)
+    try:
+        with OpenEXR.File(header, flat) as exr:
+            exr.write(str(tmp))
+        _replace_atomic(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_image(path, image, *, bits: int = 8, key: str = "image") -> None:
+    """Write one image in the format its suffix names (:data:`IMAGE_SUFFIXES`).
+
+    Parameters
+    ----------
+    path : str or Path
+    image : (H, W) or (H, W, 3) array
+        Float data for ``.npy``/``.npz``/``.exr``/``.pfm``/``.tiff`` (float32; float64 stays
+        float64 in ``.npy``/``.npz``); for ``.png`` and for ``.tiff`` with ``bits`` 8 or 16,
+        values in ``[0, 1]`` stored as UNORM (rounded; out-of-range values are refused).
+    bits : {8, 16, 32}
+        Integer depth of a ``.png`` (8 or 16) or ``.tiff`` (8, 16, or 32 for float32).
+    key : str
+        The array name in an ``.npz``, the channel name in an ``.exr``.
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "d.tiff"); write_image(p, np.eye(2), bits=32)
+    >>> read_image(p).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    from .output import write_atomic
+
+    path = Path(path)
+    suffix = _suffix(path)
+    a = np.asarray(image)
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"image must be numeric, got dtype {a.dtype}")
+    if not (a.ndim == 2 or (a.ndim == 3 and a.shape[-1] in (3, 4))) and suffix not in (".npy", ".npz"):
+        raise ValueError(f"image must be (H, W) or (H, W, 3), got shape {a.shape}")
+    if suffix == ".exr":
+        write_exr(path, {key: a})
+        return
+    buf = io.BytesIO()
+    if suffix == ".npy":
+        np.save(buf, a)
+    elif suffix == ".npz":
+        np.savez_compressed(buf, **{key: a})
+    elif suffix == ".pfm":
+        f = np.ascontiguousarray(a[..., :3] if a.ndim == 3 else a, dtype="<f4")
+        magic = b"PF" if f.ndim == 3 else b"Pf"
+        buf.write(magic + b"\n%d %d\n-1.0\n" % (f.shape[1], f.shape[0]))
+        buf.write(np.ascontiguousarray(f[::-1]).tobytes())
+    elif suffix in (".tif", ".tiff"):
+        import tifffile
+
+        if bits == 32:
+            data = a.astype(np.float32)
+        else:
+            data = _unorm(a, bits, path)
+        tifffile.imwrite(buf, data)
+    else:
+        if bits not in (8, 16):
+            raise ValueError(f"bits must be 8 or 16 for a PNG, got {bits}")
+        buf.write(_png_bytes(_unorm(a, bits, path)))
+    write_atomic(path, buf.getvalue())
+
+
+def _unorm(a: np.ndarray, bits: int, path: Path) -> np.ndarray:
+    if bits not in (8, 16):
+        raise ValueError(f"bits must be 8, 16 or 32, got {bits}")
+    f = a.astype(np.float64)
+    if not np.isfinite(f).all() or f.min(initial=0.0) < 0 or f.max(initial=0.0) > 1:
+        raise ValueError(f"{str(path)!r}: a {bits}-bit image needs values in [0, 1]")
+    top = 2**bits - 1
+    return np.round(f * top).astype(np.uint8 if bits == 8 else np.uint16)

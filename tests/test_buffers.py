@@ -1,0 +1,211 @@
+import struct
+import zlib
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+import tifffile
+
+from ssao_ref.buffers import (
+    read_ao,
+    read_depth,
+    read_image,
+    read_normals,
+    write_exr,
+    write_image,
+)
+
+
+def _depth(shape=(12, 17), seed=0):
+    d = np.random.default_rng(seed).uniform(0.5, 40.0, shape).astype(np.float32)
+    d[0, :3] = np.inf  # empty pixels survive float formats
+    return d
+
+
+@pytest.mark.parametrize("suffix", [".npy", ".npz", ".exr", ".pfm", ".tiff", ".tif"])
+def test_float_formats_round_trip_exactly(tmp_path, suffix):
+    d = _depth()
+    p = tmp_path / f"d{suffix}"
+    write_image(p, d, bits=32, key="depth")
+    back = read_depth(p)
+    assert back.dtype == np.float32 and back.shape == d.shape
+    assert np.array_equal(back, d)
+
+
+@pytest.mark.parametrize("suffix", [".npy", ".npz", ".exr", ".pfm"])
+def test_float_rgb_round_trips(tmp_path, suffix):
+    n = np.random.default_rng(1).normal(size=(9, 11, 3)).astype(np.float32)
+    p = tmp_path / f"n{suffix}"
+    write_image(p, n, key="normal")
+    assert np.array_equal(read_normals(p), n)
+
+
+@pytest.mark.parametrize("suffix", [".png", ".tiff"])
+@pytest.mark.parametrize("bits", [8, 16])
+def test_unorm_formats_round_trip_to_the_quantisation_step(tmp_path, suffix, bits):
+    ao = np.random.default_rng(2).random((10, 13))
+    p = tmp_path / f"ao{suffix}"
+    write_image(p, ao, bits=bits)
+    back = read_ao(p)
+    step = 1.0 / (2**bits - 1)
+    # rounding to the nearest code: at most half a step (plus float32 rounding of the result)
+    assert np.max(np.abs(back - ao)) <= step / 2 + 1e-7
+    # the stored codes are exactly the rounded values
+    raw = iio.imread(p) if suffix == ".png" else tifffile.imread(p)
+    assert raw.dtype == (np.uint8 if bits == 8 else np.uint16)
+    assert np.array_equal(raw, np.round(ao * (2**bits - 1)))
+
+
+@pytest.mark.parametrize("bits", [8, 16])
+def test_png_normals_round_trip_through_unorm(tmp_path, bits):
+    rng = np.random.default_rng(3)
+    n = rng.normal(size=(6, 7, 3))
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    p = tmp_path / "n.png"
+    write_image(p, n * 0.5 + 0.5, bits=bits)
+    back = read_normals(p)
+    # one code is 2 / (2**bits - 1) in [-1, 1]; rounding costs half of it
+    assert np.max(np.abs(back - n)) <= 1.0 / (2**bits - 1) + 1e-6
+
+
+def _png_with_filters(a: np.ndarray, filters) -> bytes:
+    """A 16-bit RGB PNG whose rows use the given filter types (0-4), per the PNG spec."""
+    h, w, c = a.shape
+    bpp = 2 * c
+    x = a.astype(">u2").view(np.uint8).reshape(h, -1).astype(np.int64)
+    out = []
+    for y in range(h):
+        cur = x[y]
+        prev = x[y - 1] if y else np.zeros_like(cur)
+        left = np.concatenate([np.zeros(bpp, np.int64), cur[:-bpp]])
+        upleft = np.concatenate([np.zeros(bpp, np.int64), prev[:-bpp]])
+        f = filters[y % len(filters)]
+        if f == 0:
+            pred = 0
+        elif f == 1:
+            pred = left
+        elif f == 2:
+            pred = prev
+        elif f == 3:
+            pred = (left + prev) >> 1
+        else:
+            p = left + prev - upleft
+            pa, pb, pc = abs(p - left), abs(p - prev), abs(p - upleft)
+            pred = np.where((pa <= pb) & (pa <= pc), left, np.where(pb <= pc, prev, upleft))
+        out.append(bytes([f]) + ((cur - pred) & 255).astype(np.uint8).tobytes())
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", w, h, 16, 2, 0, 0, 0)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"".join(out)))
+            + chunk(b"IEND", b""))
+
+
+def test_16_bit_colour_png_decodes_every_filter_type(tmp_path):
+    a = (np.random.default_rng(4).random((10, 9, 3)) * 65535).astype(np.uint16)
+    p = tmp_path / "f.png"
+    p.write_bytes(_png_with_filters(a, [0, 1, 2, 3, 4]))
+    assert np.array_equal(read_image(p), a / np.float32(65535))
+
+
+def test_16_bit_colour_png_from_another_encoder(tmp_path):
+    cv2 = pytest.importorskip("cv2")
+    a = (np.random.default_rng(5).random((20, 31, 3)) * 65535).astype(np.uint16)
+    p = tmp_path / "cv.png"
+    cv2.imwrite(str(p), a[..., ::-1])  # OpenCV stores BGR
+    assert np.array_equal(read_image(p) * 65535, a.astype(np.float32))
+
+
+def test_exr_channels_and_layers(tmp_path):
+    d = _depth((5, 6))
+    n = np.random.default_rng(6).normal(size=(5, 6, 3)).astype(np.float32)
+    p = tmp_path / "r.exr"
+    write_exr(p, {"depth": d, "normal": n, "hbao_occlusion": np.zeros_like(d)})
+    assert np.array_equal(read_depth(p), d)  # "depth" is the default key of a depth read
+    assert np.array_equal(read_normals(p), n)  # the only vector layer
+    assert np.array_equal(read_image(p, key="normal.Y"), n[..., 1])
+    with pytest.raises(ValueError, match="has no channel 'nope'; it has: "):
+        read_image(p, key="nope")
+    with pytest.raises(ValueError, match="name one with a key"):
+        read_ao(p)
+    write_exr(p, {"depth": d}, half=True)
+    assert np.allclose(read_depth(p), d, rtol=2**-11)  # half: 11 significant bits
+
+
+def test_npz_stack_gives_layer_0_and_key_is_checked(tmp_path):
+    d = np.stack([_depth(), _depth(seed=1)])
+    p = tmp_path / "result.npz"
+    np.savez(p, depth=d, other=np.zeros(3))
+    assert np.array_equal(read_depth(p), d[0])
+    assert np.array_equal(read_depth(p, key="depth"), d[0])
+    with pytest.raises(ValueError, match="no array 'dpth'"):
+        read_depth(p, key="dpth")
+    with pytest.raises(ValueError, match="applies only to .npz and .exr"):
+        np.save(tmp_path / "a.npy", d[0])
+        read_depth(tmp_path / "a.npy", key="depth")
+
+
+def test_flip_y_turns_rows_over(tmp_path):
+    d = _depth()
+    for suffix in (".npy", ".exr", ".png"):
+        p = tmp_path / f"x{suffix}"
+        img = np.clip(d / 50, 0, 1) if suffix == ".png" else d
+        write_image(p, img, bits=16)
+        assert np.array_equal(read_image(p, flip_y=True), read_image(p)[::-1])
+
+
+def test_pfm_is_stored_bottom_row_first(tmp_path):
+    a = np.arange(6, dtype=np.float32).reshape(2, 3)
+    p = tmp_path / "a.pfm"
+    write_image(p, a)
+    raw = p.read_bytes()
+    assert raw.startswith(b"Pf\n3 2\n-1.0\n")
+    assert np.frombuffer(raw[-24:], "<f4").tolist() == [3, 4, 5, 0, 1, 2]
+    # a big-endian PFM (positive scale) written by hand
+    p.write_bytes(b"Pf\n3 2\n1.0\n" + a[::-1].astype(">f4").tobytes())
+    assert np.array_equal(read_image(p), a)
+
+
+def test_rgb_ao_with_equal_channels_is_one_channel_and_unequal_is_refused(tmp_path):
+    ao = np.random.default_rng(7).random((4, 5))
+    p = tmp_path / "ao.png"
+    write_image(p, np.repeat(ao[..., None], 3, axis=-1), bits=8)
+    assert read_ao(p).shape == (4, 5)
+    rgb = np.random.default_rng(8).random((4, 5, 3))
+    write_image(p, rgb, bits=8)
+    with pytest.raises(ValueError, match="3 colour channels that differ"):
+        read_ao(p)
+
+
+@pytest.mark.parametrize(
+    "name, content, match",
+    [
+        ("x.exr", b"not an exr", "not an OpenEXR file"),
+        ("x.png", b"not a png", "not a PNG file"),
+        ("x.pfm", b"P6\n1 1\n255\n", "not a PFM file"),
+        ("x.pfm", b"Pf\n4 4\n-1.0\n\x00\x00", "truncated"),
+        ("x.npy", b"garbage", "cannot read .* as NPY"),
+        ("x.npz", b"garbage", "cannot read .* as NPZ"),
+        ("x.tiff", b"garbage", "cannot read .* as TIFF"),
+        ("x.jpg", b"", "unknown image format '.jpg'"),
+    ],
+)
+def test_bad_files_give_one_line_value_errors_naming_the_file(tmp_path, name, content, match):
+    p = tmp_path / name
+    p.write_bytes(content)
+    with pytest.raises(ValueError, match=match) as info:
+        read_image(p)
+    assert str(p) in str(info.value) and "\n" not in str(info.value)
+
+
+def test_missing_file_and_bad_writes(tmp_path):
+    with pytest.raises(ValueError, match="no such file"):
+        read_image(tmp_path / "none.exr")
+    with pytest.raises(ValueError, match=r"values in \[0, 1\]"):
+        write_image(tmp_path / "a.png", np.full((2, 2), 1.5))
+    with pytest.raises(ValueError, match="bits must be 8 or 16"):
+        write_image(tmp_path / "a.png", np.zeros((2, 2)), bits=32)
+    with pytest.raises(ValueError, match="has shape"):
+        write_exr(tmp_path / "a.exr", {"a": np.zeros((2, 2)), "b": np.zeros((3, 2))})
+    assert not list(tmp_path.iterdir())  # nothing half-written
