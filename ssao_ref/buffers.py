@@ -39,6 +39,8 @@ import numpy as np
 
 __all__ = [
     "IMAGE_SUFFIXES",
+    "camera_from_projection",
+    "read_camera",
     "read_ao",
     "read_depth",
     "read_image",
@@ -556,3 +558,237 @@ def _unorm(a: np.ndarray, bits: int, path: Path) -> np.ndarray:
         raise ValueError(f"{str(path)!r}: a {bits}-bit image needs values in [0, 1]")
     top = 2**bits - 1
     return np.round(f * top).astype(np.uint8 if bits == 8 else np.uint16)
+
+
+# ------------------------------------------------------------------------------ cameras
+#: Entries of a projection matrix that a centred, square-pixel pinhole has as 0, and the
+#: tolerance on them (relative to the largest entry: a float32 matrix is good to ~1e-7).
+_PROJ_ZERO = ((0, 1), (0, 2), (0, 3), (1, 0), (1, 2), (1, 3), (2, 0), (2, 1), (3, 0), (3, 1), (3, 3))
+_PROJ_TOL = 1e-6
+#: Relative tolerance on square pixels: ``P[1][1] / P[0][0]`` against ``width / height``.
+_ASPECT_TOL = 1e-5
+_CONVENTIONS = ("opengl", "direct3d")
+_CAMERA_FILE_KEYS = ("width", "height", "fov_y_deg", "near", "far", "projection", "convention")
+
+
+def _load_table(path: Path, what: str) -> dict:
+    import json
+    import tomllib
+
+    if not path.is_file():
+        raise ValueError(f"{what} file not found: {str(path)!r}")
+    try:
+        text = path.read_text(encoding="utf-8")
+        if path.suffix.lower() == ".json":
+            data = json.loads(text)
+        else:
+            data = tomllib.loads(text)
+    except (ValueError, OSError, UnicodeDecodeError) as exc:  # JSONDecodeError, TOMLDecodeError
+        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
+        raise ValueError(f"{what} file {str(path)!r} is not valid {kind}: {_one_line(exc)}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{what} file {str(path)!r} must hold a table, got {type(data).__name__}")
+    return data
+
+
+def _matrix4(value, where: str) -> np.ndarray:
+    try:
+        m = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where} must be 4 rows of 4 numbers, got {value!r}") from None
+    if m.shape != (4, 4) or not np.isfinite(m).all():
+        raise ValueError(f"{where} must be 4 rows of 4 finite numbers, got {value!r}")
+    return m
+
+
+def camera_from_projection(projection, width: int, height: int, *, convention: str = "opengl") -> dict:
+    """Field of view, near and far of a perspective projection matrix, checked against a Camera.
+
+    Parameters
+    ----------
+    projection : (4, 4) array
+        The matrix that maps eye-space column vectors to clip space, ``clip = P @ (x, y, z, 1)``
+        (rows as written, ``P[row][column]``): right-handed (``P[3][2] = -1``, looking down
+        -Z, as OpenGL's ``gluPerspective`` and ``XMMatrixPerspectiveFovRH``) or left-handed
+        (``P[3][2] = +1``, looking down +Z; ``z`` is negated). A row-vector (transposed)
+        matrix, as Direct3D code stores it, is refused with a hint.
+    width, height : int
+        The image size (for the square-pixel check).
+    convention : {"opengl", "direct3d"}
+        The clip-space depth range: OpenGL ``z_ndc`` in ``[-1, 1]``, Direct3D (and Vulkan,
+        Metal) ``[0, 1]``. Far may be infinite (``P[2][2] = -1`` or ``-1`` after the
+        ``z`` flip).
+
+    Returns
+    -------
+    dict
+        ``fov_y_deg``, ``near``, ``far``: the keyword arguments of :class:`ssao_ref.Camera`.
+
+    Raises
+    ------
+    ValueError
+        An off-centre (``P[0][2]``, ``P[1][2]`` not 0: a jittered or asymmetric frustum) or
+        sheared matrix, non-square pixels (``P[1][1] / P[0][0]`` is not ``width / height``), an
+        orthographic or reversed-Z matrix; the message names the entries.
+
+    Notes
+    -----
+    With ``A = P[2][2]``, ``B = P[2][3]``: OpenGL maps ``z = -n`` to -1 and ``z = -f`` to +1,
+    so ``n = B / (A - 1)``, ``f = B / (A + 1)``; Direct3D maps them to 0 and 1, so
+    ``n = B / A``, ``f = B / (A + 1)``. ``fov_y = 2 atan(1 / P[1][1])``. Both conventions give
+    the same window depth ``f (z - n) / ((f - n) z)`` for a linear depth ``z``, so a
+    ``--kind window`` buffer reads the same either way once near and far are known.
+
+    Examples
+    --------
+    >>> from ssao_ref import Camera
+    >>> p = Camera(64, 48, fov_y_deg=60.0, near=0.1, far=50.0).ndc_from_eye
+    >>> c = camera_from_projection(p, 64, 48)
+    >>> round(c["fov_y_deg"], 9), round(c["near"], 9), round(c["far"], 9)
+    (60.0, 0.1, 50.0)
+    """
+    from ._validation import check_choice
+
+    check_choice(convention, "convention", _CONVENTIONS)
+    p = _matrix4(projection, "projection")
+    scale = float(np.max(np.abs(p)))
+    if p[3, 2] == 0 and abs(abs(p[2, 3]) - 1) < _PROJ_TOL:
+        raise ValueError(
+            f"projection looks transposed (row-vector layout): P[3][2] = 0 and P[2][3] = {p[2, 3]:g}; "
+            "give the matrix that maps column vectors, clip = P @ (x, y, z, 1)"
+        )
+    if abs(abs(p[3, 2]) - 1) > _PROJ_TOL:
+        raise ValueError(
+            f"projection must be a perspective matrix with P[3][2] = -1 (right-handed) or +1 "
+            f"(left-handed), got P[3][2] = {p[3, 2]:g}"
+        )
+    if p[3, 2] > 0:  # left-handed: z_lh = -z_rh, so the z column changes sign
+        p = p.copy()
+        p[:, 2] *= -1.0
+    bad = [(i, j) for i, j in _PROJ_ZERO if abs(p[i, j]) > _PROJ_TOL * scale]
+    if bad:
+        entries = ", ".join(f"P[{i}][{j}] = {p[i, j]:g}" for i, j in bad)
+        raise ValueError(
+            f"projection must be a centred pinhole with square pixels (ssao_ref.Camera); "
+            f"these entries should be 0: {entries} (an off-centre, jittered or sheared frustum)"
+        )
+    sx, sy = p[0, 0], p[1, 1]
+    if not (sx > 0 and sy > 0):
+        raise ValueError(
+            f"projection must have P[0][0] > 0 and P[1][1] > 0 (no mirrored axis), got "
+            f"P[0][0] = {sx:g}, P[1][1] = {sy:g}"
+        )
+    aspect = sy / sx
+    if abs(aspect / (width / height) - 1) > _ASPECT_TOL:
+        raise ValueError(
+            f"projection has P[1][1] / P[0][0] = {aspect:.6g}, but a {width}x{height} image with "
+            f"square pixels needs width / height = {width / height:.6g}"
+        )
+    a, b = p[2, 2], p[2, 3]
+    with np.errstate(divide="ignore"):
+        if convention == "opengl":
+            near = b / (a - 1.0)
+        else:
+            near = b / a if a != 0 else np.nan
+        far = np.inf if abs(a + 1.0) <= _PROJ_TOL else b / (a + 1.0)
+    if not (np.isfinite(near) and near > 0 and far > near):
+        raise ValueError(
+            f"projection P[2][2] = {a:g}, P[2][3] = {b:g} give near = {near:g}, far = {far:g} in "
+            f"the {convention} convention, not 0 < near < far (a reversed-Z matrix, or the other "
+            "convention? give near and far instead)"
+        )
+    fov = float(np.degrees(2.0 * np.arctan(1.0 / sy)))
+    return {"fov_y_deg": fov, "near": float(near), "far": float(far)}
+
+
+def read_camera(path, *, view=None):
+    """A :class:`ssao_ref.Camera` from a TOML or JSON camera file (and a view file).
+
+    Parameters
+    ----------
+    path : str or Path
+        ``.json`` is read as JSON, anything else as TOML. Keys (top level, or in a ``camera``
+        table): ``width``, ``height`` (required), and either ``fov_y_deg``, ``near``, ``far``
+        (as in scene files: 60 degrees, 0.1, 100 by default) or ``projection``, 4 rows of 4
+        numbers (see :func:`camera_from_projection`) with ``convention = "opengl"`` (default)
+        or ``"direct3d"``.
+    view : str or Path, optional
+        A TOML/JSON file with ``world_from_eye`` (4 rows of 4: the camera's pose, mapping
+        eye-space column vectors to world space; a rotation and a translation) or ``eye``,
+        ``target``, ``up``. Without it the camera sits at the origin looking down -Z (eye
+        space is world space).
+
+    Returns
+    -------
+    Camera
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "cam.toml")
+    >>> _ = open(p, "w").write("width = 64\\nheight = 48\\nfov_y_deg = 45.0\\n")
+    >>> cam = read_camera(p); cam.shape, cam.fov_y_deg, cam.near
+    ((48, 64), 45.0, 0.1)
+    """
+    from ._validation import check_int, check_real
+    from .camera import Camera
+
+    path = Path(path)
+    data = _load_table(path, "camera")
+    if "camera" in data and isinstance(data["camera"], dict) and len(data) == 1:
+        data = data["camera"]
+    for key in data:
+        if key not in _CAMERA_FILE_KEYS:
+            raise ValueError(f"camera.{key}: unknown key; known keys: {', '.join(_CAMERA_FILE_KEYS)}")
+    for key in ("width", "height"):
+        if key not in data:
+            raise ValueError(f"camera.{key} is missing in {str(path)!r} (the depth buffer's size)")
+    width = check_int(data["width"], "camera.width", minimum=1)
+    height = check_int(data["height"], "camera.height", minimum=1)
+    kwargs = {}
+    if "projection" in data:
+        clash = [k for k in ("fov_y_deg", "near", "far") if k in data]
+        if clash:
+            raise ValueError(f"camera: give either projection or {', '.join(clash)}, not both")
+        convention = data.get("convention", "opengl")
+        if convention not in _CONVENTIONS:
+            raise ValueError(f"camera.convention must be one of 'opengl', 'direct3d'; got {convention!r}")
+        try:
+            kwargs = camera_from_projection(data["projection"], width, height, convention=convention)
+        except ValueError as exc:
+            raise ValueError(f"camera.{exc}") from None
+    else:
+        if "convention" in data:
+            raise ValueError("camera.convention applies only with camera.projection")
+        for key in ("fov_y_deg", "near", "far"):
+            if key in data:
+                kwargs[key] = check_real(data[key], f"camera.{key}", allow_inf=key == "far")
+    if view is not None:
+        kwargs.update(_read_view(Path(view)))
+    try:
+        return Camera(width, height, **kwargs)
+    except ValueError as exc:
+        raise ValueError(f"camera: {exc}") from None
+
+
+def _read_view(path: Path) -> dict:
+    from ._validation import check_vector3
+
+    data = _load_table(path, "view")
+    keys = set(data)
+    if keys == {"world_from_eye"}:
+        m = _matrix4(data["world_from_eye"], "view.world_from_eye")
+        r = m[:3, :3]
+        if not (np.allclose(r.T @ r, np.eye(3), atol=1e-5) and np.linalg.det(r) > 0) or not np.allclose(m[3], [0, 0, 0, 1]):
+            raise ValueError(
+                "view.world_from_eye must be a rotation and a translation (orthonormal, "
+                "det +1, last row 0 0 0 1): scale, shear or a mirror would change depths"
+            )
+        eye = m[:3, 3]
+        return {"eye": tuple(eye), "target": tuple(eye - r[:, 2]), "up": tuple(r[:, 1])}
+    if keys <= {"eye", "target", "up"} and {"eye", "target"} <= keys:
+        return {k: check_vector3(v, f"view.{k}") for k, v in data.items()}
+    raise ValueError(
+        f"view file {str(path)!r} must hold world_from_eye (4x4) or eye, target[, up]; "
+        f"got keys {', '.join(sorted(keys)) or '(none)'}"
+    )

@@ -1,10 +1,13 @@
 """The ``ssao-ref`` command line.
 
-``ssao-ref render [SCENE] [--out DIR] [--size WxH] [--effects a,b,...] [--quiet]`` renders a
-scene (a TOML file or a built-in name; default: the built-in ``default``) and writes
-``DIR/result.npz``, ``DIR/report.json`` and PNG previews. ``ssao-ref scenes`` lists the built-in
-scenes, ``ssao-ref effects`` the effects. Exit status: 0 on success, 2 on bad input (with a
-one-line message, no traceback).
+``ssao-ref render [SCENE] [--out DIR] [--size WxH] [--effects a,b,...] [--exr] [--quiet]``
+renders a scene (a TOML file or a built-in name; default: the built-in ``default``) and writes
+``DIR/result.npz``, ``DIR/report.json`` and PNG previews (``--exr``: ``DIR/result.exr`` too).
+``ssao-ref reference --depth FILE --camera FILE ...`` runs the reference kernels on someone
+else's depth buffer; ``ssao-ref compare CANDIDATE --reference DIR/result.npz ...`` judges an
+AO image against a reference. ``ssao-ref scenes`` lists the built-in scenes, ``ssao-ref
+effects`` the effects. Exit status: 0 on success, 1 when ``compare --tolerance`` is exceeded,
+2 on bad input (with a one-line message, no traceback, nothing written).
 """
 
 from __future__ import annotations
@@ -15,7 +18,14 @@ import sys
 import warnings
 from pathlib import Path
 
+import numpy as np
+
+EXIT_TOLERANCE = 1
 EXIT_BAD_INPUT = 2
+
+#: The effects ``ssao-ref reference`` runs on a depth buffer from a file (one layer, no
+#: rasterizer): the others need a mesh rasterized at several layers or resolutions.
+REFERENCE_EFFECTS = ("reference", "hbao", "blur", "compare")
 
 
 def _parse_size(text: str) -> tuple[int, int]:
@@ -39,7 +49,48 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="out", help="output folder (default: ./out)")
     r.add_argument("--size", help="override the camera resolution, WIDTHxHEIGHT")
     r.add_argument("--effects", help="comma-separated effects to compute (default: the scene's own)")
+    r.add_argument("--exr", action="store_true", help="also write result.exr (one channel per buffer)")
     r.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+
+    f = sub.add_parser(
+        "reference",
+        help="run the reference kernels on your depth buffer",
+        description="Run the reference kernels on a depth buffer from a file (through "
+        "gbuffer_from_depth). Without --mesh the ray-traced reference traces the depth buffer's "
+        "height field (target='heightfield').",
+    )
+    f.add_argument("--depth", required=True, help="the depth buffer (.npy, .npz, .exr, .pfm, .tiff, .png)")
+    f.add_argument("--depth-key", help="array (.npz) or channel (.exr) of the depth")
+    f.add_argument("--camera", required=True, help="camera file (TOML or JSON): width, height, "
+                   "fov_y_deg, near, far, or a 4x4 projection with convention opengl|direct3d")
+    f.add_argument("--normals", help="eye-space normals (H, W, 3) instead of normals from depth derivatives")
+    f.add_argument("--kind", default="linear", help="depth kind: linear | eye_z | window | window_reversed (default: linear)")
+    f.add_argument("--flip-y", action="store_true", help="the buffers have OpenGL's bottom-left origin")
+    f.add_argument("--effects", default="reference,hbao",
+                   help=f"comma-separated, of {', '.join(REFERENCE_EFFECTS)} (default: reference,hbao)")
+    f.add_argument("--params", help="TOML/JSON file with [effects.NAME] tables, as in scene files")
+    f.add_argument("--mesh", help="the world-space mesh the depth was rendered from (with --view)")
+    f.add_argument("--view", help="TOML/JSON file with world_from_eye (4x4) or eye, target, up")
+    f.add_argument("--out", default="out", help="output folder (default: ./out)")
+    f.add_argument("--exr", action="store_true", help="also write result.exr (one channel per buffer)")
+    f.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+
+    c = sub.add_parser(
+        "compare",
+        help="judge an AO image against a reference",
+        description="Compare an AO image with a reference result (result.npz of render or "
+        "reference). Exit 0: compared (and within --tolerance), 1: RMSE above --tolerance, "
+        "2: bad input.",
+    )
+    c.add_argument("candidate", help="the AO image to judge (.npy, .npz, .exr, .pfm, .tiff, .png)")
+    c.add_argument("--reference", required=True, help="DIR/result.npz (or DIR) of render or reference")
+    c.add_argument("--key", default="reference_occlusion", help="the reference array (default: reference_occlusion)")
+    c.add_argument("--candidate-key", help="array (.npz) or channel (.exr) of the candidate")
+    c.add_argument("--candidate-is", default="visibility", help="visibility (1 - occlusion, default) | occlusion")
+    c.add_argument("--flip-y", action="store_true", help="the candidate has OpenGL's bottom-left origin")
+    c.add_argument("--tolerance", help="exit 1 when the RMSE is above this")
+    c.add_argument("--out", help="write comparison.json, error_map.png, side_by_side.png here")
+    c.add_argument("--quiet", action="store_true", help="no table")
     sub.add_parser("scenes", help="list the built-in scenes")
     sub.add_parser("effects", help="list the effects (render stages)")
     return parser
@@ -76,7 +127,7 @@ def _render(args) -> int:
         result = ssao_ref.render(scene, effects=effects, progress=progress)
     from .output import save_result
 
-    written = save_result(result, args.out)
+    written = save_result(result, args.out, exr=args.exr)
     for w in caught:
         print(f"ssao-ref: warning: {w.message}", file=sys.stderr)
     if not args.quiet:
@@ -85,6 +136,297 @@ def _render(args) -> int:
         for run in result.report:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
         print(f"wrote {len(written)} files to {args.out}")
+    return 0
+
+
+def _effect_list(text: str, option: str) -> list[str]:
+    names = [e.strip() for e in text.split(",") if e.strip()]
+    if not names:
+        raise ValueError(f"{option} names no effect: {text!r}")
+    return names
+
+
+def _effect_tables(path) -> dict:
+    """The ``[effects.NAME]`` tables of a --params file."""
+    from .buffers import _load_table
+
+    data = _load_table(Path(path), "--params")
+    effects = data.get("effects", {})
+    extra = [k for k in data if k != "effects"]
+    if extra:
+        raise ValueError(f"--params {str(path)!r}: unknown key {extra[0]!r}; it holds [effects.NAME] tables")
+    if not isinstance(effects, dict) or not all(isinstance(t, dict) for t in effects.values()):
+        raise ValueError(f"--params {str(path)!r}: effects must be [effects.NAME] tables")
+    return effects
+
+
+def _with_normals(gbuffer, normals: np.ndarray, path: str):
+    """The G-buffer with the user's normals (unit, turned to face the camera)."""
+    from .gbuffer import GBuffer
+
+    h, w = gbuffer.shape
+    if normals.shape != (h, w, 3):
+        raise ValueError(f"--normals {path!r} has shape {normals.shape}, the depth buffer needs {(h, w, 3)}")
+    covered = np.isfinite(gbuffer.depth[0])
+    n = normals.astype(np.float64)
+    length = np.linalg.norm(n, axis=-1)
+    bad = covered & ~(np.isfinite(length) & (length > 0))
+    if bad.any():
+        y, x = np.argwhere(bad)[0]
+        raise ValueError(
+            f"--normals {path!r}: {int(bad.sum())} covered pixel(s) have a zero or non-finite "
+            f"normal; the first at [y={y}, x={x}]"
+        )
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = n / length[..., None]
+    dirs = gbuffer.camera.pixel_directions_eye(np.float64, writeable=False)
+    flip = np.sum(n * dirs, axis=-1) > 0  # facing away from the eye: turn it (N . P < 0)
+    n[flip] *= -1.0
+    n[~covered] = np.nan
+    return GBuffer(depth=gbuffer.depth, position=gbuffer.position,
+                   normal=n[None].astype(gbuffer.dtype), face=gbuffer.face, camera=gbuffer.camera)
+
+
+def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False):
+    """Run the reference kernels on a one-layer G-buffer from a file, without the render graph.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        From :func:`ssao_ref.gbuffer_from_depth` (one layer).
+    effects : sequence of str
+        Of :data:`REFERENCE_EFFECTS`; ``blur`` brings ``hbao``, ``compare`` the ``reference``.
+    tables : mapping of str to mapping, optional
+        ``[effects.NAME]`` parameter tables, as in scene files.
+    mesh : trimesh.Trimesh, optional
+        The world-space mesh (the G-buffer's camera carries the pose): the reference traces it
+        (``target="mesh"``); without it the reference traces the height field.
+
+    Returns
+    -------
+    Result
+        Arrays named as :func:`ssao_ref.render` names them, and a report of what ran; the
+        ``compare`` entry's details hold :meth:`Comparison.to_dict` per occlusion output.
+
+    Notes
+    -----
+    Without an ``[effects.reference]`` table the reference is :func:`ssao_ref.matching_reference`
+    of the HBAO parameters (uniform weighting, the same radius, quadratic falloff with
+    attenuation), so that HBAO's figures are against the estimand it converges to.
+    """
+    import time
+    from types import SimpleNamespace
+
+    from .bilateral import BlurParams, cross_bilateral
+    from .graph import Result, StageRun, make_params, params_dict
+    from .hbao import HBAOParams, hbao
+    from .metrics import compare_result, matching_reference
+    from .reference import ReferenceParams, reference_ao
+
+    tables = dict(tables or {})
+    wanted = list(dict.fromkeys(effects))
+    for name in list(wanted) + list(tables):
+        if name not in REFERENCE_EFFECTS:
+            raise ValueError(
+                f"effect {name!r} cannot run on a depth buffer from a file; known here: "
+                f"{', '.join(REFERENCE_EFFECTS)}"
+            )
+    if "blur" in wanted and "hbao" not in wanted:
+        wanted.insert(0, "hbao")
+    if "compare" in wanted:
+        if "reference" not in wanted:
+            wanted.insert(0, "reference")
+        if "hbao" not in wanted:
+            raise ValueError("effect 'compare' needs an occlusion to compare: add hbao (or blur)")
+    hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
+    if hp.layer != 0:
+        raise ValueError(f"effects.hbao.layer must be 0 (a depth buffer from a file has one layer), got {hp.layer}")
+    bp = make_params(BlurParams, tables.get("blur"), "effects.blur")
+    target_default = "mesh" if mesh is not None else "heightfield"
+    if "reference" in tables:
+        table = dict(tables["reference"])
+        table.setdefault("target", target_default)
+        rp = make_params(ReferenceParams, table, "effects.reference")
+    else:
+        rp = matching_reference(hp, target=target_default)
+    if rp.target == "mesh" and mesh is None:
+        raise ValueError("effects.reference.target = 'mesh' needs the mesh: give --mesh and --view")
+    if rp.layer != 0:
+        raise ValueError(f"effects.reference.layer must be 0 (one layer), got {rp.layer}")
+
+    arrays = {"depth": gbuffer.depth, "position": gbuffer.position, "normal": gbuffer.normal,
+              "face": gbuffer.face}
+    runs = [StageRun("gbuffer", {"source": "depth buffer"}, 0.0, tuple(arrays))]
+    values = {"gbuffer": SimpleNamespace(gbuffer=gbuffer)}
+
+    def timed(name, params, fn, outputs):
+        t0 = time.perf_counter()
+        value = fn()
+        runs.append(StageRun(name, params_dict(params), time.perf_counter() - t0, outputs))
+        return value
+
+    order = [e for e in ("reference", "hbao", "blur") if e in wanted]
+    for name in order:
+        if name == "reference":
+            ref = timed("reference", rp, lambda: reference_ao(
+                mesh, gbuffer, **{f: getattr(rp, f) for f in params_dict(rp)}, progress=progress),
+                ("reference_occlusion", "reference_stderr", "reference_samples"))
+            arrays.update(reference_occlusion=ref.occlusion, reference_stderr=ref.stderr,
+                          reference_samples=ref.samples)
+            values["reference"] = SimpleNamespace(reference=ref)
+        elif name == "hbao":
+            occ = timed("hbao", hp, lambda: hbao(gbuffer, **params_dict(hp)), ("hbao_occlusion",))
+            arrays["hbao_occlusion"] = occ
+            values["hbao"] = SimpleNamespace(occlusion=occ, layer=0)
+        else:
+            blurred = timed("blur", bp, lambda: cross_bilateral(
+                values["hbao"].occlusion, gbuffer.depth[0], **bp.filter_kwargs()), ("blurred_occlusion",))
+            arrays["blurred_occlusion"] = blurred
+            values["blur"] = SimpleNamespace(occlusion=blurred, layer=0)
+    if "compare" in wanted:
+        t0 = time.perf_counter()
+        comparisons = compare_result(values)
+        runs.append(StageRun("compare", {}, time.perf_counter() - t0, (),
+                             {name: c.to_dict() for name, c in comparisons.items()}))
+    return Result(arrays=arrays, report=tuple(runs), values=values)
+
+
+def _reference(args) -> int:
+    import trimesh
+
+    from .buffers import read_camera, read_depth, read_normals
+    from .depth import DEPTH_KINDS, gbuffer_from_depth
+    from .output import save_result
+
+    if args.kind not in DEPTH_KINDS:
+        raise ValueError(f"--kind must be one of {', '.join(DEPTH_KINDS)}; got {args.kind!r}")
+    if (args.mesh is None) != (args.view is None):
+        raise ValueError("--mesh and --view go together (the mesh is traced from the camera's pose)")
+    effects = _effect_list(args.effects, "--effects")
+    tables = _effect_tables(args.params) if args.params else {}
+    camera = read_camera(args.camera, view=args.view)
+    depth = read_depth(args.depth, key=args.depth_key, flip_y=args.flip_y)
+    if depth.shape != camera.shape:
+        raise ValueError(
+            f"--depth {args.depth!r} is {depth.shape[1]}x{depth.shape[0]}, the camera file says "
+            f"{camera.width}x{camera.height}"
+        )
+    try:
+        gbuffer = gbuffer_from_depth(depth, camera, kind=args.kind)
+    except ValueError as exc:
+        raise ValueError(f"--depth {args.depth!r}: {exc}") from None
+    if args.normals:
+        gbuffer = _with_normals(gbuffer, read_normals(args.normals, flip_y=args.flip_y), args.normals)
+    mesh = None
+    if args.mesh:
+        if not Path(args.mesh).is_file():
+            raise ValueError(f"--mesh: no such file {args.mesh!r}")
+        try:
+            mesh = trimesh.load(args.mesh, force="mesh", process=False)
+        except Exception as exc:  # trimesh raises many kinds
+            raise ValueError(f"--mesh: cannot load {args.mesh!r}: {exc}") from None
+        if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+            raise ValueError(f"--mesh: {args.mesh!r} holds no triangles")
+    progress = not args.quiet and sys.stderr.isatty()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = run_on_gbuffer(gbuffer, effects, tables, mesh=mesh, progress=progress)
+    ref_run = next((r for r in result.report if r.name == "reference"), None)
+    target = ref_run.params["target"] if ref_run else None
+    extra = {
+        "input": {
+            "depth": str(args.depth),
+            "kind": args.kind,
+            "flip_y": bool(args.flip_y),
+            "normals": str(args.normals) if args.normals else "from depth derivatives",
+            "camera": {"width": camera.width, "height": camera.height, "fov_y_deg": camera.fov_y_deg,
+                       "near": camera.near, "far": camera.far if np.isfinite(camera.far) else "inf"},
+            "mesh": str(args.mesh) if args.mesh else None,
+        },
+        "reference_target": target,
+    }
+    written = save_result(result, args.out, exr=args.exr, extra_report=extra)
+    for w in caught:
+        print(f"ssao-ref: warning: {w.message}", file=sys.stderr)
+    if not args.quiet:
+        print(f"depth buffer {args.depth!r} ({args.kind}): {camera.width}x{camera.height}, "
+              f"{int(np.isfinite(gbuffer.depth).sum())} covered pixels")
+        if target == "heightfield":
+            print("  reference: traced the depth buffer's height field (target='heightfield'; "
+                  "give --mesh and --view to trace the real mesh)")
+        elif target == "mesh":
+            print(f"  reference: traced the mesh {args.mesh!r}")
+        for run in result.report[1:]:
+            print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
+        print(f"wrote {len(written)} files to {args.out}")
+    return 0
+
+
+def _parse_tolerance(text):
+    if text is None:
+        return None
+    try:
+        tol = float(text)
+    except ValueError:
+        raise ValueError(f"--tolerance must be a number (an RMSE), got {text!r}") from None
+    if not (tol >= 0 and np.isfinite(tol)):
+        raise ValueError(f"--tolerance must be a finite number >= 0, got {text!r}")
+    return tol
+
+
+def _compare(args) -> int:
+    from .buffers import read_ao
+    from .metrics import compare
+    from .output import save_comparison
+
+    tol = _parse_tolerance(args.tolerance)
+    if args.candidate_is not in ("visibility", "occlusion"):
+        raise ValueError(f"--candidate-is must be visibility or occlusion, got {args.candidate_is!r}")
+    ref_path = Path(args.reference)
+    if ref_path.is_dir():
+        ref_path = ref_path / "result.npz"
+    if not ref_path.is_file():
+        raise ValueError(f"--reference: no such file {str(ref_path)!r}")
+    try:
+        with np.load(ref_path, allow_pickle=False) as npz:
+            arrays = {k: npz[k] for k in npz.files}
+    except Exception as exc:  # not a zip, truncated, pickled objects
+        raise ValueError(f"--reference {str(ref_path)!r} is not a result.npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if args.key not in arrays:
+        raise ValueError(f"--reference {str(ref_path)!r} has no array {args.key!r}; it has: {', '.join(sorted(arrays))}")
+    reference = arrays[args.key]
+    if reference.ndim == 3 and reference.shape[0] >= 1:
+        reference = reference[0]
+    stderr = arrays.get("reference_stderr") if args.key == "reference_occlusion" else None
+    candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
+    try:
+        result = compare(candidate, reference, reference_stderr=stderr, depth=arrays.get("depth"),
+                         normal=arrays.get("normal"), position=arrays.get("position"),
+                         candidate_is=args.candidate_is)
+    except ValueError as exc:
+        raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{args.key}]: {exc}") from None
+    if result.pixels == 0:
+        raise ValueError(f"--reference {str(ref_path)!r} has no covered pixel to compare")
+    passed = tol is None or result.rmse <= tol
+    if args.out:
+        depth = arrays.get("depth")
+        if depth is None:
+            covered = np.ones(reference.shape, bool)
+        else:
+            covered = np.isfinite(depth[0] if depth.ndim == 3 else depth)
+        occ = 1.0 - candidate if args.candidate_is == "visibility" else candidate
+        save_comparison(result, occ, reference, covered, args.out, extra={
+            "candidate": str(args.candidate), "reference": str(ref_path), "key": args.key,
+            "tolerance": tol, "passed": passed,
+        })
+    if not args.quiet:
+        print(f"{args.candidate} ({args.candidate_is}) against {ref_path}[{args.key}]:")
+        print(result.table())
+        if args.out:
+            print(f"wrote comparison.json, error_map.png, side_by_side.png to {args.out}")
+    if not passed:
+        print(f"ssao-ref: RMSE {result.rmse:.6g} is above the tolerance {tol:g}", file=sys.stderr)
+        return EXIT_TOLERANCE
     return 0
 
 
@@ -104,6 +446,10 @@ def main(argv=None) -> int:
             for name, stage in sorted(PIPELINE.stages.items()):
                 print(f"{name:<16} {stage.doc}")
             return 0
+        if args.command == "reference":
+            return _reference(args)
+        if args.command == "compare":
+            return _compare(args)
         return _render(args)
     except ValueError as exc:
         print(f"ssao-ref: error: {exc}", file=sys.stderr)

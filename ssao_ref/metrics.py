@@ -143,6 +143,9 @@ class Comparison(Figures):
         head = f"{'pixels':<10}{'count':>8}{'rmse':>10}{'mae':>10}{'bias':>11}{'max_abs':>10}{'psnr':>8}{'>3se':>8}"
         rows = [head]
         for name, fig in [("all", self), *self.bands.items()]:
+            if fig.pixels == 0:
+                rows.append(f"{name:<10}{0:>8d}" + "".join(f"{'-':>{w}}" for w in (10, 10, 11, 10, 8, 8)))
+                continue
             b3 = "-" if fig.beyond_3se is None or fig.pixels == 0 else f"{fig.beyond_3se:.2%}"
             psnr = "inf" if math.isinf(fig.psnr) else f"{fig.psnr:.1f}"
             rows.append(

@@ -15,7 +15,17 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
-__all__ = ["save_result", "write_atomic", "depth_preview", "normal_preview", "visibility_preview"]
+__all__ = [
+    "save_result",
+    "write_atomic",
+    "depth_preview",
+    "normal_preview",
+    "visibility_preview",
+    "error_heatmap",
+    "side_by_side",
+    "save_comparison",
+    "exr_channels",
+]
 
 
 def write_atomic(path: Path, data: bytes) -> None:
@@ -67,12 +77,36 @@ def _png(image: np.ndarray) -> bytes:
     return iio.imwrite("<bytes>", image, extension=".png")
 
 
-def save_result(result, out_dir) -> list[Path]:
+def exr_channels(arrays) -> dict[str, np.ndarray]:
+    """The float buffers of a result as EXR channels (one channel per buffer).
+
+    Layer stacks ``(L, H, W)`` give ``NAME`` for layer 0 and ``NAME_layer{k}`` for the others;
+    vector images ``(..., H, W, 3)`` become ``NAME.X``, ``NAME.Y``, ``NAME.Z`` (written by
+    :func:`ssao_ref.buffers.write_exr`); 2-D float outputs keep their name. Integer buffers
+    (``face``, ``reference_samples``) stay in ``result.npz`` only.
+    """
+    out = {}
+    for name, a in arrays.items():
+        a = np.asarray(a)
+        if a.dtype.kind != "f":
+            continue
+        vector = a.ndim >= 3 and a.shape[-1] == 3 and name in ("position", "normal")
+        layered = a.ndim == (4 if vector else 3)
+        if layered:
+            for k in range(a.shape[0]):
+                out[name if k == 0 else f"{name}_layer{k}"] = a[k]
+        elif a.ndim == (3 if vector else 2):
+            out[name] = a
+    return out
+
+
+def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None = None) -> list[Path]:
     """Write ``result.npz`` (every output array by name), ``report.json`` and PNG previews.
 
     Previews: ``depth_layer{k}.png`` and ``normal_layer{k}.png`` for each G-buffer layer, and
     ``{name}.png`` (visibility, ``1 - occlusion``) for each 2-D output named ``*occlusion``.
-    Returns the paths written.
+    ``exr=True`` also writes ``result.exr`` (:func:`exr_channels`: one channel per float
+    buffer). ``extra_report`` entries are added to ``report.json``. Returns the paths written.
     """
     out = Path(out_dir)
     try:
@@ -86,7 +120,18 @@ def save_result(result, out_dir) -> list[Path]:
     write_atomic(out / "result.npz", buf.getvalue())
     written.append(out / "result.npz")
 
-    report = json.dumps(result.report_dict(), indent=2, allow_nan=False).encode() + b"\n"
+    if exr:
+        from .buffers import write_exr
+
+        channels = exr_channels(result.arrays)
+        if channels:
+            write_exr(out / "result.exr", channels)
+            written.append(out / "result.exr")
+
+    report_dict = result.report_dict()
+    if extra_report:
+        report_dict.update(extra_report)
+    report = json.dumps(report_dict, indent=2, allow_nan=False).encode() + b"\n"
     write_atomic(out / "report.json", report)
     written.append(out / "report.json")
 
@@ -110,4 +155,137 @@ def save_result(result, out_dir) -> list[Path]:
             cov = covered if covered is not None and covered.shape == arr.shape else None
             write_atomic(p, _png(visibility_preview(arr, cov)))
             written.append(p)
+    return written
+
+
+# ----------------------------------------------------------------------------- comparisons
+#: 3x5 bitmap glyphs for the colour bar's labels (rows top to bottom, 3 bits each).
+_GLYPHS = {
+    "0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7),
+    "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1),
+    "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ".": (0, 0, 0, 0, 2), "-": (0, 0, 7, 0, 0),
+    "+": (0, 2, 7, 2, 0), "e": (0, 7, 7, 4, 7), " ": (0, 0, 0, 0, 0),
+}
+_EMPTY_RGB = (64, 64, 64)  # empty pixels in the comparison pictures
+
+
+def _text(label: str, scale: int) -> np.ndarray:
+    """``(5 s, 4 s len - s)`` bool bitmap of a label in the 3x5 font."""
+    cols = []
+    for ch in label:
+        rows = _GLYPHS.get(ch, _GLYPHS[" "])
+        g = np.array([[(r >> (2 - i)) & 1 for i in range(3)] for r in rows], bool)
+        cols += [g, np.zeros((5, 1), bool)]
+    bitmap = np.concatenate(cols[:-1], axis=1) if cols else np.zeros((5, 0), bool)
+    return np.kron(bitmap, np.ones((scale, scale), bool)).astype(bool)
+
+
+def _diverging(t: np.ndarray) -> np.ndarray:
+    """``t`` in [-1, 1] -> RGB uint8: blue (-1, under-occlusion), white (0), red (+1, over)."""
+    t = np.clip(np.nan_to_num(t), -1.0, 1.0)[..., None]
+    white = np.array([1.0, 1.0, 1.0])
+    blue, red = np.array([0.13, 0.30, 0.75]), np.array([0.75, 0.10, 0.12])
+    rgb = np.where(t < 0, white + (blue - white) * -t, white + (red - white) * t)
+    return np.round(rgb * 255).astype(np.uint8)
+
+
+def _limit(error: np.ndarray, covered: np.ndarray) -> float:
+    """A round colour-scale limit >= the largest |error| (1, 2 or 5 times a power of ten)."""
+    m = float(np.max(np.abs(error[covered]), initial=0.0))
+    if m <= 0:
+        return 1e-3
+    p = 10.0 ** np.floor(np.log10(m))
+    for k in (1, 2, 5, 10):
+        if m <= k * p * (1 + 1e-12):
+            return k * p
+    return 10 * p  # pragma: no cover
+
+
+def _upscale(img: np.ndarray, min_height: int = 160) -> np.ndarray:
+    k = max(1, -(-min_height // img.shape[0]))
+    return np.repeat(np.repeat(img, k, axis=0), k, axis=1)
+
+
+def error_heatmap(error: np.ndarray, covered: np.ndarray) -> np.ndarray:
+    """``(H', W', 3)`` uint8: the signed error map beside a labelled colour bar.
+
+    Red is over-occlusion (candidate darker than the reference), blue under-occlusion, white
+    none; the scale is symmetric, ``+-limit`` with ``limit`` the largest ``|error|`` rounded up
+    to 1, 2 or 5 times a power of ten (the bar's labels). Empty pixels are dark grey. Small
+    images are enlarged by a whole factor to at least 160 rows.
+    """
+    limit = _limit(error, covered)
+    img = _diverging(error / limit)
+    img[~covered] = _EMPTY_RGB
+    img = _upscale(img)
+    h = img.shape[0]
+    scale = 2 if h >= 120 else 1
+    labels = [f"{limit:+g}", "0", f"{-limit:+g}"]
+    label_w = max(_text(t, scale).shape[1] for t in labels)
+    bar_w, gap = 16, 8
+    width = img.shape[1] + gap + bar_w + 4 + label_w + 4
+    canvas = np.full((h, width, 3), 255, np.uint8)
+    canvas[:, : img.shape[1]] = img
+    x0 = img.shape[1] + gap
+    t = np.linspace(1.0, -1.0, h)  # top: +limit
+    canvas[:, x0 : x0 + bar_w] = _diverging(t)[:, None, :]
+    canvas[:, x0 - 1] = canvas[:, x0 + bar_w] = 0
+    canvas[[0, -1], x0 : x0 + bar_w] = 0
+    for label, y in zip(labels, (0, h // 2, h - 1)):
+        glyph = _text(label, scale)
+        gh, gw = glyph.shape
+        top = int(np.clip(y - gh // 2, 0, h - gh))
+        left = x0 + bar_w + 4
+        region = canvas[top : top + gh, left : left + gw]
+        region[glyph] = 0
+    return canvas
+
+
+def side_by_side(candidate_occlusion, reference_occlusion, covered) -> np.ndarray:
+    """``(H', 3 W' + 16, 3)`` uint8: candidate, reference (both as visibility, white = open) and
+    their difference (:func:`error_heatmap`'s colours and scale, without the bar)."""
+    cand = np.asarray(candidate_occlusion, np.float64)
+    ref = np.asarray(reference_occlusion, np.float64)
+    err = np.where(covered, cand - ref, 0.0)
+    panels = []
+    for occ in (cand, ref):
+        v = visibility_preview(np.where(covered, occ, 0.0))
+        rgb = np.repeat(v[..., None], 3, axis=-1)
+        rgb[~covered] = _EMPTY_RGB
+        panels.append(rgb)
+    diff = _diverging(err / _limit(err, covered))
+    diff[~covered] = _EMPTY_RGB
+    panels.append(diff)
+    panels = [_upscale(p) for p in panels]
+    gap = np.full((panels[0].shape[0], 8, 3), 255, np.uint8)
+    return np.concatenate([panels[0], gap, panels[1], gap, panels[2]], axis=1)
+
+
+def save_comparison(comparison, candidate_occlusion, reference_occlusion, covered, out_dir,
+                    *, extra: dict | None = None) -> list[Path]:
+    """Write ``comparison.json``, ``error_map.png`` and ``side_by_side.png`` to ``out_dir``.
+
+    ``comparison.json`` is :meth:`ssao_ref.Comparison.to_dict` plus the ``extra`` entries
+    (inputs, tolerance, verdict). Returns the paths written.
+    """
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ValueError(f"cannot create output folder {str(out)!r}: {exc}") from None
+    cand = np.asarray(candidate_occlusion, np.float64)
+    ref = np.asarray(reference_occlusion, np.float64)
+    covered = np.asarray(covered, bool)
+    err = np.where(covered, np.nan_to_num(cand) - ref, 0.0)
+    doc = comparison.to_dict()
+    if extra:
+        doc.update(extra)
+    written = []
+    for name, data in (
+        ("comparison.json", json.dumps(doc, indent=2, allow_nan=False).encode() + b"\n"),
+        ("error_map.png", _png(error_heatmap(err, covered))),
+        ("side_by_side.png", _png(side_by_side(np.nan_to_num(cand), ref, covered))),
+    ):
+        write_atomic(out / name, data)
+        written.append(out / name)
     return written
