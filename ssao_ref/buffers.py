@@ -652,9 +652,10 @@ def camera_from_projection(projection, width: int, height: int, *, convention: s
     check_choice(convention, "convention", _CONVENTIONS)
     p = _matrix4(projection, "projection")
     scale = float(np.max(np.abs(p)))
-    if p[3, 2] == 0 and abs(abs(p[2, 3]) - 1) < _PROJ_TOL:
+    if abs(abs(p[2, 3]) - 1) < _PROJ_TOL and abs(abs(p[3, 2]) - 1) > _PROJ_TOL:
         raise ValueError(
-            f"projection looks transposed (row-vector layout): P[3][2] = 0 and P[2][3] = {p[2, 3]:g}; "
+            f"projection looks transposed (row-vector layout): P[2][3] = {p[2, 3]:g} and "
+            f"P[3][2] = {p[3, 2]:g}; "
             "give the matrix that maps column vectors, clip = P @ (x, y, z, 1)"
         )
     if abs(abs(p[3, 2]) - 1) > _PROJ_TOL:

@@ -209,3 +209,90 @@ def test_missing_file_and_bad_writes(tmp_path):
     with pytest.raises(ValueError, match="has shape"):
         write_exr(tmp_path / "a.exr", {"a": np.zeros((2, 2)), "b": np.zeros((3, 2))})
     assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+# ------------------------------------------------------------------------------ cameras
+def _gl(fov_deg, aspect, n, f):
+    t = np.tan(np.radians(fov_deg) / 2)
+    p = np.zeros((4, 4))
+    p[0, 0], p[1, 1], p[3, 2] = 1 / (t * aspect), 1 / t, -1.0
+    p[2, 2], p[2, 3] = -(f + n) / (f - n), -2 * f * n / (f - n)
+    return p
+
+
+def _d3d(fov_deg, aspect, n, f):
+    p = _gl(fov_deg, aspect, n, f)
+    p[2, 2], p[2, 3] = f / (n - f), n * f / (n - f)
+    return p
+
+
+@pytest.mark.parametrize("maker, convention", [(_gl, "opengl"), (_d3d, "direct3d")])
+def test_camera_from_projection_recovers_fov_near_far(maker, convention):
+    from ssao_ref.buffers import camera_from_projection
+
+    p = maker(50.0, 64 / 48, 0.25, 80.0)
+    c = camera_from_projection(p, 64, 48, convention=convention)
+    assert c["fov_y_deg"] == pytest.approx(50.0, rel=1e-12)
+    assert c["near"] == pytest.approx(0.25, rel=1e-12) and c["far"] == pytest.approx(80.0, rel=1e-12)
+    # left-handed (looking down +Z): the z column flips sign, the camera is the same
+    lh = p.copy()
+    lh[:, 2] *= -1
+    assert camera_from_projection(lh, 64, 48, convention=convention) == pytest.approx(c)
+    # the wrong convention gives a different (or no) near plane
+    other = "direct3d" if convention == "opengl" else "opengl"
+    try:
+        wrong = camera_from_projection(p, 64, 48, convention=other)
+        assert wrong["near"] != pytest.approx(0.25)
+    except ValueError as exc:
+        assert "near" in str(exc)
+
+
+def test_camera_from_projection_infinite_far_and_the_camera_own_matrix():
+    from ssao_ref import Camera
+    from ssao_ref.buffers import camera_from_projection
+
+    cam = Camera(32, 20, fov_y_deg=75.0, near=0.5, far=np.inf)
+    c = camera_from_projection(cam.ndc_from_eye, 32, 20)
+    assert c["far"] == np.inf and c["near"] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda p: p.__setitem__((0, 2), 0.01), r"P\[0\]\[2\] = 0.01"),
+        (lambda p: p.__setitem__((1, 2), -0.02), r"P\[1\]\[2\] = -0.02"),
+        (lambda p: p.__setitem__((0, 0), p[0, 0] * 1.1), "square pixels"),
+        (lambda p: p.__setitem__((1, 1), -p[1, 1]), "no mirrored axis"),
+        (lambda p: p.__setitem__((3, 2), 0.0), "P\\[3\\]\\[2\\]"),
+        (lambda p: p.__setitem__(slice(None), p.T.copy()), "transposed"),
+        (lambda p: p.__setitem__((2, 3), -p[2, 3]), "not 0 < near < far"),
+    ],
+)
+def test_camera_from_projection_refuses_what_a_camera_cannot_be(edit, match):
+    from ssao_ref.buffers import camera_from_projection
+
+    p = _gl(60.0, 4 / 3, 0.1, 100.0)
+    edit(p)
+    with pytest.raises(ValueError, match=match):
+        camera_from_projection(p, 64, 48)
+
+
+def test_read_camera_with_projection_and_view(tmp_path):
+    import json
+
+    from ssao_ref import Camera
+    from ssao_ref.buffers import read_camera
+
+    ref = Camera(40, 30, fov_y_deg=55.0, near=0.2, far=30.0, eye=(1.0, 2.0, 3.0), target=(0.0, 0.5, 0.0))
+    (tmp_path / "c.json").write_text(json.dumps({"width": 40, "height": 30, "projection": ref.ndc_from_eye.tolist()}))
+    (tmp_path / "v.toml").write_text("world_from_eye = " + json.dumps(ref.world_from_eye.tolist()) + "\n")
+    cam = read_camera(tmp_path / "c.json", view=tmp_path / "v.toml")
+    np.testing.assert_allclose(cam.world_from_eye, ref.world_from_eye, atol=1e-12)
+    np.testing.assert_allclose(cam.ndc_from_eye, ref.ndc_from_eye, rtol=1e-12)
+    scaled = ref.world_from_eye.copy()
+    scaled[:3, :3] *= 2
+    (tmp_path / "v.toml").write_text("world_from_eye = " + json.dumps(scaled.tolist()) + "\n")
+    with pytest.raises(ValueError, match="rotation and a translation"):
+        read_camera(tmp_path / "c.json", view=tmp_path / "v.toml")
+    (tmp_path / "c.toml").write_text("[camera]\nwidth = 8\nheight = 8\nfar = inf\n")
+    assert read_camera(tmp_path / "c.toml").far == np.inf

@@ -1,0 +1,266 @@
+"""The oracle's command line: ``ssao-ref reference`` and ``ssao-ref compare`` end to end."""
+
+import json
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+import ssao_ref
+from ssao_ref.buffers import read_image, write_image
+from ssao_ref.cli import main
+
+W, H = 48, 36
+
+
+def _camera_file(tmp_path, scene, **extra):
+    cam = scene.camera
+    lines = [f"width = {W}", f"height = {H}", f"fov_y_deg = {cam.fov_y_deg}",
+             f"near = {cam.near}", f"far = {cam.far}"]
+    lines += [f"{k} = {v!r}" for k, v in extra.items()]
+    p = tmp_path / "camera.toml"
+    p.write_text("\n".join(lines) + "\n")
+    return p
+
+
+def _one_error_line(capsys, match):
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert err[0].startswith("ssao-ref: error:") and match in err[0], err[0]
+    return err[0]
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory):
+    """``render --exr`` of the corner scene at 48x36: the G-buffer as EXR."""
+    out = tmp_path_factory.mktemp("render")
+    assert main(["render", "corner", "--size", f"{W}x{H}", "--effects", "gbuffer", "--exr",
+                 "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference_dir(rendered, tmp_path_factory):
+    """``reference`` on the EXR depth: HBAO, blur and the height-field reference, compared."""
+    tmp = tmp_path_factory.mktemp("reference")
+    cam = _camera_file(tmp, ssao_ref.builtin_scene("corner"))
+    params = tmp / "params.toml"
+    params.write_text("[effects.hbao]\nradius = 0.3\nangle_bias_deg = 0.0\n"
+                      "[effects.reference]\nsamples = 64\nradius = 0.3\nweighting = 'uniform'\n"
+                      "falloff = 'quadratic'\n")
+    out = tmp / "out"
+    assert main(["reference", "--depth", str(rendered / "result.exr"), "--camera", str(cam),
+                 "--effects", "hbao,blur,compare", "--params", str(params), "--out", str(out),
+                 "--exr", "--quiet"]) == 0
+    return out
+
+
+def test_render_exr_holds_one_channel_per_float_buffer(rendered):
+    with np.load(rendered / "result.npz") as npz:
+        depth, normal = npz["depth"], npz["normal"]
+    assert np.array_equal(read_image(rendered / "result.exr", key="depth"), depth[0])
+    assert np.array_equal(read_image(rendered / "result.exr", key="normal"), normal[0])
+    assert np.isinf(depth).any() or np.isfinite(depth).all()
+
+
+def test_reference_from_exr_depth_end_to_end(rendered, reference_dir):
+    with np.load(reference_dir / "result.npz") as npz:
+        names = set(npz.files)
+        depth = npz["depth"]
+        ref = npz["reference_occlusion"]
+    with np.load(rendered / "result.npz") as npz:
+        assert np.array_equal(depth, npz["depth"])  # the depth came through the EXR unchanged
+    assert {"reference_occlusion", "reference_stderr", "hbao_occlusion", "blurred_occlusion"} <= names
+    assert ref.shape == (H, W) and 0 < ref.max() <= 1
+    report = json.loads((reference_dir / "report.json").read_text())
+    assert report["reference_target"] == "heightfield"  # no mesh: the output says so
+    ref_run = next(s for s in report["stages"] if s["name"] == "reference")
+    assert ref_run["params"]["target"] == "heightfield" and ref_run["params"]["samples"] == 64
+    compare_run = next(s for s in report["stages"] if s["name"] == "compare")
+    assert set(compare_run["details"]) == {"hbao", "blur"}
+    assert compare_run["details"]["hbao"]["rmse"] < 0.2
+    assert (reference_dir / "result.exr").exists()
+
+
+def test_compare_judges_a_candidate_png_and_tolerance_sets_the_exit_code(reference_dir, tmp_path, capsys):
+    with np.load(reference_dir / "result.npz") as npz:
+        ref = npz["reference_occlusion"]
+        covered = np.isfinite(npz["depth"][0])
+    cand = tmp_path / "cand.png"
+    write_image(cand, 1.0 - ref, bits=16)  # the reference itself, as a 16-bit visibility PNG
+    out = tmp_path / "cmp"
+    assert main(["compare", str(cand), "--reference", str(reference_dir / "result.npz"),
+                 "--tolerance", "1e-4", "--out", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert "rmse" in table and "interior" in table
+    doc = json.loads((out / "comparison.json").read_text())
+    # 16-bit quantisation: at most half a code, 7.6e-6
+    assert doc["max_abs"] <= 0.5 / 65535 + 1e-7 and doc["passed"] is True
+    assert doc["pixels"] == covered.sum()
+    assert sum(b["pixels"] for b in doc["bands"].values()) == doc["pixels"]
+    assert iio.imread(out / "error_map.png").ndim == 3
+    sbs = iio.imread(out / "side_by_side.png")
+    assert sbs.shape[1] > 3 * sbs.shape[0] * W / H  # three panels side by side
+
+    # 0.05 too bright everywhere: RMSE 0.05 against a tolerance of 0.01 -> exit 1
+    write_image(cand, np.clip(1.0 - ref + 0.05, 0, 1), bits=16)
+    assert main(["compare", str(cand), "--reference", str(reference_dir), "--tolerance", "0.01",
+                 "--quiet"]) == 1
+    assert "above the tolerance" in capsys.readouterr().err
+    assert main(["compare", str(cand), "--reference", str(reference_dir), "--tolerance", "0.1",
+                 "--quiet"]) == 0
+
+
+def test_compare_occlusion_candidate_and_flip_y(reference_dir, tmp_path):
+    with np.load(reference_dir / "result.npz") as npz:
+        hb = npz["hbao_occlusion"]
+    cand = tmp_path / "hbao_gl.npy"
+    np.save(cand, hb[::-1])  # occlusion, bottom row first (an OpenGL read-back)
+    out = tmp_path / "o"
+    assert main(["compare", str(cand), "--reference", str(reference_dir), "--key", "hbao_occlusion",
+                 "--candidate-is", "occlusion", "--flip-y", "--out", str(out), "--quiet"]) == 0
+    doc = json.loads((out / "comparison.json").read_text())
+    assert doc["rmse"] == 0.0 and doc["beyond_3se"] is None  # no stderr for hbao_occlusion
+
+
+def test_reference_window_depth_with_a_direct3d_projection(rendered, tmp_path):
+    scene = ssao_ref.builtin_scene("corner")
+    cam = scene.camera.resized(W, H)
+    with np.load(rendered / "result.npz") as npz:
+        linear = npz["depth"][0].astype(np.float64)
+    n, f = cam.near, cam.far
+    window = np.where(np.isfinite(linear), f * (linear - n) / ((f - n) * linear), 1.0)
+    np.save(tmp_path / "z.npy", window[::-1])  # bottom row first, as glReadPixels gives it
+    # Direct3D, right-handed (XMMatrixPerspectiveFovRH written for column vectors)
+    t = cam.tan_half_fov_y
+    p = np.zeros((4, 4))
+    p[0, 0], p[1, 1] = 1 / (t * cam.aspect), 1 / t
+    p[2, 2], p[2, 3], p[3, 2] = f / (n - f), n * f / (n - f), -1.0
+    (tmp_path / "cam.json").write_text(json.dumps(
+        {"width": W, "height": H, "projection": p.tolist(), "convention": "direct3d"}))
+    out = tmp_path / "out"
+    assert main(["reference", "--depth", str(tmp_path / "z.npy"), "--camera", str(tmp_path / "cam.json"),
+                 "--kind", "window", "--flip-y", "--effects", "hbao", "--out", str(out), "--quiet"]) == 0
+    with np.load(out / "result.npz") as npz:
+        back = npz["depth"][0]
+    covered = np.isfinite(linear)
+    assert np.array_equal(np.isfinite(back), covered)
+    # float64 window depth: linear depth back to ~1e-12 relative (the float32 result: 1e-7)
+    np.testing.assert_allclose(back[covered], linear[covered], rtol=3e-7)
+
+
+def test_reference_traces_the_mesh_with_mesh_and_view(rendered, tmp_path, capsys):
+    scene = ssao_ref.builtin_scene("corner")
+    cam = scene.camera.resized(W, H)
+    mesh_path = tmp_path / "corner.ply"
+    scene.mesh.export(mesh_path)
+    (tmp_path / "view.json").write_text(json.dumps({"world_from_eye": cam.world_from_eye.tolist()}))
+    camfile = _camera_file(tmp_path, scene)
+    out = tmp_path / "out"
+    assert main(["reference", "--depth", str(rendered / "result.npz"), "--camera", str(camfile),
+                 "--mesh", str(mesh_path), "--view", str(tmp_path / "view.json"),
+                 "--params", str(_ref_params(tmp_path)), "--effects", "reference", "--out", str(out)]) == 0
+    assert "traced the mesh" in capsys.readouterr().out
+    report = json.loads((out / "report.json").read_text())
+    assert report["reference_target"] == "mesh"
+    # the same estimand through the render graph (rasterized G-buffer, face normals)
+    direct = ssao_ref.render(scene.with_size(W, H), effects={"reference": {
+        "samples": 32, "radius": 0.5, "target": "mesh"}})
+    with np.load(out / "result.npz") as npz:
+        ref, se, normal = npz["reference_occlusion"], npz["reference_stderr"], npz["normal"][0]
+    # same points and seed; where the normals from depth derivatives equal the face normals
+    # (everywhere but the pixels on a crease, where a one-sided difference spans two faces)
+    # the rays differ only by float32 rounding, so the two estimates agree within 4 combined
+    # standard errors almost everywhere (stderr from 4 replicates has heavy tails: 2 %)
+    same = np.linalg.norm(np.nan_to_num(normal - direct["normal"][0]), axis=-1) < 1e-4
+    assert same.sum() > 0.8 * same.size
+    c = ssao_ref.compare(ref, direct["reference_occlusion"], candidate_is="occlusion",
+                         depth=np.where(same, direct["depth"][0], np.inf),
+                         reference_stderr=np.hypot(se, direct["reference_stderr"]) * 4 / 3)
+    assert c.beyond_3se < 0.02
+    assert abs(c.bias) < 0.005
+
+
+def _ref_params(tmp_path):
+    p = tmp_path / "ref.toml"
+    p.write_text("[effects.reference]\nsamples = 32\nradius = 0.5\n")
+    return p
+
+
+def test_reference_with_given_normals_uses_them(rendered, tmp_path):
+    scene = ssao_ref.builtin_scene("corner")
+    camfile = _camera_file(tmp_path, scene)
+    with np.load(rendered / "result.npz") as npz:
+        normal = npz["normal"][0]
+    np.save(tmp_path / "n.npy", np.nan_to_num(-normal))  # facing away: turned to the camera
+    out = tmp_path / "out"
+    assert main(["reference", "--depth", str(rendered / "result.exr"), "--camera", str(camfile),
+                 "--normals", str(tmp_path / "n.npy"), "--effects", "hbao", "--out", str(out),
+                 "--quiet"]) == 0
+    with np.load(out / "result.npz") as npz:
+        got = npz["normal"][0]
+    covered = np.isfinite(normal[..., 0])
+    np.testing.assert_allclose(got[covered], normal[covered], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "make, args, match",
+    [
+        (lambda d: np.save(d / "c.npy", np.zeros((5, 5))), ["compare", "{d}/c.npy"], "has shape (5, 5)"),
+        (lambda d: np.save(d / "c.npy", _with_nan()), ["compare", "{d}/c.npy"],
+         "3 non-finite value(s) on covered pixels (NaN: 3); the first is NaN at [y=2, x=7]"),
+        (lambda d: (d / "c.png").write_bytes(b"junk"), ["compare", "{d}/c.png"], "not a PNG file"),
+        (lambda d: np.save(d / "c.npy", np.zeros((H, W))), ["compare", "{d}/c.npy", "--tolerance", "abc"],
+         "--tolerance must be a number"),
+        (lambda d: np.save(d / "c.npy", np.zeros((H, W))), ["compare", "{d}/c.npy", "--key", "nope"],
+         "has no array 'nope'"),
+        (lambda d: np.save(d / "c.npy", np.zeros((H, W))), ["compare", "{d}/c.npy", "--candidate-is", "ao"],
+         "--candidate-is"),
+    ],
+)
+def test_compare_bad_input_exits_2_with_one_line_and_writes_nothing(reference_dir, tmp_path, capsys, make, args, match):
+    make(tmp_path)
+    argv = [a.format(d=tmp_path) for a in args] + ["--reference", str(reference_dir), "--out", str(tmp_path / "o")]
+    assert main(argv) == 2
+    _one_error_line(capsys, match)
+    assert not (tmp_path / "o").exists()
+
+
+def _with_nan():
+    a = np.zeros((H, W))
+    a[2, 7] = a[3, 1] = a[30, 40] = np.nan
+    return a
+
+
+@pytest.mark.parametrize(
+    "camera, extra, match",
+    [
+        ("width = 48\n", [], "camera.height is missing"),
+        ("width = 48\nheight = 36\nfov = 60\n", [], "camera.fov: unknown key"),
+        ("width = 48\nheight = [36\n", [], "is not valid TOML"),
+        ("width = 48\nheight = 36\nprojection = [[1.299, 0, 0.1, 0], [0, 1.732, 0, 0], [0, 0, -1.002, -0.2], [0, 0, -1, 0]]\n",
+         [], "P[0][2] = 0.1"),
+        ("width = 48\nheight = 36\nprojection = [[1.0, 0, 0, 0], [0, 1.732, 0, 0], [0, 0, -1.002, -0.2], [0, 0, -1, 0]]\n",
+         [], "square pixels needs width / height = 1.33333"),
+        ("width = 48\nheight = 36\n", ["--kind", "linearr"], "--kind must be one of"),
+        ("width = 48\nheight = 36\n", ["--effects", "dual_resolution"], "cannot run on a depth buffer"),
+        ("width = 48\nheight = 36\n", ["--mesh", "m.obj"], "--mesh and --view go together"),
+        ("width = 40\nheight = 36\n", [], "the camera file says 40x36"),
+        ("width = 48\nheight = 36\n", ["--kind", "window"], "depth of kind 'window' must be in [0, 1]"),
+    ],
+)
+def test_reference_bad_input_exits_2_with_one_line_and_writes_nothing(rendered, tmp_path, capsys, camera, extra, match):
+    (tmp_path / "cam.toml").write_text(camera)
+    argv = ["reference", "--depth", str(rendered / "result.exr"), "--camera", str(tmp_path / "cam.toml"),
+            "--out", str(tmp_path / "o"), *extra]
+    assert main(argv) == 2
+    _one_error_line(capsys, match)
+    assert not (tmp_path / "o").exists()
+
+
+def test_reference_target_mesh_without_a_mesh_is_refused(rendered, tmp_path, capsys):
+    (tmp_path / "cam.toml").write_text(f"width = {W}\nheight = {H}\n")
+    (tmp_path / "p.toml").write_text("[effects.reference]\ntarget = 'mesh'\n")
+    assert main(["reference", "--depth", str(rendered / "result.exr"), "--camera", str(tmp_path / "cam.toml"),
+                 "--params", str(tmp_path / "p.toml"), "--out", str(tmp_path / "o")]) == 2
+    _one_error_line(capsys, "needs the mesh: give --mesh and --view")
