@@ -1,10 +1,36 @@
-"""Invariants every G-buffer must satisfy; each raises AssertionError with what failed."""
+"""Invariants every G-buffer and every AO implementation must satisfy.
+
+Each check raises AssertionError with what failed. The AO checks take the implementation as a
+callable, so another project's test suite can run them on its own kernel (a GPU shader behind
+a read-back, a port, ...)::
+
+    from ssao_ref.testing import invariants as inv
+
+    def test_my_ao_is_zero_on_a_plane():
+        inv.check_plane_unoccluded(lambda gb, radius, seed: my_ao(gb.depth[0], radius))
+
+The kernel protocol: ``kernel(gbuffer, radius, seed) -> (H, W) occlusion`` of layer 0 of
+``gbuffer`` (a :class:`ssao_ref.GBuffer`: ``depth``, ``position``, ``normal``, ``camera``),
+called with the three arguments in that order (positionally). A kernel that uses several depth-peeled layers uses all
+the layers of the G-buffer it is given.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["check_gbuffer"]
+__all__ = [
+    "check_gbuffer",
+    "check_ao_range",
+    "check_plane_unoccluded",
+    "check_scale_invariance",
+    "check_deterministic",
+    "check_more_layers_more_occlusion",
+    "plane_gbuffer",
+    "scaled_gbuffer",
+]
 
 
 def check_gbuffer(gbuffer, *, normal_tol: float = 1e-5) -> None:
@@ -40,3 +66,193 @@ def check_gbuffer(gbuffer, *, normal_tol: float = 1e-5) -> None:
         both = covered[1:] & covered[:-1]
         assert (d[1:][both] >= d[:-1][both]).all(), "layers must be front to back"
         assert not (covered[1:] & ~covered[:-1]).any(), "a layer covers a pixel the previous one does not"
+
+
+# ------------------------------------------------------------------------------ AO checks
+def _covered(depth) -> np.ndarray:
+    d = np.asarray(depth)
+    return np.isfinite(d[0] if d.ndim == 3 else d)
+
+
+def check_ao_range(occlusion, depth) -> None:
+    """Assert an AO image is occlusion in ``[0, 1]`` on covered pixels and exactly 0 on empty.
+
+    Parameters
+    ----------
+    occlusion : (H, W) array
+    depth : (H, W) or (L, H, W) array
+        ``inf`` marks the empty pixels (layer 0 of a stack).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> check_ao_range(np.array([[0.0, 0.5]]), np.array([[np.inf, 2.0]]))
+    """
+    occ = np.asarray(occlusion)
+    covered = _covered(depth)
+    assert occ.shape == covered.shape, f"occlusion has shape {occ.shape}, the depth {covered.shape}"
+    assert not np.isnan(occ).any(), f"occlusion has {int(np.isnan(occ).sum())} NaN value(s)"
+    inside = occ[covered]
+    if inside.size:
+        lo, hi = float(inside.min()), float(inside.max())
+        assert lo >= 0.0 and hi <= 1.0, f"occlusion of covered pixels must be in [0, 1], got [{lo}, {hi}]"
+    empty = occ[~covered]
+    assert (empty == 0).all(), (
+        f"occlusion must be 0 on empty pixels; {int((empty != 0).sum())} are not "
+        f"(max {float(np.max(np.abs(empty)))})"
+    )
+
+
+def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, distance: float = 3.0,
+                  fov_y_deg: float = 60.0):
+    """A one-layer G-buffer of an infinite plane, tilted ``tilt_deg`` about the eye's x axis.
+
+    The plane passes through ``(0, 0, -distance)`` with the eye-space normal
+    ``(0, sin t, cos t)``; pixels whose ray misses it (towards the horizon) or meet it beyond
+    the far plane (100 ``distance``) are empty. Normals from :func:`ssao_ref.gbuffer_from_depth`
+    (exact on a plane).
+    """
+    from ..camera import Camera
+    from ..depth import gbuffer_from_depth
+
+    cam = Camera(width, height, fov_y_deg=fov_y_deg, near=distance * 1e-2, far=distance * 100.0)
+    t = math.radians(tilt_deg)
+    d = cam.pixel_directions_eye()
+    denom = math.cos(t) - math.sin(t) * d[..., 1]  # n . (-d), the ray meets it where > 0
+    with np.errstate(divide="ignore"):
+        depth = np.where(denom > 1e-9, distance * math.cos(t) / denom, np.inf)
+    depth = np.where(depth < cam.far, depth, np.inf)
+    return gbuffer_from_depth(depth.astype(np.float32), cam)
+
+
+def scaled_gbuffer(gbuffer, scale: float):
+    """The G-buffer of the scene scaled by ``scale`` about the eye (depths, positions, near, far)."""
+    from dataclasses import replace
+
+    from ..gbuffer import GBuffer
+
+    cam = gbuffer.camera
+    cam = replace(cam, near=cam.near * scale, far=cam.far * scale,
+                  eye=tuple(np.multiply(cam.eye, scale)), target=tuple(np.multiply(cam.target, scale)))
+    dt = gbuffer.dtype
+    return GBuffer(depth=(gbuffer.depth * scale).astype(dt), position=(gbuffer.position * scale).astype(dt),
+                   normal=gbuffer.normal, face=gbuffer.face, camera=cam)
+
+
+def check_plane_unoccluded(kernel, *, radius: float = 0.5, tilts_deg=(0.0, 45.0, 70.0), atol: float = 1e-3,
+                           width: int = 48, height: int = 36) -> None:
+    """Assert a kernel gives (almost) no occlusion on a plane, seen head-on and tilted.
+
+    A plane occludes nothing of its own hemisphere, so every covered pixel should be 0; run
+    the kernel with its angle bias at 0 for this check (a bias only hides small errors). The
+    mean (the bias against the exact answer 0) and the largest value must be ``<= atol``.
+
+    Parameters
+    ----------
+    kernel : callable ``(gbuffer, radius, seed) -> (H, W) occlusion``
+    radius : float
+        Eye-space radius (the plane lies 3 units from the eye).
+    tilts_deg : sequence of float
+        Tilts of the plane about the eye's x axis (0: facing the camera).
+    atol : float
+        Allowed occlusion: float32 depths put the samples of a tilted plane up to ~1e-7
+        relative above or below it; 1e-3 leaves room for that and catches any real occluder.
+
+    Examples
+    --------
+    >>> from ssao_ref import hbao
+    >>> check_plane_unoccluded(lambda gb, radius, seed: hbao(gb, radius=radius, seed=seed,
+    ...                                                     angle_bias_deg=0.0))
+    """
+    for tilt in tilts_deg:
+        gb = plane_gbuffer(tilt, width=width, height=height)
+        occ = np.asarray(kernel(gb, radius, 0))
+        check_ao_range(occ, gb.depth)
+        covered = _covered(gb.depth)
+        vals = occ[covered].astype(np.float64)
+        assert vals.size, "the plane covers no pixel"
+        mean, worst = float(vals.mean()), float(vals.max())
+        assert mean <= atol and worst <= atol, (
+            f"a plane tilted {tilt} degrees must be unoccluded: mean occlusion (bias) {mean:.3g}, "
+            f"max {worst:.3g} at {np.unravel_index(int(np.argmax(np.where(covered, occ, -1))), occ.shape)}, "
+            f"allowed {atol}"
+        )
+
+
+def check_scale_invariance(kernel, gbuffer, *, radius: float, scale: float = 4.0, atol: float = 1e-5) -> None:
+    """Assert a kernel gives the same occlusion when the scene and the radius scale together.
+
+    AO is a ratio of solid angles: scaling the scene about the eye by ``s`` and the radius by
+    ``s`` changes nothing. The default ``scale = 4`` is a power of two, so the scaled depths
+    and positions are exact in floating point and a kernel free of absolute epsilons agrees
+    to rounding; ``atol`` bounds the largest difference on covered pixels.
+
+    Examples
+    --------
+    >>> from ssao_ref import hbao
+    >>> gb = plane_gbuffer(30.0)
+    >>> check_scale_invariance(lambda gb, radius, seed: hbao(gb, radius=radius, seed=seed), gb, radius=0.5)
+    """
+    a = np.asarray(kernel(gbuffer, radius, 0), dtype=np.float64)
+    b = np.asarray(kernel(scaled_gbuffer(gbuffer, scale), radius * scale, 0), dtype=np.float64)
+    covered = _covered(gbuffer.depth)
+    assert a.shape == b.shape == covered.shape, f"shapes {a.shape}, {b.shape}, {covered.shape}"
+    diff = np.abs(a - b)[covered]
+    worst = float(diff.max(initial=0.0))
+    assert worst <= atol, (
+        f"scaling the scene and the radius by {scale} changed the occlusion by up to {worst:.3g} "
+        f"(mean {float(diff.mean()) if diff.size else 0.0:.3g}), allowed {atol}"
+    )
+
+
+def check_deterministic(kernel, gbuffer, *, radius: float, seed: int = 0) -> None:
+    """Assert two calls with the same inputs and seed give bit-identical occlusion.
+
+    Examples
+    --------
+    >>> from ssao_ref import hbao
+    >>> check_deterministic(lambda gb, radius, seed: hbao(gb, radius=radius, seed=seed),
+    ...                     plane_gbuffer(20.0), radius=0.5, seed=3)
+    """
+    a = np.asarray(kernel(gbuffer, radius, seed))
+    b = np.asarray(kernel(gbuffer, radius, seed))
+    assert a.shape == b.shape, f"two calls gave shapes {a.shape} and {b.shape}"
+    same = (a == b) | (np.isnan(a) & np.isnan(b))
+    assert same.all(), (
+        f"two calls with seed {seed} differ at {int((~same).sum())} pixel(s), first at "
+        f"{tuple(int(i) for i in np.argwhere(~same)[0])}"
+    )
+
+
+def check_more_layers_more_occlusion(kernel, gbuffer, *, radius: float, atol: float = 1e-6) -> None:
+    """Assert a multi-layer kernel never occludes less when it is given more layers.
+
+    The kernel is called on the first ``k`` depth-peeled layers of ``gbuffer`` for ``k = 1 ..
+    L``; the lecture's multi-layer AO is the maximum over the layers, so a pixel's occlusion
+    may only grow with ``k`` (by more than ``-atol``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ssao_ref.testing.invariants import plane_gbuffer
+    >>> def max_over_layers(gbuffer, radius, seed):  # a toy kernel: more layers, more cover
+    ...     return np.where(np.isfinite(gbuffer.depth[0]), 1 - 0.5 ** gbuffer.layers, 0.0)
+    >>> check_more_layers_more_occlusion(max_over_layers, plane_gbuffer(0.0), radius=0.5)
+    """
+    from ..gbuffer import GBuffer
+
+    covered = _covered(gbuffer.depth)
+    prev = None
+    for k in range(1, gbuffer.layers + 1):
+        sub = GBuffer(depth=gbuffer.depth[:k], position=gbuffer.position[:k], normal=gbuffer.normal[:k],
+                      face=gbuffer.face[:k], camera=gbuffer.camera)
+        occ = np.asarray(kernel(sub, radius, 0), dtype=np.float64)
+        check_ao_range(occ, gbuffer.depth)
+        if prev is not None:
+            drop = (prev - occ)[covered]
+            worst = float(drop.max(initial=0.0))
+            assert worst <= atol, (
+                f"{k} layers occlude less than {k - 1}: by up to {worst:.3g} at "
+                f"{int((drop > atol).sum())} pixel(s), allowed {atol}"
+            )
+        prev = occ
