@@ -28,6 +28,15 @@ EXIT_BAD_INPUT = 2
 REFERENCE_EFFECTS = ("reference", "hbao", "blur", "compare")
 
 
+def _one_line(message: str) -> str:
+    """The message on one line: line breaks and other control characters (a key of a scene
+    file may hold any) are shown escaped, as ``\\n`` or ``\\x1c``."""
+    return "".join(
+        ch if ch.isprintable() or ch == " " else ch.encode("unicode_escape").decode("ascii")
+        for ch in message
+    )
+
+
 def _parse_size(text: str) -> tuple[int, int]:
     m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
     if not m:
@@ -452,7 +461,7 @@ def main(argv=None) -> int:
             return _compare(args)
         return _render(args)
     except ValueError as exc:
-        print(f"ssao-ref: error: {exc}", file=sys.stderr)
+        print(f"ssao-ref: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except OSError as exc:  # an output folder that cannot be written, a full disk
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""

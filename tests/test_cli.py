@@ -85,3 +85,21 @@ def test_cli_unwritable_output_exits_2_with_one_line(tmp_path, capsys):
     assert main(["render", "corner", "--out", str(out), "--size", "16x12", "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ssao-ref: error: cannot write")
+
+
+def test_cli_error_with_a_line_break_in_a_key_stays_on_one_line(tmp_path, capsys):
+    scene = tmp_path / "s.toml"
+    scene.write_text('[[mesh]]\nprimitive = "box"\n[effects.blur]\n"rad\\nius" = 1\n')
+    assert main(["render", str(scene), "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "effects.blur.rad\\nius" in err[0]  # the key, its line break escaped
+
+
+def test_cli_render_exr_writes_result_exr(tmp_path):
+    from ssao_ref.buffers import read_image
+
+    out = tmp_path / "o"
+    assert main(["render", "corner", "--size", "16x12", "--effects", "hbao", "--exr", "--out", str(out), "--quiet"]) == 0
+    with np.load(out / "result.npz") as npz:
+        hb = npz["hbao_occlusion"]
+    assert np.array_equal(read_image(out / "result.exr", key="hbao_occlusion"), hb.astype(np.float32))
