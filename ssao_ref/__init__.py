@@ -7,6 +7,15 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 """
 
 from .bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
+from .buffers import (
+    read_ao,
+    read_camera,
+    read_depth,
+    read_image,
+    read_normals,
+    write_exr,
+    write_image,
+)
 from .camera import Camera
 from .depth import gbuffer_from_depth
 from .dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
@@ -55,7 +64,14 @@ __all__ = [
     "reference_ao",
     "reference_ao_at",
     "render",
-    # oracle: metrics (issue 13)
+    # the oracle (issue 13): metrics, and buffers from other implementations' files
+    "read_ao",
+    "read_camera",
+    "read_depth",
+    "read_image",
+    "read_normals",
+    "write_exr",
+    "write_image",
     "Comparison",
     "Figures",
     "compare",

@@ -93,6 +93,8 @@ class Figures:
         Mean signed error ``candidate - reference``: > 0 over-occludes, < 0 under-occludes.
     max_abs : float
         Largest absolute error.
+    p95_abs : float
+        95th percentile of the absolute error (linear interpolation, :func:`numpy.percentile`).
     psnr : float
         Peak signal-to-noise ratio in dB for a peak of 1: ``-10 log10(mse)``; ``inf`` for an
         exact match.
@@ -108,6 +110,7 @@ class Figures:
     mae: float
     bias: float
     max_abs: float
+    p95_abs: float
     psnr: float
     beyond_3se: float | None
 
@@ -285,7 +288,7 @@ def _figures(err: np.ndarray, beyond: np.ndarray | None) -> Figures:
     n = int(err.size)
     if n == 0:
         nan = float("nan")
-        return Figures(0, nan, nan, nan, nan, nan, None if beyond is None else nan)
+        return Figures(0, nan, nan, nan, nan, nan, nan, None if beyond is None else nan)
     mse = float(np.mean(err * err))
     psnr = math.inf if mse == 0 else -10.0 * math.log10(mse)
     return Figures(
@@ -294,6 +297,7 @@ def _figures(err: np.ndarray, beyond: np.ndarray | None) -> Figures:
         mae=float(np.mean(np.abs(err))),
         bias=float(np.mean(err)),
         max_abs=float(np.max(np.abs(err))),
+        p95_abs=float(np.percentile(np.abs(err), 95)),
         psnr=psnr,
         beyond_3se=None if beyond is None else float(np.mean(beyond)),
     )

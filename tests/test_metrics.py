@@ -38,6 +38,7 @@ def test_compare_noise_of_sigma_gives_rmse_within_5_percent():
     assert abs(c.rmse - sigma) < 0.05 * sigma
     assert abs(c.mae - sigma * math.sqrt(2 / math.pi)) < 0.05 * sigma  # mean |N(0, s)|
     assert abs(c.bias) < 5 * sigma / math.sqrt(ref.size)
+    assert abs(c.p95_abs - 1.95996 * sigma) < 0.05 * sigma  # the 95th percentile of |N(0, s)|
     assert c.psnr == pytest.approx(-20 * math.log10(c.rmse))
 
 
