@@ -142,8 +142,9 @@ def read_image(path, *, key: str | None = None, flip_y: bool = False, role: str 
     if flip_y:
         if a.ndim < 2:
             raise ValueError(f"{str(path)!r}: flip_y needs an image, got shape {a.shape}")
-        a = a[::-1] if a.ndim in (2, 3) else a[..., ::-1, :, :] if a.shape[-1] in (1, 3, 4) else a[..., ::-1, :]
-        a = np.ascontiguousarray(a)
+        # rows are axis 0 of an image (H, W) or (H, W, C); axis 1 of a stack (L, H, W[, C])
+        image = a.ndim == 2 or (a.ndim == 3 and a.shape[-1] in (1, 2, 3, 4))
+        a = np.ascontiguousarray(a[::-1] if image else np.flip(a, axis=1))
     return a
 
 
@@ -269,6 +270,8 @@ def read_depth(path, *, key: str | None = None, flip_y: bool = False) -> np.ndar
     (2, 3)
     """
     a = read_image(path, key=key, flip_y=flip_y, role="depth")
+    if a.ndim == 3 and a.shape[-1] not in (1, 2, 3, 4):
+        a = a[0]  # a layer stack (L, H, W) in a .npy: layer 0
     return _single_channel(a, path, "depth")
 
 

@@ -487,7 +487,7 @@ def matching_reference(hbao_params=None, **overrides):
 
 
 # ------------------------------------------------------------------------------ the compare stage
-def compare_result(values) -> dict[str, Comparison]:
+def compare_result(values, *, layer: int | None = None) -> dict[str, Comparison]:
     """Compare every occlusion output of a render with its reference (the ``compare`` stage).
 
     Parameters
@@ -499,6 +499,10 @@ def compare_result(values) -> dict[str, Comparison]:
         Every other value with an ``occlusion`` array is a candidate: on the G-buffer's frame
         (guard band included, cropped here) or on the view's; a value that says which
         ``layer`` it is of is compared only when that is the reference's layer.
+    layer : int, optional
+        The G-buffer layer the reference was traced on (the ``reference`` stage's ``layer``
+        parameter; its output does not record it). Default: the output's ``layer`` attribute
+        if it has one, else 0.
 
     Returns
     -------
@@ -525,9 +529,8 @@ def compare_result(values) -> dict[str, Comparison]:
             raise ValueError(f"compare needs the {need!r} stage's output; the values hold: {', '.join(sorted(values))}")
     gbuffer = values["gbuffer"].gbuffer
     ref = values["reference"].reference
-    layer = getattr(values["reference"], "layer", None)
     if layer is None:
-        layer = 0
+        layer = getattr(values["reference"], "layer", 0)
     layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
     rows, cols = gbuffer.camera.inner
     view_cam = gbuffer.camera.without_guard_band()

@@ -296,3 +296,10 @@ def test_read_camera_with_projection_and_view(tmp_path):
         read_camera(tmp_path / "c.json", view=tmp_path / "v.toml")
     (tmp_path / "c.toml").write_text("[camera]\nwidth = 8\nheight = 8\nfar = inf\n")
     assert read_camera(tmp_path / "c.toml").far == np.inf
+
+
+def test_flip_y_of_a_layer_stack_flips_rows_not_layers(tmp_path):
+    stack = np.stack([_depth(seed=0), _depth(seed=1)])
+    np.save(tmp_path / "s.npy", stack)
+    assert np.array_equal(read_image(tmp_path / "s.npy", flip_y=True), stack[:, ::-1])
+    assert np.array_equal(read_depth(tmp_path / "s.npy", flip_y=True), stack[0, ::-1])
