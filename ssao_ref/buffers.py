@@ -378,35 +378,25 @@ def _read_png(path: Path) -> np.ndarray:
     if raw.size != h * (stride + 1):
         raise ValueError(f"{str(path)!r}: PNG image data has {raw.size} bytes, expected {h * (stride + 1)}")
     rows = raw.reshape(h, stride + 1)
-    out = np.zeros((h, stride), np.int64)
-    prev = np.zeros(stride, np.int64)
-    for y in range(h):
-        f, line = rows[y, 0], rows[y, 1:].astype(np.int64)
-        if f == 0:
-            cur = line
-        elif f == 1:  # Sub: a running sum per byte of the pixel
-            cur = np.cumsum(line.reshape(w, bpp), axis=0).reshape(-1) & 255
-        elif f == 2:  # Up
-            cur = (line + prev) & 255
-        elif f in (3, 4):  # Average, Paeth: sequential along the row
-            cur = line.copy()
-            left = np.zeros(bpp, np.int64)
-            upleft = np.zeros(bpp, np.int64)
-            for x in range(w):
-                sl = slice(x * bpp, (x + 1) * bpp)
-                up = prev[sl]
-                if f == 3:
-                    pred = (left + up) >> 1
-                else:
-                    p = left + up - upleft
-                    pa, pb, pc = np.abs(p - left), np.abs(p - up), np.abs(p - upleft)
-                    pred = np.where((pa <= pb) & (pa <= pc), left, np.where(pb <= pc, up, upleft))
-                cur[sl] = (line[sl] + pred) & 255
-                left, upleft = cur[sl], up
-        else:
-            raise ValueError(f"{str(path)!r}: bad PNG filter type {int(f)} in row {y}")
-        out[y] = cur
-        prev = cur
+    filt = rows[:, 0].astype(np.int64)
+    if (filt > 4).any():
+        y = int(np.argmax(filt > 4))
+        raise ValueError(f"{str(path)!r}: bad PNG filter type {int(filt[y])} in row {y}")
+    data = rows[:, 1:].reshape(h, w, bpp).astype(np.int64)
+    # Every filter predicts a pixel from its left, upper and upper-left neighbours only, so the
+    # pixels of one anti-diagonal (x + y = d) are independent: H + W - 1 vectorised steps.
+    out = np.zeros((h + 1, w + 1, bpp), np.int64)  # a zero row and column before the image
+    for d in range(h + w - 1):
+        y = np.arange(max(0, d - w + 1), min(h, d + 1))
+        x = d - y
+        left, up, upleft = out[y + 1, x], out[y, x + 1], out[y, x]
+        f = filt[y][:, None]
+        paeth_p = left + up - upleft
+        pa, pb, pc = np.abs(paeth_p - left), np.abs(paeth_p - up), np.abs(paeth_p - upleft)
+        paeth = np.where((pa <= pb) & (pa <= pc), left, np.where(pb <= pc, up, upleft))
+        pred = np.select([f == 1, f == 2, f == 3, f == 4], [left, up, (left + up) >> 1, paeth], 0)
+        out[y + 1, x + 1] = (data[y, x] + pred) & 255
+    out = out[1:, 1:]
     b = out.astype(np.uint8).reshape(h, w, c, 2)
     return (b[..., 0].astype(np.uint16) << 8) | b[..., 1]
 
