@@ -705,7 +705,8 @@ def read_camera(path, *, view=None):
         table): ``width``, ``height`` (required), and either ``fov_y_deg``, ``near``, ``far``
         (as in scene files: 60 degrees, 0.1, 100 by default) or ``projection``, 4 rows of 4
         numbers (see :func:`camera_from_projection`) with ``convention = "opengl"`` (default)
-        or ``"direct3d"``.
+        or ``"direct3d"``. ``[effects.NAME]`` tables may sit beside them (read by
+        ``ssao-ref reference``, ignored here).
     view : str or Path, optional
         A TOML/JSON file with ``world_from_eye`` (4 rows of 4: the camera's pose, mapping
         eye-space column vectors to world space; a rotation and a translation) or ``eye``,
@@ -729,8 +730,13 @@ def read_camera(path, *, view=None):
 
     path = Path(path)
     data = _load_table(path, "camera")
-    if "camera" in data and isinstance(data["camera"], dict) and len(data) == 1:
+    if isinstance(data.get("camera"), dict):  # laid out like a scene file: [camera], [effects.*]
+        for key in data:
+            if key not in ("camera", "effects"):
+                raise ValueError(f"{key}: unknown key beside [camera] in {str(path)!r}; known: camera, effects")
         data = data["camera"]
+    else:
+        data = {k: v for k, v in data.items() if k != "effects"}
     for key in data:
         if key not in _CAMERA_FILE_KEYS:
             raise ValueError(f"camera.{key}: unknown key; known keys: {', '.join(_CAMERA_FILE_KEYS)}")

@@ -77,7 +77,8 @@ def _build_parser() -> argparse.ArgumentParser:
     f.add_argument("--flip-y", action="store_true", help="the buffers have OpenGL's bottom-left origin")
     f.add_argument("--effects", default="reference,hbao",
                    help=f"comma-separated, of {', '.join(REFERENCE_EFFECTS)} (default: reference,hbao)")
-    f.add_argument("--params", help="TOML/JSON file with [effects.NAME] tables, as in scene files")
+    f.add_argument("--params", help="TOML/JSON file with [effects.NAME] tables, as in scene files "
+                   "(the camera file may hold them too; these replace its tables of the same name)")
     f.add_argument("--mesh", help="the world-space mesh the depth was rendered from (with --view)")
     f.add_argument("--view", help="TOML/JSON file with world_from_eye (4x4) or eye, target, up")
     f.add_argument("--out", default="out", help="output folder (default: ./out)")
@@ -155,14 +156,14 @@ def _effect_list(text: str, option: str) -> list[str]:
     return names
 
 
-def _effect_tables(path) -> dict:
-    """The ``[effects.NAME]`` tables of a --params file."""
+def _effect_tables(path, *, only_effects: bool = True) -> dict:
+    """The ``[effects.NAME]`` tables of a --params (or camera) file."""
     from .buffers import _load_table
 
-    data = _load_table(Path(path), "--params")
+    data = _load_table(Path(path), "--params" if only_effects else "camera")
     effects = data.get("effects", {})
     extra = [k for k in data if k != "effects"]
-    if extra:
+    if extra and only_effects:
         raise ValueError(f"--params {str(path)!r}: unknown key {extra[0]!r}; it holds [effects.NAME] tables")
     if not isinstance(effects, dict) or not all(isinstance(t, dict) for t in effects.values()):
         raise ValueError(f"--params {str(path)!r}: effects must be [effects.NAME] tables")
@@ -312,8 +313,10 @@ def _reference(args) -> int:
     if (args.mesh is None) != (args.view is None):
         raise ValueError("--mesh and --view go together (the mesh is traced from the camera's pose)")
     effects = _effect_list(args.effects, "--effects")
-    tables = _effect_tables(args.params) if args.params else {}
     camera = read_camera(args.camera, view=args.view)
+    tables = _effect_tables(args.camera, only_effects=False)  # beside the camera, as in a scene
+    if args.params:
+        tables.update(_effect_tables(args.params))  # a table of --params replaces the camera file's
     depth = read_depth(args.depth, key=args.depth_key, flip_y=args.flip_y)
     if depth.shape != camera.shape:
         raise ValueError(

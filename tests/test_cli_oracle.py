@@ -264,3 +264,29 @@ def test_reference_target_mesh_without_a_mesh_is_refused(rendered, tmp_path, cap
     assert main(["reference", "--depth", str(rendered / "result.exr"), "--camera", str(tmp_path / "cam.toml"),
                  "--params", str(tmp_path / "p.toml"), "--out", str(tmp_path / "o")]) == 2
     _one_error_line(capsys, "needs the mesh: give --mesh and --view")
+
+
+def test_reference_reads_effect_tables_beside_the_camera_and_params_replace_them(rendered, tmp_path):
+    (tmp_path / "cam.toml").write_text(
+        f"[camera]\nwidth = {W}\nheight = {H}\nnear = 0.05\nfar = 50.0\n"
+        "[effects.hbao]\nradius = 0.2\nsteps = 2\n[effects.blur]\nradius = 2\n")
+    (tmp_path / "p.toml").write_text("[effects.hbao]\nradius = 0.25\n")
+    out = tmp_path / "out"
+    assert main(["reference", "--depth", str(rendered / "result.exr"), "--camera", str(tmp_path / "cam.toml"),
+                 "--params", str(tmp_path / "p.toml"), "--effects", "blur", "--out", str(out), "--quiet"]) == 0
+    stages = {s["name"]: s["params"] for s in json.loads((out / "report.json").read_text())["stages"]}
+    assert stages["hbao"]["radius"] == 0.25 and stages["hbao"]["steps"] == 8  # replaced whole
+    assert stages["blur"]["radius"] == 2 and "reference" not in stages
+
+
+def test_compare_an_exr_candidate_by_channel(reference_dir, tmp_path):
+    from ssao_ref.buffers import write_exr
+
+    with np.load(reference_dir / "result.npz") as npz:
+        ref = npz["reference_occlusion"]
+    write_exr(tmp_path / "c.exr", {"ao": ref, "depth": np.ones_like(ref)})
+    out = tmp_path / "o"
+    assert main(["compare", str(tmp_path / "c.exr"), "--candidate-key", "ao", "--candidate-is", "occlusion",
+                 "--reference", str(reference_dir), "--out", str(out), "--quiet", "--tolerance", "1e-7"]) == 0
+    # EXR holds float32: the float64 reference comes back to within half an ulp (3e-8 at 1)
+    assert json.loads((out / "comparison.json").read_text())["max_abs"] <= 2.0**-25
