@@ -290,3 +290,20 @@ def test_compare_an_exr_candidate_by_channel(reference_dir, tmp_path):
                  "--reference", str(reference_dir), "--out", str(out), "--quiet", "--tolerance", "1e-7"]) == 0
     # EXR holds float32: the float64 reference comes back to within half an ulp (3e-8 at 1)
     assert json.loads((out / "comparison.json").read_text())["max_abs"] <= 2.0**-25
+
+
+@pytest.mark.parametrize(
+    "name, content, match",
+    [
+        ("d.exr", b"junk", "not an OpenEXR file"),
+        ("d.pfm", b"Pf\n48 36\n-1.0\n", "truncated"),
+        ("d.npz", b"junk", "cannot read"),
+    ],
+)
+def test_reference_bad_depth_file_exits_2_with_one_line(tmp_path, capsys, name, content, match):
+    (tmp_path / name).write_bytes(content)
+    (tmp_path / "cam.toml").write_text(f"width = {W}\nheight = {H}\n")
+    assert main(["reference", "--depth", str(tmp_path / name), "--camera", str(tmp_path / "cam.toml"),
+                 "--out", str(tmp_path / "o")]) == 2
+    _one_error_line(capsys, match)
+    assert not (tmp_path / "o").exists()

@@ -205,3 +205,11 @@ def test_compare_result_compares_every_occlusion_output_on_the_view():
     assert out["hbao"].bands["grazing"].pixels == direct.bands["grazing"].pixels
     with pytest.raises(ValueError, match="'reference' stage"):
         compare_result({"gbuffer": r.values["gbuffer"]})
+
+
+def test_compare_result_layer_must_exist_in_the_gbuffer():
+    scene = ssao_ref.builtin_scene("corner").with_size(16, 12)
+    r = ssao_ref.render(scene, effects={"hbao": None, "reference": {"samples": 8}})
+    assert compare_result(r, layer=0)["hbao"].pixels > 0
+    with pytest.raises(ValueError, match="reference layer must be <= 0"):
+        compare_result(r, layer=1)
