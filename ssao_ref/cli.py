@@ -223,6 +223,15 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False):
     Without an ``[effects.reference]`` table the reference is :func:`ssao_ref.matching_reference`
     of the HBAO parameters (uniform weighting, the same radius, quadratic falloff with
     attenuation), so that HBAO's figures are against the estimand it converges to.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ssao_ref import Camera, gbuffer_from_depth
+    >>> gb = gbuffer_from_depth(np.full((12, 16), 2.0), Camera(16, 12))
+    >>> r = run_on_gbuffer(gb, ["hbao", "compare"], {"reference": {"samples": 8}})
+    >>> r.stages_run, float(r["reference_occlusion"].max())   # a plane: nothing occludes
+    (('gbuffer', 'reference', 'hbao', 'compare'), 0.0)
     """
     import time
     from types import SimpleNamespace

@@ -84,6 +84,13 @@ def exr_channels(arrays) -> dict[str, np.ndarray]:
     vector images ``(..., H, W, 3)`` become ``NAME.X``, ``NAME.Y``, ``NAME.Z`` (written by
     :func:`ssao_ref.buffers.write_exr`); 2-D float outputs keep their name. Integer buffers
     (``face``, ``reference_samples``) stay in ``result.npz`` only.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sorted(exr_channels({"depth": np.ones((2, 4, 5)), "face": np.zeros((2, 4, 5), int),
+    ...                      "hbao_occlusion": np.zeros((4, 5))}))
+    ['depth', 'depth_layer1', 'hbao_occlusion']
     """
     out = {}
     for name, a in arrays.items():
@@ -213,6 +220,13 @@ def error_heatmap(error: np.ndarray, covered: np.ndarray) -> np.ndarray:
     none; the scale is symmetric, ``+-limit`` with ``limit`` the largest ``|error|`` rounded up
     to 1, 2 or 5 times a power of ten (the bar's labels). Empty pixels are dark grey. Small
     images are enlarged by a whole factor to at least 160 rows.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> img = error_heatmap(np.full((40, 50), 0.03), np.ones((40, 50), bool))
+    >>> img.shape[0], img.dtype.name, img[0, 0].tolist()   # 4x enlarged; 0.03 of a 0.05 scale
+    (160, 'uint8', [217, 117, 120])
     """
     limit = _limit(error, covered)
     img = _diverging(error / limit)

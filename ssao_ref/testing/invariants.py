@@ -111,6 +111,12 @@ def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, 
     ``(0, sin t, cos t)``; pixels whose ray misses it (towards the horizon) or meet it beyond
     the far plane (100 ``distance``) are empty. Normals from :func:`ssao_ref.gbuffer_from_depth`
     (exact on a plane).
+
+    Examples
+    --------
+    >>> gb = plane_gbuffer(0.0, width=8, height=6)
+    >>> float(gb.depth.min()), float(gb.depth.max())
+    (3.0, 3.0)
     """
     from ..camera import Camera
     from ..depth import gbuffer_from_depth
@@ -126,7 +132,13 @@ def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, 
 
 
 def scaled_gbuffer(gbuffer, scale: float):
-    """The G-buffer of the scene scaled by ``scale`` about the eye (depths, positions, near, far)."""
+    """The G-buffer of the scene scaled by ``scale`` about the eye (depths, positions, near, far).
+
+    Examples
+    --------
+    >>> float(scaled_gbuffer(plane_gbuffer(0.0, width=8, height=6), 4.0).depth.max())
+    12.0
+    """
     from dataclasses import replace
 
     from ..gbuffer import GBuffer
