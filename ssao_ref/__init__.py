@@ -7,12 +7,22 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 """
 
 from .bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
+from .buffers import (
+    read_ao,
+    read_camera,
+    read_depth,
+    read_image,
+    read_normals,
+    write_exr,
+    write_image,
+)
 from .camera import Camera
 from .depth import gbuffer_from_depth
 from .dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
 from .gbuffer import GBuffer
 from .graph import Pipeline, Result, Stage, StageRun, render
 from .hbao import HBAOParams, hbao
+from .metrics import Comparison, Figures, compare, compare_result, matching_reference
 from .raster import DegenerateTriangleWarning, GBufferParams, rasterize
 from .reference import (
     ReferenceAO,
@@ -54,5 +64,18 @@ __all__ = [
     "reference_ao",
     "reference_ao_at",
     "render",
+    # the oracle (issue 13): metrics, and buffers from other implementations' files
+    "read_ao",
+    "read_camera",
+    "read_depth",
+    "read_image",
+    "read_normals",
+    "write_exr",
+    "write_image",
+    "Comparison",
+    "Figures",
+    "compare",
+    "compare_result",
+    "matching_reference",
 ]
 __version__ = "0.1.0"
