@@ -127,6 +127,9 @@ class Stage:
         The arrays this stage adds to the result.
     doc : str
         One line for ``ssao-ref effects``.
+    sees_all : bool
+        The stage runs after every other planned stage and ``ctx.inputs`` holds all of their
+        outputs, not only those of ``needs`` (a stage that judges the others: ``compare``).
     """
 
     name: str
@@ -136,6 +139,7 @@ class Stage:
     combine: Callable[[Any, Sequence[Mapping[str, Any]]], Any] | None = None
     outputs: tuple[Output, ...] = ()
     doc: str = ""
+    sees_all: bool = False
 
     def __post_init__(self):
         if not dataclasses.is_dataclass(self.params):
@@ -369,12 +373,15 @@ def _explicit(effects: Mapping[str, Any], name: str, stage: Stage):
     return make_params(stage.params, effects.get(name), f"effects.{name}")
 
 
-def _plan(pipeline: Pipeline, effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
-    """The stages to run for the asked-for ``effects`` (name -> params), upstream first.
+def _plan(pipeline: Pipeline, effects: Mapping[str, Any], asked=None) -> list[tuple[Stage, Any]]:
+    """The stages to run for the asked-for effects, upstream first.
 
-    Each stage appears once, with parameters merged from its own table and its consumers'
-    requests.
+    ``effects`` maps stage names to their parameter tables (those of the asked-for effects,
+    and any others a dependency may take its parameters from); ``asked`` names the effects
+    asked for (default: every key of ``effects``). Each stage appears once, with parameters
+    merged from its own table and its consumers' requests.
     """
+    asked = tuple(effects) if asked is None else asked
     # 1. the closure of the asked-for effects, with a topological order (upstream first)
     order: list[str] = []
     state: dict[str, int] = {}
@@ -391,8 +398,15 @@ def _plan(pipeline: Pipeline, effects: Mapping[str, Any]) -> list[tuple[Stage, A
         state[name] = 2
         order.append(name)
 
-    for name in effects:
+    for name in asked:
         visit(name, ())
+    # stages that see every output run last (in the order asked for); nothing may need them
+    last = [n for n in order if pipeline.get(n).sees_all]
+    for name in order:
+        for up in pipeline.get(name).needs(_explicit(effects, name, pipeline.get(name))):
+            if up in last:
+                raise ValueError(f"stage {name!r} needs {up!r}, which sees every output and runs last")
+    order = [n for n in order if n not in last] + last
 
     # 2. resolve parameters downstream first, collecting requests for upstream stages
     requests: dict[str, list[dict]] = {name: [] for name in order}
@@ -467,18 +481,17 @@ def render(scene, *, effects=None, progress: bool = False) -> Result:
 def _render(pipeline: Pipeline, scene, *, effects, progress) -> Result:
     if not (hasattr(scene, "mesh") and hasattr(scene, "camera")):
         raise ValueError(f"scene must be a ssao_ref.Scene (mesh, camera, effects), got {type(scene).__name__}")
-    chosen = normalize_effects(getattr(scene, "effects", {}) or {}, effects, pipeline)
-    steps = _plan(pipeline, chosen)
+    scene_effects = getattr(scene, "effects", {}) or {}
+    chosen = normalize_effects(scene_effects, effects, pipeline)
+    # a stage pulled in as a dependency takes its parameters from the scene's table, if any
+    tables = {**{k: v for k, v in scene_effects.items() if k not in chosen}, **chosen}
+    steps = _plan(pipeline, tables, asked=tuple(chosen))
     values: dict[str, Any] = {}
     arrays: dict[str, np.ndarray] = {}
     report = []
     for stage, params in steps:
-        ctx = StageContext(
-            scene=scene,
-            params=params,
-            inputs={up: values[up] for up in stage.needs(params)},
-            progress=progress,
-        )
+        inputs = dict(values) if stage.sees_all else {up: values[up] for up in stage.needs(params)}
+        ctx = StageContext(scene=scene, params=params, inputs=inputs, progress=progress)
         t0 = time.perf_counter()
         value = stage.run(ctx)
         seconds = time.perf_counter() - t0

@@ -112,7 +112,7 @@ def _vector(value, n: int, where: str, *, positive=False) -> tuple[float, ...]:
 
 
 def _primitive(kind: str, spec: dict, where: str) -> trimesh.Trimesh:
-    if kind not in _PRIMITIVES:
+    if not isinstance(kind, str) or kind not in _PRIMITIVES:
         raise ValueError(
             f"{where}.primitive must be one of {', '.join(map(repr, _PRIMITIVES))}; got {kind!r}"
         )

@@ -36,6 +36,7 @@ from .dual_resolution import DualResolution, DualResolutionParams, dual_resoluti
 from .gbuffer import GBuffer
 from .graph import Output, Pipeline, Stage, StageContext
 from .hbao import HBAOParams, hbao
+from .metrics import compare_result
 from .raster import GBufferParams, rasterize
 from .reference import ReferenceAO, ReferenceParams, reference_ao
 
@@ -45,6 +46,8 @@ __all__ = [
     "GBufferOut",
     "OcclusionOut",
     "ReferenceOut",
+    "CompareOut",
+    "CompareParams",
 ]
 
 
@@ -71,9 +74,30 @@ class OcclusionOut:
 
 @dataclass(frozen=True)
 class ReferenceOut:
-    """Output of the ``reference`` stage: the ray-traced estimate on the G-buffer's frame."""
+    """Output of the ``reference`` stage: the ray-traced estimate on the G-buffer's frame, of
+    the surface of G-buffer layer ``layer``."""
 
     reference: ReferenceAO
+    layer: int = 0
+
+
+@dataclass(frozen=True)
+class CompareParams:
+    """Parameters of the ``compare`` stage (``[effects.compare]``): none. It compares every
+    occlusion output of the render with the ``reference`` stage's (which it needs; set its
+    estimand in ``[effects.reference]``, e.g. from :func:`ssao_ref.matching_reference`)."""
+
+
+@dataclass(frozen=True)
+class CompareOut:
+    """Output of the ``compare`` stage: a :class:`~ssao_ref.Comparison` per judged stage."""
+
+    comparisons: dict
+
+    @property
+    def report(self) -> dict:
+        """The figures, for the render report (``details``)."""
+        return {name: c.to_dict() for name, c in self.comparisons.items()}
 
 
 # ------------------------------------------------------------------------------ gbuffer
@@ -95,7 +119,8 @@ def _run_reference(ctx: StageContext) -> ReferenceOut:
     p: ReferenceParams = ctx.params
     gbuffer = ctx.inputs["gbuffer"].gbuffer
     return ReferenceOut(
-        reference_ao(ctx.scene.mesh, gbuffer, **dataclasses.asdict(p), progress=ctx.progress)
+        reference_ao(ctx.scene.mesh, gbuffer, **dataclasses.asdict(p), progress=ctx.progress),
+        layer=p.layer,
     )
 
 
@@ -206,6 +231,12 @@ def _layers_for(layer: int) -> dict:
     return {"gbuffer": {"layers": layer + 1}}  # layer k needs k + 1 peeled layers
 
 
+# ------------------------------------------------------------------------------ compare
+def _run_compare(ctx: StageContext) -> CompareOut:
+    # ctx.inputs holds every output computed before it (sees_all)
+    return CompareOut(compare_result(ctx.inputs))
+
+
 # ------------------------------------------------------------------------------ the table
 PIPELINE = Pipeline(
     [
@@ -271,6 +302,14 @@ PIPELINE = Pipeline(
             ),
             doc="Dual-resolution HBAO (Bavoil & Sainz 2009): half-resolution AO, upsampled, "
             "recomputed at full resolution where max - min AO exceeds a threshold.",
+        ),
+        Stage(
+            name="compare",
+            params=CompareParams,
+            run=_run_compare,
+            needs=lambda p: {"gbuffer": {}, "reference": {}},
+            sees_all=True,
+            doc="Compare every occlusion output with the reference (figures in the report).",
         ),
     ]
 )

@@ -105,3 +105,51 @@ def test_report_lists_each_stage_once_upstream_first():
     names = result.stages_run
     assert sorted(names) == sorted(set(names)) == ["blur", "gbuffer", "hbao", "reference"]
     assert names.index("gbuffer") < names.index("hbao") < names.index("blur")
+
+
+def test_compare_stage_judges_every_occlusion_output_and_reports_the_figures():
+    from ssao_ref import compare
+    from ssao_ref.stages import CompareOut
+
+    scene = builtin_scene("default").with_size(48, 36)
+    result = render(scene, effects=["hbao", "blur", "dual_resolution", "compare"])
+    assert result.stages_run[-1] == "compare"  # it sees every output, so it runs last
+    out = result.values["compare"]
+    assert isinstance(out, CompareOut)
+    assert sorted(out.comparisons) == ["blur", "dual_resolution", "hbao"]
+    # the same figures as comparing by hand on the view
+    gb = result.gbuffer
+    by_hand = compare(result["hbao_occlusion"], result["reference_occlusion"],
+                      reference_stderr=result["reference_stderr"], depth=gb.depth[0],
+                      normal=gb.normal[0], candidate_is="occlusion", camera=gb.camera)
+    assert out.comparisons["hbao"].rmse == pytest.approx(by_hand.rmse, rel=1e-12)
+    details = result.report[-1].details
+    assert details["hbao"]["rmse"] == pytest.approx(by_hand.rmse, rel=1e-12)
+
+
+def test_a_dependency_takes_its_parameters_from_the_scenes_table():
+    scene = builtin_scene("default").with_size(32, 24)
+    assert scene.effects["reference"]["weighting"] == "uniform"
+    # compare needs the reference; the scene's [effects.reference] table is used for it
+    result = render(scene, effects=["hbao", "compare"])
+    ref = result.report[result.stages_run.index("reference")]
+    assert ref.params["weighting"] == "uniform" and ref.params["radius"] == 0.5
+    # a table given in the call wins over the scene's
+    result = render(scene, effects={"compare": None, "hbao": None, "reference": {"samples": 8}})
+    ref = result.report[result.stages_run.index("reference")]
+    assert ref.params["samples"] == 8 and ref.params["weighting"] == "cosine"
+
+
+def test_a_stage_may_not_need_one_that_runs_last():
+    from ssao_ref import Stage
+    from ssao_ref.graph import Output
+
+    @dataclasses.dataclass(frozen=True)
+    class _P:
+        pass
+
+    bad = Stage("after_compare", _P, lambda ctx: None, needs=lambda p: {"compare": {}},
+                outputs=(Output("after_compare_x", lambda o: o, frame="view"),))
+    with pytest.raises(ValueError, match="sees every output and runs last"):
+        PIPELINE.with_stages(bad).render(builtin_scene("corner").with_size(8, 6),
+                                         effects=["after_compare"])

@@ -60,16 +60,7 @@ values = st.recursive(
 )
 
 
-def _avoids_known_bug(doc) -> bool:
-    """False for a document that reaches the known scene.py bug (a non-string primitive; see
-    test_primitive_that_is_not_a_string_is_named)."""
-    mesh = doc.get("mesh")
-    if not isinstance(mesh, list):
-        return True
-    return not any(isinstance(m, dict) and isinstance(m.get("primitive"), (list, dict)) for m in mesh)
-
-
-documents = st.dictionaries(keys, values, max_size=5).filter(_avoids_known_bug)
+documents = st.dictionaries(keys, values, max_size=5)
 
 VALID = {
     "name": "fuzz",
@@ -111,10 +102,7 @@ def broken_scenes(draw):
     key = path[-1]
     action = draw(st.sampled_from(["replace", "replace", "delete", "unknown"]))
     if action == "replace":
-        # KNOWN BUG (scene.py, _primitive: `kind not in _PRIMITIVES` on an unhashable value):
-        # a list or table as mesh[i].primitive raises TypeError; pinned by the strict xfail
-        # test_primitive_that_is_not_a_string_is_named below, left out here until it is fixed
-        parent[key] = draw(scalars if key == "primitive" else values)
+        parent[key] = draw(values)
         named = key
     elif action == "delete":
         del parent[key]
@@ -192,9 +180,6 @@ def test_invalid_toml_is_one_line(tmp_path, capsys, text):
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="scene.py _primitive tests `kind not in _PRIMITIVES` before checking "
-                   "that kind is a string: a list or table raises TypeError (fix in scene.py)")
 @pytest.mark.parametrize("value", [[], {}, ["box"]])
 def test_primitive_that_is_not_a_string_is_named(capsys, value):
     doc = json.loads(json.dumps(VALID))
