@@ -30,7 +30,7 @@ import tracemalloc
 
 import numpy as np
 
-from ssao_ref import raytrace
+from ssao_ref import rays, raytrace
 from ssao_ref import reference as ref
 from ssao_ref.raster import rasterize
 from ssao_ref.scene import builtin_scene
@@ -46,23 +46,8 @@ def build_inputs(size: int):
 
 def reference_setup(mesh, gbuffer, samples):
     """The exact rays ``reference_ao`` traces (mesh target, layer 0), as its tasks."""
-    cam = gbuffer.camera
-    covered = np.isfinite(gbuffer.depth[0])
-    pos_eye = gbuffer.position[0][covered].astype(np.float64)
-    nrm_eye = gbuffer.normal[0][covered].astype(np.float64)
-    nrm_eye /= np.linalg.norm(nrm_eye, axis=1, keepdims=True)
-    m = cam.world_from_eye
-    points = ref._rotate(m[:3, :3], pos_eye) + m[:3, 3]
-    normals = ref._rotate(m[:3, :3], nrm_eye)
-    scene = raytrace.cached_scene(mesh.vertices, mesh.faces)
-    replicates = min(ref.REPLICATES, samples)
-    s = ref._setup(
-        scene, points, normals, np.flatnonzero(covered), radius=np.inf, weighting="cosine",
-        falloff="none", seed=0, replicates=replicates,
-        scale_floor=np.max(np.abs(pos_eye), axis=1),
-    )
-    tasks = list(ref._tasks(np.arange(len(points)), replicates, 0, samples // replicates))
-    return scene, s, tasks
+    prepared = ref.reference_rays(mesh, gbuffer, samples=samples)
+    return prepared.setup.scene, prepared.setup, prepared.tasks
 
 
 class Side:
@@ -70,10 +55,10 @@ class Side:
 
     def __init__(self, scene, s, tasks):
         self.scene, self.s, self.tasks = scene, s, tasks
-        self.rays = [ref._task_rays(s, *t) for t in tasks]  # fresh C-contiguous arrays
+        self.rays = [rays.task_rays(s, *t) for t in tasks]  # fresh C-contiguous arrays
         self.tfars = [np.full(len(o), np.inf, dtype=np.float32) for o, _ in self.rays]
         self.n_rays = sum(len(o) for o, _ in self.rays)
-        self._trace = functools.partial(ref._trace_task, s)
+        self._trace = functools.partial(rays.trace_task, s)
 
     def _raw_chunk(self, i):
         o, d = self.rays[i]
@@ -117,7 +102,7 @@ def main():
     covered = np.isfinite(gbuffer.depth[0])
     n_pix = int(covered.sum())
     print(f"scene: {len(mesh.faces)} triangles, {args.size}x{args.size}, {n_pix} covered pixels, "
-          f"{raytrace.THREADS} threads, {ref._TASK_RAYS} rays per task")
+          f"{raytrace.THREADS} threads, {rays.DEFAULT_TUNING.task_rays} rays per task")
 
     small = Side(*reference_setup(mesh, gbuffer, args.samples))
     scene, s256, tasks256 = reference_setup(mesh, gbuffer, 256)

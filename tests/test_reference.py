@@ -15,11 +15,17 @@ import numpy as np
 import pytest
 import trimesh
 
-from ssao_ref import raytrace
+from ssao_ref import rays, raytrace
 from ssao_ref import reference as ref
 from ssao_ref.camera import Camera
 from ssao_ref.gbuffer import GBuffer
-from ssao_ref.reference import ReferenceAO, heightfield_mesh, reference_ao, reference_ao_at
+from ssao_ref.reference import (
+    RayTuning,
+    ReferenceAO,
+    heightfield_mesh,
+    reference_ao,
+    reference_ao_at,
+)
 
 #: Reported standard errors allowed: with the estimates' errors ~normal, 4 sigma is exceeded
 #: with probability 6e-5 per check (the seeds are fixed, so a pass is reproducible).
@@ -356,7 +362,7 @@ def test_reference_deterministic_and_local():
     assert a.samples.dtype.kind == "i" and np.all(a.samples == 64)
 
 
-def test_reference_point_value_independent_of_batch_and_tasks(monkeypatch):
+def test_reference_point_value_independent_of_batch_and_tasks():
     # A point's estimate depends on (seed, its id) alone: the same with other points beside it,
     # and whatever the task size (tasks that split a point's samples, per-thread buffers reused
     # across task shapes). Hit counts are integers, so equality is exact.
@@ -365,12 +371,11 @@ def test_reference_point_value_independent_of_batch_and_tasks(monkeypatch):
     pts = np.hstack([rng.uniform(-1, 1, (300, 2)), np.zeros((300, 1))])
     nrm = np.tile(UP, (300, 1))
     full = reference_ao_at(mesh, pts, nrm, samples=128, seed=3)
-    monkeypatch.setattr(ref, "_TASK_RAYS", 512)  # 4 points per task, or 64-sample pieces
-    small = reference_ao_at(mesh, pts, nrm, samples=128, seed=3)
+    tiny = RayTuning(task_rays=512, block_points=7)  # 4 points per task, or 64-sample pieces
+    small = reference_ao_at(mesh, pts, nrm, samples=128, seed=3, tuning=tiny)
     np.testing.assert_array_equal(full.occlusion, small.occlusion)
     np.testing.assert_array_equal(full.stderr, small.stderr)
-    big = reference_ao_at(mesh, pts, nrm, samples=1024, seed=3)  # 8 replicates x 128 > 512 rays
-    monkeypatch.setattr(ref, "_TASK_RAYS", 1 << 17)
+    big = reference_ao_at(mesh, pts, nrm, samples=1024, seed=3, tuning=tiny)  # 8 x 128 > 512
     np.testing.assert_array_equal(big.occlusion, reference_ao_at(mesh, pts, nrm, samples=1024, seed=3).occlusion)
     # ids index the shifts: the first point alone (id 0) keeps its value
     alone = reference_ao_at(mesh, pts[:1], nrm[:1], samples=128, seed=3)
@@ -387,11 +392,12 @@ def test_reference_task_rays_workspace_matches_fresh_arrays():
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     scene = raytrace.cached_scene(mesh.vertices, mesh.faces)
     for weighting in ("cosine", "uniform"):
-        s = ref._setup(scene, rng.normal(size=(n, 3)), normals, np.arange(n), radius=np.inf,
-                       weighting=weighting, falloff="none", seed=1, replicates=8)
+        s = rays.make_setup(scene, rng.normal(size=(n, 3)), normals, np.arange(n),
+                            radius=np.inf, weighting=weighting, falloff="none", seed=1,
+                            replicates=8)
         pts = np.arange(5, 35)
-        o_ws, d_ws = ref._task_rays(s, pts, 2, 6, ref._Workspace())
-        o, d = ref._task_rays(s, pts, 2, 6)
+        o_ws, d_ws = rays.task_rays(s, pts, 2, 6, rays.Workspace())
+        o, d = rays.task_rays(s, pts, 2, 6)
         np.testing.assert_array_equal(o_ws, o)
         np.testing.assert_array_equal(d_ws, d)
         assert o.flags.c_contiguous and d.flags.c_contiguous and d.dtype == np.float32
@@ -700,3 +706,47 @@ def test_reference_ao_at_drops_triangles_with_non_finite_vertices_like_the_raste
     # every triangle broken: nothing left to trace is an error naming the vertices
     with pytest.raises(ValueError, match="mesh.vertices"):
         reference_ao_at(trimesh.Trimesh(v, [[0, 1, 4]], process=False, validate=False), pts, nrm)
+
+
+# ------------------------------------------------------------------------------- structure
+def test_sobol_points_match_scipy():
+    # the built-in direction numbers (no SciPy import on the first call) are SciPy's, bit for bit
+    from scipy.stats import qmc as scipy_qmc
+
+    from ssao_ref import qmc
+
+    for m in (0, 1, 3, 7, 12):
+        expected = scipy_qmc.Sobol(d=2, scramble=False).random_base2(m)
+        np.testing.assert_array_equal(qmc.sobol_points(m), expected)
+
+
+def test_reference_defaults_are_the_params_fields():
+    import dataclasses
+    import inspect
+
+    from ssao_ref.reference import ReferenceParams, reference_rays
+
+    fields = {f.name: f.default for f in dataclasses.fields(ReferenceParams)}
+    for fn in (reference_ao, reference_ao_at, reference_rays):
+        params = inspect.signature(fn).parameters
+        shared = [k for k in fields if k in params]
+        assert len(shared) >= 6, fn
+        for k in shared:
+            assert params[k].default == fields[k], (fn.__name__, k)
+    # a scene's table runs through the public function
+    cam = Camera(8, 6)
+    gb = plane_gbuffer(cam, [0, 0, -3], [0, 0, 1])
+    p = ReferenceParams(samples=16, radius=2.0)
+    a = reference_ao(floor_mesh(), gb, **dataclasses.asdict(p), progress=False)
+    b = reference_ao(floor_mesh(), gb, samples=16, radius=2.0)
+    np.testing.assert_array_equal(a.occlusion, b.occlusion)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True, None])
+def test_ray_tuning_bad_input(bad):
+    with pytest.raises(ValueError, match="task_rays"):
+        RayTuning(task_rays=bad)
+    with pytest.raises(ValueError, match="block_points"):
+        RayTuning(block_points=bad)
+    with pytest.raises(ValueError, match="tuning"):
+        reference_ao_at(floor_mesh(), [[0, 0, 0]], [UP], tuning={"task_rays": 4})
