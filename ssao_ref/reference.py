@@ -34,11 +34,34 @@ own error has no such estimate).
 Ray origins
 -----------
 embreex starts rays at ``tnear = 0``, so a ray leaving a surface point hits that surface at
-``t ~ 0``. A ``tnear`` offset would also drop true contact occluders (a wall through the point
-is hit at ``t = 0`` too). Origins are instead moved off the surface along the normal by
-``eps = RAY_OFFSET_REL * scale`` (:data:`RAY_OFFSET_REL`); the hemisphere stays the normal's,
-so geometry that touches the point still occludes: at the apex of a V-groove every direction
-outside the groove still hits a wall, at ``t ~ eps``.
+``t ~ 0``; a ``tnear`` offset would also drop true contact occluders (a wall through the point
+is hit at ``t = 0`` too). Origins are moved off the point into free space by a distance derived
+from float32 error bounds (:mod:`ssao_ref.origins`): ``o = p + d v + a n``, ``v`` a direction
+into free space, so that ``o`` clears *every* face through the point (at a crease, the other
+face too) by the bound, not only the point's own plane. The hemisphere stays the normal's, so
+geometry that touches the point still occludes: a wall through a floor point is hit at
+``t ~ d``. Free space is
+
+- for a G-buffer point (:func:`reference_ao`): the direction to the eye (the point is visible,
+  so the segment to the eye is empty);
+- for :func:`reference_ao_at`: ``towards`` when given (e.g. the direction to a viewer); without
+  it, at points that are mesh vertices, the normalised sum of the point's normal and the
+  distinct normals of the faces around the vertex (their winding's side); elsewhere the normal
+  itself, which clears the point's own face and convex edges but not a concave crease the point
+  lies on (pass ``towards`` for those).
+
+Standard error floor
+--------------------
+The replicate spread can be exactly 0 for an estimate strictly between 0 and 1: each replicate
+mean is a multiple of ``h = 1 / n`` (``n`` Sobol' points per replicate), and when all
+:data:`REPLICATES` agree the spread says only that the true error is below the resolution
+``h``. The reported standard error is at least ``h sqrt(2 / ((M + 2) (M + 3)))`` there
+(:func:`stderr_floor`; ``0.135 h`` for ``M = 8``): the posterior standard deviation of ``O``
+given ``M`` agreeing replicates, when a replicate's count takes the two integers next to
+``n O`` with mean ``n O`` (a shifted net counts any interval of one coordinate that way) and
+``O`` has a flat prior: the likelihood of ``x = n O - k`` is ``(1 - |x|)^M`` on ``(-1, 1)``,
+whose variance is ``2 / ((M + 2)(M + 3))``. Estimates of exactly 0 or 1 keep their spread
+(0 when every ray agrees: an open plane is exactly 0).
 
 Performance
 -----------
@@ -56,7 +79,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import rays, raytrace
+from . import origins, rays, raytrace
 from ._validation import as_float_array, check_choice, check_finite, check_int, check_real
 from .gbuffer import GBuffer
 from .graph import Stage, StageContext, register_stage
@@ -73,27 +96,14 @@ __all__ = [
     "reference_ao",
     "reference_ao_at",
     "reference_rays",
+    "stderr_floor",
     "heightfield_mesh",
-    "RAY_OFFSET_REL",
     "REPLICATES",
 ]
 
 WEIGHTINGS = ("cosine", "uniform")
 FALLOFFS = ("none", "quadratic")
 TARGETS = ("mesh", "heightfield")
-
-#: Ray origins are moved ``RAY_OFFSET_REL * scale`` along the normal, ``scale`` being the largest
-#: absolute float32 coordinate Embree sees near the point (the mesh's half extent after
-#: :mod:`ssao_ref.raytrace` centres it, or the point's own coordinate if larger). Embree works in
-#: float32: vertices and origins are rounded to 2**-24 relative and its ray/triangle test adds a
-#: few ulps, so a surface is only known to a few ulps of ``scale``. Measured on jittered,
-#: Delaunay-triangulated planes (tilted, translated, scaled 1e-3..1e3; points inside triangles,
-#: on edges and on vertices): offsets of 2**-22 still self-hit (~1e-4 of the rays), 2**-20 and
-#: above never did. 2**-16 (128 float32 ulps) keeps a 16x margin over that, yet is 1.5e-5 of
-#: the scene size, far below any feature a G-buffer resolves. The offset changes hit distances
-#: by at most ``eps`` and hides only occluders closer than ``eps`` on the open side of the
-#: surface; unlike a ``tnear`` offset it keeps contact occluders (walls through the point).
-RAY_OFFSET_REL = 2.0**-16
 
 #: Independent randomized-QMC replicates per point. The standard error is estimated from their
 #: spread with REPLICATES - 1 degrees of freedom (per-point relative noise ~1/sqrt(2 * 7) = 27%,
@@ -222,6 +232,7 @@ def reference_ao_at(
     falloff=_P.falloff,
     seed=_P.seed,
     target_stderr=_P.target_stderr,
+    towards=None,
     progress=False,
     tuning=None,
 ) -> ReferenceAO:
@@ -250,6 +261,12 @@ def reference_ao_at(
     target_stderr : float, optional
         Adaptive sampling: trace more rays (doubling the count, up to ``samples``) only at
         points whose standard error is still above this.
+    towards : (N, 3) float, optional
+        A direction into free space at each point, finite and non-zero (normalised here), e.g.
+        towards the viewer of a visible point: the ray origin moves off the point along it, so
+        it clears every face through the point (module docstring, "Ray origins"). Without it,
+        points that are mesh vertices get one from the faces around them and other points use
+        their normal.
     progress : bool
         Show a tqdm progress bar (rays traced).
     tuning : RayTuning, optional
@@ -268,8 +285,10 @@ def reference_ao_at(
     ``O``, because the sampling density equals the weighting (``cos(theta)/pi`` or
     ``1/(2 pi)``).
 
-    Ray origins are offset along the normal by ``RAY_OFFSET_REL * scale``; hit distances are
-    measured from the offset origin.
+    Ray origins are ``p + d v + a n`` (:func:`ssao_ref.origins.offset_origins`), ``d`` and
+    ``a`` a few hundred float32 ulps of the scene's size; hit distances are measured from the
+    origin. The standard error is at least :func:`stderr_floor` where the estimate is strictly
+    between 0 and 1.
 
     References
     ----------
@@ -294,7 +313,8 @@ def reference_ao_at(
         radius, samples, weighting, falloff, seed, target_stderr
     )
     tuning = _check_tuning(tuning)
-    points = as_float_array(points, "points", dtype=np.float64)
+    points_in = as_float_array(points, "points")
+    points = points_in.astype(np.float64)
     normals = as_float_array(normals, "normals", dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 3:
         raise ValueError(f"points must be (N, 3), got shape {points.shape}")
@@ -303,11 +323,28 @@ def reference_ao_at(
     check_finite(points, "points")
     check_finite(normals, "normals")
     normals = _unit_normals(normals, "normals")
+    if towards is not None:
+        towards = as_float_array(towards, "towards", dtype=np.float64)
+        if towards.shape != points.shape:
+            raise ValueError(
+                f"towards must have the shape of points {points.shape}, got {towards.shape}"
+            )
+        check_finite(towards, "towards")
+        towards = _unit_normals(towards, "towards")
     scene = raytrace.cached_scene(vertices, faces)
+    local = points - scene.shift
+    # float32 points carry their rounding (<= u |p_i| per coordinate, sqrt(3) u |p|_inf in all)
+    point_scale = rays.row_absmax(points) if points_in.dtype == np.float32 else 0.0
+    bound = origins.error_bound(
+        np.maximum(rays.row_absmax(local), scene.extent), point_scale, point_ulps=2.0
+    )
+    facing = None
+    if towards is None:
+        towards, facing = origins.vertex_free_directions(vertices, faces, points, normals, bound)
     ids = np.arange(len(points), dtype=np.int64)
     s = _make_setup(
-        scene, points, normals, ids, radius=radius, samples=samples, weighting=weighting,
-        falloff=falloff, seed=seed, tuning=tuning,
+        scene, local, normals, towards, bound, facing, ids, radius=radius, samples=samples,
+        weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
     )
     return _trace(s, samples, target_stderr, progress, tuning)
 
@@ -356,8 +393,9 @@ def reference_ao(
     -----
     Points and normals are the layer's ``position`` and ``normal`` (eye space), taken to world
     space with ``camera.world_from_eye`` for the mesh target. Pixel ``(y, x)`` seeds its
-    sampling pattern with index ``y * W + x``. The ray offset scale includes the point's
-    eye-space coordinates, since G-buffer positions carry their float32 rounding. The keywords
+    sampling pattern with index ``y * W + x``. Ray origins move off the point towards the eye
+    (module docstring, "Ray origins"); the error bound includes the G-buffer position's own
+    float32 rounding (:data:`ssao_ref.origins.GBUFFER_ERROR_ULPS`). The keywords
     are the fields of :class:`ReferenceParams`, so
     ``reference_ao(mesh, gbuffer, **dataclasses.asdict(params))`` runs a scene's table.
     """
@@ -458,30 +496,33 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
     check_finite(pos_eye, f"gbuffer.position[{layer}] (covered pixels)")
     check_finite(nrm_eye, f"gbuffer.normal[{layer}] (covered pixels)")
     nrm_eye = _unit_normals(nrm_eye, f"gbuffer.normal[{layer}]")
-    # eye-space float32 rounding of the G-buffer positions is part of the offset scale
-    scale_floor = rays.row_absmax(pos_eye)
-    scale_base = None
+    # free space: towards the eye (at the eye-space origin); the point is visible
+    towards_eye = -pos_eye / rays.row_norms(pos_eye)[:, None]
+    point_scale = rays.row_absmax(pos_eye)  # the G-buffer position's own float32 error
     if target == "mesh":
         m = cam.world_from_eye
         points = rays.rotate(m[:3, :3], pos_eye) + m[:3, 3]
         normals = rays.rotate(m[:3, :3], nrm_eye)
+        towards = rays.rotate(m[:3, :3], towards_eye)
         scene = raytrace.cached_scene(vertices, faces)
+        base = scene.extent
     else:
         hf_vertices, hf_faces = heightfield_mesh(gbuffer.depth[0], cam, radius=radius)
-        points, normals = pos_eye, nrm_eye
+        points, normals, towards = pos_eye, nrm_eye, towards_eye
         if len(hf_faces) == 0:  # fewer than 3 covered neighbours anywhere: nothing to hit
             hf_vertices, hf_faces = _far_dummy_triangle(points)
         # The walls reach far behind the surface; centre Embree's frame on the visible surface
-        # and scale the offset by its extent: rounding near a point depends on the vertices
+        # and scale the bound by its extent: rounding near a point depends on the vertices
         # near it (the walls' near edges are surface vertices), not on the far ends.
         top = pos_eye  # the visible surface (the height field's top vertices)
         centre = 0.5 * (top.min(axis=0) + top.max(axis=0))
         scene = raytrace.cached_scene(hf_vertices, hf_faces, shift=centre)
-        scale_base = float(np.max(np.abs(top - centre)))
+        base = float(np.max(np.abs(top - centre)))
+    local = points - scene.shift
+    bound = origins.error_bound(np.maximum(rays.row_absmax(local), base), point_scale)
     s = _make_setup(
-        scene, points, normals, flat.astype(np.int64), radius=radius, samples=samples,
-        weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
-        scale_floor=scale_floor, scale_base=scale_base,
+        scene, local, normals, towards, bound, None, flat.astype(np.int64), radius=radius,
+        samples=samples, weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
     )
     return s, samples, target_stderr, tuning, flat
 
@@ -513,17 +554,13 @@ def _far_dummy_triangle(points):
 
 
 # ------------------------------------------------------------------------------- the kernel
-def _make_setup(scene, points, normals, ids, *, radius, samples, weighting, falloff, seed, tuning,
-                scale_floor=None, scale_base=None) -> rays.RaySetup:
-    """Ray origins (RAY_OFFSET_REL, module doc) and the ray generator's per-point inputs."""
-    base = scene.extent if scale_base is None else scale_base
-    local = points - scene.shift
-    scale = np.maximum(rays.row_absmax(local), base)
-    if scale_floor is not None:
-        scale = np.maximum(scale, scale_floor)
-    origins = local + (RAY_OFFSET_REL * scale)[:, None] * normals
+def _make_setup(scene, local, normals, towards, bound, facing, ids, *, radius, samples, weighting,
+                falloff, seed, tuning) -> rays.RaySetup:
+    """Ray origins clearing every face through each point (module doc, "Ray origins") and the
+    ray generator's per-point inputs. ``local``: points in Embree's frame."""
+    o = origins.offset_origins(local, normals, towards, bound, facing)
     return rays.make_setup(
-        scene, origins, normals, ids, radius=radius, weighting=weighting, falloff=falloff,
+        scene, o, normals, ids, radius=radius, weighting=weighting, falloff=falloff,
         seed=seed, replicates=min(REPLICATES, samples), tuning=tuning,
     )
 
@@ -585,6 +622,26 @@ def _estimate(sums: np.ndarray, count: np.ndarray, replicates: int, tuning: RayT
     return tuple(np.concatenate(p) for p in zip(*parts))
 
 
+def stderr_floor(n: np.ndarray, replicates: int) -> np.ndarray:
+    """The smallest standard error reported for an estimate strictly between 0 and 1.
+
+    Parameters
+    ----------
+    n : int or array of int
+        Sobol' points per replicate, ``>= 1``.
+    replicates : int
+        ``M >= 2``.
+
+    Returns
+    -------
+    float64 (shaped like ``n``)
+        ``(1 / n) sqrt(2 / ((M + 2) (M + 3)))``: the posterior standard deviation of the
+        occlusion given ``M`` replicate means that agree at the resolution ``1 / n`` (module
+        docstring, "Standard error floor").
+    """
+    return math.sqrt(2.0 / ((replicates + 2) * (replicates + 3))) / np.asarray(n, dtype=np.float64)
+
+
 def _estimate_block(sums: np.ndarray, count: np.ndarray, replicates: int):
     if len(sums) == 0:
         return np.zeros(0), np.zeros(0)
@@ -594,6 +651,8 @@ def _estimate_block(sums: np.ndarray, count: np.ndarray, replicates: int):
         err = np.full(len(sums), _SINGLE_SAMPLE_STDERR)
     else:
         err = means.std(axis=1, ddof=1) / math.sqrt(replicates)
+        inside = (occ > 0.0) & (occ < 1.0)  # module doc, "Standard error floor"
+        err[inside] = np.maximum(err[inside], stderr_floor(count[inside], replicates))
     return occ, err
 
 

@@ -15,8 +15,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from ssao_ref import rays, raytrace
-from ssao_ref import reference as ref
+from ssao_ref import origins, rays, raytrace
 from ssao_ref.camera import Camera
 from ssao_ref.gbuffer import GBuffer
 from ssao_ref.reference import (
@@ -168,9 +167,9 @@ def test_reference_infinite_ceiling(weighting, falloff):
         ("uniform", "quadratic"): (1 - c) ** 2,
     }[(weighting, falloff)]
     est, sigma = mean_and_sigma(res)
-    # hit distances are measured from the offset origin: eps = 2**-16 * scale shifts t by at
-    # most eps, O by at most |dO/dh| eps < 10 eps here
-    eps = ref.RAY_OFFSET_REL * 10.0
+    # hit distances are measured from the offset origin: it is at most eps from the point
+    # (the scene's half extent is 10), which shifts t by at most eps, O by |dO/dh| eps < 10 eps
+    eps = origins.max_offset(origins.error_bound(10.0))
     check_bracket(est, sigma, expected - 10 * eps, expected + 10 * eps)
 
 
@@ -187,7 +186,7 @@ def test_reference_wall_finite_radius(weighting, c):
     else:
         expected = (1 - c) / 2
     est, sigma = mean_and_sigma(res)
-    eps = ref.RAY_OFFSET_REL * 10.0  # t shifted by <= eps; |dO/dd| < 1 / d
+    eps = origins.max_offset(origins.error_bound(10.0))  # t shifted by <= eps; |dO/dd| < 1 / d
     check_bracket(est, sigma, expected - eps / d, expected + eps / d)
 
 
@@ -526,8 +525,9 @@ def test_reference_ao_gbuffer_ceiling_world_transform():
     assert res.occlusion.shape == cam.shape and cov.sum() > 100
     est = res.occlusion[cov].mean()
     sigma = math.sqrt(np.sum(res.stderr[cov] ** 2)) / cov.sum()
-    # offset: eps = 2**-16 * 50 moves t by eps, O by <= eps / h
-    eps = ref.RAY_OFFSET_REL * 50 / h
+    # offset: the origin is within eps of the point (half extent 50, |p_eye| < 50), which moves
+    # t by eps, O by <= eps / h
+    eps = origins.max_offset(origins.error_bound(50.0, 50.0)) / h
     check_bracket(est, sigma, 1 - h / R - eps, 1 - h / R + eps)
     assert np.all(res.occlusion[~cov] == 0) and np.all(res.samples[~cov] == 0)
     assert np.all(res.stderr[~cov] == 0) and np.all(res.samples[cov] == 256)
