@@ -155,7 +155,8 @@ def vertex_free_directions(vertices, faces, points, normals, tol):
     normals : (N, 3) float64
         Unit normals of the points.
     tol : (N,) float64
-        A point is the vertex nearest to it when within ``tol``.
+        A point is the vertex nearest to it when within ``tol``. Vertices with equal
+        coordinates are one vertex (the faces of all of them are around it).
 
     Returns
     -------
@@ -178,6 +179,9 @@ def vertex_free_directions(vertices, faces, points, normals, tol):
     n_points = len(points)
     towards = np.array(normals, dtype=np.float64, copy=True)
     facing = np.full(n_points, np.nan)
+    # coincident vertices are one vertex (concatenated meshes, split normals)
+    vertices, canonical = np.unique(vertices, axis=0, return_inverse=True)
+    faces = canonical.reshape(-1)[faces]
     dist, vid = cKDTree(vertices).query(points, k=1)
     on = np.flatnonzero(dist <= tol)
     if on.size == 0:
