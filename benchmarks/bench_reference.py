@@ -17,14 +17,26 @@ made moments apart, and the table shows medians with the spread of the ratios):
   raw rate on the rays of ``--subset`` tasks spread over the image (every k-th task), and
   ``tasks`` runs those same tasks.
 
-Run: ``.venv/bin/python benchmarks/bench_reference.py [--samples 32] [--repeats 9]``
+Cold mode (``--cold N``): ``N`` fresh subprocesses, each importing the package, building the
+inputs, then timing the *first* ``reference_ao`` call (samples=64 by default: what the CLI and a
+notebook cell pay), then, in the same process, raw embreex on the same mesh and rays: a fresh
+``EmbreeScene`` built from the float32 vertices (the BVH build and commit) and the call's rays
+traced with ``OCCLUDED`` on the same 2-thread pool. The ratio is (raw build + trace) / (first
+call), medians over the subprocesses; a warm call is timed last for comparison. embreex is
+imported before the first call, so neither side pays its import.
+
+Run: ``.venv/bin/python benchmarks/bench_reference.py [--samples 32] [--repeats 9]``,
+``.venv/bin/python benchmarks/bench_reference.py --cold 7 --samples 64``
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import json
 import statistics
+import subprocess
+import sys
 import time
 import tracemalloc
 
@@ -90,13 +102,87 @@ def timed(fn):
     return time.perf_counter() - t0, time.process_time() - c0
 
 
+def cold_child(size: int, samples: int) -> dict:
+    """One cold process: the first call, then raw embreex build + trace, then a warm call."""
+    from embreex import mesh_construction, rtcore_scene
+
+    mesh, gbuffer = build_inputs(size)
+    t0 = time.perf_counter()
+    first = ref.reference_ao(mesh, gbuffer, samples=samples)
+    t_first = time.perf_counter() - t0
+
+    prepared = ref.reference_rays(mesh, gbuffer, samples=samples)
+    stored = [rays.task_rays(prepared.setup, *t) for t in prepared.tasks]
+    tfars = [np.full(len(o), np.inf, dtype=np.float32) for o, _ in stored]
+    shift = prepared.setup.scene.shift
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+
+    def raw():
+        scene = rtcore_scene.EmbreeScene()
+        local = np.ascontiguousarray(vertices - shift, dtype=np.float32)
+        mesh_construction.TriangleMesh(scene, local, faces)
+        scene.run(stored[0][0][:1], stored[0][1][:1], query="OCCLUDED")  # commit
+        t_build = time.perf_counter() - t0
+        hits = list(raytrace.map_ordered(
+            lambda i: scene.run(stored[i][0], stored[i][1], dists=tfars[i], query="OCCLUDED"),
+            range(len(stored))))
+        return t_build, hits
+
+    t0 = time.perf_counter()
+    t_build, hits = raw()
+    t_raw = time.perf_counter() - t0
+    # the stored rays are the call's: the estimates are their hit fractions
+    covered = np.isfinite(gbuffer.depth[0])
+    occ = first.occlusion[covered]
+    a = 0
+    for (pts, k0, k1), h in zip(prepared.tasks, hits):
+        block = (h >= 0).reshape(prepared.setup.replicates, k1 - k0, len(pts))
+        np.testing.assert_allclose(occ[pts], block.mean(axis=(0, 1)), atol=1e-12)
+        a += h.size
+    t0 = time.perf_counter()
+    ref.reference_ao(mesh, gbuffer, samples=samples)
+    t_warm = time.perf_counter() - t0
+    return {"first": t_first, "raw": t_raw, "build": t_build, "warm": t_warm, "rays": a}
+
+
+def cold_main(args):
+    runs = []
+    for _ in range(args.cold):
+        out = subprocess.run(
+            [sys.executable, __file__, "--cold-child", "--size", str(args.size), "--samples",
+             str(args.samples)], check=True, capture_output=True, text=True,
+        ).stdout
+        runs.append(json.loads(out.strip().splitlines()[-1]))
+    med = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+    ratios = [r["raw"] / r["first"] for r in runs]
+    warm_ratios = [r["raw"] / r["warm"] for r in runs]
+    print(f"cold: {args.size}x{args.size}, samples={args.samples}, {int(med['rays'])} rays, "
+          f"medians of {args.cold} fresh processes")
+    print(f"  first reference_ao call          {med['first']:7.3f} s")
+    print(f"  raw embreex build + trace        {med['raw']:7.3f} s (build {med['build']:.3f} s)")
+    print(f"  warm reference_ao call           {med['warm']:7.3f} s")
+    print(f"  first call vs raw build + trace  {statistics.median(ratios):7.2f} "
+          f"({min(ratios):.2f}-{max(ratios):.2f})")
+    print(f"  warm call vs raw build + trace   {statistics.median(warm_ratios):7.2f} "
+          f"({min(warm_ratios):.2f}-{max(warm_ratios):.2f})")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=512)
     ap.add_argument("--samples", type=int, default=32)
     ap.add_argument("--subset", type=int, default=24, help="tasks of the samples=256 baseline")
     ap.add_argument("--repeats", type=int, default=9)
+    ap.add_argument("--cold", type=int, default=0, help="fresh processes of the first-call mode")
+    ap.add_argument("--cold-child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.cold_child:
+        print(json.dumps(cold_child(args.size, args.samples)))
+        return
+    if args.cold:
+        cold_main(args)
+        return
 
     mesh, gbuffer = build_inputs(args.size)
     covered = np.isfinite(gbuffer.depth[0])
