@@ -42,8 +42,10 @@ face too) by the bound, not only the point's own plane. The hemisphere stays the
 geometry that touches the point still occludes: a wall through a floor point is hit at
 ``t ~ d``. Free space is
 
-- for a G-buffer point (:func:`reference_ao`): the direction to the eye (the point is visible,
-  so the segment to the eye is empty);
+- for a G-buffer point (:func:`reference_ao`): the direction to the eye (a layer-0 point is
+  visible, so the segment to the eye is empty; a deeper layer's point is seen from the same
+  side, where its camera-facing normal points, and the move is a few hundred ulps: free unless
+  another surface lies that close);
 - for :func:`reference_ao_at`: ``towards`` when given (e.g. the direction to a viewer); without
   it, at points that are mesh vertices, the normalised sum of the point's normal and the
   distinct normals of the faces around the vertex (their winding's side); elsewhere the normal
@@ -60,8 +62,9 @@ mean is a multiple of ``h = 1 / n`` (``n`` Sobol' points per replicate), and whe
 given ``M`` agreeing replicates, when a replicate's count takes the two integers next to
 ``n O`` with mean ``n O`` (a shifted net counts any interval of one coordinate that way) and
 ``O`` has a flat prior: the likelihood of ``x = n O - k`` is ``(1 - |x|)^M`` on ``(-1, 1)``,
-whose variance is ``2 / ((M + 2)(M + 3))``. Estimates of exactly 0 or 1 keep their spread
-(0 when every ray agrees: an open plane is exactly 0).
+whose variance is ``2 / ((M + 2)(M + 3))``. With ``falloff="quadratic"`` a replicate mean is
+not quantized, but which rays hit still is, and the same floor is kept. Estimates of exactly 0
+or 1 keep their spread (0 when every ray agrees: an open plane is exactly 0).
 
 Performance
 -----------
