@@ -144,7 +144,13 @@ def max_offset(bound):
 _PLANE_TOLERANCE = 1e-9
 
 
-def vertex_free_directions(vertices, faces, points, normals, tol):
+def _rows_as_bytes(x: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 rows as (N,) 24-byte keys; -0.0 becomes 0.0 so equal values are equal."""
+    x = np.ascontiguousarray(np.asarray(x, dtype=np.float64) + 0.0)
+    return x.view(np.dtype((np.void, 24))).reshape(-1)
+
+
+def vertex_free_directions(vertices, faces, points, normals):
     """Free directions at points that are mesh vertices, from the faces around them.
 
     Parameters
@@ -152,11 +158,11 @@ def vertex_free_directions(vertices, faces, points, normals, tol):
     vertices : (V, 3) float64
     faces : (F, 3) int
     points : (N, 3) float64
+        A point is a vertex when it equals one (as float64): pass ``mesh.vertices`` itself for
+        per-vertex AO. Vertices with equal coordinates are one vertex (the faces of all of
+        them are around it: concatenated meshes, split normals).
     normals : (N, 3) float64
         Unit normals of the points.
-    tol : (N,) float64
-        A point is the vertex nearest to it when within ``tol``. Vertices with equal
-        coordinates are one vertex (the faces of all of them are around it).
 
     Returns
     -------
@@ -172,20 +178,24 @@ def vertex_free_directions(vertices, faces, points, normals, tol):
     -----
     The free side of a face is the side its winding's normal (counter-clockwise, trimesh's
     ``face_normals``) points to: outward for a consistently wound closed mesh, towards the
-    viewer for open sheets wound that way.
+    viewer for open sheets wound that way. Matching is exact (a sorted search on the rows'
+    bytes), which needs no spatial index.
     """
-    from scipy.spatial import cKDTree
-
     n_points = len(points)
     towards = np.array(normals, dtype=np.float64, copy=True)
     facing = np.full(n_points, np.nan)
-    # coincident vertices are one vertex (concatenated meshes, split normals)
-    vertices, canonical = np.unique(vertices, axis=0, return_inverse=True)
+    keys, canonical = np.unique(_rows_as_bytes(vertices), return_inverse=True)
+    vertices = np.asarray(vertices, dtype=np.float64)
     faces = canonical.reshape(-1)[faces]
-    dist, vid = cKDTree(vertices).query(points, k=1)
-    on = np.flatnonzero(dist <= tol)
+    wanted = _rows_as_bytes(points)
+    vid = np.minimum(np.searchsorted(keys, wanted), len(keys) - 1)
+    on = np.flatnonzero(keys[vid] == wanted)
     if on.size == 0:
         return towards, facing
+    # one representative coordinate row per canonical vertex, for the face normals below
+    first_row = np.zeros(len(keys), dtype=np.int64)
+    first_row[canonical.reshape(-1)[::-1]] = np.arange(len(vertices))[::-1]
+    vertices = vertices[first_row]
     tri = vertices[faces]
     fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     fl = np.linalg.norm(fn, axis=1)

@@ -47,7 +47,7 @@ geometry that touches the point still occludes: a wall through a floor point is 
   side, where its camera-facing normal points, and the move is a few hundred ulps: free unless
   another surface lies that close);
 - for :func:`reference_ao_at`: ``towards`` when given (e.g. the direction to a viewer); without
-  it, at points that are mesh vertices, the normalised sum of the point's normal and the
+  it, at points equal to a mesh vertex, the normalised sum of the point's normal and the
   distinct normals of the faces around the vertex (their winding's side); elsewhere the normal
   itself, which clears the point's own face and convex edges but not a concave crease the point
   lies on (pass ``towards`` for those).
@@ -268,8 +268,8 @@ def reference_ao_at(
         A direction into free space at each point, finite and non-zero (normalised here), e.g.
         towards the viewer of a visible point: the ray origin moves off the point along it, so
         it clears every face through the point (module docstring, "Ray origins"). Without it,
-        points that are mesh vertices get one from the faces around them and other points use
-        their normal.
+        points equal to a mesh vertex (as float64: pass ``mesh.vertices`` for per-vertex AO)
+        get one from the faces around the vertex, and other points use their normal.
     progress : bool
         Show a tqdm progress bar (rays traced).
     tuning : RayTuning, optional
@@ -343,7 +343,7 @@ def reference_ao_at(
     )
     facing = None
     if towards is None:
-        towards, facing = origins.vertex_free_directions(vertices, faces, points, normals, bound)
+        towards, facing = origins.vertex_free_directions(vertices, faces, points, normals)
     ids = np.arange(len(points), dtype=np.int64)
     s = _make_setup(
         scene, local, normals, towards, bound, facing, ids, radius=radius, samples=samples,

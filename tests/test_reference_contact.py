@@ -52,6 +52,14 @@ def placed(mesh, s):
     return m
 
 
+def snap(mesh, point):
+    """The mesh's own vertex at ``point`` when there is one (to float rounding of the
+    placement): the vertex rule matches points equal to a vertex."""
+    d = np.linalg.norm(mesh.vertices - point, axis=1)
+    i = int(np.argmin(d))
+    return np.array(mesh.vertices[i]) if d[i] <= 1e-12 * max(1.0, np.abs(point).max()) else point
+
+
 def unit(v):
     v = np.asarray(v, float)
     return v / np.linalg.norm(v)
@@ -233,7 +241,8 @@ def test_crease_vertex_without_towards(s, weighting, radius):
     np.testing.assert_allclose(split_crease_mesh().face_normals[[0, 4]], [[0, 1, 0], [-1, 0, 0]],
                                atol=1e-12)
     for normal in ([0, 1, 0], [-1, 0, 0]):
-        _, est, sigma = at(mesh, s * SHIFT, normal, None, weighting=weighting, radius=radius * s)
+        _, est, sigma = at(mesh, snap(mesh, s * SHIFT), normal, None, weighting=weighting,
+                           radius=radius * s)
         check(est, sigma, 0.5, offset_bound(mesh, s, min(radius, L_FACE)))
 
 
@@ -266,7 +275,7 @@ def test_room_corner(s, weighting, radius, rel):
 def test_room_corner_vertex_without_towards(s, weighting):
     mesh = placed(corner_mesh(), s)
     for normal in ([0, 1, 0], [-1, 0, 0], [0, 0, -1]):  # each adjacent face's normal
-        _, est, sigma = at(mesh, s * SHIFT, normal, None, weighting=weighting)
+        _, est, sigma = at(mesh, snap(mesh, s * SHIFT), normal, None, weighting=weighting)
         check(est, sigma, 0.75, offset_bound(mesh, s, L_FACE))
 
 
@@ -375,7 +384,7 @@ def test_convex_box_never_occludes_itself(s, weighting, radius, with_towards):
     box = trimesh.creation.box(extents=[1, 1, 1]).apply_translation([0.5, 0.5, 0.5])
     mesh = placed(box, s)
     cases = box_points()
-    pts = np.array([s * (p + SHIFT) for p, _ in cases])
+    pts = np.array([snap(mesh, s * (p + SHIFT)) for p, _ in cases])
     nrm = np.array([n for _, n in cases])
     towards = unit([1, 1, 1]) * np.ones((len(pts), 1)) if with_towards else None
     res = reference_ao_at(mesh, pts, nrm, towards=towards, samples=256, radius=radius * s,
@@ -456,3 +465,30 @@ def test_towards_bad_input():
         reference_ao_at(mesh, [[0, 0, 0]], [[0, 1, 0]], towards=[[np.nan, 1, 0]])
     with pytest.raises(ValueError, match="towards"):
         reference_ao_at(mesh, [[0, 0, 0]], [[0, 1, 0]], towards=[[0, 1, 0], [0, 1, 0]])
+
+
+def test_vertex_free_directions_rule():
+    """The documented rule for points without ``towards``: an exact vertex match (duplicates
+    merged, -0.0 == 0.0) gets normalize(n + distinct face normals); others keep the normal."""
+    mesh = split_crease_mesh()
+    v = np.asarray(mesh.vertices, float)
+    pts = np.array([[-0.0, 0.0, 0.0], [1e-9, 0, 0], [-L_FACE, 0, 0]])
+    nrm = np.array([[0, 1.0, 0], [0, 1.0, 0], [0, 1.0, 0]])
+    towards, facing = origins.vertex_free_directions(v, np.asarray(mesh.faces), pts, nrm)
+    # crease vertex: the floor plane once (own normal + floor + wall = (-1, 2, 0))
+    np.testing.assert_allclose(towards[0], unit([-1, 2, 0]), atol=1e-15)
+    assert facing[0] == pytest.approx(1 / math.sqrt(5))
+    # not a vertex (1e-9 off): the normal, faces unknown
+    np.testing.assert_array_equal(towards[1], nrm[1])
+    assert np.isnan(facing[1])
+    # a floor-only vertex: the floor normal, facing 1
+    np.testing.assert_allclose(towards[2], [0, 1, 0], atol=1e-15)
+    assert facing[2] == pytest.approx(1.0)
+    # a saddle where no direction sees every face: normals opposed -> fall back to the normal
+    sheet = union(quad([0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]),
+                  quad([0, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0]))  # both windings
+    t2, f2 = origins.vertex_free_directions(np.asarray(sheet.vertices, float),
+                                            np.asarray(sheet.faces), np.zeros((1, 3)),
+                                            np.array([[0, 0, 1.0]]))
+    np.testing.assert_array_equal(t2[0], [0, 0, 1.0])
+    assert np.isnan(f2[0])
