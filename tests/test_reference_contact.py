@@ -492,3 +492,30 @@ def test_vertex_free_directions_rule():
                                             np.array([[0, 0, 1.0]]))
     np.testing.assert_array_equal(t2[0], [0, 0, 1.0])
     assert np.isnan(f2[0])
+
+
+@pytest.mark.parametrize("weighting", WEIGHTINGS)
+@pytest.mark.parametrize("s", SCALES)
+def test_gbuffer_pixel_on_a_crease(weighting, s):
+    """A rasterized pixel whose centre ray meets the crease (the camera looks at a crease
+    point, so the centre pixel of an odd-sized image does): 0.5 at R = inf, whichever face
+    the rasterizer's tie gives it. Its position carries float32 rounding (off the crease by
+    ~u |p|, on either side), which the origin's move towards the eye clears."""
+    from ssao_ref.camera import Camera
+    from ssao_ref.raster import rasterize
+    from ssao_ref.reference import reference_ao
+
+    mesh = placed(crease_mesh(), s)
+    target = s * (np.array([0.0, 0.0, 0.3]) + SHIFT)
+    eye = s * (np.array([-2.0, 1.5, 0.9]) + SHIFT)
+    cam = Camera(5, 5, fov_y_deg=10.0, eye=tuple(eye), target=tuple(target), up=(0, 1, 0),
+                 near=0.01 * s, far=100.0 * s)
+    gb = rasterize(mesh, cam)
+    assert np.isfinite(gb.depth[0]).all()
+    p_world = cam.world_from_eye[:3, :3] @ gb.position[0, 2, 2].astype(float) + cam.world_from_eye[:3, 3]
+    assert np.linalg.norm(p_world - target) < 1e-5 * s  # the centre pixel is on the crease
+    res = reference_ao(mesh, gb, samples=SAMPLES, weighting=weighting)
+    est, sigma = res.occlusion[2, 2], res.stderr[2, 2]
+    # the point is within 1e-5 s of the crease: with R = inf the two finite faces' value
+    # differs from 0.5 by less than the truncation band 4 * 1e-5 / (L - 0.3) (test_step...)
+    check(est, sigma, 0.5, offset_bound(mesh, s, L_FACE - 0.3) + 4e-5 / (L_FACE - 0.3))
