@@ -17,14 +17,13 @@ made moments apart, and the table shows medians with the spread of the ratios):
   raw rate on the rays of ``--subset`` tasks spread over the image (every k-th task), and
   ``tasks`` runs those same tasks.
 
-Cold mode (``--cold N``): ``N`` fresh subprocesses, each importing the package, building the
-inputs and the call's rays, then timing the *first* ``reference_ao`` call (``--samples 64``:
-what the CLI and a notebook cell pay, BVH build included) between two runs of raw embreex on
-the same mesh and rays: a fresh ``EmbreeScene`` built from the float32 vertices (BVH build and
-commit) and the rays traced with ``OCCLUDED`` on the same 2-thread pool. The ratio is
-(raw build + trace, mean of the two runs) / (first call), medians over the subprocesses; a
-warm call is timed last for comparison. embreex is imported before the first call, so neither
-side pays its import.
+Cold mode (``--cold N``): ``N`` fresh subprocesses, each importing the package and building
+the inputs, then timing the *first* ``reference_ao`` call (``--samples 64``: what the CLI and a
+notebook cell pay, BVH build included); then raw embreex on the same mesh and the call's rays:
+a fresh ``EmbreeScene`` built from the float32 vertices (BVH build and commit) and the rays
+traced with ``OCCLUDED`` on the same 2-thread pool, run before and after a warm call. The
+ratio is (raw build + trace, mean of the two runs) / (first call), medians over the
+subprocesses. embreex is imported before the first call, so neither side pays its import.
 
 Run: ``.venv/bin/python benchmarks/bench_reference.py [--samples 32] [--repeats 9]``,
 ``.venv/bin/python benchmarks/bench_reference.py --cold 7 --samples 64``
@@ -104,22 +103,25 @@ def timed(fn):
 
 
 def cold_child(size: int, samples: int) -> dict:
-    """One cold process: raw embreex build + trace, the first call, raw again, a warm call.
+    """One cold process: the first call, then raw embreex build + trace, a warm call, raw again.
 
-    The rays are made first (that builds the scene once, to know its frame); the scene cache is
-    then cleared, so the first call builds its own BVH. The baseline is the mean of the raw
-    runs before and after the first call (the machine is shared: load drifts within seconds).
+    Nothing of the reference runs before the first call (a lazy import or a cold cache would
+    show). The rays are made after it; the baseline is the mean of the raw runs on either side
+    of the warm call (the machine is shared: load drifts within seconds).
     """
     from embreex import mesh_construction, rtcore_scene
 
     mesh, gbuffer = build_inputs(size)
+    t0 = time.perf_counter()
+    first = ref.reference_ao(mesh, gbuffer, samples=samples)
+    t_first = time.perf_counter() - t0
+
     prepared = ref.reference_rays(mesh, gbuffer, samples=samples)
     stored = [rays.task_rays(prepared.setup, *t) for t in prepared.tasks]
     tfars = [np.full(len(o), np.inf, dtype=np.float32) for o, _ in stored]
     shift = prepared.setup.scene.shift
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
-    raytrace.clear_scene_cache()
 
     def raw():
         t0 = time.perf_counter()
@@ -133,11 +135,11 @@ def cold_child(size: int, samples: int) -> dict:
             range(len(stored))))
         return time.perf_counter() - t0, t_build, hits
 
-    t_raw1, _, _ = raw()
+    t_raw1, t_build, hits = raw()
     t0 = time.perf_counter()
-    first = ref.reference_ao(mesh, gbuffer, samples=samples)
-    t_first = time.perf_counter() - t0
-    t_raw2, t_build, hits = raw()
+    ref.reference_ao(mesh, gbuffer, samples=samples)
+    t_warm = time.perf_counter() - t0
+    t_raw2, _, _ = raw()
     # the stored rays are the call's: the estimates are their hit fractions
     covered = np.isfinite(gbuffer.depth[0])
     occ = first.occlusion[covered]
@@ -146,9 +148,6 @@ def cold_child(size: int, samples: int) -> dict:
         block = (h >= 0).reshape(prepared.setup.replicates, k1 - k0, len(pts))
         np.testing.assert_allclose(occ[pts], block.mean(axis=(0, 1)), atol=1e-12)
         n_rays += h.size
-    t0 = time.perf_counter()
-    ref.reference_ao(mesh, gbuffer, samples=samples)
-    t_warm = time.perf_counter() - t0
     return {"first": t_first, "raw": 0.5 * (t_raw1 + t_raw2), "build": t_build, "warm": t_warm,
             "rays": n_rays}
 

@@ -128,7 +128,9 @@ def offset_origins(points, normals, towards, bound, facing=None):
     """
     f = MIN_FACING if facing is None else np.fmax(facing, MIN_FACING)  # nan: unknown
     d = bound / f
-    s = np.einsum("ij,ij->i", towards, normals)
+    s = towards[:, 0] * normals[:, 0]  # v . n, by columns: the same bits for any block of rows
+    s += towards[:, 1] * normals[:, 1]
+    s += towards[:, 2] * normals[:, 2]
     a = np.maximum(0.0, bound - d * s)
     return points + d[:, None] * towards + a[:, None] * normals
 

@@ -494,26 +494,18 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
     flat = np.flatnonzero(covered)
     if flat.size == 0:
         return None
-    pos_eye = gbuffer.position[layer][covered].astype(np.float64)
-    nrm_eye = gbuffer.normal[layer][covered].astype(np.float64)
-    check_finite(pos_eye, f"gbuffer.position[{layer}] (covered pixels)")
-    check_finite(nrm_eye, f"gbuffer.normal[{layer}] (covered pixels)")
-    nrm_eye = _unit_normals(nrm_eye, f"gbuffer.normal[{layer}]")
-    # free space: towards the eye (at the eye-space origin); the point is visible
-    towards_eye = -pos_eye / rays.row_norms(pos_eye)[:, None]
-    point_scale = rays.row_absmax(pos_eye)  # the G-buffer position's own float32 error
     if target == "mesh":
-        m = cam.world_from_eye
-        points = rays.rotate(m[:3, :3], pos_eye) + m[:3, 3]
-        normals = rays.rotate(m[:3, :3], nrm_eye)
-        towards = rays.rotate(m[:3, :3], towards_eye)
         scene = raytrace.cached_scene(vertices, faces)
-        base = scene.extent
+        prepared = _mesh_points(gbuffer, layer, flat, scene, tuning)
+        if prepared is None:  # a non-finite value or a zero normal: raise the full message
+            _check_layer(gbuffer, layer, covered)
+        local, normals, towards, bound = prepared
     else:
+        pos_eye, nrm_eye = _check_layer(gbuffer, layer, covered)
+        towards = -pos_eye / rays.row_norms(pos_eye)[:, None]  # towards the eye: free space
         hf_vertices, hf_faces = heightfield_mesh(gbuffer.depth[0], cam, radius=radius)
-        points, normals, towards = pos_eye, nrm_eye, towards_eye
         if len(hf_faces) == 0:  # fewer than 3 covered neighbours anywhere: nothing to hit
-            hf_vertices, hf_faces = _far_dummy_triangle(points)
+            hf_vertices, hf_faces = _far_dummy_triangle(pos_eye)
         # The walls reach far behind the surface; centre Embree's frame on the visible surface
         # and scale the bound by its extent: rounding near a point depends on the vertices
         # near it (the walls' near edges are surface vertices), not on the far ends.
@@ -521,13 +513,68 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
         centre = 0.5 * (top.min(axis=0) + top.max(axis=0))
         scene = raytrace.cached_scene(hf_vertices, hf_faces, shift=centre)
         base = float(np.max(np.abs(top - centre)))
-    local = points - scene.shift
-    bound = origins.error_bound(np.maximum(rays.row_absmax(local), base), point_scale)
+        local = pos_eye - scene.shift
+        normals = nrm_eye
+        # the G-buffer position's own float32 error is part of the bound
+        bound = origins.error_bound(np.maximum(rays.row_absmax(local), base),
+                                    rays.row_absmax(pos_eye))
     s = _make_setup(
         scene, local, normals, towards, bound, None, flat.astype(np.int64), radius=radius,
         samples=samples, weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
     )
     return s, samples, target_stderr, tuning, flat
+
+
+def _check_layer(gbuffer, layer, covered):
+    """The covered pixels' eye-space positions and unit normals (float64), validated."""
+    pos_eye = gbuffer.position[layer][covered].astype(np.float64)
+    nrm_eye = gbuffer.normal[layer][covered].astype(np.float64)
+    check_finite(pos_eye, f"gbuffer.position[{layer}] (covered pixels)")
+    check_finite(nrm_eye, f"gbuffer.normal[{layer}] (covered pixels)")
+    return pos_eye, _unit_normals(nrm_eye, f"gbuffer.normal[{layer}]")
+
+
+def _mesh_points(gbuffer, layer, flat, scene, tuning):
+    """World-space inputs of the mesh target's rays, by blocks of points on the tracing threads:
+    ``(local points, unit normals, unit directions to the eye, error bounds)``, each (N, 3) or
+    (N,) float64 (points in Embree's frame), or None when a position or normal is not finite
+    or a normal is zero. Every value is a function of its own pixel: blocking changes no bit."""
+    n = len(flat)
+    pos_all = gbuffer.position[layer].reshape(-1, 3)
+    nrm_all = gbuffer.normal[layer].reshape(-1, 3)
+    m = gbuffer.camera.world_from_eye
+    rot, eye = m[:3, :3], m[:3, 3]
+    local = np.empty((n, 3))
+    normals = np.empty((n, 3))
+    towards = np.empty((n, 3))
+    bound = np.empty(n)
+
+    def block(a, b):
+        idx = flat[a:b]
+        pos = pos_all[idx].astype(np.float64)
+        nrm = nrm_all[idx].astype(np.float64)
+        if not (np.isfinite(pos).all() and np.isfinite(nrm).all()):
+            return False
+        norm = rays.row_norms(nrm)
+        if not np.all(norm > 1e-12):
+            return False
+        nrm /= norm[:, None]
+        # free space: towards the eye (at the eye-space origin); the point is visible
+        tw = pos / rays.row_norms(pos)[:, None]
+        np.negative(tw, out=tw)
+        lc = rays.rotate(rot, pos)
+        lc += eye - scene.shift
+        local[a:b] = lc
+        normals[a:b] = rays.rotate(rot, nrm)
+        towards[a:b] = rays.rotate(rot, tw)
+        # the G-buffer position's own float32 error is part of the bound
+        bound[a:b] = origins.error_bound(np.maximum(rays.row_absmax(lc), scene.extent),
+                                         rays.row_absmax(pos))
+        return True
+
+    if not all(rays.by_blocks(block, n, tuning)):
+        return None
+    return local, normals, towards, bound
 
 
 def _reference_ao(

@@ -750,3 +750,21 @@ def test_ray_tuning_bad_input(bad):
         RayTuning(block_points=bad)
     with pytest.raises(ValueError, match="tuning"):
         reference_ao_at(floor_mesh(), [[0, 0, 0]], [UP], tuning={"task_rays": 4})
+
+
+@pytest.mark.parametrize("target", ["mesh", "heightfield"])
+def test_reference_ao_independent_of_tuning(target):
+    # the per-pixel setup runs in blocks on the pool and the rays in tasks: neither size may
+    # change a bit of the answer (DESIGN: no answer depends on a tile or chunk size)
+    from ssao_ref.raster import rasterize
+
+    cam = Camera(40, 30, fov_y_deg=60, eye=(0, -2, 1.5), target=(0, 0, 0), up=(0, 0, 1))
+    box = trimesh.creation.box(extents=[1, 1, 1]).apply_translation([0, 0, 0.5])
+    mesh = union(box, floor_mesh())
+    gb = rasterize(mesh, cam)
+    kw = dict(samples=64, radius=1.0, target=target, weighting="uniform", falloff="quadratic")
+    a = reference_ao(mesh, gb, **kw)
+    b = reference_ao(mesh, gb, **kw, tuning=RayTuning(task_rays=1000, block_points=37))
+    np.testing.assert_array_equal(a.occlusion, b.occlusion)
+    np.testing.assert_array_equal(a.stderr, b.stderr)
+    assert (a.occlusion > 0).sum() > 100
