@@ -70,7 +70,12 @@ Performance
 -----------
 Ray generation and tracing live in :mod:`ssao_ref.rays` (its docstring says where the time
 goes); the Embree scene is cached by mesh contents (:func:`ssao_ref.raytrace.cached_scene`),
-so repeated calls on one scene skip the BVH build.
+so repeated calls on one scene skip the BVH build. A first call pays that build and nothing
+else: it imports no SciPy (the Sobol' points are built in, :mod:`ssao_ref.qmc`; importing
+``scipy.stats.qmc`` cost 0.3-1.4 s) and tqdm only with ``progress=True``. Measured at 512x512,
+64 rays per pixel, 102k triangles (``benchmarks/bench_reference.py --cold``): of a 1.45 s first
+call, 0.09 s is the BVH build, 0.06-0.12 s the per-pixel setup, 1.21 s ray generation and
+tracing, 0.03 s the estimates.
 """
 
 from __future__ import annotations
