@@ -24,6 +24,12 @@ The hemisphere stays the normal's, and hit distances are measured from ``o``: ge
 touches the point still occludes (a wall through a floor point is hit at ``t ~ d / |w . n_wall|``),
 and every occluder is found except those within ``d + a`` of the point on its open side.
 
+Limits: a face through the point seen from ``v`` at less than ``asin(MIN_FACING)`` gets a
+fraction of the clearance; and the offset clears face *planes*, not a face's open boundary
+edge: at the end of an open sheet (a crease whose faces stop at the point) rays that pass within
+float32 rounding of the edge are decided by rounding (measured: up to 6 of 512 rays counted
+as hits at the end vertex of an open floor-wall crease). Closed geometry has no open edges.
+
 References
 ----------
 .. [1] Pharr, Jakob, Humphreys. Physically Based Rendering, 4th ed., sec. 6.8.6 "Robust
@@ -54,7 +60,8 @@ UNIT_ROUNDOFF = 2.0**-24
 #: Embree's (shifted) frame near the point: the scene's half extent or the origin's own
 #: coordinate, whichever is larger. Embree's default triangle test is Moeller-Trumbore in
 #: float32, and the side of a face an origin ``o`` is put on is the sign of
-#: ``T = Ng . (v0 - o)`` [Embree, ``MoellerTrumboreIntersector1``]. First-order error terms, as
+#: ``T = Ng . (v0 - o)`` (Embree, ``kernels/geometry/triangle_intersector_moeller.h``, with
+#: ``Ng = e1 x e2`` precomputed from the rounded vertices). First-order error terms, as
 #: distances from the face plane: rounding the origin (``sqrt(3) u S``) and the vertices
 #: (``sqrt(3) u S``) to float32; ``C = v0 - o`` rounded (``|C| <= 2 S``: ``2 sqrt(3) u S``); the
 #: direction of ``Ng = e1 x e2`` rounded, ``3 u`` times the shape factor ``L_max^2 / (2 area)``

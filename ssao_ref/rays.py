@@ -42,6 +42,7 @@ from . import qmc, raytrace
 
 __all__ = [
     "RayTuning",
+    "DEFAULT_TUNING",
     "RaySetup",
     "Workspace",
     "make_setup",
