@@ -768,3 +768,28 @@ def test_reference_ao_independent_of_tuning(target):
     np.testing.assert_array_equal(a.occlusion, b.occlusion)
     np.testing.assert_array_equal(a.stderr, b.stderr)
     assert (a.occlusion > 0).sum() > 100
+
+
+def test_reference_rays_are_the_traced_rays():
+    # reference_rays gives the rays a call traces: raw Embree on them reproduces the estimate
+    from ssao_ref.raster import rasterize
+    from ssao_ref.reference import reference_rays
+
+    cam = Camera(24, 16, fov_y_deg=60, eye=(0, -2, 1.5), target=(0, 0, 0), up=(0, 0, 1))
+    box = trimesh.creation.box(extents=[1, 1, 1]).apply_translation([0, 0, 0.5])
+    mesh = union(box, floor_mesh())
+    gb = rasterize(mesh, cam)
+    res = reference_ao(mesh, gb, samples=64, radius=1.5)
+    prepared = reference_rays(mesh, gb, samples=64, radius=1.5)
+    np.testing.assert_array_equal(prepared.pixels, np.flatnonzero(np.isfinite(gb.depth[0])))
+    occ = res.occlusion.ravel()[prepared.pixels]
+    emb = prepared.setup.scene.embree
+    for pts, k0, k1 in prepared.tasks:
+        o, d = rays.task_rays(prepared.setup, pts, k0, k1)
+        hit = emb.run(o, d, dists=np.full(len(o), 1.5, np.float32), query="OCCLUDED") >= 0
+        frac = hit.reshape(prepared.setup.replicates, k1 - k0, len(pts)).mean(axis=(0, 1))
+        np.testing.assert_allclose(occ[pts], frac, atol=1e-12)
+    assert occ.max() > 0.1
+    empty = GBuffer(np.full((1, 16, 24), np.inf, np.float32), np.full((1, 16, 24, 3), np.nan, np.float32),
+                    np.full((1, 16, 24, 3), np.nan, np.float32), np.full((1, 16, 24), -1, np.int32), cam)
+    assert reference_rays(mesh, empty) is None
