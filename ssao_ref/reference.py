@@ -195,7 +195,7 @@ def _unit_normals(normals: np.ndarray, name: str) -> np.ndarray:
     if bad.any():
         first = int(np.argmax(bad))
         raise ValueError(
-            f"{name} has {int(bad.sum())} zero-length normal(s); the first is at index {first}"
+            f"{name} has {int(bad.sum())} zero-length vector(s); the first is at index {first}"
         )
     return normals / norm[:, None]
 
