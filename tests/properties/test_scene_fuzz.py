@@ -15,6 +15,12 @@ from ssao_ref.cli import main
 
 
 # ------------------------------------------------------------------------------ TOML text
+def _toml_string(text: str) -> str:
+    """A TOML basic string: JSON's escapes, plus DEL (U+007F), which TOML forbids raw and
+    JSON leaves as it is."""
+    return json.dumps(text, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -27,17 +33,17 @@ def _toml_value(v) -> str:
             return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)  # a TOML basic string
+        return _toml_string(v)
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{" + ", ".join(f"{json.dumps(k, ensure_ascii=False)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+        return "{" + ", ".join(f"{_toml_string(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(type(v))
 
 
 def toml_text(doc: dict) -> str:
     """A TOML document for ``doc`` (every table inline: the same data once parsed)."""
-    return "".join(f"{json.dumps(k, ensure_ascii=False)} = {_toml_value(v)}\n" for k, v in doc.items())
+    return "".join(f"{_toml_string(k)} = {_toml_value(v)}\n" for k, v in doc.items())
 
 
 # ------------------------------------------------------------------------------ strategies
