@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import importlib
+import dataclasses
+import inspect
 import math
 import tracemalloc
 
@@ -13,7 +14,7 @@ from ssao_ref.camera import Camera
 from ssao_ref.depth import gbuffer_from_depth
 from ssao_ref.gbuffer import GBuffer
 from ssao_ref.graph import make_params, render
-from ssao_ref.hbao import HBAOParams, hbao, rotation_tile
+from ssao_ref.hbao import SAMPLINGS, HBAOParams, hbao, rotation_tile
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -111,43 +112,114 @@ def test_hbao_plane_is_open_for_bias_0(normal, point, fov, jitter, dtype):
     assert np.abs(occ).max() <= tol
 
 
-@pytest.mark.parametrize("path", ["slices", "gather"])
+@pytest.mark.parametrize("sampling", SAMPLINGS)
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_hbao_both_sampling_paths_keep_planes_open(path, dtype, monkeypatch):
-    # hbao() computes a row band either with shared step classes and shifted slices or, when
-    # the band needs more than two classes, with each pixel's own step and gathers; force
-    # each path everywhere: both are exact on planes (tolerance and argument as above), also
-    # with steps long enough to be snapped to whole pixels and samples that leave a
-    # deinterleaved row sideways (the masked wrap-around)
-    hbao_mod = importlib.import_module("ssao_ref.hbao")
-    monkeypatch.setattr(hbao_mod, "_MANY_CLASSES", math.inf if path == "slices" else 0.0)
+def test_hbao_planes_are_open_with_long_and_clipped_steps(sampling, dtype):
+    # the same planes with steps of several pixels, radii whose projection exceeds the image
+    # (offsets clipped into the pad) and an odd number of directions (no opposite pairs);
+    # tolerance and argument as in test_hbao_plane_is_open_for_bias_0
     u = 2.0**-24 if dtype == np.float32 else 2.0**-53
     for normal, point, fov in PLANES:
         cam = Camera(64, 40, fov_y_deg=fov)
         depth = plane_depth(cam, normal, point).astype(dtype)
         gb = gbuffer_from_depth(depth, cam)
-        for radius, steps in ((1.0, 6), (3.0, 2)):
-            occ = hbao(gb, radius=radius, angle_bias_deg=0.0, directions=6, steps=steps)
-            assert np.abs(occ).max() <= 16 * u / cam.pixel_size
+        for radius, steps, directions in ((1.0, 6, 6), (3.0, 2, 5), (40.0, 3, 4)):
+            occ = hbao(gb, radius=radius, angle_bias_deg=0.0, directions=directions,
+                       steps=steps, sampling=sampling)
+            assert np.abs(occ).max() <= 16 * u / cam.pixel_size, (radius, steps, directions)
 
 
-def test_hbao_sampling_paths_converge_together(monkeypatch):
-    # the two paths sample differently (a shared step up to _STEP_RATIO longer, snapped
-    # steps) but estimate the same integral: at 32 x 32 the mean difference is far below the
-    # 8 x 8 error against 32 x 32 (measured: 0.0005 between the paths at 32 x 32, 0.007 for
-    # the gather path from 8 x 8 to 32 x 32)
-    hbao_mod = importlib.import_module("ssao_ref.hbao")
+# ------------------------------------------------------------------------------ far edge
+def grazing_floor(width=160, height=120, eye_height=1.7, far=50.0, fov=50.0, pitch_deg=3.0):
+    """A floor ``eye_height`` below a camera pitched down by ``pitch_deg``, ending ``far``
+    units away (along the view axis) against empty sky: depth and the camera."""
+    cam = Camera(width, height, fov_y_deg=fov)
+    d = cam.pixel_directions_eye(np.float64)
+    p = math.radians(pitch_deg)
+    up = np.array([0.0, math.cos(p), -math.sin(p)])  # world up in the camera's frame
+    with np.errstate(divide="ignore"):
+        t = (up @ (-eye_height * up)) / (d @ up)
+    return np.where((t > 0) & (t <= far), t, np.inf), cam
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("directions", [1, 2, 4, 8])
+def test_hbao_grazing_floor_is_open_up_to_the_sky(directions, dtype, sampling):
+    # Issue 9's defect: samples that read an empty (sky) pixel were moved along P's tangent
+    # plane like any other and, on a grazing floor, came out inside the sphere above the
+    # horizon: the last covered row before the sky got occlusion 0.045 on average, up to
+    # 0.35, on this input (2 directions; 0.09 with 8). A sample on an empty pixel is ignored,
+    # so the floor is a plane up to its silhouette: tolerance as for planes (16 u / s).
+    depth, cam = grazing_floor()
+    covered = np.isfinite(depth)
+    far_row = np.nonzero(covered.any(axis=1))[0].min()  # the floor's far edge
+    assert 0 < far_row < cam.height - 1 and covered[far_row].all()
+    gb = gbuffer_from_depth(depth.astype(dtype), cam)
+    occ = hbao(gb, radius=0.5, directions=directions, angle_bias_deg=0.0, sampling=sampling)
+    u = 2.0**-24 if dtype == np.float32 else 2.0**-53
+    assert np.abs(occ[far_row]).max() <= 16 * u / cam.pixel_size
+    assert np.abs(occ).max() <= 16 * u / cam.pixel_size
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_hbao_grazing_floor_scene_is_open_at_its_far_edge(sampling):
+    # The built-in grazing-floor scene, rasterized: its ground plane (faces with the normal
+    # +Y at height 0) ends against the sky ~100 units away. Its last covered pixels, away from
+    # the objects standing on it (more than 6 px, beyond every projected radius there), get
+    # the plane's occlusion 0 (bias 0). Before the fix: mean 0.006, up to 0.036 (4 dirs).
+    from scipy import ndimage
+
+    from ssao_ref import builtin_scene, rasterize
+
+    scene = builtin_scene("grazing-floor")
+    gb = rasterize(scene.mesh, scene.camera, layers=1)
+    mesh = scene.mesh
+    on_ground = (np.abs(mesh.vertices[mesh.faces][..., 1]).max(axis=1) < 1e-9) & (
+        mesh.face_normals[:, 1] > 0.999)
+    face = gb.face[0]
+    covered = face >= 0
+    ground = covered & on_ground[np.maximum(face, 0)]
+    far_edge = ground & ~np.roll(covered, 1, axis=0)  # the pixel above is sky
+    far_edge[0] = False
+    far_edge &= ~ndimage.binary_dilation(covered & ~ground, iterations=6)
+    assert far_edge.sum() > 100
+    r_px = 0.5 * scene.camera.focal_px / gb.depth[0][far_edge]
+    assert r_px.max() < 6  # the objects are out of reach of the far-edge pixels
+    for directions in (4, 8):
+        occ = hbao(gb, radius=0.5, directions=directions, angle_bias_deg=0.0,
+                   sampling=sampling)
+        # float32 depths: the plane tolerance 16 u / s
+        assert np.abs(occ[far_edge]).max() <= 16 * 2.0**-24 / scene.camera.pixel_size
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_hbao_does_not_depend_on_image_size(sampling):
+    # Every pixel is computed on its own: the same scene seen by a camera with a guard band
+    # of empty pixels (a multiple of the 4x4 rotation tile, so that pixels keep their
+    # rotation) gives the same occlusion on the inner pixels, although the image, the work
+    # chunks and the pad differ; an empty pixel and a pixel outside the image are both
+    # ignored. float64: the guard-band camera's pixel rays agree to ~1e-15 relative.
     cam = Camera(96, 72, fov_y_deg=60)
-    gb = gbuffer_from_depth(bumpy_depth(cam), cam)
-    occ = {}
-    for path, many in (("slices", math.inf), ("gather", 0.0)):
-        monkeypatch.setattr(hbao_mod, "_MANY_CLASSES", many)
-        for n in (8, 32):
-            occ[path, n] = hbao(gb, radius=0.5, directions=n, steps=n, angle_bias_deg=0.0)
-    assert occ["gather", 32].mean() > 0.01
-    coarse = np.abs(occ["gather", 8] - occ["gather", 32]).mean()
-    fine = np.abs(occ["slices", 32] - occ["gather", 32]).mean()
-    assert fine < 0.25 * coarse, (fine, coarse)
+    depth = bumpy_depth(cam)
+    big = cam.with_guard_band(8)
+    depth_big = np.full(big.shape, np.inf)
+    depth_big[big.inner] = depth
+    kw = dict(radius=0.5, angle_bias_deg=0.0, sampling=sampling)
+    occ = hbao(gbuffer_from_depth(depth, cam), **kw)
+    occ_big = hbao(gbuffer_from_depth(depth_big, big), **kw)
+    assert occ.max() > 0.05
+    assert (occ_big[~np.isfinite(depth_big)] == 0).all()
+    np.testing.assert_allclose(occ_big[big.inner], occ, atol=1e-9)
+
+
+def test_hbao_defaults_are_written_once_in_hbao_params():
+    # every HBAOParams field is an hbao keyword with the field's default, and vice versa
+    params = inspect.signature(hbao).parameters
+    fields = {f.name: f.default for f in dataclasses.fields(HBAOParams)}
+    keywords = {k: p.default for k, p in params.items() if p.kind is p.KEYWORD_ONLY}
+    assert keywords == fields
+    assert HBAOParams().sampling == "exact" and SAMPLINGS[0] == "exact"
 
 
 @pytest.mark.parametrize("eye", [(0, 0, 0), (3, -2, 5)])
@@ -308,6 +380,8 @@ def test_hbao_max_radius_px_clamps():
         ({"seed": -1}, "seed"),
         ({"layer": 1}, "layer"),
         ({"attenuation": "yes"}, "attenuation"),
+        ({"sampling": "shared"}, "sampling"),
+        ({"sampling": 1}, "sampling"),
     ],
 )
 def test_hbao_rejects_bad_parameters(kwargs, name):

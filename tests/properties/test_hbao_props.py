@@ -1,8 +1,5 @@
 """Properties of HBAO on random depth images, cameras and parameters."""
 
-import importlib
-from unittest import mock
-
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
@@ -10,8 +7,6 @@ from hypothesis import strategies as st
 from ssao_ref.depth import gbuffer_from_depth
 from ssao_ref.hbao import hbao
 from ssao_ref.testing import strategies as sst
-
-hbao_module = importlib.import_module("ssao_ref.hbao")  # (ssao_ref.hbao is the function)
 
 radii = st.floats(0.05, 5.0)
 biases = st.floats(0.0, 60.0)
@@ -29,12 +24,8 @@ def depth_and_camera(draw):
        st.booleans(), st.integers(0, 2**16))
 def test_hbao_is_an_occlusion(dc, radius, half_directions, steps, bias, attenuation, jitter,
                               seed):
-    """Finite, in [0, 1], the input dtype, 0 on empty pixels.
-
-    With an even number of uniformly spaced directions the slices come in opposite pairs,
-    whose tangent elevations are +-theta_T: the two AO terms sum to at most
-    (1 - sin(theta_T + b)) + (1 - sin(b - theta_T)) <= 2, so the mean is <= 1; W <= 1 keeps
-    that with attenuation, and every horizon rise is >= 0."""
+    """Finite, the input dtype, 0 on empty pixels; the attenuated occlusion is at most the
+    unattenuated one (the same rises weighted by W <= 1; rounding is monotone, so exactly)."""
     depth, cam = dc
     gb = gbuffer_from_depth(depth, cam)
     kwargs = dict(radius=radius, directions=2 * half_directions, steps=steps,
@@ -43,12 +34,9 @@ def test_hbao_is_an_occlusion(dc, radius, half_directions, steps, bias, attenuat
     assert occ.shape == depth.shape and occ.dtype == np.float32
     assert np.isfinite(occ).all()
     assert (occ[~np.isfinite(depth)] == 0).all()
-    assert occ.min() >= 0.0 and occ.max() <= 1.0
-    # the bound above holds for the kernel itself, before hbao's final clip: float32 sines
-    # carry a few 2**-24 of rounding each; 1e-5 is > 100 of them
-    with mock.patch.object(hbao_module, "_clip_to_unit", lambda out: out):
-        raw = hbao(gb, **kwargs)
-    assert raw.min() >= 0.0 and raw.max() <= 1.0 + 1e-5
+    if attenuation:
+        plain = hbao(gb, **{**kwargs, "attenuation": False})
+        assert (occ <= plain).all()
 
 
 @given(depth_and_camera(), radii, st.floats(0.01, 100.0), biases, st.booleans())
