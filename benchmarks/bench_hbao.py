@@ -2,41 +2,48 @@
 
 The anchor (issue 4): 64 ``np.take`` gathers of 1024*1024 indices each from a 1024x1024
 float32 array, timed in the same process. The indices are the kernel's own kind of sample
-pattern (per-pixel random direction sets, 8 jittered steps of ~3 px), built once. Both sides
-are timed on the same number of threads (``--threads``, a comma list, default ``1,2``: the
-kernel splits its tiles over a thread pool, the baseline splits its gathers over rows the same
-way); medians of ``--repeats`` runs, ours and the baseline alternated so that the shared
-machine's load hits both alike. The ratio is reported as the median of the per-round ratios
-and as the ratio of the medians; the load average (``os.getloadavg``) before and after is
-printed, since other users of the machine move both sides.
+pattern (per-pixel random direction sets, 8 jittered steps of ~3 px), built once.
 
-Checks before timing: the result is finite, in [0, 1], zero on empty pixels, and a plane gives
-zero (bias 0). Peak memory: ``tracemalloc`` peak of one run at 4x4, 8x8 and 16x16
-directions x steps (it must not grow with them).
+Inputs (``--inputs``, a comma list, default all three):
 
-Run: ``python benchmarks/bench_hbao.py [--size 1024] [--repeats 9] [--threads 1,2]``
+- ``default``: the built-in default scene (a room), rasterized at ``--size`` (97 % covered);
+- ``grazing-floor``: the built-in deep scene (a ground plane to ~100 units, sky above: 52 %
+  covered, projected radii from ~1 px at the horizon to hundreds of px at the feet);
+- ``synthetic``: the seeded bumpy floor with boxes this benchmark used before (depth 3-3.7,
+  projected radii within 25 %: the case the removed shared-step kernel was tuned for).
+
+For every input: ``hbao(gbuffer)`` with the defaults of :class:`ssao_ref.HBAOParams` (the
+stage's; ``sampling="exact"``) against the anchor, one thread each, ``--repeats`` rounds with
+ours and the anchor alternated so that the shared machine's load hits both alike. The ratio is
+reported as the median of the per-round ratios and as the ratio of the medians; the load
+average (``os.getloadavg``) before and after is printed, since other users of the machine move
+both sides.
+
+Checks before timing: the result is finite, in [0, 1], float32, zero on empty pixels, and a
+plane gives zero (bias 0). Peak memory: ``tracemalloc`` peak of one run at 4x4, 8x8 and 16x16
+directions x steps on the first input (it must not grow with them).
+
+Run: ``python benchmarks/bench_hbao.py [--size 1024] [--repeats 7]
+[--inputs default,grazing-floor,synthetic]``
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
+import dataclasses
 import os
 import time
 import tracemalloc
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ssao_ref import builtin_scene, rasterize
 from ssao_ref.camera import Camera
 from ssao_ref.depth import gbuffer_from_depth
 from ssao_ref.hbao import hbao
 
-# the module (``import ssao_ref.hbao as m`` would give the function the package exports)
-hbao_mod = importlib.import_module("ssao_ref.hbao")
 
-
-def scene_depth(n: int) -> np.ndarray:
+def synthetic_depth(n: int) -> np.ndarray:
     """A seeded bumpy floor with boxes and a sky band: steps, slopes and empty pixels."""
     rng = np.random.default_rng(1)
     yy, xx = np.mgrid[:n, :n] / n
@@ -46,6 +53,14 @@ def scene_depth(n: int) -> np.ndarray:
         z[(xx > x0) & (xx < x0 + 0.08) & (yy > y0) & (yy < y0 + 0.08)] -= 0.15
     z[: n // 16] = np.inf
     return z.astype(np.float32)
+
+
+def gbuffer_of(name: str, n: int):
+    """The G-buffer of one benchmark input at n x n."""
+    if name == "synthetic":
+        return gbuffer_from_depth(synthetic_depth(n), Camera(n, n, fov_y_deg=60.0))
+    scene = builtin_scene(name)
+    return rasterize(scene.mesh, dataclasses.replace(scene.camera, width=n, height=n), layers=1)
 
 
 def baseline_indices(n: int, directions: int, steps: int) -> list[np.ndarray]:
@@ -64,20 +79,9 @@ def baseline_indices(n: int, directions: int, steps: int) -> list[np.ndarray]:
     return out
 
 
-def run_baseline(src: np.ndarray, idx: list[np.ndarray], outs: list[np.ndarray], threads: int):
-    n = src.size
-    parts = np.linspace(0, n, threads + 1).astype(int)
-
-    def work(j):
-        lo, hi = parts[j], parts[j + 1]
-        for i, o in zip(idx, outs):
-            np.take(src, i[lo:hi], out=o[lo:hi])
-
-    if threads == 1:
-        work(0)
-    else:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(work, range(threads)))
+def run_baseline(src: np.ndarray, idx: list[np.ndarray], outs: list[np.ndarray]) -> None:
+    for i, o in zip(idx, outs):
+        np.take(src, i, out=o)
 
 
 def seconds(fn) -> float:
@@ -86,60 +90,68 @@ def seconds(fn) -> float:
     return time.perf_counter() - t0
 
 
+def check(gb, occ) -> None:
+    depth = gb.depth[0]
+    assert occ.dtype == np.float32 and occ.shape == depth.shape
+    assert np.isfinite(occ).all() and occ.min() >= 0.0 and occ.max() <= 1.0
+    assert (occ[~np.isfinite(depth)] == 0).all()
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
-    ap.add_argument("--repeats", type=int, default=9)
-    ap.add_argument("--threads", default="1,2", help="comma list of thread counts")
-    ap.add_argument("--radius", type=float, default=0.3)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--inputs", default="default,grazing-floor,synthetic")
     args = ap.parse_args()
     n = args.size
-    thread_counts = [int(t) for t in args.threads.split(",")]
+    names = args.inputs.split(",")
     print("load average before: %.2f %.2f %.2f" % os.getloadavg())
+
+    # a plane facing the camera is open (bias 0)
     cam = Camera(n, n, fov_y_deg=60.0)
-    z = scene_depth(n)
-    gb = gbuffer_from_depth(z, cam)
-
-    # -- correctness checks on the benchmarked input (and the same result on any thread count)
-    occ = hbao(gb, radius=args.radius)
-    assert occ.dtype == np.float32 and occ.shape == (n, n)
-    assert np.isfinite(occ).all() and occ.min() >= 0.0 and occ.max() <= 1.0
-    assert (occ[~np.isfinite(z)] == 0).all()
-    flat = hbao(gbuffer_from_depth(np.full((n, n), 3.0, np.float32), cam), radius=args.radius,
-                angle_bias_deg=0.0)
+    flat = hbao(gbuffer_from_depth(np.full((n, n), 3.0, np.float32), cam), angle_bias_deg=0.0)
     assert np.abs(flat).max() < 1e-3, np.abs(flat).max()
-    r_px = args.radius * cam.focal_px / z[np.isfinite(z)]
-    print(f"{n}x{n}, 8 directions x 8 steps, radius {args.radius} "
-          f"(projected {r_px.min():.0f}-{r_px.max():.0f} px); mean occlusion {occ.mean():.4f}")
 
-    src = z.copy()
+    src = synthetic_depth(n)
     src[~np.isfinite(src)] = 0.0
     src = src.ravel()
     idx = baseline_indices(n, 8, 8)
     outs = [np.empty(n * n, np.float32) for _ in idx]
+    run_baseline(src, idx, outs)  # warm-up: the first run pays the page faults of ``outs``
 
-    print(f"{'threads':>7s} {'hbao median s':>13s} {'gathers median s':>16s} "
-          f"{'ratio (median of rounds)':>24s} {'ratio of medians':>16s}")
-    for threads in thread_counts:
-        hbao_mod._THREADS = threads
-        assert np.array_equal(hbao(gb, radius=args.radius), occ)
+    print(f"{n}x{n}, hbao() defaults (8 directions x 8 steps, radius 0.5, sampling 'exact'), "
+          f"one thread; anchor: 64 np.take gathers of {n * n} elements; {args.repeats} rounds")
+    print(f"{'input':>14s} {'covered':>7s} {'R_px':>9s} {'mean occ':>8s} {'hbao s':>7s} "
+          f"{'gathers s':>9s} {'ratio (median of rounds)':>24s} {'ratio of medians':>16s}")
+    gbuffers = {}
+    for name in names:
+        gb = gbuffers[name] = gbuffer_of(name, n)
+        occ = hbao(gb)
+        check(gb, occ)
+        depth = gb.depth[0]
+        covered = np.isfinite(depth)
+        r_px = 0.5 * gb.camera.focal_px / depth[covered]
         t_ours, t_base = [], []
         for _ in range(args.repeats):  # alternate, so load changes hit both
-            t_ours.append(seconds(lambda: hbao(gb, radius=args.radius)))
-            t_base.append(seconds(lambda threads=threads: run_baseline(src, idx, outs, threads)))
+            t_ours.append(seconds(lambda gb=gb: hbao(gb)))
+            t_base.append(seconds(lambda: run_baseline(src, idx, outs)))
         mo, mb = float(np.median(t_ours)), float(np.median(t_base))
         per_round = float(np.median(np.array(t_ours) / np.array(t_base)))
-        print(f"{threads:7d} {mo:13.3f} {mb:16.3f} {per_round:23.2f}x {mo / mb:15.2f}x")
-    print("target: ratio <= 2.5x")
+        print(f"{name:>14s} {covered.mean():7.2f} {np.percentile(r_px, 5):4.0f}-"
+              f"{np.percentile(r_px, 95):<4.0f} {occ.mean():8.4f} {mo:7.3f} {mb:9.3f} "
+              f"{per_round:23.2f}x {mo / mb:15.2f}x")
+    print("R_px: 5th-95th percentile of the projected radius over covered pixels")
+    print("goal: ratio <= 2.5x; bound (issue 9): <= 4x on a rasterized built-in scene")
     print("load average after: %.2f %.2f %.2f" % os.getloadavg())
 
     # -- peak memory does not grow with directions x steps
+    gb = gbuffers[names[0]]
     for d, s in ((4, 4), (8, 8), (16, 16)):
         tracemalloc.start()
-        hbao(gb, radius=args.radius, directions=d, steps=s)
+        hbao(gb, directions=d, steps=s)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-        print(f"peak traced memory, {d:2d} x {s:2d}: {peak / 2**20:7.1f} MiB")
+        print(f"peak traced memory, {names[0]}, {d:2d} x {s:2d}: {peak / 2**20:7.1f} MiB")
 
 
 if __name__ == "__main__":

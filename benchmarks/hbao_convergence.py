@@ -25,25 +25,22 @@ Below that floor the error falls as directions x steps grow (corner: 8x over the
 it is reached, more samples can make it slightly larger (stairs: coarse sampling
 underestimates occlusion, which partly cancels the model difference).
 
-``--path`` forces one of the kernel's two sampling paths (``slices``: row bands share one
-step per class and samples are shifted slices; ``gather``: every pixel its own step, the
-lecture's sampling exactly); ``auto`` (default) is what :func:`ssao_ref.hbao` chooses.
+``--sampling`` selects ``hbao(..., sampling=...)`` (one of ``ssao_ref.hbao.SAMPLINGS``; the
+default ``exact`` is the lecture's sampling).
 
 Run: ``python benchmarks/hbao_convergence.py [--size 128x96] [--samples 1024]
-[--scenes corner,sphere-on-plane,stairs,default] [--attenuation both] [--path auto]
+[--scenes corner,sphere-on-plane,stairs,default] [--attenuation both] [--sampling exact]
 [--svg error_vs_time.svg]``
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
-import math
 import time
 
 import numpy as np
 
-from ssao_ref.hbao import hbao
+from ssao_ref.hbao import SAMPLINGS, hbao
 from ssao_ref.raster import rasterize
 from ssao_ref.reference import reference_ao
 from ssao_ref.scene import builtin_scene
@@ -51,7 +48,8 @@ from ssao_ref.scene import builtin_scene
 LEVELS = ((2, 2), (4, 4), (8, 8), (16, 16), (32, 32), (64, 64))
 
 
-def convergence_rows(scene_name, size, radius, samples, attenuation, levels=LEVELS, seed=0):
+def convergence_rows(scene_name, size, radius, samples, attenuation, levels=LEVELS, seed=0,
+                     sampling="exact"):
     """Rows ``(directions, steps, mean_err, p95_err, seconds)`` and the reference's mean stderr."""
     scene = builtin_scene(scene_name).with_size(*size)
     gb = rasterize(scene.mesh, scene.camera, layers=1)
@@ -63,7 +61,7 @@ def convergence_rows(scene_name, size, radius, samples, attenuation, levels=LEVE
     for d, s in levels:
         t0 = time.perf_counter()
         occ = hbao(gb, radius=radius, directions=d, steps=s, angle_bias_deg=0.0,
-                   attenuation=attenuation, seed=seed)
+                   attenuation=attenuation, seed=seed, sampling=sampling)
         dt = time.perf_counter() - t0
         err = np.abs(occ.astype(np.float64) - ref.occlusion)[covered]
         rows.append((d, s, float(err.mean()), float(np.percentile(err, 95)), dt))
@@ -77,21 +75,19 @@ def main():
     ap.add_argument("--radius", type=float, default=0.5)
     ap.add_argument("--scenes", default="corner,sphere-on-plane,stairs,default")
     ap.add_argument("--attenuation", choices=("on", "off", "both"), default="both")
-    ap.add_argument("--path", choices=("auto", "slices", "gather"), default="auto")
+    ap.add_argument("--sampling", choices=SAMPLINGS, default="exact")
     ap.add_argument("--svg", help="also write the error-against-time plot to this SVG file")
     args = ap.parse_args()
-    hbao_mod = importlib.import_module("ssao_ref.hbao")
-    if args.path != "auto":
-        hbao_mod._MANY_CLASSES = math.inf if args.path == "slices" else 0.0
     w, h = (int(v) for v in args.size.lower().split("x"))
     modes = {"on": [True], "off": [False], "both": [True, False]}[args.attenuation]
     print(f"HBAO (bias 0) vs reference_ao(target='heightfield', weighting='uniform'), "
           f"{w}x{h}, radius {args.radius}, {args.samples} reference rays/pixel, "
-          f"path {args.path}")
+          f"sampling {args.sampling!r}")
     series, labels = {}, {}
     for name in args.scenes.split(","):
         for att in modes:
-            rows, noise, mean_ref = convergence_rows(name, (w, h), args.radius, args.samples, att)
+            rows, noise, mean_ref = convergence_rows(name, (w, h), args.radius, args.samples, att,
+                                                     sampling=args.sampling)
             key = f"{name}" + ("" if len(modes) == 1 else (" (att.)" if att else " (no att.)"))
             series[key] = [(dt, me) for _, _, me, _, dt in rows]
             labels[key] = [f"{d}x{s}" for d, s, *_ in rows]

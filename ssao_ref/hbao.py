@@ -326,18 +326,21 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
     workspace = _Workspace(_BLOCK[0] * _BLOCK[1], dtype)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
-        for a in range(TILE):
-            for b in range(TILE):
-                # the pixels (y, x) = (TILE i + a, TILE j + b) share a rotation and a jitter;
-                # a chunk is a compact block of them, so that its samples stay in the cache
-                sub = active[a::TILE, b::TILE]
-                for i0 in range(0, sub.shape[0], _BLOCK[0]):
-                    for j0 in range(0, sub.shape[1], _BLOCK[1]):
-                        block = sub[i0:i0 + _BLOCK[0], j0:j0 + _BLOCK[1]]
-                        i, j = np.divmod(np.flatnonzero(block), block.shape[1])
+        # image blocks of (TILE * _BLOCK) pixels, and in each the pixels of one entry of the
+        # rotation tile at a time: the part of the height field a block's samples read stays
+        # in the cache for its 16 entries
+        rows, cols = TILE * _BLOCK[0], TILE * _BLOCK[1]
+        for y0 in range(0, h, rows):
+            for x0 in range(0, w, cols):
+                for a in range(TILE):
+                    for b in range(TILE):
+                        # the pixels (y, x) = (TILE i + a, TILE j + b) share a rotation and a
+                        # jitter (rotation_tile)
+                        sub = active[y0 + a:y0 + rows:TILE, x0 + b:x0 + cols:TILE]
+                        i, j = np.divmod(np.flatnonzero(sub), sub.shape[1])
                         if not len(i):
                             continue
-                        y, x = TILE * (i + i0) + a, TILE * (j + j0) + b
+                        y, x = y0 + a + TILE * i, x0 + b + TILE * j
                         f = y * w + x
                         out_flat[f] = _exact_kernel(
                             field, y, x, directions_eye[f], normal_flat[f], r_px_flat[f],
@@ -448,14 +451,19 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     # -- work arrays: (2, n) screen vectors, (sides, n) per side, (1, n) shared
     step_xy, offset_xy, pixel_xy, residual_xy = (ws.array(k, 2, n) for k in (
         "step_xy", "offset_xy", "pixel_xy", "residual_xy"))
-    (sin_theta_t, wao, ao_prev, along, t_along, z_s, sigma, e, h2, tmp, sin_theta_h, r2, W,
-     inside, ao, rise, correction) = (ws.array(k, sides, n) for k in (
-        "sin_theta_t", "wao", "ao_prev", "along", "t_along", "z_s", "sigma", "e", "h2", "tmp",
-        "sin_theta_h", "r2", "W", "inside", "ao", "rise", "correction"))
-    eps, lam, across2, t2_across2, q = (ws.array(k, 1, n)[0] for k in (
-        "eps", "lam", "across2", "t2_across2", "q"))
+    (sin_theta_t, wao, ao_prev, z_s, sigma, e, h2, tmp, sin_theta_h, r2, W, inside, ao,
+     rise) = (ws.array(k, sides, n) for k in (
+        "sin_theta_t", "wao", "ao_prev", "z_s", "sigma", "e", "h2", "tmp", "sin_theta_h", "r2",
+        "W", "inside", "ao", "rise"))
+    eps, lam, across2, t2_across2, q, eps_over_m, t_along, correction = (
+        ws.array(k, 1, n)[0] for k in ("eps", "lam", "across2", "t2_across2", "q", "eps_over_m",
+                                      "t_along", "correction"))
     index_dtype = np.int32 if field.z.size < 2**31 else np.intp
     pixel_i = ws.array("pixel_i", 2, n, index_dtype)
+    flat = ws.array("flat", 1, n, index_dtype)[0]
+    # constant operands (fmin / fmax have no fast loop for a Python scalar operand)
+    zeros, ones = ws.array("zeros", sides, n), ws.array("ones", sides, n)
+    zeros[...], ones[...] = 0.0, 1.0
     index = ws.array("index", sides, n, index_dtype)
 
     for i in range(directions // sides):
@@ -489,10 +497,9 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             np.multiply(sin_theta_t, cos_b, out=sin_theta_t)
             np.multiply(e, sin_b, out=e)
             np.add(sin_theta_t, e, out=sin_theta_t)
-        # |H / z_S|^2 = m (sigma - t eps/m)^2 + t^2 (s^2 - eps^2/m) at t = a step
-        np.multiply(eps, step_over_m, out=along[0])
-        if sides == 2:
-            np.negative(along[0], out=along[1])
+        # |H / z_S|^2 = m (sigma - t eps/m)^2 + t^2 (s^2 - eps^2/m) at t = a step (side 1:
+        # eps -> -eps)
+        np.multiply(eps, step_over_m, out=eps_over_m)
         np.multiply(eps, eps, out=across2)
         np.multiply(across2, step2_over_m, out=across2)
         np.subtract(step2_s2, across2, out=across2)
@@ -510,26 +517,27 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             if field.clip is not None:  # radii beyond the image: keep the offsets in the pad
                 np.clip(pixel_xy, -field.clip, field.clip, out=pixel_xy)
             np.copyto(pixel_i, pixel_xy, casting="unsafe")  # exact: whole numbers
-            np.multiply(pixel_i[1], field.wp, out=index[0])
-            np.add(index[0], pixel_i[0], out=index[0])
+            np.multiply(pixel_i[1], field.wp, out=flat)
+            np.add(flat, pixel_i[0], out=flat)
+            np.add(base, flat, out=index[0])
             if sides == 2:
-                np.negative(index[0], out=index[1])
-            np.add(index, base, out=index)
+                np.subtract(base, flat, out=index[1])
             np.take(field.z, index, out=z_s)  # z_S / R; NaN: empty or outside the image
-            # [deviation] the sample's depth is moved from q's centre to the exact point
-            # along P's tangent plane: sigma += G . (f - q) (side 1: -G . (f - q))
-            np.subtract(offset_xy, pixel_xy, out=residual_xy)
-            np.multiply(residual_xy, G, out=residual_xy)
-            np.add(residual_xy[0], residual_xy[1], out=correction[0])
-            if sides == 2:
-                np.negative(correction[0], out=correction[1])
-            # sigma = z_P / z_S - 1 (an exact difference), corrected
+            # sigma = z_P / z_S - 1 (an exact difference) ...
             np.subtract(z_p, z_s, out=sigma)
             np.divide(sigma, z_s, out=sigma)
-            np.add(sigma, correction, out=sigma)
+            # ... [deviation] with the sample's depth moved from q's centre to the exact point
+            # along P's tangent plane: + G . (f - q) (side 1: - G . (f - q))
+            np.subtract(offset_xy, pixel_xy, out=residual_xy)
+            np.multiply(residual_xy, G, out=residual_xy)
+            np.add(residual_xy[0], residual_xy[1], out=correction)
+            np.add(sigma[0], correction, out=sigma[0])
+            np.multiply(eps_over_m, a, out=t_along)
+            np.subtract(sigma[0], t_along, out=e[0])
+            if sides == 2:
+                np.subtract(sigma[1], correction, out=sigma[1])
+                np.add(sigma[1], t_along, out=e[1])
             # |H / z_S|^2
-            np.multiply(along, a, out=t_along)
-            np.subtract(sigma, t_along, out=e)
             np.multiply(e, e, out=h2)
             np.multiply(h2, m_dt, out=h2)
             np.multiply(across2, a * a, out=t2_across2)
@@ -545,7 +553,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             np.divide(r2, tmp, out=r2)
             # slide "W(r) = 1 - r^2" for a sample inside the sphere, 0 beyond it and for an
             # ignored (NaN) sample (fmin: NaN -> 1); inside = 1 where W > 0, else 0
-            np.fmin(r2, 1.0, out=W)
+            np.fmin(r2, ones, out=W)
             np.subtract(1.0, W, out=W)
             np.ceil(W, out=inside)
             # slide "AO = sin(horizon) - sin(tangent)"
@@ -553,7 +561,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             # slide "If (horizon > horizon_prev)": the rise AO - AO_prev where the horizon
             # rises (AO > AO_prev) at a sample inside the sphere, else 0 (fmax: NaN -> 0)
             np.subtract(ao, ao_prev, out=rise)
-            np.fmax(rise, 0.0, out=rise)
+            np.fmax(rise, zeros, out=rise)
             np.multiply(rise, inside, out=rise)
             # slide "AO_prev = AO" (horizon_prev = horizon) where it rose
             np.add(ao_prev, rise, out=ao_prev)
