@@ -253,11 +253,13 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     **No shared-step variant.** An earlier kernel let the pixels of a row band share one step
     (classes of projected radius within 25 %, steps of 8 px or more snapped to whole pixels)
     so that samples were shifted slices instead of gathers. On rasterized built-in scenes at
-    1024x1024, 8 x 8, it was 0.3x (``grazing-floor``) to 1.1x (``default``,
-    ``cornell-box``) the speed of per-pixel gathers, never the 1.5x that would justify a
-    deviation, and it differed from the lecture's sampling by up to 0.25 at single pixels;
-    it was removed. ``sampling`` stays the place where a faster, documented variant would
-    be selected.
+    1024x1024, 8 x 8, one thread, it ran at 0.3x (``grazing-floor``), 0.9x (``colonnade``) and
+    1.0-1.1x (``default``, ``corner``, ``cornell-box``) the speed of per-pixel gathers, never
+    the 1.5x that would justify a deviation (it won, 2.5x, only on the benchmark's synthetic
+    depth, whose projected radii span 125-150 px), and it differed from the lecture's
+    sampling by up to 0.25 (``default``) and 0.49 (``grazing-floor``) at single pixels; it
+    was removed. ``sampling`` stays the place where a faster, documented variant would be
+    selected.
 
     **Implementation.** The pixels are processed in blocks of :data:`_BLOCK` pixels of one
     entry of the 4x4 rotation tile (same rotation and jitter). Per sample the kernel gathers
