@@ -60,7 +60,7 @@ _EDGE_ON = 1e-6
 
 # ---------------------------------------------------------------------------- parameters
 def _check_hbao_args(radius, directions, steps, angle_bias_deg, attenuation, jitter, seed,
-                     max_radius_px, layer, sampling):
+                     max_radius_px, layer, sampling, sample_layers):
     radius = check_real(radius, "radius", positive=True)
     directions = check_int(directions, "directions", minimum=1)
     steps = check_int(steps, "steps", minimum=1)
@@ -76,8 +76,10 @@ def _check_hbao_args(radius, directions, steps, angle_bias_deg, attenuation, jit
     if not isinstance(sampling, str):
         raise ValueError(f"sampling must be a string, one of {SAMPLINGS}; got {sampling!r}")
     sampling = check_choice(sampling, "sampling", SAMPLINGS)
+    if sample_layers is not None:
+        sample_layers = check_int(sample_layers, "sample_layers", minimum=1)
     return (radius, directions, steps, bias, attenuation, jitter, seed, max_radius_px, layer,
-            sampling)
+            sampling, sample_layers)
 
 
 @dataclass(frozen=True)
@@ -98,11 +100,12 @@ class HBAOParams:
     max_radius_px: float | None = None  # (0, ~] clamp of the projected radius, or none
     layer: int = 0  # [0, layers) G-buffer layer evaluated (and sampled)
     sampling: str = "exact"  # one of SAMPLINGS: "exact", the lecture's sampling
+    sample_layers: int | None = 1  # [1, layers - layer] layers sampled (max AO), or None: all
 
     def __post_init__(self):
         _check_hbao_args(self.radius, self.directions, self.steps, self.angle_bias_deg,
                          self.attenuation, self.jitter, self.seed, self.max_radius_px,
-                         self.layer, self.sampling)
+                         self.layer, self.sampling, self.sample_layers)
 
 
 # ---------------------------------------------------------------------------- the pattern
@@ -154,7 +157,7 @@ _P = HBAOParams  # the defaults below are the fields' defaults, written once (in
 def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=_P.steps,
          angle_bias_deg=_P.angle_bias_deg, attenuation=_P.attenuation, jitter=_P.jitter,
          seed=_P.seed, max_radius_px=_P.max_radius_px, layer=_P.layer,
-         sampling=_P.sampling) -> np.ndarray:
+         sampling=_P.sampling, sample_layers=_P.sample_layers) -> np.ndarray:
     """Horizon-based ambient occlusion of one G-buffer layer, as the lecture states it.
 
     Parameters
@@ -187,6 +190,11 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     sampling : {"exact"}
         How samples are placed. ``"exact"`` (the default and, today, the only value): the
         lecture's sampling, every pixel its own step and nearest-pixel reads (Notes).
+    sample_layers : int or None
+        Number of peeled layers sampled, from ``layer`` on (for ``layer=0``: the first
+        ``sample_layers`` layers), >= 1; ``None`` means every layer from ``layer`` on. At each
+        sample location the layer that gives the maximal AO is used, and only that one
+        (Notes, "Multi-layer sampling"). 1 (default) is plain HBAO, bit for bit.
 
     Returns
     -------
@@ -241,6 +249,26 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     [0, 1] (a deviation that matters only for an odd number of directions, where a direction
     on a steep slope has no opposite partner and the mean could exceed 1).
 
+    **Multi-layer sampling** (slide "Calculate maximum AO from multiple layers: at each sample
+    location determine which layer gives the maximal AO, use just that layer"; Bavoil & Sainz
+    2009 [2]_). At a sample location (one exact point, its nearest pixel) each sampled layer
+    gives a sample ``S_j`` (its depth, moved along P's tangent plane like any sample). Of the
+    samples that count (inside the sphere, not empty), the one with the highest elevation
+    ``sin(theta_H)`` is used, with its own ``W``; if none counts the location is ignored.
+    "The maximal AO" is therefore the sample's ``AO = sin(theta_H) - sin(theta_T)``: the
+    tangent is P's, the same for every layer, so the largest AO is the highest sample. Why
+    the elevation, not ``W`` or the increment ``W (AO - AO_prev)``: it is the slide's AO, and
+    it makes the running horizon that of all sampled layers together (a foreground object
+    beyond R in layer 0 no longer hides the occluder behind it). Without attenuation the
+    occlusion of a direction is that of its highest counted sample, so adding a layer never
+    lowers it (tested). *With* attenuation it can: the slide's update gives each rise the
+    ``W`` of the sample that caused it, and a higher but more distant sample that a deeper
+    layer reveals early takes over the rise of nearer samples further out (measured, 96x72
+    to 160x120, bias 10 deg: up to 0.075 lower on single pixels of ``grazing-floor``, 0.067
+    on ``default``). No choice made location by location avoids that (choosing by the
+    increment fails the same way); only choosing the layers to maximise each direction's
+    whole ``WAO`` would. Empty layer pixels (depth ``inf``) are ignored.
+
     **What it converges to.** With bias 0, no attenuation and many directions and steps, the
     mean of ``sin(theta_H) - sin(theta_T)`` over directions is ``(1/2 pi)`` times the solid
     angle below the horizon and above the tangent plane: the "uniform" estimand of the
@@ -288,12 +316,22 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     if not isinstance(gbuffer, GBuffer):
         raise ValueError(f"gbuffer must be a GBuffer, got {type(gbuffer).__name__}")
     (radius, directions, steps, bias_deg, attenuation, jitter, seed, max_radius_px, layer,
-     sampling) = _check_hbao_args(radius, directions, steps, angle_bias_deg, attenuation,
-                                  jitter, seed, max_radius_px, layer, sampling)
+     sampling, sample_layers) = _check_hbao_args(radius, directions, steps, angle_bias_deg,
+                                                 attenuation, jitter, seed, max_radius_px,
+                                                 layer, sampling, sample_layers)
     if layer >= gbuffer.layers:
         raise ValueError(f"layer must be < {gbuffer.layers} (the G-buffer's layers), got {layer}")
+    if sample_layers is None:
+        sample_layers = gbuffer.layers - layer
+    if layer + sample_layers > gbuffer.layers:
+        raise ValueError(
+            f"sample_layers must be <= {gbuffer.layers - layer} (the G-buffer's {gbuffer.layers} "
+            f"layers from layer {layer} on), got {sample_layers}")
     depth = as_float_array(gbuffer.depth[layer], "gbuffer.depth")  # float32 unless float64
     dtype = depth.dtype.type
+    # the sampled layers: layer, layer + 1, ... (depth inf where a layer is empty)
+    sampled = [depth] + [np.asarray(gbuffer.depth[layer + j], dtype=dtype)
+                         for j in range(1, sample_layers)]
     normal = np.asarray(gbuffer.normal[layer], dtype=dtype)
     cam = gbuffer.camera
     h, w = depth.shape
@@ -319,7 +357,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     if not active.any():
         return out
 
-    field = _height_field(depth, covered, radius, float(r_px[active].max()))
+    field = _height_field(sampled, radius, float(r_px[active].max()))
     rot, jit = rotation_tile(directions, jitter=jitter, seed=seed)
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
                        bias_rad=math.radians(bias_deg), attenuation=attenuation)
@@ -358,27 +396,32 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
 @dataclass(frozen=True)
 class _HeightField:
     """The depth buffer as the kernel samples it (slide "treat the depth buffer as a height
-    field"): ``depth / R``, padded by ``pad`` pixels on every side, NaN where the pixel is empty
-    and outside the image (a NaN sample fails every comparison: it is ignored), flattened."""
+    field"): ``depth / R`` of each sampled layer, padded by ``pad`` pixels on every side, NaN
+    where the pixel is empty and outside the image (a NaN sample fails every comparison: it is
+    ignored), flattened; layer ``j`` starts at ``j * plane``."""
 
-    z: np.ndarray  # (hp * wp,) depth / R, NaN where nothing is known
+    z: np.ndarray  # (layers * hp * wp,) depth / R, NaN where nothing is known
+    layers: int
+    plane: int  # hp * wp
     pad: int
     wp: int
     clip: float | None  # pixel offsets are clipped to +-clip (radii beyond the image) or None
 
 
-def _height_field(depth, covered, radius, r_max_px) -> _HeightField:
-    h, w = depth.shape
+def _height_field(depths, radius, r_max_px) -> _HeightField:
+    h, w = depths[0].shape
     # samples reach t <= steps * step = R_px from P (plus half a pixel of rounding); offsets
     # beyond the image are outside for every pixel and are clipped into the pad
     reach = math.ceil(r_max_px) + 1
     pad = min(reach, max(h, w) + 1) + 1
     clip = float(pad - 1) if reach > pad - 1 else None
     hp, wp = h + 2 * pad, w + 2 * pad
-    z = np.full((hp, wp), np.nan, dtype=depth.dtype)
-    inner = z[pad:pad + h, pad:pad + w]
-    np.divide(depth, radius, out=inner, where=covered)
-    return _HeightField(z=z.ravel(), pad=pad, wp=wp, clip=clip)
+    z = np.full((len(depths), hp, wp), np.nan, dtype=depths[0].dtype)
+    for j, depth in enumerate(depths):
+        covered = np.isfinite(depth) & (depth > 0)
+        np.divide(depth, radius, out=z[j, pad:pad + h, pad:pad + w], where=covered)
+    return _HeightField(z=z.ravel(), layers=len(depths), plane=hp * wp, pad=pad, wp=wp,
+                        clip=clip)
 
 
 class _Workspace:
@@ -453,10 +496,15 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     # -- work arrays: (2, n) screen vectors, (sides, n) per side, (1, n) shared
     step_xy, offset_xy, pixel_xy, residual_xy = (ws.array(k, 2, n) for k in (
         "step_xy", "offset_xy", "pixel_xy", "residual_xy"))
-    (sin_theta_t, wao, ao_prev, z_s, sigma, e, h2, tmp, sin_theta_h, r2, W, inside, ao,
-     rise) = (ws.array(k, sides, n) for k in (
-        "sin_theta_t", "wao", "ao_prev", "z_s", "sigma", "e", "h2", "tmp", "sin_theta_h", "r2",
-        "W", "inside", "ao", "rise"))
+    sin_theta_t, wao, ao_prev, ao, rise = (ws.array(k, sides, n) for k in (
+        "sin_theta_t", "wao", "ao_prev", "ao", "rise"))
+    names = ("z_s", "sigma", "e", "h2", "tmp", "sin_theta_h", "r2", "W", "inside")
+    sample = tuple(ws.array(k, sides, n) for k in names)  # of layer 0, then the chosen one
+    _, _, e, _, _, sin_theta_h, _, W, inside = sample
+    if field.layers > 1:  # another layer's sample, and the choice
+        other = tuple(ws.array("other_" + k, sides, n) for k in names)
+        other_sin_theta_h, other_W, other_inside = other[5], other[7], other[8]
+        higher, use = (ws.array(k, sides, n, bool) for k in ("higher", "use"))
     eps, lam, across2, t2_across2, q, eps_over_m, t_along, correction = (
         ws.array(k, 1, n)[0] for k in ("eps", "lam", "across2", "t2_across2", "q", "eps_over_m",
                                       "t_along", "correction"))
@@ -467,6 +515,38 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     zeros, ones = ws.array("zeros", sides, n), ws.array("ones", sides, n)
     zeros[...], ones[...] = 0.0, 1.0
     index = ws.array("index", sides, n, index_dtype)
+    index_j = ws.array("index_j", sides, n, index_dtype)
+
+    def read_sample(index, z_s, sigma, e, h2, tmp, sin_theta_h, r2, W, inside):
+        """The sample at the flat indices ``index`` (its nearest pixel, one sampled layer) for
+        the current step ``a``: ``sin(theta_H)``, ``r^2``, ``W`` and ``inside``, in place."""
+        np.take(field.z, index, out=z_s)  # z_S / R; NaN: empty or outside the image
+        # sigma = z_P / z_S - 1 (an exact difference), corrected to the exact point
+        np.subtract(z_p, z_s, out=sigma)
+        np.divide(sigma, z_s, out=sigma)
+        np.add(sigma[0], correction, out=sigma[0])
+        np.subtract(sigma[0], t_along, out=e[0])
+        if sides == 2:
+            np.subtract(sigma[1], correction, out=sigma[1])
+            np.add(sigma[1], t_along, out=e[1])
+        # |H / z_S|^2
+        np.multiply(e, e, out=h2)
+        np.multiply(h2, m_dt, out=h2)
+        np.add(h2, t2_across2, out=h2)
+        # slide "Calculate two angles", horizon angle: sin(theta_H) = H_z / |H|
+        np.sqrt(h2, out=tmp)
+        np.divide(sigma, tmp, out=sin_theta_h)
+        # slide "per-sample attenuation factor": r = |S - P| / R,
+        # r^2 = (z_S / R)^2 |H / z_S|^2 with z_S = z_P / (1 + sigma)
+        np.add(sigma, 1.0, out=tmp)
+        np.multiply(tmp, tmp, out=tmp)
+        np.multiply(h2, z_p2, out=r2)
+        np.divide(r2, tmp, out=r2)
+        # slide "W(r) = 1 - r^2" for a sample inside the sphere, 0 beyond it and for an
+        # ignored (NaN) sample (fmin: NaN -> 1); inside = 1 where W > 0, else 0
+        np.fmin(r2, ones, out=W)
+        np.subtract(1.0, W, out=W)
+        np.ceil(W, out=inside)
 
     for i in range(directions // sides):
         # slide "sample from the point in a few uniformly spaced directions ... rotate"
@@ -524,40 +604,27 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             np.add(base, flat, out=index[0])
             if sides == 2:
                 np.subtract(base, flat, out=index[1])
-            np.take(field.z, index, out=z_s)  # z_S / R; NaN: empty or outside the image
-            # sigma = z_P / z_S - 1 (an exact difference) ...
-            np.subtract(z_p, z_s, out=sigma)
-            np.divide(sigma, z_s, out=sigma)
-            # ... [deviation] with the sample's depth moved from q's centre to the exact point
-            # along P's tangent plane: + G . (f - q) (side 1: - G . (f - q))
+            # [deviation] the sample's depth is moved from q's centre to the exact point along
+            # P's tangent plane: sigma += G . (f - q) (side 1: - G . (f - q)), see read_sample
             np.subtract(offset_xy, pixel_xy, out=residual_xy)
             np.multiply(residual_xy, G, out=residual_xy)
             np.add(residual_xy[0], residual_xy[1], out=correction)
-            np.add(sigma[0], correction, out=sigma[0])
             np.multiply(eps_over_m, a, out=t_along)
-            np.subtract(sigma[0], t_along, out=e[0])
-            if sides == 2:
-                np.subtract(sigma[1], correction, out=sigma[1])
-                np.add(sigma[1], t_along, out=e[1])
-            # |H / z_S|^2
-            np.multiply(e, e, out=h2)
-            np.multiply(h2, m_dt, out=h2)
             np.multiply(across2, a * a, out=t2_across2)
-            np.add(h2, t2_across2, out=h2)
-            # slide "Calculate two angles", horizon angle: sin(theta_H) = H_z / |H|
-            np.sqrt(h2, out=tmp)
-            np.divide(sigma, tmp, out=sin_theta_h)
-            # slide "per-sample attenuation factor": r = |S - P| / R,
-            # r^2 = (z_S / R)^2 |H / z_S|^2 with z_S = z_P / (1 + sigma)
-            np.add(sigma, 1.0, out=tmp)
-            np.multiply(tmp, tmp, out=tmp)
-            np.multiply(h2, z_p2, out=r2)
-            np.divide(r2, tmp, out=r2)
-            # slide "W(r) = 1 - r^2" for a sample inside the sphere, 0 beyond it and for an
-            # ignored (NaN) sample (fmin: NaN -> 1); inside = 1 where W > 0, else 0
-            np.fmin(r2, ones, out=W)
-            np.subtract(1.0, W, out=W)
-            np.ceil(W, out=inside)
+            read_sample(index, *sample)
+            for j in range(1, field.layers):
+                # slide "at each sample location determine which layer gives the maximal AO,
+                # use just that layer": the highest sample inside the sphere (see hbao Notes)
+                np.add(index, j * field.plane, out=index_j)
+                read_sample(index_j, *other)
+                np.greater(other_sin_theta_h, sin_theta_h, out=higher)  # False for NaN
+                np.less_equal(inside, 0.0, out=use)  # this layer's sample does not count
+                np.logical_or(higher, use, out=higher)
+                np.greater(other_inside, 0.0, out=use)
+                np.logical_and(higher, use, out=use)
+                np.copyto(sin_theta_h, other_sin_theta_h, where=use)
+                np.copyto(W, other_W, where=use)
+                np.copyto(inside, other_inside, where=use)
             # slide "AO = sin(horizon) - sin(tangent)"
             np.subtract(sin_theta_h, sin_theta_t, out=ao)
             # slide "If (horizon > horizon_prev)": the rise AO - AO_prev where the horizon

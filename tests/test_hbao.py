@@ -494,3 +494,82 @@ def test_hbao_odd_directions_stay_within_0_and_1(directions):
         gb = rasterize(scene.mesh, scene.camera.resized(64, 48))
         occ = hbao(gb, radius=1.0, directions=directions, steps=6, angle_bias_deg=0.0, attenuation=False)
         assert np.isfinite(occ).all() and occ.min() >= 0.0 and occ.max() <= 1.0
+
+
+# ------------------------------------------------------------------------------ sample_layers
+def layered(layers_depth: list[np.ndarray], normal0: np.ndarray, cam: Camera) -> GBuffer:
+    """A peeled G-buffer from per-layer depths (inf where a layer is empty); layer 0's normals
+    (the evaluated layer's: the only ones hbao reads), deeper layers facing the camera."""
+    depth = np.stack(layers_depth)
+    pos = cam.unproject(depth)
+    nrm = np.zeros(depth.shape + (3,), depth.dtype)
+    nrm[..., 2] = 1.0
+    nrm[0] = normal0
+    nrm[~np.isfinite(depth)] = np.nan
+    face = np.where(np.isfinite(depth), 0, -1).astype(np.int32)
+    return GBuffer(depth, pos, nrm, face, cam)
+
+
+def test_hbao_sample_layers_1_is_plain_hbao_bit_for_bit():
+    from ssao_ref import builtin_scene, rasterize
+
+    scene = builtin_scene("colonnade")
+    cam = scene.camera.resized(80, 60)
+    gb3 = rasterize(scene.mesh, cam, layers=3)
+    gb1 = rasterize(scene.mesh, cam, layers=1)
+    for att in (True, False):
+        np.testing.assert_array_equal(hbao(gb3, sample_layers=1, attenuation=att),
+                                      hbao(gb1, attenuation=att))
+
+
+def test_hbao_second_layer_reveals_an_occluder_behind_a_foreground_object():
+    # The step edge (a floor and a plateau 8 px high) with the plateau hidden in layer 0 by a
+    # foreground slab at half the depth, far outside the sphere of every floor pixel. One
+    # sampled layer: the floor pixels' samples on the slab are ignored, the floor is open.
+    # Two: at every sample location the plateau (layer 1, inside the sphere) is the highest
+    # sample that counts and the slab (outside) does not, so the floor pixels get exactly the
+    # occlusion of the plateau seen alone: the same samples, the same arithmetic.
+    gb_edge, px, _ = step_edge(n_rows=41, dtype=np.float32)
+    plateau = gb_edge.depth[0]
+    cols = np.arange(plateau.shape[1])
+    slab = np.where(cols[None, :] >= 36, 500.0, plateau).astype(np.float32)
+    behind = np.where(cols[None, :] >= 36, plateau, np.inf).astype(np.float32)
+    gb = layered([slab, behind], gb_edge.normal[0], gb_edge.camera)
+    kw = dict(radius=24 * px, directions=8, steps=12, angle_bias_deg=0.0)
+    floor = np.s_[:, :36]
+    alone = hbao(gb_edge, **kw)[floor]
+    assert alone.max() > 0.05  # the plateau occludes the floor near the edge
+    assert (hbao(gb, sample_layers=1, **kw)[floor] == 0).all()
+    np.testing.assert_array_equal(hbao(gb, sample_layers=2, **kw)[floor], alone)
+    np.testing.assert_array_equal(hbao(gb, sample_layers=None, **kw), hbao(gb, sample_layers=2, **kw))
+
+
+@pytest.mark.parametrize("scene_name", ["colonnade", "default", "grazing-floor"])
+def test_hbao_more_sampled_layers_never_lower_unattenuated_occlusion(scene_name):
+    # Without attenuation the occlusion of a direction is that of its highest counted sample;
+    # with more layers every sample location offers a superset of samples and the highest
+    # counted one is chosen, so the occlusion cannot fall. Tolerance: the running AO_prev is
+    # carried by additions (AO_prev += AO - AO_prev), which may land an ulp off AO; 8 steps
+    # of 2**-24 on values below 2 bound that by 1e-6. With attenuation this can fail (see the
+    # Notes of hbao): not asserted.
+    from ssao_ref import builtin_scene, rasterize
+
+    scene = builtin_scene(scene_name)
+    gb = rasterize(scene.mesh, scene.camera.resized(96, 72), layers=3)
+    kw = dict(attenuation=False, angle_bias_deg=10.0)
+    occ = [hbao(gb, sample_layers=k, **kw) for k in (1, 2, 3)]
+    for fewer, more in zip(occ, occ[1:]):
+        assert (more >= fewer - 1e-6).all()
+    assert (occ[2] - occ[0]).max() > 0.05  # the deeper layers do reveal occluders
+
+
+@pytest.mark.parametrize(
+    "sample_layers, match",
+    [(0, "sample_layers"), (2, r"sample_layers must be <= 1"), ("2", "sample_layers"),
+     (1.5, "sample_layers")],
+)
+def test_hbao_rejects_bad_sample_layers(sample_layers, match):
+    cam = Camera(8, 6)
+    gb = gbuffer_from_depth(np.full((6, 8), 2.0), cam)
+    with pytest.raises(ValueError, match=match):
+        hbao(gb, sample_layers=sample_layers)

@@ -65,3 +65,31 @@ def test_hbao_fronto_parallel_plane_is_open(dtype, depth_value, data, radius, ji
     # relative rounding u moves its elevation by at most ~4 u / s; a factor 4 margin
     u = 2.0**-24 if dtype == np.float32 else 2.0**-53
     assert np.abs(occ).max() <= 16 * u / cam.pixel_size
+
+
+@given(depth_and_camera(), st.data(), radii, st.integers(1, 4), st.integers(1, 6), biases)
+def test_hbao_more_sampled_layers_never_lower_unattenuated_occlusion(dc, data, radius,
+                                                                    directions, steps, bias):
+    """A second peeled layer (behind the first by a random gap, empty in places) never lowers
+    the unattenuated occlusion: every sample location offers a superset of samples and the
+    highest one inside the sphere is used. Tolerance: AO_prev is carried by additions that
+    may land an ulp off AO, at most steps * 2**-24 * 2 <= 1e-6 in float32."""
+    from ssao_ref.gbuffer import GBuffer
+
+    depth, cam = dc
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))
+    gap = rng.uniform(0.01, 5.0, size=depth.shape).astype(np.float32)
+    second = np.where(rng.uniform(size=depth.shape) < 0.3, np.inf, depth + gap)
+    second = np.where(np.isfinite(depth), second, np.inf).astype(np.float32)
+    gb0 = gbuffer_from_depth(depth, cam)
+    both = np.stack([depth, second])
+    normal = np.concatenate([gb0.normal, np.broadcast_to(gb0.normal, gb0.normal.shape)])
+    gb = GBuffer(both, cam.unproject(both), normal,
+                 np.where(np.isfinite(both), 0, -1).astype(np.int32), cam)
+    kw = dict(radius=radius, directions=directions, steps=steps, angle_bias_deg=bias,
+              attenuation=False)
+    one = hbao(gb, sample_layers=1, **kw)
+    two = hbao(gb, sample_layers=2, **kw)
+    np.testing.assert_array_equal(one, hbao(gb0, **kw))
+    assert (two >= one - 1e-6).all()
+    assert (two[~np.isfinite(depth)] == 0).all()
