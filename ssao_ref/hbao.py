@@ -252,22 +252,23 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     **Multi-layer sampling** (slide "Calculate maximum AO from multiple layers: at each sample
     location determine which layer gives the maximal AO, use just that layer"; Bavoil & Sainz
     2009 [2]_). At a sample location (one exact point, its nearest pixel) each sampled layer
-    gives a sample ``S_j`` (its depth, moved along P's tangent plane like any sample). Of the
-    samples that count (inside the sphere, not empty), the one with the highest elevation
-    ``sin(theta_H)`` is used, with its own ``W``; if none counts the location is ignored.
-    "The maximal AO" is therefore the sample's ``AO = sin(theta_H) - sin(theta_T)``: the
-    tangent is P's, the same for every layer, so the largest AO is the highest sample. Why
-    the elevation, not ``W`` or the increment ``W (AO - AO_prev)``: it is the slide's AO, and
-    it makes the running horizon that of all sampled layers together (a foreground object
-    beyond R in layer 0 no longer hides the occluder behind it). Without attenuation the
-    occlusion of a direction is that of its highest counted sample, so adding a layer never
-    lowers it (tested). *With* attenuation it can: the slide's update gives each rise the
-    ``W`` of the sample that caused it, and a higher but more distant sample that a deeper
-    layer reveals early takes over the rise of nearer samples further out (measured, 96x72
-    to 160x120, bias 10 deg: up to 0.075 lower on single pixels of ``grazing-floor``, 0.067
-    on ``default``). No choice made location by location avoids that (choosing by the
-    increment fails the same way); only choosing the layers to maximise each direction's
-    whole ``WAO`` would. Empty layer pixels (depth ``inf``) are ignored.
+    gives a sample (its depth, moved along P's tangent plane like any sample; empty layer
+    pixels, depth ``inf``, are ignored). One layer is used per location, and the layers are
+    chosen so that the direction's ``WAO`` (the slide's update, with the chosen samples) is
+    maximal: "the layer that gives the maximal AO" is the one whose sample, in the best
+    choice over the direction, raises ``WAO`` most. ``_max_over_layers`` computes that
+    choice exactly, location by location, by keeping for every horizon a choice can have
+    reached the largest ``WAO`` that reaches it. *Why not a choice made at each location on
+    its own:* with attenuation the slide's update gives each rise the ``W`` of the sample
+    that caused it, so a higher but farther sample of a deeper layer, used early, takes over
+    the rise of nearer samples further out; choosing at each location the highest sample
+    (the largest ``sin(theta_H) - sin(theta_T)``) lowered the occlusion of single pixels by
+    up to 0.075 (``grazing-floor``, 160x120, bias 10 deg) when a layer was added, and choosing
+    by the increment ``W (AO - AO_prev)`` fails the same way. With the best choice over the
+    direction every choice open with ``K`` layers is open with ``K + 1``: adding a layer
+    never lowers the occlusion. Without attenuation the best choice is the highest sample of
+    every location, the multi-layer height field's horizon. ``sample_layers=1`` runs the
+    plain update. Cost (160x120, 8 x 8): 2-6x the single-layer time for 2 layers, 4-11x for 3.
 
     **What it converges to.** With bias 0, no attenuation and many directions and steps, the
     mean of ``sin(theta_H) - sin(theta_T)`` over directions is ``(1/2 pi)`` times the solid
@@ -435,8 +436,8 @@ class _Workspace:
     def array(self, name: str, rows: int, n: int, dtype=None) -> np.ndarray:
         dtype = self.dtype if dtype is None else dtype
         buf = self._buffers.get(name)
-        if buf is None:
-            buf = self._buffers[name] = np.empty(2 * self.n_max, dtype)
+        if buf is None or buf.size < rows * n:
+            buf = self._buffers[name] = np.empty(max(rows, 2) * self.n_max, dtype)
         return buf[:rows * n].reshape(rows, n)
 
 
@@ -501,10 +502,13 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     names = ("z_s", "sigma", "e", "h2", "tmp", "sin_theta_h", "r2", "W", "inside")
     sample = tuple(ws.array(k, sides, n) for k in names)  # of layer 0, then the chosen one
     _, _, e, _, _, sin_theta_h, _, W, inside = sample
-    if field.layers > 1:  # another layer's sample, and the choice
-        other = tuple(ws.array("other_" + k, sides, n) for k in names)
-        other_sin_theta_h, other_W, other_inside = other[5], other[7], other[8]
-        higher, use = (ws.array(k, sides, n, bool) for k in ("higher", "use"))
+    layers = field.layers
+    if layers > 1:  # the sample of each layer, and the states of the choice (_max_over_layers)
+        ao_l, W_l, inside_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
+                               for k in ("ao_l", "W_l", "inside_l"))
+        n_states = 1 + steps * layers
+        horizon_s, wao_s = (ws.array(k, n_states * sides, n).reshape(n_states, sides, n)
+                            for k in ("horizon_s", "wao_s"))
     eps, lam, across2, t2_across2, q, eps_over_m, t_along, correction = (
         ws.array(k, 1, n)[0] for k in ("eps", "lam", "across2", "t2_across2", "q", "eps_over_m",
                                       "t_along", "correction"))
@@ -590,6 +594,9 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         # slide "WAO = 0; AO_prev = 0" (AO_prev = 0: the horizon starts at the biased tangent)
         wao[...] = 0.0
         ao_prev[...] = 0.0
+        if layers > 1:  # one state: the horizon at the biased tangent (AO 0), WAO = 0
+            horizon_s[0], wao_s[0] = 0.0, 0.0
+            n_live = 1
         for k in range(steps):  # slide "For all samples"
             a = k + jitter  # slide "jitter samples": t = a step, t_1 = jitter step
             # slide "Sample linearly out from the point": the exact point p + t d and its
@@ -611,20 +618,19 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             np.add(residual_xy[0], residual_xy[1], out=correction)
             np.multiply(eps_over_m, a, out=t_along)
             np.multiply(across2, a * a, out=t2_across2)
-            read_sample(index, *sample)
-            for j in range(1, field.layers):
+            if layers > 1:
+                for j in range(layers):  # the sample of every layer at this location
+                    np.add(index, j * field.plane, out=index_j)
+                    read_sample(index_j, *sample)
+                    np.subtract(sin_theta_h, sin_theta_t, out=ao_l[j])  # its AO
+                    np.copyto(W_l[j], W)
+                    np.copyto(inside_l[j], inside)
                 # slide "at each sample location determine which layer gives the maximal AO,
-                # use just that layer": the highest sample inside the sphere (see hbao Notes)
-                np.add(index, j * field.plane, out=index_j)
-                read_sample(index_j, *other)
-                np.greater(other_sin_theta_h, sin_theta_h, out=higher)  # False for NaN
-                np.less_equal(inside, 0.0, out=use)  # this layer's sample does not count
-                np.logical_or(higher, use, out=higher)
-                np.greater(other_inside, 0.0, out=use)
-                np.logical_and(higher, use, out=use)
-                np.copyto(sin_theta_h, other_sin_theta_h, where=use)
-                np.copyto(W, other_W, where=use)
-                np.copyto(inside, other_inside, where=use)
+                # use just that layer" (hbao Notes, "Multi-layer sampling")
+                n_live = _max_over_layers(horizon_s, wao_s, 1 + k * layers, ao_l, W_l,
+                                          inside_l, attenuation)
+                continue
+            read_sample(index, *sample)
             # slide "AO = sin(horizon) - sin(tangent)"
             np.subtract(sin_theta_h, sin_theta_t, out=ao)
             # slide "If (horizon > horizon_prev)": the rise AO - AO_prev where the horizon
@@ -638,9 +644,44 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             if attenuation:
                 np.multiply(rise, W, out=rise)
             np.add(wao, rise, out=wao)
+        if layers > 1:  # the best choice of layers: the largest WAO of the states
+            np.max(wao_s[:n_live], axis=0, out=wao)
         for j in range(sides):
             np.add(occlusion, wao[j], out=occlusion)
     return occlusion / directions  # the mean over directions
+
+
+def _max_over_layers(horizon, wao, n, ao, W, inside, attenuation) -> int:
+    """One sample location of the multi-layer update, in place; returns the new state count.
+
+    The slide's update, ``if (AO > AO_prev) { WAO += W (AO - AO_prev); AO_prev = AO }``, run
+    for every choice of one layer per sample location at once, keeping the choice with the
+    largest WAO: a state is a running horizon (``AO_prev``: the AO of the sample that set
+    it, 0 at the start) with the largest ``WAO`` of the choices so far that lead to it
+    (``-inf``: none). ``horizon, wao`` are ``(states, sides, n)``, the first ``n`` in use;
+    ``ao, W, inside`` ``(layers, sides, n)``: this location's sample of each layer
+    (``inside`` 0 for a sample that does not count; NaN AO for an empty one).
+
+    Using layer ``j`` from state ``s``: if its sample counts and ``AO_j > AO_prev_s``, the
+    horizon rises to ``AO_j`` and ``WAO`` grows by ``W_j (AO_j - AO_prev_s)`` (a new state per
+    layer, the best over ``s``); otherwise nothing changes, so state ``s`` survives the
+    location if at least one layer does not rise from it. With one layer this is exactly the
+    slide's update; every choice open with ``K`` layers is open with ``K + 1``, so the best
+    WAO never falls when a layer is added.
+    """
+    layers = ao.shape[0]
+    h, v = horizon[:n], wao[:n]
+    survives = np.zeros(h.shape, bool)
+    for j in range(layers):
+        rise = ao[j] - h  # AO - AO_prev (NaN for an empty sample: it does not rise)
+        rises = (rise > 0) & (inside[j] > 0)
+        survives |= ~rises
+        gain = v + (W[j] * rise if attenuation else rise)  # slide: WAO += W (AO - AO_prev)
+        gain[~rises] = -np.inf
+        np.max(gain, axis=0, out=wao[n + j])
+        horizon[n + j] = ao[j]  # slide: AO_prev = AO
+    v[~survives] = -np.inf
+    return n + layers
 
 # ---------------------------------------------------------------------------- the stage
 def _stage_needs(params: HBAOParams) -> dict:

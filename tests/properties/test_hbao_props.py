@@ -67,13 +67,14 @@ def test_hbao_fronto_parallel_plane_is_open(dtype, depth_value, data, radius, ji
     assert np.abs(occ).max() <= 16 * u / cam.pixel_size
 
 
-@given(depth_and_camera(), st.data(), radii, st.integers(1, 4), st.integers(1, 6), biases)
-def test_hbao_more_sampled_layers_never_lower_unattenuated_occlusion(dc, data, radius,
-                                                                    directions, steps, bias):
+@given(depth_and_camera(), st.data(), radii, st.integers(1, 4), st.integers(1, 6), biases,
+       st.booleans())
+def test_hbao_more_sampled_layers_never_lower_occlusion(dc, data, radius, directions, steps,
+                                                      bias, attenuation):
     """A second peeled layer (behind the first by a random gap, empty in places) never lowers
-    the unattenuated occlusion: every sample location offers a superset of samples and the
-    highest one inside the sphere is used. Tolerance: AO_prev is carried by additions that
-    may land an ulp off AO, at most steps * 2**-24 * 2 <= 1e-6 in float32."""
+    the occlusion: every choice of layers open with one layer is open with two and the best
+    is kept. Tolerance: the plain update carries AO_prev by additions that may land an ulp
+    off AO, at most steps * 2**-24 * 2 <= 1e-6 in float32."""
     from ssao_ref.gbuffer import GBuffer
 
     depth, cam = dc
@@ -87,7 +88,7 @@ def test_hbao_more_sampled_layers_never_lower_unattenuated_occlusion(dc, data, r
     gb = GBuffer(both, cam.unproject(both), normal,
                  np.where(np.isfinite(both), 0, -1).astype(np.int32), cam)
     kw = dict(radius=radius, directions=directions, steps=steps, angle_bias_deg=bias,
-              attenuation=False)
+              attenuation=attenuation)
     one = hbao(gb, sample_layers=1, **kw)
     two = hbao(gb, sample_layers=2, **kw)
     np.testing.assert_array_equal(one, hbao(gb0, **kw))
