@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import importlib
+import dataclasses
+import inspect
 import math
 import tracemalloc
 
@@ -13,7 +14,7 @@ from ssao_ref.camera import Camera
 from ssao_ref.depth import gbuffer_from_depth
 from ssao_ref.gbuffer import GBuffer
 from ssao_ref.graph import make_params, render
-from ssao_ref.hbao import HBAOParams, hbao, rotation_tile
+from ssao_ref.hbao import SAMPLINGS, HBAOParams, hbao, rotation_tile
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -111,43 +112,114 @@ def test_hbao_plane_is_open_for_bias_0(normal, point, fov, jitter, dtype):
     assert np.abs(occ).max() <= tol
 
 
-@pytest.mark.parametrize("path", ["slices", "gather"])
+@pytest.mark.parametrize("sampling", SAMPLINGS)
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
-def test_hbao_both_sampling_paths_keep_planes_open(path, dtype, monkeypatch):
-    # hbao() computes a row band either with shared step classes and shifted slices or, when
-    # the band needs more than two classes, with each pixel's own step and gathers; force
-    # each path everywhere: both are exact on planes (tolerance and argument as above), also
-    # with steps long enough to be snapped to whole pixels and samples that leave a
-    # deinterleaved row sideways (the masked wrap-around)
-    hbao_mod = importlib.import_module("ssao_ref.hbao")
-    monkeypatch.setattr(hbao_mod, "_MANY_CLASSES", math.inf if path == "slices" else 0.0)
+def test_hbao_planes_are_open_with_long_and_clipped_steps(sampling, dtype):
+    # the same planes with steps of several pixels, radii whose projection exceeds the image
+    # (offsets clipped into the pad) and an odd number of directions (no opposite pairs);
+    # tolerance and argument as in test_hbao_plane_is_open_for_bias_0
     u = 2.0**-24 if dtype == np.float32 else 2.0**-53
     for normal, point, fov in PLANES:
         cam = Camera(64, 40, fov_y_deg=fov)
         depth = plane_depth(cam, normal, point).astype(dtype)
         gb = gbuffer_from_depth(depth, cam)
-        for radius, steps in ((1.0, 6), (3.0, 2)):
-            occ = hbao(gb, radius=radius, angle_bias_deg=0.0, directions=6, steps=steps)
-            assert np.abs(occ).max() <= 16 * u / cam.pixel_size
+        for radius, steps, directions in ((1.0, 6, 6), (3.0, 2, 5), (40.0, 3, 4)):
+            occ = hbao(gb, radius=radius, angle_bias_deg=0.0, directions=directions,
+                       steps=steps, sampling=sampling)
+            assert np.abs(occ).max() <= 16 * u / cam.pixel_size, (radius, steps, directions)
 
 
-def test_hbao_sampling_paths_converge_together(monkeypatch):
-    # the two paths sample differently (a shared step up to _STEP_RATIO longer, snapped
-    # steps) but estimate the same integral: at 32 x 32 the mean difference is far below the
-    # 8 x 8 error against 32 x 32 (measured: 0.0005 between the paths at 32 x 32, 0.007 for
-    # the gather path from 8 x 8 to 32 x 32)
-    hbao_mod = importlib.import_module("ssao_ref.hbao")
+# ------------------------------------------------------------------------------ far edge
+def grazing_floor(width=160, height=120, eye_height=1.7, far=50.0, fov=50.0, pitch_deg=3.0):
+    """A floor ``eye_height`` below a camera pitched down by ``pitch_deg``, ending ``far``
+    units away (along the view axis) against empty sky: depth and the camera."""
+    cam = Camera(width, height, fov_y_deg=fov)
+    d = cam.pixel_directions_eye(np.float64)
+    p = math.radians(pitch_deg)
+    up = np.array([0.0, math.cos(p), -math.sin(p)])  # world up in the camera's frame
+    with np.errstate(divide="ignore"):
+        t = (up @ (-eye_height * up)) / (d @ up)
+    return np.where((t > 0) & (t <= far), t, np.inf), cam
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("directions", [1, 2, 4, 8])
+def test_hbao_grazing_floor_is_open_up_to_the_sky(directions, dtype, sampling):
+    # Issue 9's defect: samples that read an empty (sky) pixel were moved along P's tangent
+    # plane like any other and, on a grazing floor, came out inside the sphere above the
+    # horizon: the last covered row before the sky got occlusion 0.045 on average, up to
+    # 0.35, on this input (2 directions; 0.09 with 8). A sample on an empty pixel is ignored,
+    # so the floor is a plane up to its silhouette: tolerance as for planes (16 u / s).
+    depth, cam = grazing_floor()
+    covered = np.isfinite(depth)
+    far_row = np.nonzero(covered.any(axis=1))[0].min()  # the floor's far edge
+    assert 0 < far_row < cam.height - 1 and covered[far_row].all()
+    gb = gbuffer_from_depth(depth.astype(dtype), cam)
+    occ = hbao(gb, radius=0.5, directions=directions, angle_bias_deg=0.0, sampling=sampling)
+    u = 2.0**-24 if dtype == np.float32 else 2.0**-53
+    assert np.abs(occ[far_row]).max() <= 16 * u / cam.pixel_size
+    assert np.abs(occ).max() <= 16 * u / cam.pixel_size
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_hbao_grazing_floor_scene_is_open_at_its_far_edge(sampling):
+    # The built-in grazing-floor scene, rasterized: its ground plane (faces with the normal
+    # +Y at height 0) ends against the sky ~100 units away. Its last covered pixels, away from
+    # the objects standing on it (more than 6 px, beyond every projected radius there), get
+    # the plane's occlusion 0 (bias 0). Before the fix: mean 0.006, up to 0.036 (4 dirs).
+    from scipy import ndimage
+
+    from ssao_ref import builtin_scene, rasterize
+
+    scene = builtin_scene("grazing-floor")
+    gb = rasterize(scene.mesh, scene.camera, layers=1)
+    mesh = scene.mesh
+    on_ground = (np.abs(mesh.vertices[mesh.faces][..., 1]).max(axis=1) < 1e-9) & (
+        mesh.face_normals[:, 1] > 0.999)
+    face = gb.face[0]
+    covered = face >= 0
+    ground = covered & on_ground[np.maximum(face, 0)]
+    far_edge = ground & ~np.roll(covered, 1, axis=0)  # the pixel above is sky
+    far_edge[0] = False
+    far_edge &= ~ndimage.binary_dilation(covered & ~ground, iterations=6)
+    assert far_edge.sum() > 100
+    r_px = 0.5 * scene.camera.focal_px / gb.depth[0][far_edge]
+    assert r_px.max() < 6  # the objects are out of reach of the far-edge pixels
+    for directions in (4, 8):
+        occ = hbao(gb, radius=0.5, directions=directions, angle_bias_deg=0.0,
+                   sampling=sampling)
+        # float32 depths: the plane tolerance 16 u / s
+        assert np.abs(occ[far_edge]).max() <= 16 * 2.0**-24 / scene.camera.pixel_size
+
+
+@pytest.mark.parametrize("sampling", SAMPLINGS)
+def test_hbao_does_not_depend_on_image_size(sampling):
+    # Every pixel is computed on its own: the same scene seen by a camera with a guard band
+    # of empty pixels (a multiple of the 4x4 rotation tile, so that pixels keep their
+    # rotation) gives the same occlusion on the inner pixels, although the image, the work
+    # chunks and the pad differ; an empty pixel and a pixel outside the image are both
+    # ignored. float64: the guard-band camera's pixel rays agree to ~1e-15 relative.
     cam = Camera(96, 72, fov_y_deg=60)
-    gb = gbuffer_from_depth(bumpy_depth(cam), cam)
-    occ = {}
-    for path, many in (("slices", math.inf), ("gather", 0.0)):
-        monkeypatch.setattr(hbao_mod, "_MANY_CLASSES", many)
-        for n in (8, 32):
-            occ[path, n] = hbao(gb, radius=0.5, directions=n, steps=n, angle_bias_deg=0.0)
-    assert occ["gather", 32].mean() > 0.01
-    coarse = np.abs(occ["gather", 8] - occ["gather", 32]).mean()
-    fine = np.abs(occ["slices", 32] - occ["gather", 32]).mean()
-    assert fine < 0.25 * coarse, (fine, coarse)
+    depth = bumpy_depth(cam)
+    big = cam.with_guard_band(8)
+    depth_big = np.full(big.shape, np.inf)
+    depth_big[big.inner] = depth
+    kw = dict(radius=0.5, angle_bias_deg=0.0, sampling=sampling)
+    occ = hbao(gbuffer_from_depth(depth, cam), **kw)
+    occ_big = hbao(gbuffer_from_depth(depth_big, big), **kw)
+    assert occ.max() > 0.05
+    assert (occ_big[~np.isfinite(depth_big)] == 0).all()
+    np.testing.assert_allclose(occ_big[big.inner], occ, atol=1e-9)
+
+
+def test_hbao_defaults_are_written_once_in_hbao_params():
+    # every HBAOParams field is an hbao keyword with the field's default, and vice versa
+    params = inspect.signature(hbao).parameters
+    fields = {f.name: f.default for f in dataclasses.fields(HBAOParams)}
+    keywords = {k: p.default for k, p in params.items() if p.kind is p.KEYWORD_ONLY}
+    assert keywords == fields
+    assert HBAOParams().sampling == "exact" and SAMPLINGS[0] == "exact"
 
 
 @pytest.mark.parametrize("eye", [(0, 0, 0), (3, -2, 5)])
@@ -308,6 +380,8 @@ def test_hbao_max_radius_px_clamps():
         ({"seed": -1}, "seed"),
         ({"layer": 1}, "layer"),
         ({"attenuation": "yes"}, "attenuation"),
+        ({"sampling": "shared"}, "sampling"),
+        ({"sampling": 1}, "sampling"),
     ],
 )
 def test_hbao_rejects_bad_parameters(kwargs, name):
@@ -420,3 +494,84 @@ def test_hbao_odd_directions_stay_within_0_and_1(directions):
         gb = rasterize(scene.mesh, scene.camera.resized(64, 48))
         occ = hbao(gb, radius=1.0, directions=directions, steps=6, angle_bias_deg=0.0, attenuation=False)
         assert np.isfinite(occ).all() and occ.min() >= 0.0 and occ.max() <= 1.0
+
+
+# ------------------------------------------------------------------------------ sample_layers
+def layered(layers_depth: list[np.ndarray], normal0: np.ndarray, cam: Camera) -> GBuffer:
+    """A peeled G-buffer from per-layer depths (inf where a layer is empty); layer 0's normals
+    (the evaluated layer's: the only ones hbao reads), deeper layers facing the camera."""
+    depth = np.stack(layers_depth)
+    pos = cam.unproject(depth)
+    nrm = np.zeros(depth.shape + (3,), depth.dtype)
+    nrm[..., 2] = 1.0
+    nrm[0] = normal0
+    nrm[~np.isfinite(depth)] = np.nan
+    face = np.where(np.isfinite(depth), 0, -1).astype(np.int32)
+    return GBuffer(depth, pos, nrm, face, cam)
+
+
+def test_hbao_sample_layers_1_is_plain_hbao_bit_for_bit():
+    from ssao_ref import builtin_scene, rasterize
+
+    scene = builtin_scene("colonnade")
+    cam = scene.camera.resized(80, 60)
+    gb3 = rasterize(scene.mesh, cam, layers=3)
+    gb1 = rasterize(scene.mesh, cam, layers=1)
+    for att in (True, False):
+        np.testing.assert_array_equal(hbao(gb3, sample_layers=1, attenuation=att),
+                                      hbao(gb1, attenuation=att))
+
+
+def test_hbao_second_layer_reveals_an_occluder_behind_a_foreground_object():
+    # The step edge (a floor and a plateau 8 px high) with the plateau hidden in layer 0 by a
+    # foreground slab at half the depth, far outside the sphere of every floor pixel. One
+    # sampled layer: the floor pixels' samples on the slab are ignored, the floor is open.
+    # Two: at every sample location only the plateau (layer 1, inside the sphere) counts, not
+    # the slab (outside), so the floor pixels get the occlusion of the plateau seen alone: the
+    # same samples and weights. Tolerance: the multi-layer update carries the horizon as the
+    # AO of the sample that set it, the plain one by additions (AO_prev += AO - AO_prev) that
+    # may land an ulp off; 12 steps of 2**-24 on values below 2: < 2e-6.
+    gb_edge, px, _ = step_edge(n_rows=41, dtype=np.float32)
+    plateau = gb_edge.depth[0]
+    cols = np.arange(plateau.shape[1])
+    slab = np.where(cols[None, :] >= 36, 500.0, plateau).astype(np.float32)
+    behind = np.where(cols[None, :] >= 36, plateau, np.inf).astype(np.float32)
+    gb = layered([slab, behind], gb_edge.normal[0], gb_edge.camera)
+    kw = dict(radius=24 * px, directions=8, steps=12, angle_bias_deg=0.0)
+    floor = np.s_[:, :36]
+    alone = hbao(gb_edge, **kw)[floor]
+    assert alone.max() > 0.05  # the plateau occludes the floor near the edge
+    assert (hbao(gb, sample_layers=1, **kw)[floor] == 0).all()
+    np.testing.assert_allclose(hbao(gb, sample_layers=2, **kw)[floor], alone, rtol=0, atol=2e-6)
+    np.testing.assert_array_equal(hbao(gb, sample_layers=None, **kw), hbao(gb, sample_layers=2, **kw))
+
+
+@pytest.mark.parametrize("attenuation", [True, False])
+@pytest.mark.parametrize("scene_name", ["colonnade", "default", "cornell-box"])
+def test_hbao_more_sampled_layers_never_lower_occlusion(scene_name, attenuation):
+    # Every choice of one layer per sample location open with K layers is open with K + 1,
+    # and the update keeps the best one, so the occlusion cannot fall. Tolerance: K = 1 runs
+    # the plain update, whose AO_prev is carried by additions (AO_prev += AO - AO_prev) that
+    # may land an ulp off AO; 8 steps of 2**-24 on values below 2 bound that by 1e-6
+    # (measured: -3e-8). From K = 2 on the arithmetic of a choice is the same: exactly >=.
+    from ssao_ref import builtin_scene, rasterize
+
+    scene = builtin_scene(scene_name)
+    gb = rasterize(scene.mesh, scene.camera.resized(96, 72), layers=3)
+    kw = dict(attenuation=attenuation, angle_bias_deg=10.0)
+    one, two, three = (hbao(gb, sample_layers=k, **kw) for k in (1, 2, 3))
+    assert (two >= one - 1e-6).all()
+    assert (three >= two).all()
+    assert (three - one).max() > 0.05  # the deeper layers do reveal occluders
+
+
+@pytest.mark.parametrize(
+    "sample_layers, match",
+    [(0, "sample_layers"), (2, r"sample_layers must be <= 1"), ("2", "sample_layers"),
+     (1.5, "sample_layers")],
+)
+def test_hbao_rejects_bad_sample_layers(sample_layers, match):
+    cam = Camera(8, 6)
+    gb = gbuffer_from_depth(np.full((6, 8), 2.0), cam)
+    with pytest.raises(ValueError, match=match):
+        hbao(gb, sample_layers=sample_layers)
