@@ -124,7 +124,8 @@ def rotation_tile(directions: int, *, jitter: bool = True, seed: int = 0):
     Returns
     -------
     rotation_rad : (4, 4) float64
-        Rotation of the direction set of pixels ``(y, x)`` with ``(y % 4, x % 4)``.
+        Rotation of the direction set of pixels ``(y, x)`` with ``(y % 4, x % 4)``, counted
+        in the view's coordinates (a guard band continues the pattern outwards).
     jitter : (4, 4) float64
         Position of the first sample within the first step, in ``(0, 1]``.
 
@@ -155,7 +156,7 @@ _P = HBAOParams  # the defaults below are the fields' defaults, written once (in
 def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=_P.steps,
          angle_bias_deg=_P.angle_bias_deg, attenuation=_P.attenuation, jitter=_P.jitter,
          seed=_P.seed, max_radius_px=_P.max_radius_px, layer=_P.layer,
-         sampling=_P.sampling, sample_layers=_P.sample_layers) -> np.ndarray:
+         sampling=_P.sampling, sample_layers=_P.sample_layers, pixels=None) -> np.ndarray:
     """Horizon-based ambient occlusion of one G-buffer layer, as the lecture states it.
 
     Parameters
@@ -193,6 +194,10 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         ``sample_layers`` layers), >= 1; ``None`` means every layer from ``layer`` on. At each
         sample location the layer that gives the maximal AO is used, and only that one
         (Notes, "Multi-layer sampling"). 1 (default) is plain HBAO, bit for bit.
+    pixels : (H, W) bool, optional
+        Compute only these pixels (the others are 0): what dual resolution recomputes at full
+        resolution. A computed pixel's value does not depend on which others are computed
+        (its samples, rotation and jitter are its own), so it equals the full image's.
 
     Returns
     -------
@@ -326,6 +331,11 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         raise ValueError(
             f"sample_layers must be <= {gbuffer.layers - layer} (the G-buffer's {gbuffer.layers} "
             f"layers from layer {layer} on), got {sample_layers}")
+    if pixels is not None:
+        pixels = np.asarray(pixels)
+        if pixels.dtype != bool or pixels.shape != gbuffer.shape:
+            raise ValueError(f"pixels must be a {gbuffer.shape} bool mask, got {pixels.dtype} "
+                             f"{pixels.shape}")
     depth = as_float_array(gbuffer.depth[layer], "gbuffer.depth")  # float32 unless float64
     dtype = depth.dtype.type
     # the sampled layers: layer, layer + 1, ... (depth inf where a layer is empty)
@@ -353,11 +363,14 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     if max_radius_px is not None:
         np.minimum(r_px, max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)  # projected radius < 1 px: nothing to sample
+    if pixels is not None:
+        active &= pixels
     if not active.any():
         return out
 
     field = _height_field(sampled, radius, float(r_px[active].max()))
     rot, jit = rotation_tile(directions, jitter=jitter, seed=seed)
+    g = cam.guard_band
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
                        bias_rad=math.radians(bias_deg), attenuation=attenuation)
     # flat views of the per-pixel inputs, read by flat index
@@ -374,7 +387,9 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
                 for a in range(TILE):
                     for b in range(TILE):
                         # the pixels (y, x) = (TILE i + a, TILE j + b) share a rotation and a
-                        # jitter (rotation_tile)
+                        # jitter (rotation_tile), indexed in the view's coordinates so that a
+                        # guard band of any width leaves a view pixel's pattern as it is
+                        ta, tb = (a + y0 - g) % TILE, (b + x0 - g) % TILE
                         sub = active[y0 + a:y0 + rows:TILE, x0 + b:x0 + cols:TILE]
                         i, j = np.divmod(np.flatnonzero(sub), sub.shape[1])
                         if not len(i):
@@ -383,7 +398,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
                         f = y * w + x
                         out_flat[f] = _exact_kernel(
                             field, y, x, directions_eye[f], normal_flat[f], r_px_flat[f],
-                            workspace, rotation=float(rot[a, b]), jitter=float(jit[a, b]),
+                            workspace, rotation=float(rot[ta, tb]), jitter=float(jit[ta, tb]),
                             **kernel_args)
     # Deviation: clip the mean to [0, 1]. With an even number of directions opposite
     # directions pair up and the mean stays in [0, 1]; with an odd number one direction's

@@ -269,7 +269,8 @@ PIPELINE = Pipeline(
             name="hbao",
             params=HBAOParams,
             run=_run_hbao,
-            needs=lambda p: _layers_for(p.layer),
+            # layer k sampling K layers reads layers k .. k + K - 1
+            needs=lambda p: {"gbuffer": {"layers": p.layer + (p.sample_layers or 1)}},
             outputs=(Output("hbao_occlusion", lambda o: o.occlusion),),
             doc="Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
         ),

@@ -10,6 +10,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
+from ssao_ref import builtin_scene, rasterize
 from ssao_ref.camera import Camera
 from ssao_ref.depth import gbuffer_from_depth
 from ssao_ref.gbuffer import GBuffer
@@ -214,10 +215,13 @@ def test_hbao_does_not_depend_on_image_size(sampling):
 
 
 def test_hbao_defaults_are_written_once_in_hbao_params():
-    # every HBAOParams field is an hbao keyword with the field's default, and vice versa
+    # every HBAOParams field is an hbao keyword with the field's default, and vice versa,
+    # but for `pixels`: a per-call input (which pixels to compute), not a parameter
     params = inspect.signature(hbao).parameters
     fields = {f.name: f.default for f in dataclasses.fields(HBAOParams)}
-    keywords = {k: p.default for k, p in params.items() if p.kind is p.KEYWORD_ONLY}
+    keywords = {k: p.default for k, p in params.items()
+                if p.kind is p.KEYWORD_ONLY and k != "pixels"}
+    assert params["pixels"].default is None
     assert keywords == fields
     assert HBAOParams().sampling == "exact" and SAMPLINGS[0] == "exact"
 
@@ -575,3 +579,41 @@ def test_hbao_rejects_bad_sample_layers(sample_layers, match):
     gb = gbuffer_from_depth(np.full((6, 8), 2.0), cam)
     with pytest.raises(ValueError, match=match):
         hbao(gb, sample_layers=sample_layers)
+
+
+def test_hbao_pixels_computes_just_those_and_each_as_in_the_full_image():
+    scene = builtin_scene("default").with_size(64, 48)
+    gb = rasterize(scene.mesh, scene.camera)
+    full = hbao(gb, radius=0.6, directions=4, steps=5)
+    mask = np.zeros(gb.shape, bool)
+    mask[5:30:3, 7:50:2] = True
+    part = hbao(gb, radius=0.6, directions=4, steps=5, pixels=mask)
+    np.testing.assert_array_equal(part[mask], full[mask])
+    assert (part[~mask] == 0).all() and (full[mask] > 0).any()
+    with pytest.raises(ValueError, match="pixels must be a"):
+        hbao(gb, pixels=mask[:-1])
+    with pytest.raises(ValueError, match="pixels must be a"):
+        hbao(gb, pixels=mask.astype(int))
+
+
+def test_hbao_view_pixels_do_not_depend_on_the_guard_band_width():
+    # the rotation tile is indexed in view coordinates; the same depth with a guard band of
+    # empty pixels (any width, not only multiples of 4) gives the same view
+    cam = Camera(40, 30, fov_y_deg=50.0)
+    d = cam.pixel_directions_eye()
+    depth = (-2.0 / (d @ np.array([0.1, 0.3, 1.0]))).astype(np.float32)
+    depth[10:20, 15:25] *= 0.8  # a box in front: occlusion around it
+    plain_gb = gbuffer_from_depth(depth, cam)
+    plain = hbao(plain_gb, radius=0.5)
+    assert plain.max() > 0.05  # the box occludes: the pattern matters
+    for b in (1, 2, 3, 5):
+        big = cam.with_guard_band(b)
+        padded = np.full(big.shape, np.inf, np.float32)
+        padded[big.inner] = depth
+        gb = gbuffer_from_depth(padded, big)
+        # the same normals (those of the unpadded buffer), so that only the pattern could
+        # differ; the pixel rays of the two cameras differ by float rounding of the field of
+        # view (~1e-15 relative), far below float32's 6e-8
+        normal = np.pad(plain_gb.normal, ((0, 0), (b, b), (b, b), (0, 0)), constant_values=np.nan)
+        gb = GBuffer(gb.depth, gb.position, normal, gb.face, big)
+        np.testing.assert_allclose(hbao(gb, radius=0.5)[big.inner], plain, rtol=0, atol=1e-6)
