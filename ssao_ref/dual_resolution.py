@@ -279,7 +279,9 @@ def dual_resolution_ao(
     recompute[:, :cols.start] = False
     recompute[:, cols.stop:] = False
     if recompute.any():
-        full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, **sampled, **params)
+        # HBAO for those pixels only (each the value the full image would have)
+        full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, pixels=recompute,
+                        **sampled, **params)
         occlusion = np.where(recompute, full_ao, upsampled)
     else:
         seconds["hbao_full"] = 0.0

@@ -376,7 +376,29 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     # flat views of the per-pixel inputs, read by flat index
     directions_eye = cam.pixel_directions_eye(np.float64, writeable=False).reshape(-1, 3)
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
-    workspace = _Workspace(_BLOCK[0] * _BLOCK[1], dtype)
+    capacity = _BLOCK[0] * _BLOCK[1]
+    workspace = _Workspace(capacity, dtype)
+    # pixels waiting for the kernel, per entry of the rotation tile: a block of a dense image
+    # fills an entry's list to `capacity` and it runs at once; sparse pixels (a mask) gather
+    # over blocks first, so the kernel's per-call cost is paid per `capacity` pixels
+    pending = {(ta, tb): [] for ta in range(TILE) for tb in range(TILE)}
+
+    def run(entry, flush_all=False):
+        parts = pending[entry]
+        n = sum(len(p) for p in parts)
+        if n == 0 or (n < capacity and not flush_all):
+            return
+        f_all = np.concatenate(parts) if len(parts) > 1 else parts[0]
+        parts.clear()
+        ta, tb = entry
+        for c0 in range(0, n, capacity):
+            f = f_all[c0:c0 + capacity]
+            y, x = np.divmod(f, w)
+            out_flat[f] = _exact_kernel(
+                field, y, x, directions_eye[f], normal_flat[f], r_px_flat[f],
+                workspace, rotation=float(rot[ta, tb]), jitter=float(jit[ta, tb]),
+                **kernel_args)
+
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
         # image blocks of (TILE * _BLOCK) pixels, and in each the pixels of one entry of the
         # rotation tile at a time: the part of the height field a block's samples read stays
@@ -389,17 +411,14 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
                         # the pixels (y, x) = (TILE i + a, TILE j + b) share a rotation and a
                         # jitter (rotation_tile), indexed in the view's coordinates so that a
                         # guard band of any width leaves a view pixel's pattern as it is
-                        ta, tb = (a + y0 - g) % TILE, (b + x0 - g) % TILE
+                        entry = ((a + y0 - g) % TILE, (b + x0 - g) % TILE)
                         sub = active[y0 + a:y0 + rows:TILE, x0 + b:x0 + cols:TILE]
                         i, j = np.divmod(np.flatnonzero(sub), sub.shape[1])
-                        if not len(i):
-                            continue
-                        y, x = y0 + a + TILE * i, x0 + b + TILE * j
-                        f = y * w + x
-                        out_flat[f] = _exact_kernel(
-                            field, y, x, directions_eye[f], normal_flat[f], r_px_flat[f],
-                            workspace, rotation=float(rot[ta, tb]), jitter=float(jit[ta, tb]),
-                            **kernel_args)
+                        if len(i):
+                            pending[entry].append((y0 + a + TILE * i) * w + (x0 + b + TILE * j))
+                            run(entry)
+        for entry in pending:
+            run(entry, flush_all=True)
     # Deviation: clip the mean to [0, 1]. With an even number of directions opposite
     # directions pair up and the mean stays in [0, 1]; with an odd number one direction's
     # sin(theta_H) - sin(theta_T) (up to 2 on a steep slope) is not paired and can push the mean
