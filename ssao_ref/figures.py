@@ -18,8 +18,9 @@ How to read them:
   hollow and not on the front; the ray-traced reference itself (red stars, rays per pixel)
   is the yardstick, not on the front.
 - :func:`convergence_figure`: HBAO's error against directions x steps: against its own limit
-  (falls towards 0: the discretization), against the height-field reference (meets the
-  horizon-model floor) and against the mesh reference (meets the missing-information floor).
+  (falls towards 0: the discretization), against the height-field reference (levels off at
+  the horizon model) and against the mesh reference (levels off near the converged kernel's
+  error against the mesh, dash-dot).
 - :func:`grid_heatmap_figure`: RMSE to the mesh reference over the directions x steps grid,
   each cell annotated with its time.
 - :func:`error_maps_figure`: per pixel, the three parts of one configuration's error.
@@ -134,7 +135,7 @@ def pareto_figure(study: dict) -> Figure:
         base = _diagonal(rows, True, study["samplings"][0])
         if base and base[0].get("floor"):
             ax.axhline(base[0]["floor"]["rmse"], color="0.4", ls=":", lw=1,
-                       label="floor: converged HBAO vs mesh")
+                       label="converged HBAO (64x64) vs mesh")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("median time beyond the G-buffer [s]")
@@ -184,7 +185,7 @@ def convergence_figure(study: dict) -> Figure:
             ax.plot(n, [r["rmse"] for r in diag], "^:", color=colour, alpha=0.8,
                     label=f"vs mesh ({tag})")
             ax.axhline(diag[0]["floor"]["rmse"], color=colour, lw=0.8, ls="-.", alpha=0.6,
-                       label=f"floor: converged vs mesh ({tag})")
+                       label=f"converged (64x64) vs mesh ({tag})")
         refs = study["scenes"][scene]["reference"]
         noise = max(v["mean_stderr"] for v in refs.values())
         ax.axhline(noise, color="0.5", lw=0.8, ls=":", label="reference mean stderr")
@@ -224,11 +225,13 @@ def grid_heatmap_figure(study: dict) -> Figure:
         steps = sorted({r["steps"] for r in rows})
         grid = np.full((len(dirs), len(steps)), np.nan)
         for r in rows:
-            i, j = dirs.index(r["directions"]), steps.index(r["steps"])
-            grid[i, j] = r["rmse"]
-            ax.text(j, i, f"{r['rmse']:.3f}\n{r['seconds'] * 1e3:.0f} ms", ha="center",
-                    va="center", fontsize=7, color="w")
+            grid[dirs.index(r["directions"]), steps.index(r["steps"])] = r["rmse"]
         im = ax.imshow(grid, cmap="viridis", origin="lower", aspect="auto")
+        mid = np.nanmean([np.nanmin(grid), np.nanmax(grid)]) if rows else 0.0
+        for r in rows:
+            i, j = dirs.index(r["directions"]), steps.index(r["steps"])
+            ax.text(j, i, f"{r['rmse']:.3f}\n{r['seconds'] * 1e3:.0f} ms", ha="center",
+                    va="center", fontsize=7, color="k" if grid[i, j] > mid else "w")
         ax.set_xticks(range(len(steps)), [str(s) for s in steps])
         ax.set_yticks(range(len(dirs)), [str(d) for d in dirs])
         ax.set_xlabel("steps")

@@ -105,6 +105,8 @@ __all__ = [
     "run_study",
     "pareto_front",
     "write_outputs",
+    "load_study",
+    "knob_effects",
     "main",
     "PARTS",
 ]
@@ -389,7 +391,7 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
                     kw = dict(radius=R, directions=d, steps=s, angle_bias_deg=bias,
                               attenuation=att, seed=SEED, **_sampling_kwargs(sampling))
                     label = f"{d}x{s} att {'on' if att else 'off'} bias {bias:g}"
-                    if len(sampling_names) > 1:
+                    if sampling != sampling_names[0]:  # the default sampling keeps plain labels
                         label += f" {sampling}"
                     configs.append(_Config(
                         "hbao", label,
@@ -593,14 +595,7 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
         row["floor"] = None
         rows.append(row)
 
-    # -- the Pareto front of the screen-space configurations with attenuation on (one
-    # estimand); the reference family is the yardstick, drawn beside it
-    cand = [i for i, r in enumerate(rows)
-            if r["estimand"].endswith("quadratic, mesh") and r["family"] != "reference"]
-    front = pareto_front([rows[i]["seconds"] for i in cand], [rows[i]["rmse"] for i in cand])
-    front_set = {cand[i] for i in front}
-    for i, r in enumerate(rows):
-        r["pareto"] = i in front_set
+    _mark_pareto(rows)
 
     # -- per-pixel arrays for the error maps: the base configuration's parts
     base = f"{p.base_level[0]}x{p.base_level[1]} att on bias 0"
@@ -626,6 +621,25 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
         },
         "arrays": arrays,
     }
+
+
+def _on_front_candidates(r: dict) -> bool:
+    """The rows the Pareto front is drawn over: the screen-space configurations of the
+    quadratic-falloff estimand (attenuation on), less the blur family's "none" rows (the
+    same images as the HBAO rows they start from). The reference family is the yardstick."""
+    return (r["estimand"].endswith("quadratic, mesh") and r["family"] != "reference"
+            and not (r["family"] == "blur" and r.get("blur") == "none"))
+
+
+def _mark_pareto(rows: list[dict]) -> None:
+    """Set ``row["pareto"]`` per scene (:func:`pareto_front` over the candidate rows)."""
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        cand = [r for r in rows if r["scene"] == scene and _on_front_candidates(r)]
+        front = {id(cand[i]) for i in pareto_front([r["seconds"] for r in cand],
+                                                   [r["rmse"] for r in cand])}
+        for r in rows:
+            if r["scene"] == scene:
+                r["pareto"] = id(r) in front
 
 
 def _plain(d: dict) -> dict:
@@ -732,11 +746,13 @@ def definitions(p: Plan) -> dict:
         ),
         "floor": (
             "the converged limit against the mesh reference (horizon model + missing "
-            "information): what more directions x steps cannot remove"
+            "information): where more directions x steps lead; not a strict lower bound "
+            "(a coarse kernel's error can partly cancel it)"
         ),
         "pareto": (
             "over the screen-space configurations of the quadratic-falloff estimand "
-            "(attenuation on); the reference family is shown beside it, not on it"
+            "(attenuation on; blur 'none' rows are the HBAO rows again and left out); the "
+            "reference family is shown beside it, not on it"
         ),
         "inputs": (
             f"built-in scenes {', '.join(p.scenes)} rasterized at {p.size[0]}x{p.size[1]}"
@@ -787,13 +803,14 @@ def _split_cell(row, part) -> str:
 
 
 def table_markdown(rows: list[dict], *, front_only: bool = False) -> str:
-    """A Markdown table of study rows: time, RMSE, bias, p95 and the split (mean / RMSE)."""
+    """A Markdown table of study rows: time, RMSE, bias, p95 and the split (mean / RMSE);
+    ``front_only``: the Pareto front's rows, by time."""
     head = ("| family | configuration | time ms | RMSE | bias | p95 | discretization | "
             "horizon model | missing information | floor RMSE | Pareto |")
     lines = [head, "| " + " | ".join(["---"] * 11) + " |"]
+    if front_only:  # the front in its own order: time rising, error falling
+        rows = sorted((r for r in rows if r["pareto"]), key=lambda r: r["seconds"])
     for r in rows:
-        if front_only and not r["pareto"]:
-            continue
         lines.append(
             f"| {r['family']} | {r['label']} | {_ms(r['seconds'])} | {r['rmse']:.4f} | "
             f"{r['bias']:+.4f} | {r['p95']:.4f} | {_split_cell(r, 'discretization')} | "
@@ -815,8 +832,12 @@ def to_markdown(study: dict) -> str:
         out.append(f"- **{key}**: {d[key]}")
     out += ["", "Cells of the split are `mean / RMSE` of each part; errors are occlusion "
             "(0..1) over the covered pixels. *floor RMSE*: the converged limit against the mesh "
-            "reference (horizon model + missing information), what no number of directions x "
-            "steps removes.", ""]
+            "reference (horizon model + missing information), where more directions x steps "
+            "lead.", ""]
+    out += ["## What each knob buys", "",
+            "Median change of the RMSE against the mesh reference (negative: more accurate) "
+            "and median time ratio, over the pairs of configurations that differ by that knob "
+            "alone (HBAO: attenuation on).", "", knob_table_markdown(study)]
     for name, sc in study["scenes"].items():
         rows = [r for r in study["rows"] if r["scene"] == name]
         out += [f"## {name} ({sc['size'][0]}x{sc['size'][1]})", ""]
@@ -834,6 +855,97 @@ def to_markdown(study: dict) -> str:
     return "\n".join(out)
 
 
+def _pairs(rows: list[dict], sampling) -> dict:
+    """``knob -> [(from_row, to_row)]``: configurations that differ by that knob alone."""
+    by = {}
+    for r in rows:
+        f = r["family"]
+        if f == "hbao" and r["attenuation"] and r["sampling"] == sampling:
+            by[("hbao", r["directions"], r["steps"], r["angle_bias_deg"])] = r
+        elif f == "blur":
+            by[("blur", r["directions"], r["steps"], r["blur"])] = r
+        elif f == "layers":
+            by[("layers", r["layers"], r["guard_band_px"])] = r
+        elif f == "dual":
+            by[("dual", r["threshold"])] = r
+        elif f == "reference":
+            by[("reference", r["samples"])] = r
+    out: dict = {}
+
+    def add(knob, a, b):
+        if a in by and b in by:
+            out.setdefault(knob, []).append((by[a], by[b]))
+
+    for key in list(by):
+        kind = key[0]
+        if kind == "hbao":
+            _, d, st, bias = key
+            if bias == 0:
+                add("directions x2", key, ("hbao", 2 * d, st, 0.0))
+                add("steps x2", key, ("hbao", d, 2 * st, 0.0))
+                add("directions and steps x2", key, ("hbao", 2 * d, 2 * st, 0.0))
+                for b in (10.0, 30.0):
+                    add(f"angle bias {b:g} deg (vs 0)", key, ("hbao", d, st, b))
+        elif kind == "blur" and key[3] == "none":
+            for mode in ("separable", "exact"):
+                add(f"blur {mode} (vs none)", key, key[:3] + (mode,))
+        elif kind == "layers":
+            _, layers, guard = key
+            if layers == 1:
+                for k in range(2, 5):
+                    add(f"{k} layers (vs 1)", key, ("layers", k, guard))
+            if guard == 0:
+                for other in [k for k in by if k[0] == "layers" and k[1] == layers and k[2] > 0]:
+                    add("guard band (vs none)", key, other)
+        elif kind == "dual" and key[1] == 0.0:
+            for t in sorted(k[1] for k in by if k[0] == "dual" and k[1] > 0):
+                add(f"dual threshold {t:g} (vs 0)", key, ("dual", t))
+        elif kind == "reference":
+            add("reference rays x4", key, ("reference", 4 * key[1]))
+    return out
+
+
+def knob_effects(study: dict) -> list[dict]:
+    """What each knob buys: the median change of RMSE and the median time ratio over the
+    pairs of configurations of a scene that differ by that knob alone.
+
+    Returns
+    -------
+    list of dict
+        ``knob``, ``scene``, ``pairs``, ``d_rmse`` (median of ``rmse_after - rmse_before``:
+        negative buys accuracy) and ``time_ratio`` (median of ``seconds_after /
+        seconds_before``), in a stable order.
+    """
+    out = []
+    sampling = study["samplings"][0]
+    for scene in study["scenes"]:
+        rows = [r for r in study["rows"] if r["scene"] == scene]
+        for knob, pairs in _pairs(rows, sampling).items():
+            out.append({
+                "knob": knob, "scene": scene, "pairs": len(pairs),
+                "d_rmse": float(np.median([b["rmse"] - a["rmse"] for a, b in pairs])),
+                "time_ratio": float(np.median([b["seconds"] / a["seconds"] for a, b in pairs])),
+            })
+    return out
+
+
+def knob_table_markdown(study: dict) -> str:
+    """The :func:`knob_effects` as a Markdown table: one row per knob, one column per scene,
+    cells ``change of RMSE (x time)``."""
+    effects = knob_effects(study)
+    scenes = list(study["scenes"])
+    knobs = list(dict.fromkeys(e["knob"] for e in effects))
+    cell = {(e["knob"], e["scene"]): e for e in effects}
+    lines = ["| knob | " + " | ".join(scenes) + " |", "| --- |" + " --- |" * len(scenes)]
+    for k in knobs:
+        cells = []
+        for sc in scenes:
+            e = cell.get((k, sc))
+            cells.append("" if e is None else f"{e['d_rmse']:+.4f} (x{e['time_ratio']:.2f})")
+        lines.append(f"| {k} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def _json_default(o):
     if isinstance(o, np.generic):
         return o.item()
@@ -844,6 +956,29 @@ def to_json(study: dict) -> str:
     """``study.json``: the study without its per-pixel arrays."""
     return json.dumps({k: v for k, v in study.items() if k != "arrays"}, indent=1,
                       default=_json_default) + "\n"
+
+
+def load_study(folder) -> dict:
+    """A study written by :func:`write_outputs`, read back: ``study.json`` with its per-pixel
+    ``arrays`` from ``study.npz`` (``{}`` if that file is missing)."""
+    folder = Path(folder)
+    path = folder / "study.json"
+    if not path.is_file():
+        raise ValueError(f"--out {str(folder)!r} has no study.json to replot")
+    data = json.loads(path.read_text())
+    arrays: dict = {}
+    if (folder / "study.npz").is_file():
+        with np.load(folder / "study.npz") as z:
+            for key in z.files:
+                scene, name = key.split("/", 1)
+                arrays.setdefault(scene, {})[name] = z[key]
+    data["arrays"] = arrays
+    _mark_pareto(data["rows"])
+    plan_fields = {k: (tuple(map(tuple, v)) if k in ("grid", "blur_levels") else
+                       (tuple(v) if isinstance(v, list) else v))
+                   for k, v in data["plan"].items()}
+    data["definitions"] = definitions(Plan(**plan_fields))  # this version's statement
+    return data
 
 
 def write_outputs(study: dict, out: Path, *, figures: bool = True) -> list[Path]:
@@ -917,13 +1052,23 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--size", help="override the image size, WIDTHxHEIGHT")
     ap.add_argument("--repeats", type=int, help="timed runs per configuration (median reported)")
     ap.add_argument("--no-figures", action="store_true", help="write the tables only")
+    ap.add_argument("--replot", action="store_true",
+                    help="rewrite the tables and figures of DIR (--out) from its study.json "
+                    "and study.npz, without running anything")
     ap.add_argument("--quiet", action="store_true", help="no progress bar, no log lines")
     return ap
 
 
 def main(argv=None) -> int:
     """``ssao-ref study [--scenes a,b] [--quick] [--out DIR] [--size WxH] [--repeats N]
-    [--no-figures] [--quiet]``; returns the exit status (0, or 2 on bad input)."""
+    [--no-figures] [--replot] [--quiet]``; returns the exit status (0, or 2 on bad input).
+
+    Examples
+    --------
+    >>> main(["--scenes", "no-such-scene", "--quiet"])  # doctest: +SKIP
+    ssao-ref study: error: --scenes: unknown built-in scene 'no-such-scene'; ...
+    2
+    """
     args = build_parser().parse_args(argv)
     try:
         changes = {}
@@ -936,6 +1081,13 @@ def main(argv=None) -> int:
         if args.repeats is not None:
             changes["repeats"] = args.repeats
             changes["reference_repeats"] = args.repeats
+        if args.replot:
+            out = _prepare_out(args.out)
+            files = write_outputs(load_study(out), out, figures=not args.no_figures)
+            if not args.quiet:
+                print("ssao-ref study: rewrote " + ", ".join(f.name for f in files)
+                      + f" in {out}", file=sys.stderr)
+            return 0
         p = quick_plan(**changes) if args.quick else plan(**changes)
         out = _prepare_out(args.out)
         command = "ssao-ref study " + " ".join(argv if argv is not None else sys.argv[1:])

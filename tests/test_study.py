@@ -275,3 +275,31 @@ def test_quick_reference_converges_with_rays(quick):
         # Monte Carlo noise: 4x the rays, half the error, until the converged reference's own
         # noise (stderr <= 0.01 here) sets a floor; the first two steps are above it
         assert ref[1]["rmse"] < ref[0]["rmse"] and ref[2]["rmse"] < ref[1]["rmse"]
+
+
+def test_knob_effects_pairs_configurations_that_differ_by_one_knob(tiny):
+    _, res = tiny
+    effects = {e["knob"]: e for e in study.knob_effects(res)}
+    rows = {r["label"]: r for r in res["rows"]}
+    both = effects["directions and steps x2"]  # 2x2 -> 4x4, attenuation on
+    a, b = rows["2x2 att on bias 0"], rows["4x4 att on bias 0"]
+    assert both["pairs"] == 1
+    assert both["d_rmse"] == pytest.approx(b["rmse"] - a["rmse"])
+    assert both["time_ratio"] == pytest.approx(b["seconds"] / a["seconds"])
+    assert effects["reference rays x4"]["pairs"] == 1  # 8 -> 32 rays
+    assert "| directions and steps x2 |" in study.knob_table_markdown(res)
+
+
+def test_replot_rewrites_tables_from_the_files(tiny, tmp_path, capsys):
+    _, res = tiny
+    study.write_outputs(res, tmp_path, figures=False)
+    (tmp_path / "study.md").write_text("stale")
+    assert main(["--replot", "--no-figures", "--out", str(tmp_path), "--quiet"]) == 0
+    assert "## What each knob buys" in (tmp_path / "study.md").read_text()
+    back = study.load_study(tmp_path)
+    assert np.array_equal(back["arrays"]["corner"]["kernel"], res["arrays"]["corner"]["kernel"])
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["--replot", "--out", str(empty), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "study.json" in err
