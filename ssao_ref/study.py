@@ -13,7 +13,7 @@ The families of configurations (:func:`plan`, :func:`quick_plan`):
 - ``hbao``: directions x steps, attenuation on and off, angle bias, every ``sampling`` that
   :func:`ssao_ref.hbao` offers (``ssao_ref.hbao.SAMPLINGS`` when it exists);
 - ``blur``: HBAO followed by no blur, the separable or the exact cross-bilateral filter
-  (:class:`ssao_ref.BlurParams` defaults);
+  (:class:`ssao_ref.BlurParams` defaults: a 15 x 15 window; and a 5 x 5 one);
 - ``layers``: HBAO sampling the first 1..4 depth-peeled layers, with and without a guard band
   of ``b`` pixels (both with the projected radius clamped to ``b``: the lecture's "clamp filter
   kernel size with a parameter B", so that only the band differs);
@@ -156,6 +156,9 @@ class Plan:
         Angle biases of the ``hbao`` family (the others use 0).
     blur_levels : tuple of (int, int)
         ``(directions, steps)`` of the HBAO the ``blur`` family filters.
+    blur_radii : tuple of int
+        Window half-sizes of the blur, pixels (``sigma_spatial = radius / 2``, the rule of
+        :class:`~ssao_ref.BlurParams`' defaults, 7 and 3.5; the rest its defaults).
     layers : tuple of int
         Sampled layers of the ``layers`` family.
     guard_band_px : int
@@ -180,6 +183,7 @@ class Plan:
     attenuation: tuple = (True, False)
     bias_deg: tuple = (0.0, 10.0, 30.0)
     blur_levels: tuple = ((4, 4), (8, 8))
+    blur_radii: tuple = (7, 2)
     layers: tuple = (1, 2, 3, 4)
     guard_band_px: int = 20
     dual_thresholds: tuple = (0.0, 0.05, 0.1, 0.2, 1.0)
@@ -401,23 +405,28 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
                         (lambda kw=kw: hbao(gb1, **kw)),
                     ))
 
-    blur = BlurParams()
     guide = gb1.depth[0]
     for d, s in p.blur_levels:
         kw = dict(radius=R, directions=d, steps=s, angle_bias_deg=0.0, attenuation=True,
                   seed=SEED)
-        for mode in ("none", "separable", "exact"):
+        variants = [("none", 0)] + [(m, r) for r in p.blur_radii for m in ("separable", "exact")]
+        for mode, radius_px in variants:
             if mode == "none":
                 def run(kw=kw):
                     return hbao(gb1, **kw)
+                label = f"{d}x{s} blur none"
             else:
-                fkw = dict(blur.filter_kwargs(), separable=(mode == "separable"))
+                # BlurParams' defaults (the lecture's step range), sigma = radius / 2 as theirs
+                blur = BlurParams(radius=radius_px, sigma_spatial=radius_px / 2.0,
+                                  separable=(mode == "separable"))
+                fkw = blur.filter_kwargs()
 
                 def run(kw=kw, fkw=fkw):
                     return cross_bilateral(hbao(gb1, **kw), guide, **fkw)
+                label = f"{d}x{s} blur {mode} r{radius_px}"
             configs.append(_Config(
-                "blur", f"{d}x{s} blur {mode}", dict(directions=d, steps=s, blur=mode), True,
-                ("hbao", samplings()[0], True, 0.0, 1, 0, None), run,
+                "blur", label, dict(directions=d, steps=s, blur=mode, blur_radius_px=radius_px),
+                True, ("hbao", samplings()[0], True, 0.0, 1, 0, None), run,
             ))
 
     multi = _hbao_accepts("sample_layers")
@@ -650,8 +659,9 @@ def _n_steps(p: Plan) -> int:
     """Progress-bar steps per scene (an estimate for the limits)."""
     n_hbao = len(samplings()) * len(p.attenuation) * len(p.bias_deg) * len(p.grid)
     n_layers = len([k for k in p.layers if k == 1 or _hbao_accepts("sample_layers")]) * 2
-    n_cfg = n_hbao + 3 * len(p.blur_levels) + n_layers + len(p.dual_thresholds)
-    n_raster = n_layers // 2 * 2 + 1
+    n_blur = len(p.blur_levels) * (1 + 2 * len(p.blur_radii))
+    n_cfg = n_hbao + n_blur + n_layers + len(p.dual_thresholds)
+    n_raster = n_layers  # one rasterization per (layers, guard band), (1, 0) among them
     n_limits = len(samplings()) * len(p.attenuation) * len(p.bias_deg) + n_layers
     return (2 * len(p.attenuation) + (n_cfg + n_raster) * p.repeats
             + len(p.reference_samples) * p.reference_repeats + n_limits)
@@ -763,7 +773,7 @@ def definitions(p: Plan) -> dict:
 # ================================================================================ outputs
 _CSV_FIELDS = (
     "scene", "family", "label", "directions", "steps", "attenuation", "angle_bias_deg",
-    "sampling", "blur", "layers", "guard_band_px", "threshold", "samples", "seconds",
+    "sampling", "blur", "blur_radius_px", "layers", "guard_band_px", "threshold", "samples", "seconds",
     "seconds_kernel", "rmse", "bias", "p95", "discretization_mean", "discretization_rmse",
     "horizon_model_mean", "horizon_model_rmse", "missing_information_mean",
     "missing_information_rmse", "floor_rmse", "pareto", "estimand",
@@ -863,7 +873,7 @@ def _pairs(rows: list[dict], sampling) -> dict:
         if f == "hbao" and r["attenuation"] and r["sampling"] == sampling:
             by[("hbao", r["directions"], r["steps"], r["angle_bias_deg"])] = r
         elif f == "blur":
-            by[("blur", r["directions"], r["steps"], r["blur"])] = r
+            by[("blur", r["directions"], r["steps"], r["blur"], r["blur_radius_px"])] = r
         elif f == "layers":
             by[("layers", r["layers"], r["guard_band_px"])] = r
         elif f == "dual":
@@ -887,8 +897,9 @@ def _pairs(rows: list[dict], sampling) -> dict:
                 for b in (10.0, 30.0):
                     add(f"angle bias {b:g} deg (vs 0)", key, ("hbao", d, st, b))
         elif kind == "blur" and key[3] == "none":
-            for mode in ("separable", "exact"):
-                add(f"blur {mode} (vs none)", key, key[:3] + (mode,))
+            for other in [k for k in by if k[0] == "blur" and k[1:3] == key[1:3]
+                          and k[3] != "none"]:
+                add(f"blur {other[3]} r{other[4]} (vs none)", key, other)
         elif kind == "layers":
             _, layers, guard = key
             if layers == 1:
