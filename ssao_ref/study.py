@@ -456,9 +456,8 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
         kw = dict(radius=R, directions=base_d, steps=base_s, angle_bias_deg=0.0,
                   attenuation=True, seed=SEED)
 
-        def run(t=t, kw=kw):
-            return dual_resolution_ao(scene.mesh, scene.camera, threshold=t, gbuffer=gb1,
-                                      **kw).occlusion
+        def run(t=t, kw=kw):  # the DualResolution: its occlusion and fraction recomputed
+            return dual_resolution_ao(scene.mesh, scene.camera, threshold=t, gbuffer=gb1, **kw)
         configs.append(_Config(
             "dual", f"dual threshold {t:g}",
             dict(threshold=t, directions=base_d, steps=base_s), True,
@@ -558,7 +557,8 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
 
     rows = []
     for c in configs:
-        occ = np.asarray(outputs[c.label], np.float64)
+        value = outputs[c.label]
+        occ = np.asarray(getattr(value, "occlusion", value), np.float64)
         mesh_ref = refs[(c.attenuation, "mesh")]
         hf_ref = refs[(c.attenuation, "heightfield")]
         seconds = float(np.median(times[c.label]))
@@ -568,6 +568,8 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
             "seconds_kernel": seconds,
             "seconds_runs": [float(t) for t in times[c.label]],
         }
+        if hasattr(value, "fraction_recomputed"):
+            row["fraction_recomputed"] = value.fraction_recomputed
         if "raster_key" in c.extra:
             extra = max(0.0, raster_s[c.extra["raster_key"]] - raster_s[(1, 0)])
             row["seconds_raster_extra"] = extra
@@ -617,7 +619,7 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
             "covered": covered,
             "mesh_reference": refs[(True, "mesh")],
             "heightfield_reference": refs[(True, "heightfield")],
-            "kernel": np.asarray(outputs[base], np.float64),
+            "kernel": np.asarray(getattr(outputs[base], "occlusion", outputs[base]), np.float64),
         }
         if lim is not None:
             arrays["limit"] = lim
@@ -773,7 +775,7 @@ def definitions(p: Plan) -> dict:
 # ================================================================================ outputs
 _CSV_FIELDS = (
     "scene", "family", "label", "directions", "steps", "attenuation", "angle_bias_deg",
-    "sampling", "blur", "blur_radius_px", "layers", "guard_band_px", "threshold", "samples", "seconds",
+    "sampling", "blur", "blur_radius_px", "layers", "guard_band_px", "threshold", "fraction_recomputed", "samples", "seconds",
     "seconds_kernel", "rmse", "bias", "p95", "discretization_mean", "discretization_rmse",
     "horizon_model_mean", "horizon_model_rmse", "missing_information_mean",
     "missing_information_rmse", "floor_rmse", "pareto", "estimand",
@@ -812,6 +814,12 @@ def _split_cell(row, part) -> str:
     return f"{q['mean']:+.4f} / {q['rmse']:.4f}"
 
 
+def _label_cell(r: dict) -> str:
+    if "fraction_recomputed" in r:
+        return f"{r['label']} ({r['fraction_recomputed']:.0%} recomputed)"
+    return r["label"]
+
+
 def table_markdown(rows: list[dict], *, front_only: bool = False) -> str:
     """A Markdown table of study rows: time, RMSE, bias, p95 and the split (mean / RMSE);
     ``front_only``: the Pareto front's rows, by time."""
@@ -822,7 +830,7 @@ def table_markdown(rows: list[dict], *, front_only: bool = False) -> str:
         rows = sorted((r for r in rows if r["pareto"]), key=lambda r: r["seconds"])
     for r in rows:
         lines.append(
-            f"| {r['family']} | {r['label']} | {_ms(r['seconds'])} | {r['rmse']:.4f} | "
+            f"| {r['family']} | {_label_cell(r)} | {_ms(r['seconds'])} | {r['rmse']:.4f} | "
             f"{r['bias']:+.4f} | {r['p95']:.4f} | {_split_cell(r, 'discretization')} | "
             f"{_split_cell(r, 'horizon_model')} | {_split_cell(r, 'missing_information')} | "
             f"{'' if not r.get('floor') else format(r['floor']['rmse'], '.4f')} | "
@@ -1076,8 +1084,11 @@ def main(argv=None) -> int:
 
     Examples
     --------
-    >>> main(["--scenes", "no-such-scene", "--quiet"])  # doctest: +SKIP
-    ssao-ref study: error: --scenes: unknown built-in scene 'no-such-scene'; ...
+    Bad input is refused before anything runs, with a one-line message on stderr that names
+    the argument (``ssao-ref study: error: --scenes: unknown built-in scene 'no-such-scene';
+    built-in scenes: ...``):
+
+    >>> main(["--scenes", "no-such-scene", "--quiet"])
     2
     """
     args = build_parser().parse_args(argv)

@@ -157,6 +157,7 @@ def test_tiny_run_dual_endpoints(tiny):
                 "2x2 att on bias 0")
     assert rows[0.0]["rmse"] == base["rmse"] and rows[0.0]["bias"] == base["bias"]
     assert rows[1.0]["rmse"] != base["rmse"]  # the upsampled half-resolution AO
+    assert rows[0.0]["fraction_recomputed"] == 1.0 and rows[1.0]["fraction_recomputed"] == 0.0
 
 
 def test_outputs_are_written_atomically_and_agree(tiny, tmp_path):
