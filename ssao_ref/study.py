@@ -845,7 +845,10 @@ def to_markdown(study: dict) -> str:
     out = ["# What accuracy costs in time", ""]
     if study.get("command"):
         out += [f"Command: `{study['command']}`" + (" (quick run)" if study["quick"] else ""), ""]
-    out += [f"Inputs: {d['inputs']}. Wall time of the study: {study['wall_seconds']:.0f} s.", ""]
+    out += [f"Inputs: {d['inputs']}. Wall time of the study: {study['wall_seconds']:.0f} s "
+            f"({study['machine']['cpus']} CPUs, shared). Figures next to this file (PNG and "
+            "SVG): `pareto` (error against time), `convergence`, `grid_heatmap`, `error_maps`.",
+            ""]
     for key in ("estimand", "reference", "limit", "split", "floor", "time", "pareto"):
         out.append(f"- **{key}**: {d[key]}")
     out += ["", "Cells of the split are `mean / RMSE` of each part; errors are occlusion "

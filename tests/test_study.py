@@ -180,8 +180,8 @@ def test_outputs_are_written_atomically_and_agree(tiny, tmp_path):
 
 #: Slack of the "error falls" checks on the --quick output: from one level of the diagonal
 #: (2x2, 4x4, 8x8, 16x16) to the next the discretization RMSE may rise by at most 10 % (the
-#: measured ratios are 0.45-0.7 per level); over the diagonal it must at least halve (measured:
-#: divided by 5-7).
+#: measured ratios are 0.46-0.71 per level); over the diagonal it must at least halve (measured:
+#: divided by 5.9-7.7).
 RISE_SLACK = 1.10
 OVERALL_DROP = 0.5
 
