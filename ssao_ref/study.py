@@ -11,7 +11,7 @@ the figures of :mod:`ssao_ref.figures` (PNG and SVG).
 The families of configurations (:func:`plan`, :func:`quick_plan`):
 
 - ``hbao``: directions x steps, attenuation on and off, angle bias, every ``sampling`` that
-  :func:`ssao_ref.hbao` offers (``ssao_ref.hbao.SAMPLINGS`` when it exists);
+  :func:`ssao_ref.hbao` offers (``ssao_ref.hbao.SAMPLINGS``);
 - ``blur``: HBAO followed by no blur, the separable or the exact cross-bilateral filter
   (:class:`ssao_ref.BlurParams` defaults: a 15 x 15 window; and a 5 x 5 one);
 - ``layers``: HBAO sampling the first 1..4 depth-peeled layers, with and without a guard band
@@ -75,7 +75,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import inspect
 import io
 import json
 import math
@@ -89,10 +88,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import hbao as _hbao_module
 from .bilateral import BlurParams, cross_bilateral
 from .dual_resolution import dual_resolution_ao
-from .hbao import hbao
+from .hbao import SAMPLINGS, hbao
+from .metrics import compare
 from .output import write_atomic
 from .raster import rasterize
 from .reference import reference_ao
@@ -252,25 +251,19 @@ def quick_plan(**changes) -> Plan:
 
 
 def samplings() -> tuple:
-    """The ``sampling`` values :func:`ssao_ref.hbao` offers, or ``("default",)`` (call without
-    the keyword) for a kernel that has none."""
-    return tuple(getattr(_hbao_module, "SAMPLINGS", ("default",)))
-
-
-def _hbao_accepts(name: str) -> bool:
-    return name in inspect.signature(hbao).parameters
+    """The ``sampling`` values :func:`ssao_ref.hbao` offers (:data:`ssao_ref.hbao.SAMPLINGS`)."""
+    return tuple(SAMPLINGS)
 
 
 def _sampling_kwargs(sampling: str) -> dict:
-    return {} if sampling == "default" else {"sampling": sampling}
+    return {"sampling": sampling}  # (one place, for when the kernel offers more than one)
 
 
 # ================================================================================ metrics
 def _errors(candidate, reference, covered) -> dict:
-    """Error of an occlusion image against a reference over the covered pixels.
-
-    To be replaced by ``ssao_ref.compare`` (the oracle's metrics) when it lands: every error
-    figure of the study comes from this one function.
+    """Error of an occlusion image against a reference over the covered pixels, by
+    :func:`ssao_ref.compare` (the oracle's metrics: every error figure of the study comes
+    from it).
 
     Parameters
     ----------
@@ -292,14 +285,12 @@ def _errors(candidate, reference, covered) -> dict:
     >>> round(e["rmse"], 12), round(e["bias"], 12), round(e["p95"], 12)
     (0.2, 0.2, 0.2)
     """
-    diff = np.asarray(candidate, np.float64)[covered] - np.asarray(reference, np.float64)[covered]
-    if diff.size == 0:
+    covered = np.asarray(covered, bool)
+    if not covered.any():
         return {"rmse": 0.0, "bias": 0.0, "p95": 0.0}
-    return {
-        "rmse": float(np.sqrt(np.mean(diff * diff))),
-        "bias": float(np.mean(diff)),
-        "p95": float(np.percentile(np.abs(diff), 95)),
-    }
+    c = compare(np.where(covered, candidate, 0.0), np.where(covered, reference, 0.0),
+                candidate_is="occlusion", depth=np.where(covered, 1.0, np.inf))
+    return {"rmse": c.rmse, "bias": c.bias, "p95": c.p95_abs}
 
 
 def _split(candidate, limit, hf, mesh, covered) -> dict:
@@ -429,11 +420,7 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
                 True, ("hbao", samplings()[0], True, 0.0, 1, 0, None), run,
             ))
 
-    multi = _hbao_accepts("sample_layers")
     for layers in p.layers:
-        if layers > 1 and not multi:
-            notes.append(f"layers={layers} skipped: this hbao has no sample_layers keyword")
-            continue
         for guard in (0, b):
             gb = inputs["layered"][guard]
             kw = dict(radius=R, directions=base_d, steps=base_s, angle_bias_deg=0.0,
@@ -660,7 +647,7 @@ def _plain(d: dict) -> dict:
 def _n_steps(p: Plan) -> int:
     """Progress-bar steps per scene (an estimate for the limits)."""
     n_hbao = len(samplings()) * len(p.attenuation) * len(p.bias_deg) * len(p.grid)
-    n_layers = len([k for k in p.layers if k == 1 or _hbao_accepts("sample_layers")]) * 2
+    n_layers = len(p.layers) * 2
     n_blur = len(p.blur_levels) * (1 + 2 * len(p.blur_radii))
     n_cfg = n_hbao + n_blur + n_layers + len(p.dual_thresholds)
     n_raster = n_layers  # one rasterization per (layers, guard band), (1, 0) among them

@@ -93,15 +93,10 @@ def test_main_out_that_is_a_file_is_refused(tmp_path, capsys):
     assert "--out" in err and str(f) in err and "not a folder" in err
 
 
-def test_samplings_default_and_from_the_kernel(monkeypatch):
-    from ssao_ref import hbao as hbao_module
+def test_samplings_are_the_kernels():
+    from ssao_ref.hbao import SAMPLINGS
 
-    monkeypatch.delattr(hbao_module, "SAMPLINGS", raising=False)
-    assert study.samplings() == ("default",)
-    assert study._sampling_kwargs("default") == {}
-    monkeypatch.setattr(hbao_module, "SAMPLINGS", ("exact", "shared"), raising=False)
-    assert study.samplings() == ("exact", "shared")
-    assert study._sampling_kwargs("shared") == {"sampling": "shared"}
+    assert study.samplings() == tuple(SAMPLINGS) and "exact" in study.samplings()
 
 
 # ------------------------------------------------------------------------------ a tiny run
@@ -137,13 +132,7 @@ def test_tiny_run_has_every_family_and_the_stated_definitions(tiny):
 def test_tiny_run_layers_follow_the_kernel(tiny):
     _, res = tiny
     layer_rows = [r for r in res["rows"] if r["family"] == "layers"]
-    notes = res["scenes"]["corner"]["notes"]
-    if study._hbao_accepts("sample_layers"):
-        assert {r["layers"] for r in layer_rows} == {1, 2}
-        assert not notes
-    else:  # today's kernel: layers > 1 skipped with a note, layers = 1 still measured
-        assert {r["layers"] for r in layer_rows} == {1}
-        assert any("layers=2 skipped" in n for n in notes)
+    assert {r["layers"] for r in layer_rows} == {1, 2}
     assert {r["guard_band_px"] for r in layer_rows} == {0, 4}
 
 
@@ -263,6 +252,8 @@ def test_quick_errors_fall_as_cost_rises_along_the_pareto_front(quick):
         for r in rows:
             if r["family"] == "reference" or not r["estimand"].endswith("quadratic, mesh"):
                 continue
+            if r["family"] == "blur" and r.get("blur") == "none":
+                continue  # the same image as an HBAO row (not a front candidate, timed apart)
             assert any(f["seconds"] <= r["seconds"] and f["rmse"] <= r["rmse"] for f in front)
 
 
