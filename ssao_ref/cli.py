@@ -103,6 +103,12 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", action="store_true", help="no table")
     sub.add_parser("scenes", help="list the built-in scenes")
     sub.add_parser("effects", help="list the effects (render stages)")
+    st = sub.add_parser(
+        "study", add_help=False,
+        help="what accuracy costs in time: sweep every method's cost knobs against a converged "
+        "reference (ssao-ref study --help)",
+    )
+    st.add_argument("study_args", nargs=argparse.REMAINDER)
     return parser
 
 
@@ -452,6 +458,11 @@ def _compare(args) -> int:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["study"]:  # its own parser (ssao_ref.study), its own --help
+        from .study import main as study_main
+
+        return study_main(argv[1:])
     parser = _build_parser()
     args = parser.parse_args(argv)
     try:
