@@ -556,7 +556,10 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     def read_sample(index, z_s, sigma, e, h2, tmp, sin_theta_h, r2, W, inside):
         """The sample at the flat indices ``index`` (its nearest pixel, one sampled layer) for
         the current step ``a``: ``sin(theta_H)``, ``r^2``, ``W`` and ``inside``, in place."""
-        np.take(field.z, index, out=z_s)  # z_S / R; NaN: empty or outside the image
+        # z_S / R; NaN: empty or outside the image. Every index lies in the padded field, so
+        # mode="wrap" changes no value; it skips the bounds check of the default "raise"
+        # (measured 1.5x faster per gather)
+        np.take(field.z, index, out=z_s, mode="wrap")
         # sigma = z_P / z_S - 1 (an exact difference), corrected to the exact point
         np.subtract(z_p, z_s, out=sigma)
         np.divide(sigma, z_s, out=sigma)

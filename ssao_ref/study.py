@@ -58,7 +58,10 @@ printed and stored, and must stay below :data:`LIMIT_BOUND` (the change estimate
 own error: HBAO's discretization error falls like ``1 / N`` here, measured, so the error of
 the 64 x 64 run is about the 32 -> 64 change). For the blur and dual-resolution families the
 limit is that of the HBAO they start from, so their "discretization" includes the filter's and
-the upsampling's effect; for multi-layer configurations it is multi-layer HBAO converged.
+the upsampling's effect; for multi-layer configurations it is multi-layer HBAO at
+:data:`MULTILAYER_LIMIT_LEVEL` x :data:`MULTILAYER_LIMIT_LEVEL` (checked from half of it: its
+exact layer choice costs ~``layers^2 steps^2`` per direction, so 64 x 64 is out of reach), and
+its check is reported like the others'.
 
 Time
 ----
@@ -127,6 +130,11 @@ LIMIT_CHECK_LEVEL = 32
 #: ~1/N convergence measured here, it is also about the limit's own RMSE (measured on the
 #: built-in scenes at 64x48 and 160x120: 0.002-0.007).
 LIMIT_BOUND = 0.01
+#: The limit level of multi-layer configurations (checked from half of it). Multi-layer HBAO's
+#: exact choice of a layer per sample location keeps ``1 + k * layers`` states after k steps,
+#: so a direction costs ~``layers^2 steps^2 / 2`` updates instead of ``steps``: 64 x 64 at 4
+#: layers would take ~500x the single-layer limit (it ran for over 25 minutes per scene).
+MULTILAYER_LIMIT_LEVEL = 16
 #: Seed of every kernel and of the converged reference; the reference family uses another one.
 SEED = 0
 REFERENCE_ROW_SEED = 1
@@ -453,17 +461,25 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
     return configs
 
 
+def _limit_levels(layers: int) -> tuple[int, int]:
+    """``(level, check level)`` of the converged limit of a configuration sampling ``layers``."""
+    if layers > 1:
+        return MULTILAYER_LIMIT_LEVEL, MULTILAYER_LIMIT_LEVEL // 2
+    return LIMIT_LEVEL, LIMIT_CHECK_LEVEL
+
+
 def _limit(key, inputs) -> tuple[np.ndarray, float]:
     """The converged limit of a kernel configuration and the RMSE change that checks it."""
     _, sampling, att, bias, layers, guard, clamp = key
+    level, check = _limit_levels(layers)
     gb = inputs["gbuffer"] if (layers == 1 and guard == 0) else inputs["layered"][guard]
     rows, cols = gb.camera.inner
     kw = dict(radius=RADIUS, angle_bias_deg=bias, attenuation=att, seed=SEED,
               max_radius_px=clamp, **_sampling_kwargs(sampling))
     if layers > 1:
         kw["sample_layers"] = layers
-    hi = hbao(gb, directions=LIMIT_LEVEL, steps=LIMIT_LEVEL, **kw)[rows, cols]
-    lo = hbao(gb, directions=LIMIT_CHECK_LEVEL, steps=LIMIT_CHECK_LEVEL, **kw)[rows, cols]
+    hi = hbao(gb, directions=level, steps=level, **kw)[rows, cols]
+    lo = hbao(gb, directions=check, steps=check, **kw)[rows, cols]
     change = _errors(lo, hi, inputs["covered"])["rmse"]
     return hi.astype(np.float64), change
 
@@ -533,12 +549,13 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
     for key in dict.fromkeys(c.limit_key for c in configs if c.limit_key is not None):
         bar.set_description(f"{name}: limit {_key_text(key)}"[:60], refresh=True)
         limits[key], change = _limit(key, inputs)
-        info = {"key": _key_text(key), "directions": LIMIT_LEVEL, "steps": LIMIT_LEVEL,
-                "check_from": LIMIT_CHECK_LEVEL, "rmse_change": change,
+        level, check = _limit_levels(key[4])
+        info = {"key": _key_text(key), "directions": level, "steps": level,
+                "check_from": check, "rmse_change": change,
                 "converged": bool(change < LIMIT_BOUND)}
         limit_info.append(info)
-        _log(f"  {name}: limit {_key_text(key)}: RMSE change {LIMIT_CHECK_LEVEL}x"
-             f"{LIMIT_CHECK_LEVEL} -> {LIMIT_LEVEL}x{LIMIT_LEVEL} = {change:.4f} "
+        _log(f"  {name}: limit {_key_text(key)}: RMSE change {check}x"
+             f"{check} -> {level}x{level} = {change:.4f} "
              f"({'below' if info['converged'] else 'NOT below'} {LIMIT_BOUND})", quiet, bar)
         bar.update(1)
 
@@ -730,7 +747,10 @@ def definitions(p: Plan) -> dict:
         "limit": (
             f"hbao with the configuration's own parameters at {LIMIT_LEVEL}x{LIMIT_LEVEL} "
             f"directions x steps, jitter on, seed {SEED}; checked by the RMSE change from "
-            f"{LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}, which must be below {LIMIT_BOUND}"
+            f"{LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}, which must be below {LIMIT_BOUND}; "
+            f"multi-layer configurations at {MULTILAYER_LIMIT_LEVEL}x{MULTILAYER_LIMIT_LEVEL}, "
+            f"checked from {MULTILAYER_LIMIT_LEVEL // 2}x{MULTILAYER_LIMIT_LEVEL // 2} (their "
+            "exact layer choice costs ~layers^2 steps^2 per direction)"
         ),
         "split": (
             "kernel - mesh = (kernel - limit) [discretization] + (limit - heightfield) "
@@ -853,9 +873,10 @@ def to_markdown(study: dict) -> str:
                          f"{v['mean_rays_per_pixel']:.0f} rays/px"
                          for k, v in sc["reference"].items())
         out += [f"Converged references: {refs}.", ""]
-        lim = "; ".join(f"{q['key']}: {q['rmse_change']:.4f}" + ("" if q["converged"] else " (NOT converged)")
+        lim = "; ".join(f"{q['key']}: {q['check_from']}^2 -> {q['directions']}^2 "
+                        f"{q['rmse_change']:.4f}" + ("" if q["converged"] else " (NOT converged)")
                         for q in sc["limits"])
-        out += [f"Limit checks (RMSE change {LIMIT_CHECK_LEVEL}^2 -> {LIMIT_LEVEL}^2): {lim}.", ""]
+        out += [f"Limit checks (RMSE change): {lim}.", ""]
         for note in sc["notes"]:
             out.append(f"- note: {note}")
         out += ["### Pareto front", "", table_markdown(rows, front_only=True),

@@ -456,7 +456,7 @@ def test_hbao_stage_computes_on_the_guard_band_and_crops():
 def test_hbao_error_falls_against_the_heightfield_reference(scene_name):
     # reference_ao(target="heightfield", weighting="uniform") with the matching falloff is
     # the integral HBAO estimates (bias 0): the error falls as directions x steps grow, down
-    # to the difference between the two height-field models (benchmarks/hbao_convergence.py:
+    # to the difference between the two height-field models (ssao-ref study, "horizon model":
     # ~0.003 on the corner, ~0.012 on the stairs and ~0.02 next to the sphere, where the
     # reference's solid column behind a silhouette lies within R of P but the surface point
     # HBAO samples does not).
