@@ -564,7 +564,9 @@ _CONVENTIONS = ("opengl", "direct3d")
 _CAMERA_FILE_KEYS = ("width", "height", "fov_y_deg", "near", "far", "projection", "convention")
 
 
-def _load_table(path: Path, what: str) -> dict:
+def load_table(path: Path, what: str) -> dict:
+    """A TOML or JSON file (by its suffix) as a dict; ``what`` names it in error messages
+    (ValueError: missing, unreadable, not valid TOML/JSON, not a table)."""
     import json
     import tomllib
 
@@ -729,7 +731,7 @@ def read_camera(path, *, view=None):
     from .camera import Camera
 
     path = Path(path)
-    data = _load_table(path, "camera")
+    data = load_table(path, "camera")
     if isinstance(data.get("camera"), dict):  # laid out like a scene file: [camera], [effects.*]
         for key in data:
             if key not in ("camera", "effects"):
@@ -774,7 +776,7 @@ def read_camera(path, *, view=None):
 def _read_view(path: Path) -> dict:
     from ._validation import check_vector3
 
-    data = _load_table(path, "view")
+    data = load_table(path, "view")
     keys = set(data)
     if keys == {"world_from_eye"}:
         m = _matrix4(data["world_from_eye"], "view.world_from_eye")

@@ -164,9 +164,9 @@ def _effect_list(text: str, option: str) -> list[str]:
 
 def _effect_tables(path, *, only_effects: bool = True) -> dict:
     """The ``[effects.NAME]`` tables of a --params (or camera) file."""
-    from .buffers import _load_table
+    from .buffers import load_table
 
-    data = _load_table(Path(path), "--params" if only_effects else "camera")
+    data = load_table(Path(path), "--params" if only_effects else "camera")
     effects = data.get("effects", {})
     extra = [k for k in data if k != "effects"]
     if extra and only_effects:

@@ -45,6 +45,7 @@ __all__ = [
     "error_maps_figure",
     "save_figure",
     "write_figures",
+    "diagonal_rows",
     "FIGURES",
 ]
 
@@ -132,7 +133,7 @@ def pareto_figure(study: dict) -> Figure:
             for r in front:
                 ax.annotate(_short(r), (r["seconds"], r["rmse"]), fontsize=6.5,
                             xytext=(3, 3), textcoords="offset points", zorder=5)
-        base = _diagonal(rows, True, study["samplings"][0])
+        base = diagonal_rows(rows, True, study["samplings"][0])
         if base and base[0].get("floor"):
             ax.axhline(base[0]["floor"]["rmse"], color="0.4", ls=":", lw=1,
                        label="converged HBAO (64x64) vs mesh")
@@ -148,7 +149,9 @@ def pareto_figure(study: dict) -> Figure:
     return fig
 
 
-def _diagonal(rows: list[dict], attenuation: bool, sampling=None) -> list[dict]:
+def diagonal_rows(rows: list[dict], attenuation: bool, sampling=None) -> list[dict]:
+    """The study's HBAO rows with bias 0, ``directions == steps`` and this attenuation (and
+    sampling), by cost: the convergence figure's points."""
     out = [r for r in rows if r["family"] == "hbao" and r["attenuation"] == attenuation
            and r["angle_bias_deg"] == 0 and r["directions"] == r["steps"]
            and (sampling is None or r["sampling"] == sampling)]
@@ -173,7 +176,7 @@ def convergence_figure(study: dict) -> Figure:
     for ax, scene in zip(axes, scenes):
         rows = _scene_rows(study, scene)
         for att, colour in ((True, "#1f77b4"), (False, "#d62728")):
-            diag = _diagonal(rows, att, sampling)
+            diag = diagonal_rows(rows, att, sampling)
             if not diag:
                 continue
             n = [r["directions"] * r["steps"] for r in diag]

@@ -44,7 +44,7 @@ def test_convergence_figure_plots_the_diagonal_against_samples(res):
     ax = _visible_axes(fig)[0]
     (limit_line,) = [ln for ln in ax.get_lines() if ln.get_label() == "vs its limit (att. on)"]
     assert list(limit_line.get_xdata()) == [4, 16]  # 2x2 and 4x4: the diagonal only
-    rows = figures._diagonal([r for r in res["rows"] if r["scene"] == "corner"], True)
+    rows = figures.diagonal_rows([r for r in res["rows"] if r["scene"] == "corner"], True)
     assert np.allclose(limit_line.get_ydata(), [r["parts"]["discretization"]["rmse"] for r in rows])
 
 
