@@ -151,6 +151,10 @@ def _render(args) -> int:
               f"{len(scene.mesh.faces)} triangles")
         for run in result.report:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
+        if "compare" in result.values:  # the verdict of every occlusion output
+            for name, comparison in result.values["compare"].comparisons.items():
+                print(f"{name} against the reference:")
+                print("  " + comparison.table().replace("\n", "\n  "))
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 

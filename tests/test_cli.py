@@ -103,3 +103,15 @@ def test_cli_render_exr_writes_result_exr(tmp_path):
     with np.load(out / "result.npz") as npz:
         hb = npz["hbao_occlusion"]
     assert np.array_equal(read_image(out / "result.exr", key="hbao_occlusion"), hb.astype(np.float32))
+
+
+def test_render_prints_the_verdict_when_the_scene_asks_for_compare(tmp_path, capsys):
+    from ssao_ref.cli import main
+
+    code = main(["render", "default", "--size", "48x36", "--out", str(tmp_path / "o")])
+    out = capsys.readouterr().out
+    assert code == 0
+    # the default scene asks for compare: every occlusion output gets its table
+    for name in ("hbao", "blur", "dual_resolution"):
+        assert f"{name} against the reference:" in out
+    assert "interior" in out and "rmse" in out
