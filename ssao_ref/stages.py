@@ -7,19 +7,23 @@ arrays exported from it). Adding a stage is one entry here plus its kernel.
 
 Data flow (DESIGN.md)::
 
-    gbuffer ──┬── reference
-              ├── hbao ── blur
-              └── ...
+    gbuffer ──┬── reference ──────────────┐
+              ├── hbao ── blur            ├── compare (runs last, judges every occlusion)
+              ├── multilayer              │
+              └── dual_resolution ────────┘
 
 Typed outputs:
 
 - :class:`GBufferOut`: the full depth-peeled :class:`~ssao_ref.GBuffer`, guard band included.
 - :class:`OcclusionOut`: an occlusion on the G-buffer's frame (guard band included) and the
-  G-buffer layer it belongs to (its depth guides a filter downstream).
-- :class:`ReferenceOut`: the full :class:`~ssao_ref.ReferenceAO`.
+  G-buffer layer it belongs to (its depth guides a filter downstream): ``hbao``, ``blur``,
+  ``multilayer``.
+- :class:`ReferenceOut`: the full :class:`~ssao_ref.ReferenceAO` and its layer.
+- :class:`~ssao_ref.DualResolution`: already in the view (it crops its own frames).
+- :class:`CompareOut`: a :class:`~ssao_ref.Comparison` per judged stage, in the report.
 
-Every exported array is declared on the G-buffer's frame, and :func:`ssao_ref.render` crops
-the guard band from it once (:class:`ssao_ref.graph.Output`).
+Exported arrays declared on the G-buffer's frame are cropped to the view once, by
+:func:`ssao_ref.render` (:class:`ssao_ref.graph.Output`).
 """
 
 from __future__ import annotations
@@ -164,7 +168,7 @@ def _run_dual(ctx: StageContext) -> DualResolution:
 # ------------------------------------------------------------------------------ multilayer
 #: The guard band (pixels on each side) and radius clamp of the ``multilayer`` effect when
 #: neither ``guard_band`` nor ``max_radius_px`` is given: the lecture's ``B`` as
-#: ``(W + B) x (H + B)`` with ``B = 2 * 32`` (a 640x480 view grows by 13% / 10%).
+#: ``(W + B) x (H + B)`` with ``B = 2 * 32`` (a 640x480 view grows by 10% across, 13% down).
 MULTILAYER_GUARD_BAND = 32
 
 
