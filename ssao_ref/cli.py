@@ -47,6 +47,13 @@ def _parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
+def _add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """``--out``, ``--exr``, ``--quiet``: the outputs of ``render`` and ``reference``."""
+    p.add_argument("--out", default="out", help="output folder (default: ./out)")
+    p.add_argument("--exr", action="store_true", help="also write result.exr (one channel per buffer)")
+    p.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+
+
 def _build_parser() -> argparse.ArgumentParser:
     # argparse reports bad arguments in one line after the usage and exits with 2 (EXIT_BAD_INPUT)
     parser = argparse.ArgumentParser(
@@ -55,11 +62,9 @@ def _build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     r = sub.add_parser("render", help="render a scene and write result.npz, report.json, PNGs")
     r.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
-    r.add_argument("--out", default="out", help="output folder (default: ./out)")
     r.add_argument("--size", help="override the camera resolution, WIDTHxHEIGHT")
     r.add_argument("--effects", help="comma-separated effects to compute (default: the scene's own)")
-    r.add_argument("--exr", action="store_true", help="also write result.exr (one channel per buffer)")
-    r.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    _add_output_arguments(r)
 
     f = sub.add_parser(
         "reference",
@@ -81,9 +86,7 @@ def _build_parser() -> argparse.ArgumentParser:
                    "(the camera file may hold them too; these replace its tables of the same name)")
     f.add_argument("--mesh", help="the world-space mesh the depth was rendered from (with --view)")
     f.add_argument("--view", help="TOML/JSON file with world_from_eye (4x4) or eye, target, up")
-    f.add_argument("--out", default="out", help="output folder (default: ./out)")
-    f.add_argument("--exr", action="store_true", help="also write result.exr (one channel per buffer)")
-    f.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+    _add_output_arguments(f)
 
     c = sub.add_parser(
         "compare",

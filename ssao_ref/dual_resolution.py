@@ -221,7 +221,6 @@ def dual_resolution_ao(
     clamp_full = params.pop("max_radius_px", None)
     if clamp_full is None and b > 0:
         clamp_full = 2.0 * b
-    sampled = {"sample_layers": layers} if layers > 1 else {}
     seconds = {}
 
     def timed(name, fn, *args, **kwargs):
@@ -234,7 +233,8 @@ def dual_resolution_ao(
     half_cam = camera.downsampled(2).with_guard_band(b)
     half_gb: GBuffer = timed("raster_half", rasterize, mesh, half_cam, layers=layers)
     clamp_half = None if clamp_full is None else 0.5 * clamp_full
-    half_ao = timed("hbao_half", hbao, half_gb, max_radius_px=clamp_half, **sampled, **params)
+    half_ao = timed("hbao_half", hbao, half_gb, max_radius_px=clamp_half, sample_layers=layers,
+                    **params)
 
     # 2. the variance proxy: separable max and min over kernel x kernel
     def spread_of(ao):
@@ -272,21 +272,15 @@ def dual_resolution_ao(
     iy, ix = np.clip(iy, 0, hh - 1), np.clip(ix, 0, hw - 1)
     covered = np.isfinite(full_depth)
     need = spread > threshold if threshold > 0 else np.ones(spread.shape, bool)
-    recompute = need[iy[:, None], ix[None, :]] & covered
     rows, cols = full_cam.inner
-    recompute[:rows.start, :] = False  # only the view's pixels are recomputed
-    recompute[rows.stop:, :] = False
-    recompute[:, :cols.start] = False
-    recompute[:, cols.stop:] = False
-    if recompute.any():
-        # HBAO for those pixels only (each the value the full image would have)
-        full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, pixels=recompute,
-                        **sampled, **params)
-        occlusion = np.where(recompute, full_ao, upsampled)
-    else:
-        seconds["hbao_full"] = 0.0
-        occlusion = upsampled
-    occlusion = np.where(covered, occlusion, 0).astype(upsampled.dtype, copy=False)
+    view = np.zeros(full_gb.shape, bool)
+    view[rows, cols] = True  # only the view's pixels are recomputed
+    recompute = need[iy[:, None], ix[None, :]] & covered & view
+    # HBAO for those pixels only (each the value the full image would have; none: zeros)
+    full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, pixels=recompute,
+                    sample_layers=layers, **params)
+    # empty pixels are 0 in both (the upsampler leaves them 0, recompute is within covered)
+    occlusion = np.where(recompute, full_ao, upsampled)
     hr, hc = half_cam.inner
     return DualResolution(
         occlusion=np.ascontiguousarray(occlusion[rows, cols]),
@@ -313,6 +307,11 @@ def _check_full_gbuffer(gbuffer, full_cam: Camera, layers: int) -> GBuffer:
     return gbuffer  # HBAO samples only the first `layers` of them
 
 
+def _function_kwargs(self) -> dict:
+    """The keyword arguments of :func:`dual_resolution_ao` these parameters stand for."""
+    return dataclasses.asdict(self)
+
+
 def _check_params(own: dict, hbao_values: dict) -> None:
     _check(own["threshold"], own["kernel"], own["layers"], own["guard_band"], hbao_values)
 
@@ -327,5 +326,5 @@ DualResolutionParams = with_hbao_fields(
     "keyword arguments of :func:`dual_resolution_ao` (``threshold`` 0.1, ``kernel`` 3, "
     "``layers`` 1, ``guard_band`` 0) and the HBAO parameters it passes on, with "
     ":class:`~ssao_ref.HBAOParams`' defaults (taken from it, not repeated).",
-    methods={"function_kwargs": lambda self: dataclasses.asdict(self)},
+    methods={"function_kwargs": _function_kwargs},
 )

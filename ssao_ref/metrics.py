@@ -500,9 +500,8 @@ def compare_result(values, *, layer: int | None = None) -> dict[str, Comparison]
         (guard band included, cropped here) or on the view's; a value that says which
         ``layer`` it is of is compared only when that is the reference's layer.
     layer : int, optional
-        The G-buffer layer the reference was traced on (the ``reference`` stage's ``layer``
-        parameter; its output does not record it). Default: the output's ``layer`` attribute
-        if it has one, else 0.
+        The G-buffer layer the reference was traced on. Default: the ``layer`` of the
+        reference stage's output (:class:`ssao_ref.stages.ReferenceOut` records it), else 0.
 
     Returns
     -------

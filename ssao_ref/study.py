@@ -263,10 +263,6 @@ def samplings() -> tuple:
     return tuple(SAMPLINGS)
 
 
-def _sampling_kwargs(sampling: str) -> dict:
-    return {"sampling": sampling}  # (one place, for when the kernel offers more than one)
-
-
 # ================================================================================ metrics
 def _errors(candidate, reference, covered) -> dict:
     """Error of an occlusion image against a reference over the covered pixels, by
@@ -392,7 +388,7 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
             for bias in p.bias_deg:
                 for d, s in p.grid:
                     kw = dict(radius=R, directions=d, steps=s, angle_bias_deg=bias,
-                              attenuation=att, seed=SEED, **_sampling_kwargs(sampling))
+                              attenuation=att, seed=SEED, sampling=sampling)
                     label = f"{d}x{s} att {'on' if att else 'off'} bias {bias:g}"
                     if sampling != sampling_names[0]:  # the default sampling keeps plain labels
                         label += f" {sampling}"
@@ -475,7 +471,7 @@ def _limit(key, inputs) -> tuple[np.ndarray, float]:
     gb = inputs["gbuffer"] if (layers == 1 and guard == 0) else inputs["layered"][guard]
     rows, cols = gb.camera.inner
     kw = dict(radius=RADIUS, angle_bias_deg=bias, attenuation=att, seed=SEED,
-              max_radius_px=clamp, **_sampling_kwargs(sampling))
+              max_radius_px=clamp, sampling=sampling)
     if layers > 1:
         kw["sample_layers"] = layers
     hi = hbao(gb, directions=level, steps=level, **kw)[rows, cols]

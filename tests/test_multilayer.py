@@ -46,17 +46,16 @@ def test_a_guard_band_of_at_least_the_clamp_makes_the_border_as_a_larger_render(
     params = dict(HB, layers=2, max_radius_px=6.0, blur=False)
     a = render(scene, effects={"multilayer": dict(params, guard_band=6)})["multilayer_occlusion"]
     b = render(scene, effects={"multilayer": dict(params, guard_band=11)})["multilayer_occlusion"]
-    # the two G-buffers see the same rays up to float rounding of the enlarged field of view
-    # (~1e-15 relative): depths agree to 1 float32 ulp except at exact edge ties
+    # the two G-buffers' view pixels are the same rays (the enlarged fields of view agree to
+    # ~1e-15 relative); on these scenes their depths agree bit for bit, so the views of the
+    # two results must be equal exactly, the border included
     gb_a = render(scene, effects={"gbuffer": {"guard_band": 6, "layers": 2}})
     gb_b = render(scene, effects={"gbuffer": {"guard_band": 11, "layers": 2}})
-    same = (gb_a["face"] == gb_b["face"]).all(axis=0)
-    assert same.mean() > 0.99
+    np.testing.assert_array_equal(gb_a["depth"], gb_b["depth"])
     border = np.zeros(scene.camera.shape, bool)
     border[:6], border[-6:], border[:, :6], border[:, -6:] = True, True, True, True
-    check = border & same
-    assert (a[check] > 1e-3).sum() >= 20
-    np.testing.assert_allclose(a[check], b[check], rtol=0, atol=1e-4)
+    assert (a[border] > 1e-3).sum() >= 20  # the border is occluded: the band matters there
+    np.testing.assert_array_equal(a, b)
 
 
 def test_without_a_guard_band_the_border_is_under_occluded():

@@ -25,6 +25,7 @@ from ssao_ref.reference import (
     reference_ao,
     reference_ao_at,
 )
+from ssao_ref.testing import analytic
 
 #: Reported standard errors allowed: with the estimates' errors ~normal, 4 sigma is exceeded
 #: with probability 6e-5 per check (the seeds are fixed, so a pass is reproducible).
@@ -67,35 +68,8 @@ def mean_and_sigma(res: ReferenceAO):
     return res.occlusion.mean(), math.sqrt(np.sum(res.stderr**2)) / n
 
 
-def solid_angle_polygon(vertices_rel):
-    """Solid angle of a convex planar polygon (vertices relative to the point), [VOS]_ fan."""
-    v = np.asarray(vertices_rel, float)
-    total = 0.0
-    for i in range(1, len(v) - 1):
-        a, b, c = v[0], v[i], v[i + 1]
-        la, lb, lc = np.linalg.norm(a), np.linalg.norm(b), np.linalg.norm(c)
-        num = abs(np.dot(a, np.cross(b, c)))
-        den = la * lb * lc + np.dot(a, b) * lc + np.dot(a, c) * lb + np.dot(b, c) * la
-        total += 2.0 * math.atan2(num, den)
-    return total
-
-
-def form_factor_polygon(vertices_rel, normal):
-    """Lambert's formula: (1/pi) * integral of cos over a polygon above the tangent plane."""
-    v = np.asarray(vertices_rel, float)
-    total = 0.0
-    for i in range(len(v)):
-        a, b = v[i], v[(i + 1) % len(v)]
-        c = np.cross(a, b)
-        gamma = math.atan2(np.linalg.norm(c), np.dot(a, b))
-        total += gamma * np.dot(normal, c / np.linalg.norm(c))
-    return abs(total) / (2.0 * math.pi)
-
-
 def polygon_occlusion(vertices_rel, weighting, normal=UP):
-    if weighting == "uniform":
-        return solid_angle_polygon(vertices_rel) / (2.0 * math.pi)
-    return form_factor_polygon(vertices_rel, normal)
+    return analytic.polygon_occlusion(vertices_rel, weighting, normal)
 
 
 def check_bracket(est, sigma, lo, hi):

@@ -24,6 +24,7 @@ import trimesh
 
 from ssao_ref import origins
 from ssao_ref.reference import REPLICATES, reference_ao_at, stderr_floor
+from ssao_ref.testing.analytic import polygon_occlusion
 
 K_SIGMA = 4.0  # as in test_reference.py: 6e-5 per check for normal errors, seeds fixed
 SCALES = [1e-3, 1.0, 1e4]
@@ -124,27 +125,6 @@ def two_walls_occlusion(c, weighting):
         both = integrate(lambda x: math.pi / 2 - math.asin(min(1.0, c / math.sqrt(1 - x * x))),
                          c, top, epsabs=1e-13)[0] / (2 * math.pi)
     return 2 * single - both
-
-
-def polygon_occlusion(vertices_rel, weighting, normal):
-    """Exact occlusion of a convex planar polygon above the tangent plane, R = inf:
-    its solid angle over 2 pi (Van Oosterom-Strackee fan) or Lambert's form factor."""
-    v = np.asarray(vertices_rel, float)
-    if weighting == "uniform":
-        total = 0.0
-        for i in range(1, len(v) - 1):
-            a, b, c = v[0], v[i], v[i + 1]
-            la, lb, lc = np.linalg.norm(a), np.linalg.norm(b), np.linalg.norm(c)
-            num = abs(np.dot(a, np.cross(b, c)))
-            den = la * lb * lc + np.dot(a, b) * lc + np.dot(a, c) * lb + np.dot(b, c) * la
-            total += 2.0 * math.atan2(num, den)
-        return total / (2.0 * math.pi)
-    total = 0.0
-    for i in range(len(v)):
-        a, b = v[i], v[(i + 1) % len(v)]
-        c = np.cross(a, b)
-        total += math.atan2(np.linalg.norm(c), np.dot(a, b)) * np.dot(normal, c / np.linalg.norm(c))
-    return abs(total) / (2.0 * math.pi)
 
 
 def face_quads(mesh):
