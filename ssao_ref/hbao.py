@@ -45,10 +45,11 @@ TILE = 4
 SAMPLINGS = ("exact",)
 
 #: Work chunk: a block of (rows, columns) pixels of one entry of the rotation tile (a
-#: (4 rows, 4 columns) larger block of the image). Its ~30 work arrays (float32: ~1.6 MB) and
-#: the part of the height field its samples read stay in a core's L2 cache. Every pixel is
-#: computed on its own, so results do not depend on it.
-_BLOCK = (64, 128)
+#: (4 rows, 4 columns) larger block of the image). Large enough that the ~1 us cost of a
+#: ufunc call is small against its 64k elements (4 directions x 16k pixels), measured fastest
+#: of (32, 128) to (128, 256) on ``bench_hbao.py``'s default scene. Every pixel is computed on
+#: its own, so results do not depend on it.
+_BLOCK = (64, 256)
 
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
 #: to ``|dir|``) so that the tangent plane stays defined; the rasterizer turns normals toward
@@ -294,12 +295,14 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     selected.
 
     **Implementation.** The pixels are processed in blocks of :data:`_BLOCK` pixels of one
-    entry of the 4x4 rotation tile (same rotation and jitter). Per sample the kernel gathers
-    one depth per pixel (``np.take``) and runs ~30 in-place ufuncs on the block, all in the
-    G-buffer's float dtype; the two opposite directions of a screen line share the index and
-    correction arithmetic (``_exact_kernel``). Memory is ``O(H W)`` and does not grow with
-    ``directions * steps``. Time against 64 ``np.take`` gathers of the image size:
-    ``benchmarks/bench_hbao.py`` and the README.
+    entry of the 4x4 rotation tile (same rotation and jitter). The height field holds inverse
+    depth ``R / z`` (the correction is affine in it; ``r`` is one division by it). Per sample
+    the kernel gathers one value per pixel (``np.take``) and runs 22 in-place ufuncs on the
+    block, all in the G-buffer's float dtype; the directions ``phi + {0, 90, 180, 270} deg``
+    (``directions % 4 == 0``; else the opposite pair, or one) share the index and correction
+    arithmetic of a step, about 6 more ufuncs per sample (``_exact_kernel``). Memory is
+    ``O(H W)`` and does not grow with ``directions * steps``. Time against 64 ``np.take``
+    gathers of the image size: ``benchmarks/bench_hbao.py`` and the README.
 
     References
     ----------
@@ -394,8 +397,10 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         for c0 in range(0, n, capacity):
             f = f_all[c0:c0 + capacity]
             y, x = np.divmod(f, w)
+            # np.take(axis=0) rather than [f]: 4x faster for (N, 3) rows
             out_flat[f] = _exact_kernel(
-                field, y, x, directions_eye[f], normal_flat[f], r_px_flat[f],
+                field, y, x, np.take(directions_eye, f, axis=0), np.take(normal_flat, f, axis=0),
+                r_px_flat[f],
                 workspace, rotation=float(rot[ta, tb]), jitter=float(jit[ta, tb]),
                 **kernel_args)
 
@@ -429,11 +434,12 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
 @dataclass(frozen=True)
 class _HeightField:
     """The depth buffer as the kernel samples it (slide "treat the depth buffer as a height
-    field"): ``depth / R`` of each sampled layer, padded by ``pad`` pixels on every side, NaN
-    where the pixel is empty and outside the image (a NaN sample fails every comparison: it is
-    ignored), flattened; layer ``j`` starts at ``j * plane``."""
+    field"), stored as *inverse* depth ``g = R / depth`` of each sampled layer (the tangent-plane
+    correction is affine in it, and ``|S - P| / R`` is one division by it), padded by ``pad``
+    pixels on every side, NaN where the pixel is empty and outside the image (a NaN sample
+    fails every comparison: it is ignored), flattened; layer ``j`` starts at ``j * plane``."""
 
-    z: np.ndarray  # (layers * hp * wp,) depth / R, NaN where nothing is known
+    g: np.ndarray  # (layers * hp * wp,) R / depth, NaN where nothing is known
     layers: int
     plane: int  # hp * wp
     pad: int
@@ -449,11 +455,11 @@ def _height_field(depths, radius, r_max_px) -> _HeightField:
     pad = min(reach, max(h, w) + 1) + 1
     clip = float(pad - 1) if reach > pad - 1 else None
     hp, wp = h + 2 * pad, w + 2 * pad
-    z = np.full((len(depths), hp, wp), np.nan, dtype=depths[0].dtype)
+    g = np.full((len(depths), hp, wp), np.nan, dtype=depths[0].dtype)
     for j, depth in enumerate(depths):
         covered = np.isfinite(depth) & (depth > 0)
-        np.divide(depth, radius, out=z[j, pad:pad + h, pad:pad + w], where=covered)
-    return _HeightField(z=z.ravel(), layers=len(depths), plane=hp * wp, pad=pad, wp=wp,
+        np.divide(radius, depth, out=g[j, pad:pad + h, pad:pad + w], where=covered)
+    return _HeightField(g=g.ravel(), layers=len(depths), plane=hp * wp, pad=pad, wp=wp,
                         clip=clip)
 
 
@@ -469,8 +475,17 @@ class _Workspace:
         dtype = self.dtype if dtype is None else dtype
         buf = self._buffers.get(name)
         if buf is None or buf.size < rows * n:
-            buf = self._buffers[name] = np.empty(max(rows, 2) * self.n_max, dtype)
+            buf = self._buffers[name] = np.empty(max(rows, 4) * self.n_max, dtype)
         return buf[:rows * n].reshape(rows, n)
+
+
+def _sides(directions: int) -> tuple[int, int]:
+    """How the kernel groups directions: ``(signs, quarters)``, ``signs * quarters`` of them
+    at once. With ``directions % 4 == 0`` a group is ``phi + {0, 90, 180, 270} deg``; with an
+    even count ``phi + {0, 180} deg``; else one direction."""
+    if directions % 4 == 0:
+        return 2, 2
+    return (2, 1) if directions % 2 == 0 else (1, 1)
 
 
 # ---------------------------------------------------------------------------- the kernel
@@ -479,61 +494,89 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     """HBAO of the pixels ``(y, x)`` (one entry of the rotation tile), the lecture's sampling.
 
     Notation, per pixel ``P`` unless a scalar: ``dir_P = (u, v, -1)`` the eye ray through P's
-    centre (``P = z_P dir_P``), ``m = |dir_P|^2``, ``s`` the pixel size at depth 1. A screen
-    direction ``d = (c, s_)`` (x right, y down) moves the eye ray by ``D = s (c, -s_, 0)`` per
-    pixel; a sample at screen distance ``t`` along ``d`` with depth ``z_S`` is
-    ``S = z_S (dir_P + t D)``. With ``sigma = z_P / z_S - 1``::
+    centre (``P = z_P dir_P``), ``m = |dir_P|^2``, ``s`` the pixel size at depth 1, ``g = R / z``
+    inverse depths in units of ``1 / R`` (``field.g``). A screen direction ``d = (c, s_)`` (x
+    right, y down) moves the eye ray by ``D = s (c, -s_, 0)`` per pixel; a sample at screen
+    distance ``t`` along ``d`` with inverse depth ``g_S`` is ``S = (R / g_S) (dir_P + t D)``.
+    With ``sigma = g_S / g_P - 1`` (``= z_P / z_S - 1``)::
 
         H = S - P = z_S (t D - sigma dir_P),      H_z = z_S sigma,
         |H|^2 / z_S^2 = m sigma^2 - 2 t sigma eps + t^2 s^2
                       = m (sigma - t eps / m)^2 + t^2 (s^2 - eps^2 / m),   eps = D . dir_P,
 
-    so that ``sin(theta_H) = H_z / |H| = sigma / |H / z_S|`` and ``z_S = z_P / (1 + sigma)``.
-    On P's tangent plane ``z_P / z = 1 + G . (f - p)`` at the screen point ``f`` (``G`` the
-    screen gradient, from the geometric normal), so the tangent's ``sigma`` is ``t G . d``.
-    Depths are in units of ``R`` (``field.z``), so that ``r^2 = |H|^2``.
+    so that ``sin(theta_H) = H_z / |H| = sigma / |H / z_S|`` and ``r = |S - P| / R =
+    |H / z_S| / g_S``. On P's tangent plane ``g / g_P = 1 + G . (f - p)`` at the screen point
+    ``f`` (``G`` the screen gradient, from the geometric normal), so the tangent's ``sigma`` is
+    ``t G . d``, and a sample read at pixel ``q`` is moved to the exact point ``f`` by adding
+    ``g_P G . (f - q)`` to its ``g``.
 
-    *Implementation, not a deviation:* with an even number of directions, direction ``i`` and
-    ``i + directions / 2`` are opposite (``d`` and ``-d``) and their samples are mirror images:
-    ``rint`` is odd, so the nearest pixels are ``p + o`` and ``p - o`` and the sub-pixel
-    residuals are opposite. The two sides of that screen line are the two rows of the
-    ``(sides, n)`` work arrays and share the index and correction arithmetic; every other
-    quantity is computed per side. ``eps``, ``G . d`` and ``sin(theta_T)`` change sign with
-    the side (before the bias), ``|d|`` and ``s^2 - eps^2 / m`` do not.
+    *Implementation, not a deviation:* the directions of a group (:func:`_sides`) are
+    ``d`` turned by quarter or half turns, and so are their samples: ``rint`` is odd and
+    commutes with swapping and negating coordinates, so the nearest pixel of ``p + R o`` is
+    ``p + R rint(o)`` and the sub-pixel residual turns alike (``R`` the turn). The group's
+    directions are the rows of the ``(sides, n)`` work arrays, ordered ``(sign, quarter)``:
+    rows ``(+, k)`` and ``(-, k)`` are opposite, rows ``(., 1)`` are ``(., 0)`` turned by 90
+    deg. They share the index and correction arithmetic of the step; every other quantity is
+    computed per row. ``eps``, ``G . d`` and ``sin(theta_T)`` change sign with the sign (before
+    the bias), ``s^2 - eps^2 / m`` does not.
     """
     dt = ws.dtype
     s = pixel_size
     n = len(y)
-    sides = 2 if directions % 2 == 0 else 1
+    signs, quarters = _sides(directions)
+    sides = signs * quarters
     # -- per pixel P, in float64 (once per pixel), then in the working dtype
     u, v = dir_p[:, 0], dir_p[:, 1]
     m = 1.0 + u * u + v * v  # |dir_P|^2
     n_x, n_y, n_z = (normal[:, j].astype(np.float64) for j in range(3))
     n_dot_dir = np.minimum(n_x * u + n_y * v - n_z, -_EDGE_ON * np.sqrt(m))  # < 0: faces us
-    G = ws.array("G", 2, n)  # the screen gradient of z_P / z on P's tangent plane
+    G = ws.array("G", 2, n)  # the screen gradient of g / g_P on P's tangent plane
     np.divide(n_x * s, n_dot_dir, out=G[0], casting="same_kind")
     np.divide(n_y * -s, n_dot_dir, out=G[1], casting="same_kind")
     step = r_px / steps  # slide "use this to set the filter radius": each pixel its own step
     base = (y + field.pad) * field.wp + (x + field.pad)  # P's flat index in the height field
-    base = base.astype(np.int32 if field.z.size < 2**31 else np.intp)
-    z_p = field.z[base]  # depth / R of P: exactly what a sample of P's own pixel reads
-    z_p2 = z_p * z_p
-    su, sv, m_dt = (s * u).astype(dt), (s * v).astype(dt), m.astype(dt)
-    step_over_m = (step / m).astype(dt)
-    step2_over_m = (step * step / m).astype(dt)
-    step2_s2 = (step * step * (s * s)).astype(dt)
+    index_dtype = np.int32 if field.g.size < 2**31 else np.intp
+    base = base.astype(index_dtype)
+    # g_P, exactly what a sample of P's own pixel reads; per-pixel operands as full (sides, n)
+    # rows (a broadcast operand costs more than a plain one)
+    g_p = ws.array("g_p", sides, n)
+    g_p[...] = field.g[base]
+    m_s = ws.array("m_s", sides, n)
+    m_s[...] = m.astype(dt)
+    G_g = ws.array("G_g", 2, n)  # g_P G: the correction of g per pixel of residual
+    np.multiply(G, g_p[0], out=G_g)
+    eps_step_over_m = ws.array("eps_step_over_m", quarters, n)
+    across2 = ws.array("across2", quarters, n)
+    lam, q = ws.array("lam", quarters, n), ws.array("q", quarters, n)
+    step_xy = ws.array("step_xy", 2, n)
     step_dt = step.astype(dt)
+    s_u, s_v = (s * u).astype(dt), (s * v).astype(dt)
+    step_over_m, step2_over_m = (step / m).astype(dt), (step * step / m).astype(dt)
+    step2_s2 = (step * step * (s * s)).astype(dt)
     cos_b, sin_b = math.cos(bias_rad), math.sin(bias_rad)
     occlusion = np.zeros(n, dt)
 
-    # -- work arrays: (2, n) screen vectors, (sides, n) per side, (1, n) shared
-    step_xy, offset_xy, pixel_xy, residual_xy = (ws.array(k, 2, n) for k in (
-        "step_xy", "offset_xy", "pixel_xy", "residual_xy"))
+    # -- work arrays: (2, n) screen vectors, (quarters, n) per step, (sides, n) per row
+    offset_xy, pixel_xy, residual_xy = (ws.array(k, 2, n) for k in (
+        "offset_xy", "pixel_xy", "residual_xy"))
+    pixel_i = ws.array("pixel_i", 2, n, index_dtype)
+    flat, index = ws.array("flat", quarters, n, index_dtype), ws.array("index", sides, n,
+                                                                       index_dtype)
+    correction, t_along, t2_across2 = (ws.array(k, quarters, n) for k in (
+        "correction", "t_along", "t2_across2"))
     sin_theta_t, wao, ao_prev, ao, rise = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev", "ao", "rise"))
-    names = ("z_s", "sigma", "e", "h2", "tmp", "sin_theta_h", "r2", "W", "inside")
+    names = ("g_s", "sigma", "e", "h2", "h", "sin_theta_h", "r2", "W", "inside")
     sample = tuple(ws.array(k, sides, n) for k in names)  # of layer 0, then the chosen one
-    _, _, e, _, _, sin_theta_h, _, W, inside = sample
+    sin_theta_h, W, inside = sample[5], sample[7], sample[8]
+    zeros, ones = ws.array("zeros", sides, n), ws.array("ones", sides, n)
+    zeros[...], ones[...] = 0.0, 1.0
+
+    def by_sign(a):
+        """A ``(sides, n)`` array as ``(signs, quarters, n)``: ``[0]`` the + rows, ``[1]`` the -."""
+        return a.reshape(signs, quarters, n)
+
+    index_pm = by_sign(index)
     layers = field.layers
     if layers > 1:  # the sample of each layer, and the states of the choice (_max_over_layers)
         ao_l, W_l, inside_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
@@ -541,46 +584,39 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         n_states = 1 + steps * layers
         horizon_s, wao_s = (ws.array(k, n_states * sides, n).reshape(n_states, sides, n)
                             for k in ("horizon_s", "wao_s"))
-    eps, lam, across2, t2_across2, q, eps_over_m, t_along, correction = (
-        ws.array(k, 1, n)[0] for k in ("eps", "lam", "across2", "t2_across2", "q", "eps_over_m",
-                                      "t_along", "correction"))
-    index_dtype = np.int32 if field.z.size < 2**31 else np.intp
-    pixel_i = ws.array("pixel_i", 2, n, index_dtype)
-    flat = ws.array("flat", 1, n, index_dtype)[0]
-    # constant operands (fmin / fmax have no fast loop for a Python scalar operand)
-    zeros, ones = ws.array("zeros", sides, n), ws.array("ones", sides, n)
-    zeros[...], ones[...] = 0.0, 1.0
-    index = ws.array("index", sides, n, index_dtype)
-    index_j = ws.array("index_j", sides, n, index_dtype)
+        index_j = ws.array("index_j", sides, n, index_dtype)
 
-    def read_sample(index, z_s, sigma, e, h2, tmp, sin_theta_h, r2, W, inside):
-        """The sample at the flat indices ``index`` (its nearest pixel, one sampled layer) for
-        the current step ``a``: ``sin(theta_H)``, ``r^2``, ``W`` and ``inside``, in place."""
-        # z_S / R; NaN: empty or outside the image. Every index lies in the padded field, so
-        # mode="wrap" changes no value; it skips the bounds check of the default "raise"
-        # (measured 1.5x faster per gather)
-        np.take(field.z, index, out=z_s, mode="wrap")
-        # sigma = z_P / z_S - 1 (an exact difference), corrected to the exact point
-        np.subtract(z_p, z_s, out=sigma)
-        np.divide(sigma, z_s, out=sigma)
-        np.add(sigma[0], correction, out=sigma[0])
-        np.subtract(sigma[0], t_along, out=e[0])
-        if sides == 2:
-            np.subtract(sigma[1], correction, out=sigma[1])
-            np.add(sigma[1], t_along, out=e[1])
-        # |H / z_S|^2
-        np.multiply(e, e, out=h2)
-        np.multiply(h2, m_dt, out=h2)
-        np.add(h2, t2_across2, out=h2)
+    g_s, sigma, e, h2, h, _, r2, _, _ = sample
+    g_pm, sigma_pm, e_pm, h2_pm = by_sign(g_s), by_sign(sigma), by_sign(e), by_sign(h2)
+
+    def read_sample(index):
+        """The samples at the flat indices ``index`` (their nearest pixels, one sampled layer)
+        for the current step, into ``sample``: ``sin(theta_H)``, ``W`` and ``inside``."""
+        # g_S = R / z_S; NaN: empty or outside the image. Every index lies in the padded
+        # field, so mode="wrap" changes no value; it skips the bounds check of the default
+        # "raise" (measured 1.5x faster per gather)
+        np.take(field.g, index, out=g_s, mode="wrap")
+        # [deviation] moved from q's centre to the exact point along P's tangent plane:
+        # g_S += g_P G . (f - q) (rows -: the residual is opposite)
+        np.add(g_pm[0], correction, out=g_pm[0])
+        if signs == 2:
+            np.subtract(g_pm[1], correction, out=g_pm[1])
+        # sigma = g_S / g_P - 1 = z_P / z_S - 1;  e = sigma - t eps / m (rows -: + t eps / m)
+        np.divide(g_s, g_p, out=sigma)
+        np.subtract(sigma, 1.0, out=sigma)
+        np.subtract(sigma_pm[0], t_along, out=e_pm[0])
+        if signs == 2:
+            np.add(sigma_pm[1], t_along, out=e_pm[1])
+        # |H / z_S|^2 = m e^2 + t^2 (s^2 - eps^2 / m)
+        np.square(e, out=h2)
+        np.multiply(h2, m_s, out=h2)
+        np.add(h2_pm, t2_across2, out=h2_pm)
         # slide "Calculate two angles", horizon angle: sin(theta_H) = H_z / |H|
-        np.sqrt(h2, out=tmp)
-        np.divide(sigma, tmp, out=sin_theta_h)
-        # slide "per-sample attenuation factor": r = |S - P| / R,
-        # r^2 = (z_S / R)^2 |H / z_S|^2 with z_S = z_P / (1 + sigma)
-        np.add(sigma, 1.0, out=tmp)
-        np.multiply(tmp, tmp, out=tmp)
-        np.multiply(h2, z_p2, out=r2)
-        np.divide(r2, tmp, out=r2)
+        np.sqrt(h2, out=h)
+        np.divide(sigma, h, out=sin_theta_h)
+        # slide "per-sample attenuation factor": r = |S - P| / R = |H / z_S| / g_S
+        np.divide(h, g_s, out=r2)
+        np.square(r2, out=r2)
         # slide "W(r) = 1 - r^2" for a sample inside the sphere, 0 beyond it and for an
         # ignored (NaN) sample (fmin: NaN -> 1); inside = 1 where W > 0, else 0
         np.fmin(r2, ones, out=W)
@@ -588,26 +624,35 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         np.ceil(W, out=inside)
 
     for i in range(directions // sides):
-        # slide "sample from the point in a few uniformly spaced directions ... rotate"
+        # slide "sample from the point in a few uniformly spaced directions ... rotate": the
+        # group phi + (sign, quarter) turns; quarter 1 is d turned by +90 deg: (-s_, c)
         phi = 2.0 * math.pi * i / directions + rotation
-        c, s_ = math.cos(phi), math.sin(phi)  # side 1 (second row) is the direction phi + pi
-        np.multiply(su, c, out=eps)
-        np.multiply(sv, s_, out=q)
-        np.subtract(eps, q, out=eps)  # eps = D . dir_P
-        np.multiply(G[0], c, out=lam)
-        np.multiply(G[1], s_, out=q)
-        np.add(lam, q, out=lam)  # lam = G . d
-        # slide "Calculate two angles", tangent angle: on P's tangent plane sigma = t lam, so
-        # sin(theta_T) = lam / |H / (z_S t)| = lam / sqrt(m lam^2 - 2 lam eps + s^2)
-        np.multiply(m_dt, lam, out=q)
-        np.subtract(q, eps, out=q)
-        np.subtract(q, eps, out=q)
-        np.multiply(q, lam, out=q)
-        np.add(q, s * s, out=q)
-        np.sqrt(q, out=q)
-        np.divide(lam, q, out=sin_theta_t[0])
-        if sides == 2:
-            np.negative(sin_theta_t[0], out=sin_theta_t[1])
+        c, s_ = math.cos(phi), math.sin(phi)
+        sin_t_pm = by_sign(sin_theta_t)
+        for k, (cq, sq) in enumerate(((c, s_), (-s_, c))[:quarters]):
+            eps = eps_step_over_m[k]  # eps = D . dir_P, in place
+            np.multiply(s_u, cq, out=eps)
+            np.multiply(s_v, sq, out=q[k])
+            np.subtract(eps, q[k], out=eps)
+            np.multiply(G[0], cq, out=lam[k])
+            np.multiply(G[1], sq, out=q[k])
+            np.add(lam[k], q[k], out=lam[k])  # lam = G . d
+            # slide "Calculate two angles", tangent angle: on P's tangent plane
+            # sigma = t lam, so sin(theta_T) = lam / sqrt(m lam^2 - 2 lam eps + s^2)
+            np.multiply(m_s[0], lam[k], out=q[k])
+            np.subtract(q[k], eps, out=q[k])
+            np.subtract(q[k], eps, out=q[k])
+            np.multiply(q[k], lam[k], out=q[k])
+            np.add(q[k], s * s, out=q[k])
+            np.sqrt(q[k], out=q[k])
+            np.divide(lam[k], q[k], out=sin_t_pm[0, k])
+            # t^2 (s^2 - eps^2 / m) and t eps / m at t = one step (a = 1)
+            np.multiply(eps, eps, out=across2[k])
+            np.multiply(across2[k], step2_over_m, out=across2[k])
+            np.subtract(step2_s2, across2[k], out=across2[k])
+            np.multiply(eps, step_over_m, out=eps)
+        if signs == 2:
+            np.negative(sin_t_pm[0], out=sin_t_pm[1])
         if bias_rad > 0.0:
             # slide "set an angle bias on theta_T": sin(theta_T + theta_bias), capped at the
             # zenith: sin(t' + b) with t' = min(theta_T, 90 deg - b), cos(t') >= 0
@@ -618,12 +663,6 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             np.multiply(sin_theta_t, cos_b, out=sin_theta_t)
             np.multiply(e, sin_b, out=e)
             np.add(sin_theta_t, e, out=sin_theta_t)
-        # |H / z_S|^2 = m (sigma - t eps/m)^2 + t^2 (s^2 - eps^2/m) at t = a step (side 1:
-        # eps -> -eps)
-        np.multiply(eps, step_over_m, out=eps_over_m)
-        np.multiply(eps, eps, out=across2)
-        np.multiply(across2, step2_over_m, out=across2)
-        np.subtract(step2_s2, across2, out=across2)
         np.multiply(step_dt, c, out=step_xy[0])
         np.multiply(step_dt, s_, out=step_xy[1])
         # slide "WAO = 0; AO_prev = 0" (AO_prev = 0: the horizon starts at the biased tangent)
@@ -635,28 +674,36 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         for k in range(steps):  # slide "For all samples"
             a = k + jitter  # slide "jitter samples": t = a step, t_1 = jitter step
             # slide "Sample linearly out from the point": the exact point p + t d and its
-            # nearest pixel q = p + o (side 1: p - t d and p - o)
+            # nearest pixel q = p + o (turned rows: p + R o)
             np.multiply(step_xy, a, out=offset_xy)
             np.rint(offset_xy, out=pixel_xy)
             if field.clip is not None:  # radii beyond the image: keep the offsets in the pad
                 np.clip(pixel_xy, -field.clip, field.clip, out=pixel_xy)
             np.copyto(pixel_i, pixel_xy, casting="unsafe")  # exact: whole numbers
-            np.multiply(pixel_i[1], field.wp, out=flat)
-            np.add(flat, pixel_i[0], out=flat)
-            np.add(base, flat, out=index[0])
-            if sides == 2:
-                np.subtract(base, flat, out=index[1])
-            # [deviation] the sample's depth is moved from q's centre to the exact point along
-            # P's tangent plane: sigma += G . (f - q) (side 1: - G . (f - q)), see read_sample
+            # flat offsets: o_y wp + o_x; turned by 90 deg (-o_y, o_x): o_x wp - o_y
+            np.multiply(pixel_i[1], field.wp, out=flat[0])
+            np.add(flat[0], pixel_i[0], out=flat[0])
+            np.add(base, flat[0], out=index_pm[0, 0])
+            if signs == 2:
+                np.subtract(base, flat[0], out=index_pm[1, 0])
             np.subtract(offset_xy, pixel_xy, out=residual_xy)
-            np.multiply(residual_xy, G, out=residual_xy)
-            np.add(residual_xy[0], residual_xy[1], out=correction)
-            np.multiply(eps_over_m, a, out=t_along)
+            np.multiply(residual_xy, G_g, out=offset_xy)  # offset_xy is free: g_P G_x r_x, ..
+            np.add(offset_xy[0], offset_xy[1], out=correction[0])
+            if quarters == 2:
+                np.multiply(pixel_i[0], field.wp, out=flat[1])
+                np.subtract(flat[1], pixel_i[1], out=flat[1])
+                np.add(base, flat[1], out=index_pm[0, 1])
+                np.subtract(base, flat[1], out=index_pm[1, 1])
+                # the residual turned: (-r_y, r_x): g_P (G_y r_x - G_x r_y)
+                np.multiply(residual_xy[0], G_g[1], out=offset_xy[0])
+                np.multiply(residual_xy[1], G_g[0], out=offset_xy[1])
+                np.subtract(offset_xy[0], offset_xy[1], out=correction[1])
+            np.multiply(eps_step_over_m, a, out=t_along)
             np.multiply(across2, a * a, out=t2_across2)
             if layers > 1:
                 for j in range(layers):  # the sample of every layer at this location
                     np.add(index, j * field.plane, out=index_j)
-                    read_sample(index_j, *sample)
+                    read_sample(index_j)
                     np.subtract(sin_theta_h, sin_theta_t, out=ao_l[j])  # its AO
                     np.copyto(W_l[j], W)
                     np.copyto(inside_l[j], inside)
@@ -665,7 +712,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
                 n_live = _max_over_layers(horizon_s, wao_s, 1 + k * layers, ao_l, W_l,
                                           inside_l, attenuation)
                 continue
-            read_sample(index, *sample)
+            read_sample(index)
             # slide "AO = sin(horizon) - sin(tangent)"
             np.subtract(sin_theta_h, sin_theta_t, out=ao)
             # slide "If (horizon > horizon_prev)": the rise AO - AO_prev where the horizon
@@ -681,8 +728,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             np.add(wao, rise, out=wao)
         if layers > 1:  # the best choice of layers: the largest WAO of the states
             np.max(wao_s[:n_live], axis=0, out=wao)
-        for j in range(sides):
-            np.add(occlusion, wao[j], out=occlusion)
+        np.add(occlusion, wao.sum(axis=0), out=occlusion)
     return occlusion / directions  # the mean over directions
 
 
