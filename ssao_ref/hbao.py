@@ -508,7 +508,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     |H / z_S| / g_S``. On P's tangent plane ``g / g_P = 1 + G . (f - p)`` at the screen point
     ``f`` (``G`` the screen gradient, from the geometric normal), so the tangent's ``sigma`` is
     ``t G . d``, and a sample read at pixel ``q`` is moved to the exact point ``f`` by adding
-    ``g_P G . (f - q)`` to its ``g``.
+    ``G . (f - q)`` to its ``sigma`` and ``g_P G . (f - q)`` to its ``g``.
 
     *Implementation, not a deviation:* the directions of a group (:func:`_sides`) are
     ``d`` turned by quarter or half turns, and so are their samples: ``rint`` is odd and
@@ -543,8 +543,6 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     g_p[...] = field.g[base]
     m_s = ws.array("m_s", sides, n)
     m_s[...] = m.astype(dt)
-    G_g = ws.array("G_g", 2, n)  # g_P G: the correction of g per pixel of residual
-    np.multiply(G, g_p[0], out=G_g)
     eps_step_over_m = ws.array("eps_step_over_m", quarters, n)
     across2 = ws.array("across2", quarters, n)
     lam, q = ws.array("lam", quarters, n), ws.array("q", quarters, n)
@@ -562,8 +560,8 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     pixel_i = ws.array("pixel_i", 2, n, index_dtype)
     flat, index = ws.array("flat", quarters, n, index_dtype), ws.array("index", sides, n,
                                                                        index_dtype)
-    correction, t_along, t2_across2 = (ws.array(k, quarters, n) for k in (
-        "correction", "t_along", "t2_across2"))
+    correction, correction_g, t_along, t2_across2 = (ws.array(k, quarters, n) for k in (
+        "correction", "correction_g", "t_along", "t2_across2"))
     sin_theta_t, wao, ao_prev, ao, rise = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev", "ao", "rise"))
     names = ("g_s", "sigma", "e", "h2", "h", "sin_theta_h", "r2", "W", "inside")
@@ -596,14 +594,20 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         # field, so mode="wrap" changes no value; it skips the bounds check of the default
         # "raise" (measured 1.5x faster per gather)
         np.take(field.g, index, out=g_s, mode="wrap")
-        # [deviation] moved from q's centre to the exact point along P's tangent plane:
-        # g_S += g_P G . (f - q) (rows -: the residual is opposite)
-        np.add(g_pm[0], correction, out=g_pm[0])
+        # sigma = (g_S - g_P) / g_P = z_P / z_S - 1 (the difference is exact for nearby depths)
+        np.subtract(g_s, g_p, out=sigma)
+        np.divide(sigma, g_p, out=sigma)
+        # [deviation] the sample moved from q's centre to the exact point along P's tangent
+        # plane: sigma += G . (f - q), g_S += g_P G . (f - q) (rows -: the residual is
+        # opposite). Added to sigma, not to g_S before the difference: sigma is small, and
+        # g_S + g_P G . (f - q) would round at g's magnitude (10x the occlusion of a float32
+        # tilted plane at bias 0, measured)
+        np.add(sigma_pm[0], correction, out=sigma_pm[0])
+        np.add(g_pm[0], correction_g, out=g_pm[0])
         if signs == 2:
-            np.subtract(g_pm[1], correction, out=g_pm[1])
-        # sigma = g_S / g_P - 1 = z_P / z_S - 1;  e = sigma - t eps / m (rows -: + t eps / m)
-        np.divide(g_s, g_p, out=sigma)
-        np.subtract(sigma, 1.0, out=sigma)
+            np.subtract(sigma_pm[1], correction, out=sigma_pm[1])
+            np.subtract(g_pm[1], correction_g, out=g_pm[1])
+        # e = sigma - t eps / m (rows -: + t eps / m)
         np.subtract(sigma_pm[0], t_along, out=e_pm[0])
         if signs == 2:
             np.add(sigma_pm[1], t_along, out=e_pm[1])
@@ -687,17 +691,18 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             if signs == 2:
                 np.subtract(base, flat[0], out=index_pm[1, 0])
             np.subtract(offset_xy, pixel_xy, out=residual_xy)
-            np.multiply(residual_xy, G_g, out=offset_xy)  # offset_xy is free: g_P G_x r_x, ..
+            np.multiply(residual_xy, G, out=offset_xy)  # offset_xy is free: G_x r_x, G_y r_y
             np.add(offset_xy[0], offset_xy[1], out=correction[0])
             if quarters == 2:
                 np.multiply(pixel_i[0], field.wp, out=flat[1])
                 np.subtract(flat[1], pixel_i[1], out=flat[1])
                 np.add(base, flat[1], out=index_pm[0, 1])
                 np.subtract(base, flat[1], out=index_pm[1, 1])
-                # the residual turned: (-r_y, r_x): g_P (G_y r_x - G_x r_y)
-                np.multiply(residual_xy[0], G_g[1], out=offset_xy[0])
-                np.multiply(residual_xy[1], G_g[0], out=offset_xy[1])
+                # the residual turned: (-r_y, r_x): G_y r_x - G_x r_y
+                np.multiply(residual_xy[0], G[1], out=offset_xy[0])
+                np.multiply(residual_xy[1], G[0], out=offset_xy[1])
                 np.subtract(offset_xy[0], offset_xy[1], out=correction[1])
+            np.multiply(correction, g_p[:quarters], out=correction_g)
             np.multiply(eps_step_over_m, a, out=t_along)
             np.multiply(across2, a * a, out=t2_across2)
             if layers > 1:
