@@ -562,13 +562,13 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
                                                                        index_dtype)
     correction, correction_g, t_along, t2_across2 = (ws.array(k, quarters, n) for k in (
         "correction", "correction_g", "t_along", "t2_across2"))
-    sin_theta_t, wao, ao_prev, ao, rise = (ws.array(k, sides, n) for k in (
-        "sin_theta_t", "wao", "ao_prev", "ao", "rise"))
+    sin_theta_t, wao, ao_prev, ao_next, ao, rise = (ws.array(k, sides, n) for k in (
+        "sin_theta_t", "wao", "ao_prev", "ao_next", "ao", "rise"))
     names = ("g_s", "sigma", "e", "h2", "h", "sin_theta_h", "r2", "W", "inside")
     sample = tuple(ws.array(k, sides, n) for k in names)  # of layer 0, then the chosen one
     sin_theta_h, W, inside = sample[5], sample[7], sample[8]
-    zeros, ones = ws.array("zeros", sides, n), ws.array("ones", sides, n)
-    zeros[...], ones[...] = 0.0, 1.0
+    ones = ws.array("ones", sides, n)  # fmin has no fast loop for a Python scalar operand
+    ones[...] = 1.0
 
     def by_sign(a):
         """A ``(sides, n)`` array as ``(signs, quarters, n)``: ``[0]`` the + rows, ``[1]`` the -."""
@@ -720,13 +720,14 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             read_sample(index)
             # slide "AO = sin(horizon) - sin(tangent)"
             np.subtract(sin_theta_h, sin_theta_t, out=ao)
-            # slide "If (horizon > horizon_prev)": the rise AO - AO_prev where the horizon
-            # rises (AO > AO_prev) at a sample inside the sphere, else 0 (fmax: NaN -> 0)
-            np.subtract(ao, ao_prev, out=rise)
-            np.fmax(rise, zeros, out=rise)
-            np.multiply(rise, inside, out=rise)
-            # slide "AO_prev = AO" (horizon_prev = horizon) where it rose
-            np.add(ao_prev, rise, out=ao_prev)
+            # a sample outside the sphere counts as AO = 0 (NaN if empty): it cannot rise
+            # above AO_prev >= 0
+            np.multiply(ao, inside, out=ao)
+            # slide "If (horizon > horizon_prev) ... AO_prev = AO": the new AO_prev is the
+            # larger (fmax: NaN -> AO_prev); the rise AO - AO_prev is 0 where none
+            np.fmax(ao_prev, ao, out=ao_next)
+            np.subtract(ao_next, ao_prev, out=rise)
+            ao_prev, ao_next = ao_next, ao_prev
             # slide "WAO += W(S) (AO - AO_prev)"; W = 1 without attenuation
             if attenuation:
                 np.multiply(rise, W, out=rise)

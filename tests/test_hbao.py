@@ -532,9 +532,8 @@ def test_hbao_second_layer_reveals_an_occluder_behind_a_foreground_object():
     # sampled layer: the floor pixels' samples on the slab are ignored, the floor is open.
     # Two: at every sample location only the plateau (layer 1, inside the sphere) counts, not
     # the slab (outside), so the floor pixels get the occlusion of the plateau seen alone: the
-    # same samples and weights. Tolerance: the multi-layer update carries the horizon as the
-    # AO of the sample that set it, the plain one by additions (AO_prev += AO - AO_prev) that
-    # may land an ulp off; 12 steps of 2**-24 on values below 2: < 2e-6.
+    # same samples and weights. Exactly: both updates carry AO_prev as the AO of the sample
+    # that set it (AO_prev = AO) and add the same rises in the same order.
     gb_edge, px, _ = step_edge(n_rows=41, dtype=np.float32)
     plateau = gb_edge.depth[0]
     cols = np.arange(plateau.shape[1])
@@ -546,7 +545,7 @@ def test_hbao_second_layer_reveals_an_occluder_behind_a_foreground_object():
     alone = hbao(gb_edge, **kw)[floor]
     assert alone.max() > 0.05  # the plateau occludes the floor near the edge
     assert (hbao(gb, sample_layers=1, **kw)[floor] == 0).all()
-    np.testing.assert_allclose(hbao(gb, sample_layers=2, **kw)[floor], alone, rtol=0, atol=2e-6)
+    np.testing.assert_array_equal(hbao(gb, sample_layers=2, **kw)[floor], alone)
     np.testing.assert_array_equal(hbao(gb, sample_layers=None, **kw), hbao(gb, sample_layers=2, **kw))
 
 
@@ -554,17 +553,16 @@ def test_hbao_second_layer_reveals_an_occluder_behind_a_foreground_object():
 @pytest.mark.parametrize("scene_name", ["colonnade", "default", "cornell-box"])
 def test_hbao_more_sampled_layers_never_lower_occlusion(scene_name, attenuation):
     # Every choice of one layer per sample location open with K layers is open with K + 1,
-    # and the update keeps the best one, so the occlusion cannot fall. Tolerance: K = 1 runs
-    # the plain update, whose AO_prev is carried by additions (AO_prev += AO - AO_prev) that
-    # may land an ulp off AO; 8 steps of 2**-24 on values below 2 bound that by 1e-6
-    # (measured: -3e-8). From K = 2 on the arithmetic of a choice is the same: exactly >=.
+    # and the update keeps the best one, so the occlusion cannot fall: exactly, since the
+    # plain update (K = 1) and the multi-layer one both carry AO_prev as the AO of the sample
+    # that set it (AO_prev = AO), so a choice's arithmetic is the same in both.
     from ssao_ref import builtin_scene, rasterize
 
     scene = builtin_scene(scene_name)
     gb = rasterize(scene.mesh, scene.camera.resized(96, 72), layers=3)
     kw = dict(attenuation=attenuation, angle_bias_deg=10.0)
     one, two, three = (hbao(gb, sample_layers=k, **kw) for k in (1, 2, 3))
-    assert (two >= one - 1e-6).all()
+    assert (two >= one).all()
     assert (three >= two).all()
     assert (three - one).max() > 0.05  # the deeper layers do reveal occluders
 

@@ -73,8 +73,8 @@ def test_hbao_more_sampled_layers_never_lower_occlusion(dc, data, radius, direct
                                                       bias, attenuation):
     """A second peeled layer (behind the first by a random gap, empty in places) never lowers
     the occlusion: every choice of layers open with one layer is open with two and the best
-    is kept. Tolerance: the plain update carries AO_prev by additions that may land an ulp
-    off AO, at most steps * 2**-24 * 2 <= 1e-6 in float32."""
+    is kept. Exactly: the plain update and the multi-layer one both carry AO_prev as the AO
+    of the sample that set it, so the plain choice's WAO is computed alike in both."""
     from ssao_ref.gbuffer import GBuffer
 
     depth, cam = dc
@@ -92,5 +92,5 @@ def test_hbao_more_sampled_layers_never_lower_occlusion(dc, data, radius, direct
     one = hbao(gb, sample_layers=1, **kw)
     two = hbao(gb, sample_layers=2, **kw)
     np.testing.assert_array_equal(one, hbao(gb0, **kw))
-    assert (two >= one - 1e-6).all()
+    assert (two >= one).all()
     assert (two[~np.isfinite(depth)] == 0).all()
