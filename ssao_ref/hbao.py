@@ -374,6 +374,29 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     field = _height_field(sampled, radius, float(r_px[active].max()))
     rot, jit = rotation_tile(directions, jitter=jitter, seed=seed)
     g = cam.guard_band
+    signs, quarters = _sides(directions)
+    # every tile entry's pattern in float64: the first direction phi = 2 pi i / directions +
+    # rotation of each group i of directions, and the step multipliers a = k + jitter
+    # (t = a step) and a^2
+    phi = [[2.0 * math.pi * i / directions + r for r in rot.ravel().tolist()]
+           for i in range(directions // (signs * quarters))]
+    cos_table = np.array([[math.cos(p) for p in row] for row in phi])  # (groups, TILE**2)
+    sin_table = np.array([[math.sin(p) for p in row] for row in phi])
+    a_table = np.arange(steps)[:, None] + jit.ravel()[None, :]  # (steps, TILE**2)
+    a2_table = a_table * a_table
+
+    tables = (cos_table, sin_table, a_table, a2_table)
+    tables_dt = tuple(t.astype(dtype) for t in tables)
+
+    def pattern(entry):
+        """The kernel's pattern arguments, ``(cos_phi, sin_phi, a, a^2)``, each a function of
+        the group or step index: for one entry (an int) Python floats, which NumPy rounds to
+        the working dtype in each operation; for an array of entries (one per pixel) arrays of
+        the same values rounded to the working dtype once. The arithmetic is the same."""
+        if isinstance(entry, int):
+            return tuple((lambda i, t=t: float(t[i, entry])) for t in tables)
+        return tuple((lambda i, t=t: t[i].take(entry)) for t in tables_dt)
+
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
                        bias_rad=math.radians(bias_deg), attenuation=attenuation)
     # flat views of the per-pixel inputs, read by flat index
@@ -381,28 +404,34 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
     capacity = _BLOCK[0] * _BLOCK[1]
     workspace = _Workspace(capacity, dtype)
-    # pixels waiting for the kernel, per entry of the rotation tile: a block of a dense image
-    # fills an entry's list to `capacity` and it runs at once; sparse pixels (a mask) gather
-    # over blocks first, so the kernel's per-call cost is paid per `capacity` pixels
-    pending = {(ta, tb): [] for ta in range(TILE) for tb in range(TILE)}
 
-    def run(entry, flush_all=False):
+    def compute(f, entry):
+        y, x = np.divmod(f, w)
+        if entry is None:  # the pixels' own entries (rotation_tile), in view coordinates
+            entry = ((y - g) % TILE) * TILE + (x - g) % TILE
+        # np.take(axis=0) rather than [f]: 4x faster for (N, 3) rows
+        out_flat[f] = _exact_kernel(
+            field, y, x, np.take(directions_eye, f, axis=0), np.take(normal_flat, f, axis=0),
+            r_px_flat[f], workspace, *pattern(entry), **kernel_args)
+
+    # pixels waiting for the kernel, per entry of the rotation tile: a block of a dense image
+    # fills its entry's list to `capacity` and runs at once with the entry's pattern; what is
+    # left at the end (sparse pixels of a mask, the image's edges) runs in whole chunks with
+    # a pattern per pixel, so that the kernel's per-call cost is paid per `capacity` pixels
+    pending = {e: [] for e in range(TILE * TILE)}
+
+    def run(entry):
         parts = pending[entry]
         n = sum(len(p) for p in parts)
-        if n == 0 or (n < capacity and not flush_all):
+        if n < capacity:
             return
         f_all = np.concatenate(parts) if len(parts) > 1 else parts[0]
         parts.clear()
-        ta, tb = entry
-        for c0 in range(0, n, capacity):
-            f = f_all[c0:c0 + capacity]
-            y, x = np.divmod(f, w)
-            # np.take(axis=0) rather than [f]: 4x faster for (N, 3) rows
-            out_flat[f] = _exact_kernel(
-                field, y, x, np.take(directions_eye, f, axis=0), np.take(normal_flat, f, axis=0),
-                r_px_flat[f],
-                workspace, rotation=float(rot[ta, tb]), jitter=float(jit[ta, tb]),
-                **kernel_args)
+        full = n - n % capacity
+        for c0 in range(0, full, capacity):
+            compute(f_all[c0:c0 + capacity], entry)
+        if full < n:
+            parts.append(f_all[full:])
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
         # image blocks of (TILE * _BLOCK) pixels, and in each the pixels of one entry of the
@@ -416,14 +445,17 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
                         # the pixels (y, x) = (TILE i + a, TILE j + b) share a rotation and a
                         # jitter (rotation_tile), indexed in the view's coordinates so that a
                         # guard band of any width leaves a view pixel's pattern as it is
-                        entry = ((a + y0 - g) % TILE, (b + x0 - g) % TILE)
+                        entry = ((a + y0 - g) % TILE) * TILE + (b + x0 - g) % TILE
                         sub = active[y0 + a:y0 + rows:TILE, x0 + b:x0 + cols:TILE]
                         i, j = np.divmod(np.flatnonzero(sub), sub.shape[1])
                         if len(i):
                             pending[entry].append((y0 + a + TILE * i) * w + (x0 + b + TILE * j))
                             run(entry)
-        for entry in pending:
-            run(entry, flush_all=True)
+        rest = [p for parts in pending.values() for p in parts]
+        if rest:
+            rest = np.concatenate(rest)
+            for c0 in range(0, len(rest), capacity):
+                compute(rest[c0:c0 + capacity], None)
     # Deviation: clip the mean to [0, 1]. With an even number of directions opposite
     # directions pair up and the mean stays in [0, 1]; with an odd number one direction's
     # sin(theta_H) - sin(theta_T) (up to 2 on a steep slope) is not paired and can push the mean
@@ -489,9 +521,15 @@ def _sides(directions: int) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------------------- the kernel
-def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace, *,
-                  rotation, jitter, pixel_size, directions, steps, bias_rad, attenuation):
-    """HBAO of the pixels ``(y, x)`` (one entry of the rotation tile), the lecture's sampling.
+def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace,
+                  cos_phi, sin_phi, a_steps, a2_steps, *, pixel_size, directions, steps,
+                  bias_rad, attenuation):
+    """HBAO of the pixels ``(y, x)``, the lecture's sampling.
+
+    The pixels' pattern (:func:`rotation_tile`): ``cos_phi(i), sin_phi(i)`` the first
+    direction of group ``i`` of directions, ``a_steps(k), a2_steps(k)`` the multiplier
+    ``a = k + jitter`` of step ``k`` and ``a^2``: Python floats when the pixels share one tile
+    entry, else ``(n,)`` arrays in the working dtype (the same values, rounded alike).
 
     Notation, per pixel ``P`` unless a scalar: ``dir_P = (u, v, -1)`` the eye ray through P's
     centre (``P = z_P dir_P``), ``m = |dir_P|^2``, ``s`` the pixel size at depth 1, ``g = R / z``
@@ -630,8 +668,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     for i in range(directions // sides):
         # slide "sample from the point in a few uniformly spaced directions ... rotate": the
         # group phi + (sign, quarter) turns; quarter 1 is d turned by +90 deg: (-s_, c)
-        phi = 2.0 * math.pi * i / directions + rotation
-        c, s_ = math.cos(phi), math.sin(phi)
+        c, s_ = cos_phi(i), sin_phi(i)  # phi = 2 pi i / directions + rotation
         sin_t_pm = by_sign(sin_theta_t)
         for k, (cq, sq) in enumerate(((c, s_), (-s_, c))[:quarters]):
             eps = eps_step_over_m[k]  # eps = D . dir_P, in place
@@ -676,7 +713,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
             horizon_s[0], wao_s[0] = 0.0, 0.0
             n_live = 1
         for k in range(steps):  # slide "For all samples"
-            a = k + jitter  # slide "jitter samples": t = a step, t_1 = jitter step
+            a = a_steps(k)  # slide "jitter samples": t = a step, t_1 = jitter step
             # slide "Sample linearly out from the point": the exact point p + t d and its
             # nearest pixel q = p + o (turned rows: p + R o)
             np.multiply(step_xy, a, out=offset_xy)
@@ -704,7 +741,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
                 np.subtract(offset_xy[0], offset_xy[1], out=correction[1])
             np.multiply(correction, g_p[:quarters], out=correction_g)
             np.multiply(eps_step_over_m, a, out=t_along)
-            np.multiply(across2, a * a, out=t2_across2)
+            np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
                 for j in range(layers):  # the sample of every layer at this location
                     np.add(index, j * field.plane, out=index_j)
