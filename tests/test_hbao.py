@@ -594,6 +594,20 @@ def test_hbao_pixels_computes_just_those_and_each_as_in_the_full_image():
         hbao(gb, pixels=mask.astype(int))
 
 
+def test_hbao_pixels_of_a_sparse_mask_equal_those_of_a_dense_image():
+    # At 512x512 every entry of the rotation tile fills whole work chunks, which run with the
+    # entry's pattern as scalars; the pixels of a sparse mask run together with one pattern
+    # per pixel. Both round the pattern to float32 alike: bit for bit the same.
+    scene = builtin_scene("default").with_size(512, 512)
+    gb = rasterize(scene.mesh, scene.camera)
+    kw = dict(radius=0.5, directions=8, steps=2)
+    full = hbao(gb, **kw)
+    mask = np.random.default_rng(3).random(gb.shape) < 0.05
+    part = hbao(gb, pixels=mask, **kw)
+    np.testing.assert_array_equal(part[mask], full[mask])
+    assert (full[mask] > 0).mean() > 0.1
+
+
 def test_hbao_view_pixels_do_not_depend_on_the_guard_band_width():
     # the rotation tile is indexed in view coordinates; the same depth with a guard band of
     # empty pixels (any width, not only multiples of 4) gives the same view
