@@ -595,11 +595,13 @@ def test_hbao_pixels_computes_just_those_and_each_as_in_the_full_image():
 
 
 def test_hbao_pixels_of_a_sparse_mask_equal_those_of_a_dense_image():
-    # At 512x512 every entry of the rotation tile fills whole work chunks, which run with the
-    # entry's pattern as scalars; the pixels of a sparse mask run together with one pattern
-    # per pixel. Both round the pattern to float32 alike: bit for bit the same.
-    scene = builtin_scene("default").with_size(512, 512)
-    gb = rasterize(scene.mesh, scene.camera)
+    # A fully covered 512x512 depth: every entry of the rotation tile fills whole work chunks,
+    # which run with the entry's pattern as scalars; the pixels of a sparse mask run together
+    # with one pattern per pixel. Both round the pattern to float32 alike: bit for bit the same.
+    cam = Camera(512, 512, fov_y_deg=60.0)
+    yy, xx = np.mgrid[:512, :512] / 512.0
+    depth = 3.0 + 0.3 * np.sin(23 * xx) * np.cos(19 * yy) + 0.4 * (xx > 0.5) * (yy > 0.3)
+    gb = gbuffer_from_depth(depth.astype(np.float32), cam)
     kw = dict(radius=0.5, directions=8, steps=2)
     full = hbao(gb, **kw)
     mask = np.random.default_rng(3).random(gb.shape) < 0.05
