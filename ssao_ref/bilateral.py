@@ -96,6 +96,11 @@ class BilateralTuning:
         Threads of the tile pool, ``min(2, os.cpu_count())`` by default; 1: no pool.
     min_pixels_for_threads : int
         Below this many output pixels the thread pool costs more than it saves.
+    upsample_lattice : bool
+        :func:`joint_bilateral_upsample` on an output grid that is a lattice of the
+        low-resolution one (an integer factor, e.g. dual resolution's half-resolution buffers)
+        reads each window offset as one strided slice per phase of the lattice instead of a
+        gather per output pixel; bitwise the same result (``False``: always the gathers).
 
     Examples
     --------
@@ -112,12 +117,14 @@ class BilateralTuning:
     tile_rows_threaded: int = 128  # [1, ~] rows per tile on the thread pool
     threads: int = _DEFAULT_THREADS  # [1, ~] threads of the tile pool
     min_pixels_for_threads: int = 64 * 1024  # [0, ~] output pixels from which the pool is used
+    upsample_lattice: bool = True  # strided slices instead of gathers on a lattice (upsampling)
 
     def __post_init__(self):
         check_int(self.tile_rows, "tile_rows", minimum=1)
         check_int(self.tile_rows_threaded, "tile_rows_threaded", minimum=1)
         check_int(self.threads, "threads", minimum=1)
         check_int(self.min_pixels_for_threads, "min_pixels_for_threads", minimum=0)
+        check_bool(self.upsample_lattice, "upsample_lattice")
 
 
 # ============================================================================ validation
@@ -739,6 +746,13 @@ def joint_bilateral_upsample(
     # f multiplies the range weight afterwards: _range_weight's spatial factor is 1 (ln 1 = 0)
     no_spatial = dtype.type(1) if kind == "step" else dtype.type(0)
     out = np.empty((H, W), dtype)
+    lattice_y = _lattice(cy, fy, offsets) if tuning.upsample_lattice else None
+    lattice_x = _lattice(cx, fx, offsets) if lattice_y is not None else None
+    if lattice_x is not None:
+        _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, (cy, cx), (fy, fx),
+                          (lattice_y, lattice_x), offsets, r, tuning)
+        out[np.isinf(g_hi)] = 0
+        return out
 
     def tile(y0: int, y1: int, scratch: dict):
         n = y1 - y0
@@ -770,6 +784,97 @@ def joint_bilateral_upsample(
     # empty output pixels (guide_high inf) take no value: 0, as every empty pixel
     out[np.isinf(g_hi)] = 0
     return out
+
+
+def _lattice(c: np.ndarray, f: dict, offsets) -> int | None:
+    """The period ``P`` of an output axis on the low-resolution grid, or None.
+
+    ``c`` is the window centre (low-resolution index) of each output index and ``f[o]`` its
+    spatial weight at offset ``o`` (as :func:`joint_bilateral_upsample` computes them). The
+    axis is a lattice of period ``P`` when every output index ``i = P k + p`` (``p < P``) has
+    ``c[i] = c[p] + k`` and ``f[o][i] = f[o][p]`` exactly: then the ``k``-th output of phase
+    ``p`` reads low-resolution index ``c[p] + k + o`` for offset ``o``, a slice. The only
+    candidate is the mean number of outputs per centre, rounded; it is verified on every
+    index (an axis whose centres were clipped at a border, or a non-integer factor, is not a
+    lattice).
+    """
+    n = c.size
+    if n == 1:
+        return 1
+    span = int(c[-1] - c[0])
+    if span <= 0:
+        return None
+    period = round((n - 1) / span)
+    if not 1 <= period < n or not np.array_equal(c[period:], c[:-period] + 1):
+        return None
+    for o in offsets:
+        if not np.array_equal(f[o][period:], f[o][:-period]):
+            return None
+    return period
+
+
+def _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, periods,
+                      offsets, r, tuning: BilateralTuning) -> None:
+    """:func:`joint_bilateral_upsample`'s sums on a lattice (:func:`_lattice`), into ``out``.
+
+    For each phase ``(py, px)`` of the lattice the outputs ``out[py::Py, px::Px]`` read, at
+    offset ``(oy, ox)``, the low-resolution block that starts at ``(cy[py] + oy, cx[px] + ox)``
+    (a strided slice of the padded image, not a gather), and their spatial weights are the
+    scalars ``fy[oy][py]`` and ``fx[ox][px]``. Every output pixel gets the same operations on
+    the same values in the same order as in the gather path (the weight ``g``, times ``f_y``,
+    times ``f_x``; the sums over ``oy`` then ``ox``): bitwise the same result.
+    """
+    cy, cx = centres
+    fy, fx = weights
+    Py, Px = periods
+    H, W = out.shape
+    dtype = out.dtype
+    no_spatial = dtype.type(1) if spec.kind == "step" else dtype.type(0)
+    phases = [(py, px) for py in range(Py) for px in range(Px)]
+    rows_of = {py: len(range(py, H, Py)) for py in range(Py)}
+    cols_of = {px: len(range(px, W, Px)) for px in range(Px)}
+
+    def tile(k0: int, k1: int, scratch: dict):
+        # rows k0..k1 of every phase (a phase with fewer rows stops earlier)
+        for py, px in phases:
+            k1p, nx = min(k1, rows_of[py]), cols_of[px]
+            if k1p <= k0:
+                continue
+            n = k1p - k0
+            y0, x0 = int(cy[py]) + k0 + r, int(cx[px]) + r  # the window centre in lo_pad
+            centre = g_hi_k[py + Py * k0:py + Py * k1p:Py, px::Px]  # guide at p (NaN if empty)
+            num = _work(scratch, "num", n * nx, dtype).reshape(n, nx)
+            den = _work(scratch, "den", n * nx, dtype).reshape(n, nx)
+            d = _work(scratch, "d", n * nx, dtype).reshape(n, nx)
+            mask = _work(scratch, "mask", n * nx, np.bool_).reshape(n, nx)
+            num.fill(0)
+            den.fill(0)
+            centre_term = _centre_term(spec, centre, out=_work(scratch, "c", n * nx, dtype)
+                                       .reshape(n, nx))
+            for oy in offsets:
+                f_y = fy[oy][py]
+                for ox in offsets:
+                    rows, cols = slice(y0 + oy, y0 + oy + n), slice(x0 + ox, x0 + ox + nx)
+                    np.subtract(glo_pad[rows, cols], centre, out=d)  # I_q - I_p
+                    if spec.kind == "step":
+                        # g f_y f_x with g in {0, 1}: 0, or (1 f_y) f_x rounded as the
+                        # gather path rounds it (the same float ops on the same scalars)
+                        np.abs(d, out=d)
+                        np.less_equal(d, centre_term, out=mask)
+                        wgt = np.multiply(mask, no_spatial * f_y * fx[ox][px], out=d)
+                    else:
+                        wgt = _range_weight(d, spec, centre_term, no_spatial, d, mask)  # g
+                        wgt *= f_y
+                        wgt *= fx[ox][px]
+                    den += wgt
+                    wgt *= lo_pad[rows, cols]  # S_q
+                    num += wgt
+            nearest = lo[y0 - r:y0 - r + n, x0 - r:x0 - r + nx]
+            ok = den > 0
+            np.divide(num, den, out=num, where=ok)
+            out[py + Py * k0:py + Py * k1p:Py, px::Px] = np.where(ok, num, nearest)
+
+    _run_tiles(tile, 0, max(rows_of.values()), H * W, tuning)
 
 
 # ============================================================================ render stage

@@ -406,6 +406,55 @@ def test_upsample_of_a_smooth_image_interpolates():
     np.testing.assert_allclose(up[inner], expected[inner], rtol=0, atol=1e-12)
 
 
+#: (low shape, output shape, scale): factor 2 about the common centre with even and odd output
+#: sides (dual resolution's half-resolution buffers), factor 2 and 3 with aligned frames
+#: (scale None), and grids that are no lattice (4/9, 1/3 at a clipped border) or only along
+#: one axis; each is compared with the gather path.
+UPSAMPLE_GRIDS = [
+    ((24, 32), (48, 64), 0.5),
+    ((25, 33), (49, 65), 0.5),
+    ((25, 32), (49, 64), 0.5),
+    ((1, 3), (1, 5), 0.5),
+    ((12, 10), (24, 20), None),
+    ((8, 7), (24, 21), None),
+    ((4, 4), (9, 9), None),
+    ((8, 7), (24, 20), 1.0 / 3.0),
+    ((12, 9), (24, 20), None),
+]
+UPSAMPLE_KWARGS = [
+    dict(radius=1, sigma_spatial=0.5, depth_threshold=0.05),  # dual resolution's
+    dict(radius=2, sigma_spatial=1.0, depth_threshold=0.03, relative=False, border="reflect"),
+    dict(radius=0, depth_threshold=0.05),
+    dict(radius=3, sigma_spatial=np.inf, depth_threshold=0.0, border="wrap"),
+    dict(radius=1, range="gaussian", sigma_range=0.1),
+    dict(radius=2, range="gaussian", sigma_range=0.05, relative=False, border="symmetric"),
+]
+
+
+@pytest.mark.parametrize("grid", UPSAMPLE_GRIDS, ids=lambda g: f"{g[0]}->{g[1]}@{g[2]}")
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_upsample_lattice_is_bitwise_the_gather_path(grid, dtype):
+    # BilateralTuning(upsample_lattice=False) forces the gathers of every window offset; the
+    # default reads strided slices where the output grid is a lattice of the low one: the
+    # same operations on the same values, so the same bits (empty pixels in both guides)
+    (h, w), (H, W), scale = grid
+    rng = _rng(17)
+    low = rng.random((h, w)).astype(dtype)
+    guide_lo = (2.0 + rng.random((h, w))).astype(dtype)
+    guide_hi = (2.0 + rng.random((H, W))).astype(dtype)
+    guide_lo[rng.random((h, w)) < 0.1] = np.inf
+    guide_hi[rng.random((H, W)) < 0.1] = np.inf
+    gathers = BilateralTuning(upsample_lattice=False)
+    for kw in UPSAMPLE_KWARGS:
+        expected = joint_bilateral_upsample(low, guide_lo, guide_hi, scale=scale,
+                                            tuning=gathers, **kw)
+        for tuning in (None, *TUNINGS.values()):
+            up = joint_bilateral_upsample(low, guide_lo, guide_hi, scale=scale, tuning=tuning,
+                                          **kw)
+            assert up.dtype == expected.dtype
+            np.testing.assert_array_equal(up, expected, err_msg=f"{kw} {tuning}")
+
+
 def test_upsample_refuses_bad_arguments():
     low = np.zeros((4, 5))
     with pytest.raises(ValueError, match=r"guide_low must have shape \(4, 5\)"):
@@ -479,6 +528,7 @@ def test_bilateral_tuning_is_validated():
         (dict(threads=0), "threads must be >= 1"),
         (dict(threads=1.0), "threads must be an integer"),
         (dict(min_pixels_for_threads=-1), "min_pixels_for_threads must be >= 0"),
+        (dict(upsample_lattice=1), "upsample_lattice must be True or False"),
     ]:
         with pytest.raises(ValueError, match=match):
             BilateralTuning(**kwargs)
