@@ -31,6 +31,7 @@ __all__ = [
     "triangle_setup",
     "dense_bands",
     "sort_by_class",
+    "merge_sorted",
     "work_units",
 ]
 
@@ -317,6 +318,26 @@ def sort_by_class(st: Stamps) -> Stamps:
     """``st`` sorted by the size class of its boxes (with the classes as ``size_class``)."""
     order, key = _class_order(st.box_w, st.box_h)
     return dataclasses.replace(st.take(order), size_class=key)
+
+
+def merge_sorted(parts: list) -> Stamps | None:
+    """One :class:`Stamps` sorted by size class from several sorted ones (None if none).
+
+    The work units of the merged arrays hold as many triangles as the chunk allows, instead
+    of one short unit per class and part: with the set-up split over two threads, stamping
+    the parts' units as they were cost 1.6x the merged ones (half resolution of the
+    benchmark scene, 181 against 104 units).
+    """
+    parts = [p for p in parts if p is not None and p.face.size]
+    if len(parts) <= 1:
+        return parts[0] if parts else None
+    joined = Stamps(**{
+        f.name: None if getattr(parts[0], f.name) is None
+        else np.concatenate([getattr(p, f.name) for p in parts], axis=-1)
+        for f in dataclasses.fields(Stamps)
+    })
+    order = np.argsort(joined.size_class, kind="stable")  # uint16 keys: a radix sort
+    return joined.take(order)
 
 
 def work_units(st: Stamps, chunk_candidates: int) -> list:

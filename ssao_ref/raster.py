@@ -194,13 +194,14 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
         # 1-4: face planes, clip, snap, triangle set-up (each share on the pool)
         set_up = lambda ids: _set_up(vertices_eye, faces, ids, camera, tuning)  # noqa: E731
         parts = list(pool.map(set_up, shares))
-        # 4-5: stamp the fragment lists and dense boxes of keys (on this thread)
-        frags, boxes = _raster_stamp.stamp(
-            [unit for part in parts for unit in part.fragment_units],
-            [unit for part in parts for unit in part.box_units],
-            camera,
-            tuning.chunk_candidates,
-        )
+        # 4-5: stamp the fragment lists and dense boxes of keys (on this thread), the shares'
+        # triangles merged into one list per kernel (fewer, fuller work units)
+        units = [
+            _raster_setup.work_units(st, tuning.chunk_candidates) if st is not None else []
+            for st in (_raster_setup.merge_sorted([part.small for part in parts]),
+                       _raster_setup.merge_sorted([part.bands for part in parts]))
+        ]
+        frags, boxes = _raster_stamp.stamp(*units, camera, tuning.chunk_candidates)
         facing32 = np.empty((n_faces + 1, 3), dtype=np.float32)
         for ids, part in zip(shares, parts):
             facing32[ids] = part.facing_eye
@@ -228,10 +229,10 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
 
 @dataclass(frozen=True)
 class _SetUp:
-    """One thread's share of the set-up: its stamping work units and its faces' normals."""
+    """One thread's share of the set-up: its stamping arrays and its faces' normals."""
 
-    fragment_units: list  # work units of the fragment kernel (small triangles)
-    box_units: list  # work units of the dense-box kernel (bands of big triangles)
+    small: _raster_setup.Stamps  # small triangles, sorted by size class (fragment kernel)
+    bands: _raster_setup.Stamps | None  # bands of big triangles, sorted (dense-box kernel)
     facing_eye: np.ndarray  # (F, 3) float64: the share's camera-facing normals
     n_degenerate: int
 
@@ -248,12 +249,10 @@ def _set_up(vertices_eye, faces, face_ids, camera: Camera, tuning: RasterTuning)
     small, big = _raster_setup.triangle_setup(
         x_subpx, y_subpx, src, camera, inv_depth, face_ids, tuning.dense_min_pixels
     )
-    fragment_units = _raster_setup.work_units(small, tuning.chunk_candidates)
-    box_units = []
+    bands = None
     if big is not None:
         bands = _raster_setup.sort_by_class(_raster_setup.dense_bands(big, tuning.dense_rows))
-        box_units = _raster_setup.work_units(bands, tuning.chunk_candidates)
-    return _SetUp(fragment_units, box_units, planes.facing_eye, planes.n_degenerate)
+    return _SetUp(small, bands, planes.facing_eye, planes.n_degenerate)
 
 
 # ----------------------------------------------------------------------------- render stage
