@@ -13,8 +13,12 @@ radius (0.5), 8 x 8, bias 0, attenuation on. The reference is the estimand HBAO 
 per pixel.
 
 Timing: full-resolution HBAO on the full-resolution G-buffer, and ``dual_resolution_ao`` given
-that same G-buffer (so its time is exactly what it adds), alternated, medians of ``--repeats``
-runs, the ratio as the median of the per-round ratios.
+that same G-buffer and the eye-space mesh it was rasterized from
+(``ssao_ref.raster.eye_space_mesh``: the resolution-independent set-up, step 1 of the
+rasterizer, which the render graph's ``gbuffer`` stage shares the same way), so that its time
+is exactly what it adds; alternated, medians of ``--repeats`` runs, the ratio as the median of
+the per-round ratios. ``own eye`` is the same ratio with the plain mesh (dual resolution then
+makes the eye-space mesh itself: its ``eye_space`` sub-step).
 
 Run: ``python benchmarks/bench_dual_resolution.py [--size 640x480] [--repeats 7] [--samples 256]``
 """
@@ -28,6 +32,7 @@ import time
 import numpy as np
 
 from ssao_ref import builtin_scene, dual_resolution_ao, hbao, rasterize, reference_ao
+from ssao_ref.raster import eye_space_mesh
 
 
 def rmse(a, b, covered):
@@ -50,7 +55,8 @@ def main(argv=None) -> int:
     print(f"input: default scene subdivided twice ({len(mesh.faces)} triangles), {w}x{h}, "
           f"HBAO {params}")
     print("load average before: %.2f %.2f %.2f" % os.getloadavg())
-    gb = rasterize(mesh, camera)
+    posed = eye_space_mesh(mesh, camera)  # shared by the full and half resolution rasters
+    gb = rasterize(posed, camera)
     covered = np.isfinite(gb.depth[0])
     full = hbao(gb, **params)
     ref = reference_ao(mesh, gb, radius=0.5, weighting="uniform", falloff="quadratic",
@@ -61,30 +67,36 @@ def main(argv=None) -> int:
     print(f"full-resolution HBAO: RMSE {err_full:.4f}")
     print()
     print(f"{'threshold':>9} {'recomputed':>10} {'RMSE':>7} {'RMSE/full':>9} "
-          f"{'dual s':>7} {'full s':>7} {'dual/full':>9}   sub-steps (median s)")
+          f"{'dual s':>7} {'full s':>7} {'dual/full':>9} {'own eye':>7}   sub-steps (median s)")
     for t in (float(v) for v in args.thresholds.split(",")):
-        dual = dual_resolution_ao(mesh, camera, threshold=t, gbuffer=gb, **params)
+        dual = dual_resolution_ao(posed, camera, threshold=t, gbuffer=gb, **params)
+        own = dual_resolution_ao(mesh, camera, threshold=t, gbuffer=gb, **params)
+        assert np.array_equal(own.occlusion, dual.occlusion)  # the same bits either way
         err = rmse(dual.occlusion, ref.occlusion, covered)
-        t_dual, t_full, ratios, subs = [], [], [], []
+        t_dual, t_full, ratios, own_ratios, subs = [], [], [], [], []
         for i in range(args.repeats):
-            order = (0, 1) if i % 2 == 0 else (1, 0)
-            times = [0.0, 0.0]
+            order = (0, 1, 2) if i % 2 == 0 else (2, 1, 0)
+            times = [0.0, 0.0, 0.0]
             for which in order:
                 t0 = time.perf_counter()
                 if which == 0:
-                    d = dual_resolution_ao(mesh, camera, threshold=t, gbuffer=gb, **params)
-                else:
+                    d = dual_resolution_ao(posed, camera, threshold=t, gbuffer=gb, **params)
+                elif which == 1:
                     hbao(gb, **params)
+                else:
+                    dual_resolution_ao(mesh, camera, threshold=t, gbuffer=gb, **params)
                 times[which] = time.perf_counter() - t0
             subs.append(d.seconds)
             t_dual.append(times[0])
             t_full.append(times[1])
             ratios.append(times[0] / times[1])
-        sub = {k: float(np.median([s[k] for s in subs])) for k in subs[0] if k != "raster_full"}
+            own_ratios.append(times[2] / times[1])
+        skip = ("raster_full", "eye_space")  # 0: given
+        sub = {k: float(np.median([s[k] for s in subs])) for k in subs[0] if k not in skip}
         sub_text = " ".join(f"{k}={v:.3f}" for k, v in sub.items())
         print(f"{t:9.2f} {dual.fraction_recomputed:10.3f} {err:7.4f} {err / err_full:9.3f} "
-              f"{np.median(t_dual):7.3f} {np.median(t_full):7.3f} {np.median(ratios):9.3f}   "
-              f"{sub_text}")
+              f"{np.median(t_dual):7.3f} {np.median(t_full):7.3f} {np.median(ratios):9.3f} "
+              f"{np.median(own_ratios):7.3f}   {sub_text}")
     print("target at threshold 0.1: dual/full <= 0.5, RMSE/full <= 1.15")
     print("load average after: %.2f %.2f %.2f" % os.getloadavg())
     return 0

@@ -7,16 +7,23 @@ frustum are culled; the rest are clipped against the near plane and a guard band
 (Sutherland-Hodgman, one plane at a time, each producing 0, 1 or 2 triangles), then taken
 ``eye -> px`` and snapped to a 1/SUBPIXEL pixel grid, so that edge functions are exact
 integers held in float64 and the top-left fill rule is exact.
-"""
 
+The tests against the frustum and the guard band, and the projection of an unclipped
+triangle, are the same per vertex whichever triangle the vertex belongs to: they are computed
+once per vertex (:func:`vertex_classes`) and gathered per corner (:func:`clip_and_snap`), the
+same values as computing them per corner, in about a third of the operations (a subdivided
+mesh has half as many vertices as faces, six times fewer than corners).
+"""
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
-from ._raster_common import SUBPIXEL
+from ._raster_common import SUBPIXEL, take
 from .camera import Camera
 
-__all__ = ["clip_and_snap"]
+__all__ = ["VertexClasses", "vertex_classes", "clip_and_snap"]
 
 #: Screen positions are kept within +-_GUARD_PX pixels of the image centre's half size (the
 #: guard band). With image sides <= 16384 px every snapped coordinate is below 2^24 in
@@ -25,15 +32,74 @@ __all__ = ["clip_and_snap"]
 _GUARD_PX = 2**13
 
 
-def clip_and_snap(tri_eye, src: np.ndarray, camera: Camera):
-    """Cull and clip eye-space triangles; project them to pixels and snap them to the grid.
+#: Bits of :func:`vertex_classes`: the vertex is outside a plane of the frustum (a triangle
+#: whose three vertices share one of these bits is culled) ...
+_OUTSIDE_BITS = {"near": 1, "far": 2, "right": 4, "left": 8, "top": 16, "bottom": 32}
+_OUTSIDE = 63
+#: ... or it is in front of the near plane or outside the guard band (a triangle with such a
+#: vertex is clipped).
+_CLIP = 64
+
+
+class VertexClasses(NamedTuple):
+    """Per vertex, for one camera (:func:`vertex_classes`)."""
+
+    bits: np.ndarray  # (V,) uint8: _OUTSIDE_BITS and _CLIP
+    x_subpx: np.ndarray  # (V,) float64: the snapped pixel coordinates (garbage where _CLIP)
+    y_subpx: np.ndarray  # (V,) float64
+
+
+def vertex_classes(x_eye, y_eye, z_eye, camera: Camera, out: VertexClasses | None = None,
+                   rows=slice(None)) -> VertexClasses:
+    """The frustum and guard-band bits and the snapped pixel coordinates of eye-space vertices.
+
+    ``x_eye, y_eye, z_eye`` are ``(V,)`` float64; with ``out``, the vertices ``rows`` are
+    written into its arrays (so that threads can share the work). The bits are the tests that
+    :func:`clip_and_snap` makes per corner: ``depth < near``, ``depth > far``,
+    ``x > kx depth``, ``-x > kx depth``, ``y > ky depth``, ``-y > ky depth`` (kx, ky the
+    frustum's slopes) and, for :data:`_CLIP`, ``depth < near`` or outside the guard band.
+    """
+    x, y = x_eye[rows], y_eye[rows]
+    d = -z_eye[rows]  # depth = -z_eye
+    if out is None:
+        out = VertexClasses(np.empty(len(d), np.uint8), np.empty(len(d)), np.empty(len(d)))
+    near, far = camera.near, camera.far
+    kx = camera.tan_half_fov_y * camera.aspect
+    ky = camera.tan_half_fov_y
+    # guard-band factor: |x_px - W/2| <= _GUARD_PX  <=>  |x_eye| <= gx * depth
+    gx = kx * (_GUARD_PX / (camera.width / 2.0))
+    gy = ky * (_GUARD_PX / (camera.height / 2.0))
+    bits = out.bits[rows]
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        behind = d < near
+        np.copyto(bits, behind)  # bit 1
+        kd = kx * d
+        bits |= (d > far).view(np.uint8) << 1
+        bits |= (x > kd).view(np.uint8) << 2
+        bits |= (-x > kd).view(np.uint8) << 3
+        kd = ky * d
+        bits |= (y > kd).view(np.uint8) << 4
+        bits |= (-y > kd).view(np.uint8) << 5
+        clip = behind | (np.abs(x) > gx * d) | (np.abs(y) > gy * d)
+        bits |= clip.view(np.uint8) << 6
+        x_snapped, y_snapped = _px_from_eye(x, y, d, camera)
+    out.x_subpx[rows] = x_snapped
+    out.y_subpx[rows] = y_snapped
+    return out
+
+
+def clip_and_snap(vertices_eye, corners, vc: VertexClasses, camera: Camera):
+    """Cull and clip triangles; project them to pixels and snap them to the grid.
 
     Parameters
     ----------
-    tri_eye : list of 9 (n,) float64
-        The triangles' eye-space vertices as component arrays ``(ax, ay, az, bx, ..., cz)``.
-    src : (n,) int
-        Each triangle's index in the caller's space.
+    vertices_eye : 3 (V,) float64
+        The eye-space vertices' components.
+    corners : 3 (n,) int
+        The triangles' vertex indices (of faces that :func:`~ssao_ref._raster_setup.face_planes`
+        found drawable).
+    vc : VertexClasses
+        :func:`vertex_classes` of the vertices for ``camera``.
     camera : Camera
 
     Returns
@@ -43,49 +109,34 @@ def clip_and_snap(tri_eye, src: np.ndarray, camera: Camera):
         coordinate (pixel ``x`` has its centre at ``x + 0.5``) and ``y_px`` the row one (row 0
         at the top). A clipped triangle may give several.
     src : (m,) int
-        Each output triangle's index into ``src``'s space.
+        Each output triangle's index into ``corners``.
     """
-    ax, ay, az, bx, by, bz, cx, cy, cz = tri_eye
-    d0, d1, d2 = -az, -bz, -cz  # depth = -z_eye
-    near, far = camera.near, camera.far
-    kx = camera.tan_half_fov_y * camera.aspect
-    ky = camera.tan_half_fov_y
-    # guard-band factor: |x_px - W/2| <= _GUARD_PX  <=>  |x_eye| <= gx * depth
-    gx = kx * (_GUARD_PX / (camera.width / 2.0))
-    gy = ky * (_GUARD_PX / (camera.height / 2.0))
-
-    def all3(f):
-        return f(ax, ay, d0) & f(bx, by, d1) & f(cx, cy, d2)
-
-    def any3(f):
-        return f(ax, ay, d0) | f(bx, by, d1) | f(cx, cy, d2)
-
+    c0, c1, c2 = corners
+    b0, b1, b2 = (take(vc.bits, c) for c in corners)
     # cull: all three vertices outside one plane of the frustum
-    culled = (
-        all3(lambda x, y, d: d < near)
-        | all3(lambda x, y, d: d > far)
-        | all3(lambda x, y, d: x > kx * d)
-        | all3(lambda x, y, d: -x > kx * d)
-        | all3(lambda x, y, d: y > ky * d)
-        | all3(lambda x, y, d: -y > ky * d)
-    )
+    culled = (b0 & b1 & b2 & _OUTSIDE) != 0
     # triangles that cross the near plane or leave the guard band are clipped
-    need = any3(lambda x, y, d: (d < near) | (np.abs(x) > gx * d) | (np.abs(y) > gy * d))
+    need = ((b0 | b1 | b2) & _CLIP) != 0
     direct = np.flatnonzero(~culled & ~need)
     todo = np.flatnonzero(~culled & need)
     x_subpx, y_subpx = [], []
-    for x, y, d in ((ax, ay, d0), (bx, by, d1), (cx, cy, d2)):
-        x, y, d = x[direct], y[direct], d[direct]
-        x_snapped, y_snapped = _px_from_eye(x, y, d, camera)
-        x_subpx.append(x_snapped)
-        y_subpx.append(y_snapped)
-    out_src = src[direct]
+    for c in corners:
+        v = take(c, direct)
+        x_subpx.append(take(vc.x_subpx, v))
+        y_subpx.append(take(vc.y_subpx, v))
+    out_src = direct
     if todo.size:
+        near = camera.near
+        kx = camera.tan_half_fov_y * camera.aspect
+        ky = camera.tan_half_fov_y
+        gx = kx * (_GUARD_PX / (camera.width / 2.0))
+        gy = ky * (_GUARD_PX / (camera.height / 2.0))
         tri = np.stack(
-            [np.stack([c[todo] for c in tri_eye[3 * k : 3 * k + 3]], axis=1) for k in range(3)],
+            [np.stack([take(comp, take(c, todo)) for comp in vertices_eye], axis=1)
+             for c in corners],
             axis=1,
         )  # (n, 3 vertices, 3 components)
-        tsrc = src[todo]
+        tsrc = todo
         planes = [  # signed distances, >= 0 inside
             lambda t: -t[..., 2] - near,
             lambda t: gx * -t[..., 2] - t[..., 0],

@@ -31,7 +31,7 @@ from .bilateral import DEFAULT_DEPTH_THRESHOLD, joint_bilateral_upsample
 from .camera import Camera
 from .gbuffer import GBuffer
 from .hbao import HBAOParams, hbao
-from .raster import rasterize
+from .raster import EyeSpaceMesh, eye_space_mesh, rasterize
 
 __all__ = ["DualResolution", "DualResolutionParams", "dual_resolution_ao", "KERNELS"]
 
@@ -75,8 +75,10 @@ class DualResolution:
     covered : (H, W) bool
         The full-resolution pixels that see a surface.
     seconds : dict
-        Wall time of each sub-step: ``raster_half``, ``hbao_half``, ``upsample``, ``spread``,
-        ``raster_full``, ``hbao_full``.
+        Wall time of each sub-step: ``eye_space`` (the mesh's eye-space set-up shared by
+        both rasterizations, 0 when given an :class:`~ssao_ref.raster.EyeSpaceMesh`),
+        ``raster_half``, ``hbao_half``, ``upsample``, ``spread``, ``raster_full`` (0 when
+        given the G-buffer), ``hbao_full``.
     """
 
     occlusion: np.ndarray
@@ -137,8 +139,11 @@ def dual_resolution_ao(
 
     Parameters
     ----------
-    mesh : trimesh.Trimesh
-        The world-space scene.
+    mesh : trimesh.Trimesh or EyeSpaceMesh
+        The world-space scene, or the scene in the eye space of ``camera``'s pose
+        (:func:`ssao_ref.raster.eye_space_mesh`), e.g. the one the full-resolution G-buffer
+        was rasterized from: both rasterizations then skip the resolution-independent
+        set-up (bitwise the same buffers).
     camera : Camera
         The view, ``W x H``, without a guard band.
     threshold : float
@@ -176,7 +181,9 @@ def dual_resolution_ao(
 
     1. Rasterize the half-resolution G-buffer with :meth:`Camera.downsampled` (pixels twice as
        large, ``ceil(W/2) x ceil(H/2)``) and compute HBAO on it. The eye-space radius is the
-       same, so its projection covers half as many pixels.
+       same, so its projection covers half as many pixels. Both resolutions are rasterized
+       from one :func:`~ssao_ref.raster.eye_space_mesh` (the eye-space transform and the
+       face planes do not depend on the image), made here unless ``mesh`` is one.
     2. ``spread = max(AO) - min(AO)`` over each ``kernel x kernel`` half-resolution window, as
        a separable maximum and a separable minimum filter (edge pixels repeat the border:
        ``mode="nearest"``). Empty pixels count with occlusion 0, so windows that straddle a
@@ -229,9 +236,15 @@ def dual_resolution_ao(
         seconds[name] = time.perf_counter() - t0
         return value
 
+    # the resolution-independent set-up of both rasterizations (eye space, face planes)
+    if isinstance(mesh, EyeSpaceMesh):
+        posed, seconds["eye_space"] = mesh, 0.0  # given: made by the caller
+    else:
+        posed = timed("eye_space", eye_space_mesh, mesh, camera)
+
     # 1. half resolution: rasterized, not downsampled
     half_cam = camera.downsampled(2).with_guard_band(b)
-    half_gb: GBuffer = timed("raster_half", rasterize, mesh, half_cam, layers=layers)
+    half_gb: GBuffer = timed("raster_half", rasterize, posed, half_cam, layers=layers)
     clamp_half = None if clamp_full is None else 0.5 * clamp_full
     half_ao = timed("hbao_half", hbao, half_gb, max_radius_px=clamp_half, sample_layers=layers,
                     **params)
@@ -249,7 +262,7 @@ def dual_resolution_ao(
     # 4a. full resolution G-buffer on the same frame (2b full-resolution pixels each side)
     full_cam = camera.with_guard_band(2 * b)
     if gbuffer is None:
-        full_gb: GBuffer = timed("raster_full", rasterize, mesh, full_cam, layers=layers)
+        full_gb: GBuffer = timed("raster_full", rasterize, posed, full_cam, layers=layers)
     else:
         full_gb = _check_full_gbuffer(gbuffer, full_cam, layers)
         seconds["raster_full"] = 0.0  # given: rasterized by the caller

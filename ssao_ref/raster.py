@@ -54,7 +54,8 @@ from .camera import Camera
 from .gbuffer import GBuffer
 from .meshes import mesh_arrays
 
-__all__ = ["rasterize", "RasterTuning", "DegenerateTriangleWarning", "GBufferParams"]
+__all__ = ["rasterize", "eye_space_mesh", "EyeSpaceMesh", "RasterTuning", "DegenerateTriangleWarning",
+           "GBufferParams"]
 
 #: Layers beyond this are refused (each costs a full-resolution buffer set).
 _MAX_LAYERS = 64
@@ -131,13 +132,142 @@ class DegenerateTriangleWarning(UserWarning):
     """Some triangles were dropped because they have no area or non-finite vertices."""
 
 
+@dataclass(frozen=True, eq=False)
+class EyeSpaceMesh:
+    """A mesh in the eye space of one camera pose, with its face planes: the part of
+    :func:`rasterize`'s set-up that does not depend on the image.
+
+    Made by :func:`eye_space_mesh`; :func:`rasterize` takes it in place of the mesh for any
+    camera with the same pose (``eye``, ``target``, ``up``: the same ``eye_from_world``),
+    whatever its size, field of view, guard band or near and far planes, and then skips
+    step 1 of its pipeline (the eye-space transform, the face planes, the drop of degenerate
+    faces; about a fifth of rasterizing the 102k-triangle benchmark scene at 320x240): dual
+    resolution's half- and full-resolution buffers, or a guard band added later. The
+    G-buffers are bitwise the ones of ``rasterize(mesh, camera)``.
+
+    Attributes
+    ----------
+    eye_from_world : (4, 4) float64
+        The pose (read-only).
+    n_faces : int
+        Faces of the mesh (``face`` indices in a G-buffer refer to them).
+    n_degenerate : int
+        Faces without a well-defined normal (zero area, repeated or non-finite vertices),
+        dropped with a :class:`DegenerateTriangleWarning` by every :func:`rasterize` call.
+    """
+
+    eye_from_world: np.ndarray
+    n_faces: int
+    n_degenerate: int
+    _vertices_eye: tuple  # 3 (V,) float64: x, y, z of every vertex
+    _shares: tuple  # of _Share: the faces of each set-up thread
+    _facing32: np.ndarray  # (F + 1, 3) float32: camera-facing normals, NaN at index -1
+
+
+@dataclass(frozen=True)
+class _Share:
+    """The drawable faces of one set-up thread (interleaved face indices) and their planes."""
+
+    face: np.ndarray  # (n,) int64: the faces' indices in the mesh
+    corners: tuple  # 3 (n,) int64: their vertex indices
+    normal_eye: tuple  # 3 (n,) float64: their unit normals
+    offset: np.ndarray  # (n,) float64: n . p on their planes
+
+
+def eye_space_mesh(mesh, camera: Camera, *, tuning: RasterTuning | None = None) -> EyeSpaceMesh:
+    """The mesh in ``camera``'s eye space with its face planes, for :func:`rasterize`.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        World-space triangles, as for :func:`rasterize`.
+    camera : Camera
+        Only its pose (``eye_from_world``) is used.
+    tuning : RasterTuning, optional
+        Threads (the faces are set up in shares, one per thread); never the result.
+
+    Returns
+    -------
+    EyeSpaceMesh
+
+    Examples
+    --------
+    >>> import numpy as np, trimesh
+    >>> from ssao_ref import Camera, rasterize
+    >>> from ssao_ref.raster import eye_space_mesh
+    >>> box, cam = trimesh.creation.box(), Camera(32, 24, eye=(1, 1, 3), target=(0, 0, 0))
+    >>> posed = eye_space_mesh(box, cam)
+    >>> half = cam.downsampled(2)
+    >>> a, b = rasterize(posed, half), rasterize(box, half)  # the same bits
+    >>> bool(np.array_equal(a.depth, b.depth) and np.array_equal(a.face, b.face))
+    True
+    """
+    if not isinstance(camera, Camera):
+        raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
+    tuning = _check_tuning(tuning)
+    with ThreadPoolExecutor(tuning.threads) as pool:
+        return _eye_space_mesh(mesh, camera, tuning, pool)
+
+
+def _eye_space_mesh(mesh, camera: Camera, tuning: RasterTuning, pool) -> EyeSpaceMesh:
+    """Step 1 of the pipeline: eye space, face planes, the drawable faces, per share."""
+    vertices_world, faces = mesh_arrays(mesh)
+    eye_from_world = camera.eye_from_world
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped below
+        vertices_eye = vertices_world @ eye_from_world[:3, :3].T + eye_from_world[:3, 3]
+    vertices_soa = tuple(np.ascontiguousarray(vertices_eye[:, c]) for c in range(3))
+    n_faces = len(faces)
+    # Threads: NumPy releases the GIL in array work, so the per-triangle set-up (big arrays)
+    # runs on the pool, each thread with a share of the faces (interleaved, so that visible
+    # faces are shared evenly; one share for a small mesh).
+    n_shares = tuning.threads if n_faces >= tuning.thread_min_faces else 1
+    ids = [np.arange(i, n_faces, n_shares) for i in range(n_shares)]
+    facing32 = np.empty((n_faces + 1, 3), dtype=np.float32)
+    facing32[-1] = np.nan  # index -1: empty pixels
+
+    def share(face_ids):
+        corners = [take(np.ascontiguousarray(faces[:, k]), face_ids) for k in range(3)]
+        tri_eye = [take(vertices_soa[c], corners[k]) for k in range(3) for c in range(3)]
+        planes = _raster_setup.face_planes(tri_eye)  # ax, ay, ...
+        facing32[face_ids] = planes.facing_eye
+        kept = np.flatnonzero(planes.good)
+        drawable = _Share(
+            face=take(face_ids, kept),
+            corners=tuple(take(c, kept) for c in corners),
+            normal_eye=tuple(take(c, kept) for c in planes.normal_eye),
+            offset=take(planes.offset, kept),
+        )
+        return drawable, planes.n_degenerate
+
+    parts = list(pool.map(share, ids))
+    eye_from_world.flags.writeable = False
+    return EyeSpaceMesh(
+        eye_from_world=eye_from_world,
+        n_faces=n_faces,
+        n_degenerate=sum(n for _, n in parts),
+        _vertices_eye=vertices_soa,
+        _shares=tuple(p for p, _ in parts),
+        _facing32=facing32,
+    )
+
+
+def _check_tuning(tuning) -> RasterTuning:
+    if tuning is None:
+        return RasterTuning()
+    if not isinstance(tuning, RasterTuning):
+        raise ValueError(f"tuning must be a RasterTuning or None, got {type(tuning).__name__}")
+    return tuning
+
+
 def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | None = None) -> GBuffer:
     """Rasterize a triangle mesh into a depth-peeled G-buffer.
 
     Parameters
     ----------
-    mesh : trimesh.Trimesh
+    mesh : trimesh.Trimesh or EyeSpaceMesh
         World-space triangles; used as given (``mesh.vertices[mesh.faces]``), never processed.
+        Or the mesh already in the eye space of ``camera``'s pose (:func:`eye_space_mesh`),
+        shared by several cameras: the same G-buffer, without step 1 of the pipeline.
     camera : Camera
         The view; the image is ``camera.shape``.
     layers : int
@@ -172,87 +302,80 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
     layers = check_int(layers, "layers", minimum=1, maximum=_MAX_LAYERS)
-    if tuning is None:
-        tuning = RasterTuning()
-    elif not isinstance(tuning, RasterTuning):
-        raise ValueError(f"tuning must be a RasterTuning or None, got {type(tuning).__name__}")
+    tuning = _check_tuning(tuning)
+    if isinstance(mesh, EyeSpaceMesh) and not np.array_equal(mesh.eye_from_world,
+                                                              camera.eye_from_world):
+        raise ValueError(
+            "mesh is an EyeSpaceMesh of another camera pose (eye_from_world differs); make it "
+            "with eye_space_mesh(mesh, camera) for this camera's eye, target and up"
+        )
     H, W = camera.shape
-    vertices_world, faces = mesh_arrays(mesh)
-    eye_from_world = camera.eye_from_world
-    with np.errstate(invalid="ignore", over="ignore"):  # non-finite vertices are dropped below
-        vertices_eye = vertices_world @ eye_from_world[:3, :3].T + eye_from_world[:3, 3]
-    n_faces = len(faces)
-    # Threads: NumPy releases the GIL in array work, so the per-triangle set-up (big arrays)
-    # runs on the pool, each thread with a share of the faces (interleaved; one share for a
-    # small mesh). Stamping does many small operations; two threads doing those spend their
-    # time handing the GIL back and forth (measured: slower than one), so it runs here. The
-    # normals and positions of each finished layer are filled on the pool while the next
-    # layer is peeled.
-    n_shares = tuning.threads if n_faces >= tuning.thread_min_faces else 1
-    shares = [np.arange(i, n_faces, n_shares) for i in range(n_shares)]
     with ThreadPoolExecutor(tuning.threads) as pool:
-        # 1-4: face planes, clip, snap, triangle set-up (each share on the pool)
-        set_up = lambda ids: _set_up(vertices_eye, faces, ids, camera, tuning)  # noqa: E731
-        parts = list(pool.map(set_up, shares))
-        # 4-5: stamp the fragment lists and dense boxes of keys (on this thread), the shares'
-        # triangles merged into one list per kernel (fewer, fuller work units)
-        units = [
-            _raster_setup.work_units(st, tuning.chunk_candidates) if st is not None else []
-            for st in (_raster_setup.merge_sorted([part.small for part in parts]),
-                       _raster_setup.merge_sorted([part.bands for part in parts]))
-        ]
-        frags, boxes = _raster_stamp.stamp(*units, camera, tuning.chunk_candidates)
-        facing32 = np.empty((n_faces + 1, 3), dtype=np.float32)
-        for ids, part in zip(shares, parts):
-            facing32[ids] = part.facing_eye
-        facing32[-1] = np.nan  # index -1: empty pixels
-        n_bad = sum(part.n_degenerate for part in parts)
-        if n_bad:
+        # 1: eye space, face planes, the drawable faces (each share on the pool)
+        posed = mesh if isinstance(mesh, EyeSpaceMesh) else _eye_space_mesh(mesh, camera, tuning, pool)
+        if posed.n_degenerate:
             warnings.warn(
-                f"rasterize: dropped {n_bad} degenerate triangle(s) of {n_faces} "
-                "(zero area, repeated or non-finite vertices)",
+                f"rasterize: dropped {posed.n_degenerate} degenerate triangle(s) of "
+                f"{posed.n_faces} (zero area, repeated or non-finite vertices)",
                 DegenerateTriangleWarning,
                 stacklevel=2,
             )
-        # 6-7: depth test and peeling (on this thread); the fill of each layer (on the pool)
+        # 2-4: clip, snap, triangle set-up: the vertices' frustum tests and pixel coordinates
+        # (vertex ranges on the pool), then each share's triangles on the pool
+        vc = _vertex_classes(posed._vertices_eye, camera, pool, len(posed._shares))
+        set_up = lambda share: _set_up(posed, share, vc, camera, tuning)  # noqa: E731
+        parts = list(pool.map(set_up, posed._shares))
+        # 4-5: stamp the fragment lists and dense boxes of keys (on this thread), the shares'
+        # triangles merged into one list per kernel (fewer, fuller work units). Stamping does
+        # many small operations; two threads doing those spend their time handing the GIL
+        # back and forth (measured: slower than one), so it runs here.
+        units = [
+            _raster_setup.work_units(st, tuning.chunk_candidates) if st is not None else []
+            for st in (_raster_setup.merge_sorted([small for small, _ in parts]),
+                       _raster_setup.merge_sorted([bands for _, bands in parts]))
+        ]
+        frags, boxes = _raster_stamp.stamp(*units, camera, tuning.chunk_candidates)
+        # 6-7: depth test and peeling (on this thread); the fill of each layer (on the pool,
+        # while the next layer is peeled)
         depth = np.empty((layers, H, W), dtype=np.float32)
         face = np.empty((layers, H, W), dtype=np.int32)
         normal = np.empty((layers, H, W, 3), dtype=np.float32)
         position = np.empty((layers, H, W, 3), dtype=np.float32)
         dirs_eye = camera.pixel_directions_eye(np.float32, writeable=False)
         _raster_peel.peel(
-            frags, boxes, (depth, face, normal, position), dirs_eye, facing32, pool,
+            frags, boxes, (depth, face, normal, position), dirs_eye, posed._facing32, pool,
             tuning.threads, tuning.sparse_fill,
         )
     return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
 
 
-@dataclass(frozen=True)
-class _SetUp:
-    """One thread's share of the set-up: its stamping arrays and its faces' normals."""
+def _vertex_classes(vertices_eye, camera: Camera, pool, n_parts: int):
+    """:func:`~ssao_ref._raster_clip.vertex_classes` of every vertex, in ``n_parts`` ranges
+    of vertices on the pool."""
+    n = len(vertices_eye[0])
+    vc = _raster_clip.VertexClasses(np.empty(n, np.uint8), np.empty(n), np.empty(n))
+    bounds = [slice(i * n // n_parts, (i + 1) * n // n_parts) for i in range(n_parts)]
+    list(pool.map(lambda rows: _raster_clip.vertex_classes(*vertices_eye, camera, vc, rows),
+                  bounds))
+    return vc
 
-    small: _raster_setup.Stamps  # small triangles, sorted by size class (fragment kernel)
-    bands: _raster_setup.Stamps | None  # bands of big triangles, sorted (dense-box kernel)
-    facing_eye: np.ndarray  # (F, 3) float64: the share's camera-facing normals
-    n_degenerate: int
 
+def _set_up(posed: EyeSpaceMesh, share: _Share, vc, camera: Camera, tuning: RasterTuning):
+    """Steps 2-4 for one share's drawable faces: clip, snap, and the stamping set-up.
 
-def _set_up(vertices_eye, faces, face_ids, camera: Camera, tuning: RasterTuning) -> _SetUp:
-    """Steps 1-4 for the faces ``face_ids``: planes, clip, snap, and the stamping set-up."""
-    vertices_soa = [np.ascontiguousarray(vertices_eye[:, c]) for c in range(3)]
-    corners = [take(np.ascontiguousarray(faces[:, k]), face_ids) for k in range(3)]
-    tri_eye = [take(vertices_soa[c], corners[k]) for k in range(3) for c in range(3)]  # ax, ay, ...
-    planes = _raster_setup.face_planes(tri_eye)
-    inv_depth = _raster_setup.inverse_depth_planes(camera, planes.normal_eye, planes.offset)
-    kept = np.flatnonzero(planes.good)
-    x_subpx, y_subpx, src = _raster_clip.clip_and_snap([take(c, kept) for c in tri_eye], kept, camera)
+    Returns the small triangles and the bands of the big ones (None if there are none), each
+    a :class:`~ssao_ref._raster_setup.Stamps` sorted by size class.
+    """
+    inv_depth = _raster_setup.inverse_depth_planes(camera, share.normal_eye, share.offset)
+    x_subpx, y_subpx, src = _raster_clip.clip_and_snap(posed._vertices_eye, share.corners, vc,
+                                                       camera)
     small, big = _raster_setup.triangle_setup(
-        x_subpx, y_subpx, src, camera, inv_depth, face_ids, tuning.dense_min_pixels
+        x_subpx, y_subpx, src, camera, inv_depth, share.face, tuning.dense_min_pixels
     )
     bands = None
     if big is not None:
         bands = _raster_setup.sort_by_class(_raster_setup.dense_bands(big, tuning.dense_rows))
-    return _SetUp(small, bands, planes.facing_eye, planes.n_degenerate)
+    return small, bands
 
 
 # ----------------------------------------------------------------------------- render stage

@@ -41,7 +41,7 @@ from .gbuffer import GBuffer
 from .graph import Output, Pipeline, Stage, StageContext
 from .hbao import HBAOParams, hbao
 from .metrics import compare_result
-from .raster import GBufferParams, rasterize
+from .raster import EyeSpaceMesh, GBufferParams, eye_space_mesh, rasterize
 from .reference import ReferenceAO, ReferenceParams, reference_ao
 
 __all__ = [
@@ -61,6 +61,7 @@ class GBufferOut:
     """Output of the ``gbuffer`` stage."""
 
     gbuffer: GBuffer  # depth-peeled layers on the guard-banded camera
+    eye_mesh: EyeSpaceMesh | None = None  # the scene mesh it was rasterized from, in eye space
 
 
 @dataclass(frozen=True)
@@ -115,7 +116,9 @@ def _combine_gbuffer(params: GBufferParams, requests) -> GBufferParams:
 def _run_gbuffer(ctx: StageContext) -> GBufferOut:
     p: GBufferParams = ctx.params
     camera = ctx.scene.camera.with_guard_band(p.guard_band)
-    return GBufferOut(rasterize(ctx.scene.mesh, camera, layers=p.layers))
+    # kept for the other rasterizations of the same pose (dual resolution's half resolution)
+    eye_mesh = eye_space_mesh(ctx.scene.mesh, camera)
+    return GBufferOut(rasterize(eye_mesh, camera, layers=p.layers), eye_mesh)
 
 
 # ------------------------------------------------------------------------------ reference
@@ -162,7 +165,10 @@ def _run_dual(ctx: StageContext) -> DualResolution:
             f"{gbuffer.camera.guard_band}"
         )
     view = gbuffer.camera.without_guard_band()
-    return dual_resolution_ao(ctx.scene.mesh, view, gbuffer=gbuffer, **p.function_kwargs())
+    mesh = ctx.inputs["gbuffer"].eye_mesh  # the G-buffer's eye-space set-up, when it has one
+    if mesh is None:
+        mesh = ctx.scene.mesh
+    return dual_resolution_ao(mesh, view, gbuffer=gbuffer, **p.function_kwargs())
 
 
 # ------------------------------------------------------------------------------ multilayer

@@ -1,6 +1,8 @@
 """Dual-resolution SSAO (ssao_ref.dual_resolution): the lecture's endpoints, the recompute rule,
 odd sizes, the stage."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -8,6 +10,7 @@ import ssao_ref
 from ssao_ref import Camera, builtin_scene, hbao, joint_bilateral_upsample, rasterize, render
 from ssao_ref.bilateral import DEFAULT_DEPTH_THRESHOLD
 from ssao_ref.dual_resolution import DualResolutionParams, dual_resolution_ao
+from ssao_ref.raster import eye_space_mesh
 
 HBAO = {"radius": 0.6, "directions": 4, "steps": 6, "seed": 3}
 
@@ -45,6 +48,29 @@ def test_upsampling_about_the_centre_maps_odd_sides_geometrically():
     out = joint_bilateral_upsample(low, np.ones((1, 3)), np.ones((1, 5)), radius=0,
                                    depth_threshold=0.1)
     np.testing.assert_array_equal(out[0], [0, 0, 1, 2, 2])
+
+
+@pytest.mark.parametrize("layers, guard_band", [(1, 0), (2, 3)])
+def test_an_eye_space_mesh_gives_bitwise_the_result_of_the_mesh(scene, layers, guard_band):
+    # both rasterizations from the caller's eye-space mesh (the one its full-resolution
+    # G-buffer came from), or from one made here, or each from the mesh: the same bits
+    kw = dict(HBAO, threshold=0.1, layers=layers, guard_band=guard_band)
+    full_cam = scene.camera.with_guard_band(2 * guard_band)
+    posed = eye_space_mesh(scene.mesh, scene.camera)
+    gb = rasterize(posed, full_cam, layers=layers)
+    plain = dual_resolution_ao(scene.mesh, scene.camera,
+                               gbuffer=rasterize(scene.mesh, full_cam, layers=layers), **kw)
+    runs = [dual_resolution_ao(posed, scene.camera, gbuffer=gb, **kw),
+            dual_resolution_ao(posed, scene.camera, **kw),
+            dual_resolution_ao(scene.mesh, scene.camera, **kw)]
+    for run in runs:
+        for name in ("occlusion", "recomputed", "half_occlusion", "upsampled", "spread"):
+            np.testing.assert_array_equal(getattr(run, name), getattr(plain, name), err_msg=name)
+    assert runs[0].seconds["eye_space"] == runs[0].seconds["raster_full"] == 0.0
+    assert runs[2].seconds["eye_space"] > 0.0
+    moved = dataclasses.replace(scene.camera, eye=(0.0, 5.0, 5.0))
+    with pytest.raises(ValueError, match="another camera pose"):
+        dual_resolution_ao(posed, moved, **kw)
 
 
 def test_threshold_0_is_full_resolution_hbao(scene):
@@ -160,8 +186,10 @@ def test_dual_resolution_stage_shares_the_gbuffer_and_reports_its_steps():
     np.testing.assert_array_equal(result["dual_resolution_recomputed"], direct.recomputed)
     run = result.report[result.stages_run.index("dual_resolution")]
     assert run.details["fraction_recomputed"] == direct.fraction_recomputed
-    assert set(run.details["seconds"]) == {"raster_half", "hbao_half", "spread", "raster_full",
-                                           "upsample", "hbao_full"}
+    assert set(run.details["seconds"]) == {"eye_space", "raster_half", "hbao_half", "spread",
+                                           "raster_full", "upsample", "hbao_full"}
+    # it reuses the G-buffer stage's eye-space set-up
+    assert run.details["seconds"]["eye_space"] == 0.0
     # the guard band it asks of the G-buffer stage is twice its own (full-resolution pixels)
     banded = render(scene, effects={"dual_resolution": {"guard_band": 2}})
     assert banded.gbuffer.camera.guard_band == 4

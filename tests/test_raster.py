@@ -1,5 +1,6 @@
 """The rasterizer against Embree (an independent exact-visibility oracle) and its own rules."""
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -15,7 +16,7 @@ from ssao_ref import (
     rasterize,
 )
 from ssao_ref.meshes import concatenate, plane
-from ssao_ref.raster import RasterTuning
+from ssao_ref.raster import RasterTuning, eye_space_mesh
 from ssao_ref.raytrace import build_scene, first_hits
 from ssao_ref.testing.invariants import check_gbuffer
 
@@ -380,3 +381,58 @@ def test_raster_tuning_defaults_and_validation():
     with pytest.raises(ValueError, match="tuning must be a RasterTuning"):
         rasterize(trimesh.creation.box(), Camera(8, 8, eye=(0, 0, 3), target=(0, 0, 0)),
                   tuning={"threads": 1})
+
+
+# ----------------------------------------------------------------------------- eye-space mesh
+def _cameras_of_one_pose(camera):
+    """Cameras that share ``camera``'s pose: dual resolution's half-resolution frame with a
+    guard band, a guard band at full resolution, an odd size, other near and far planes."""
+    return [
+        camera,
+        camera.downsampled(2).with_guard_band(3),
+        camera.with_guard_band(6),
+        camera.resized(camera.width + 1, camera.height // 2 + 1),
+        dataclasses.replace(camera, near=camera.near * 7.0, far=camera.far / 3.0, fov_y_deg=35.0),
+    ]
+
+
+@pytest.mark.parametrize("case", sorted(PATH_CASES))
+def test_rasterize_from_an_eye_space_mesh_is_bitwise_the_mesh(case):
+    """One eye_space_mesh shared by cameras of the same pose gives bitwise the G-buffers of
+    rasterizing the mesh for each of them (step 1 of the pipeline does not depend on the
+    image), with one and two threads."""
+    mesh, camera = PATH_CASES[case]()
+    posed = eye_space_mesh(mesh, camera)
+    assert posed.n_faces == len(mesh.faces)
+    # shares of the set-up (one or two) that need not match the rasterizing threads
+    one = eye_space_mesh(mesh, camera, tuning=RASTER_TUNINGS["one-thread"])
+    two = eye_space_mesh(mesh, camera, tuning=RASTER_TUNINGS["two-threads"])
+    variants = [(posed, None), (one, RASTER_TUNINGS["two-threads"]),
+                (two, RASTER_TUNINGS["one-thread"])]
+    for cam in _cameras_of_one_pose(camera):
+        for layers in (1, 4):
+            expected = rasterize(mesh, cam, layers=layers)
+            for p, tuning in variants:
+                got = rasterize(p, cam, layers=layers, tuning=tuning)
+                for name in ("face", "depth", "normal", "position"):
+                    np.testing.assert_array_equal(getattr(got, name), getattr(expected, name),
+                                                  err_msg=f"{name} {cam} {layers}")
+
+
+def test_eye_space_mesh_warns_of_degenerate_faces_at_every_rasterize_and_checks_the_pose():
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 2, 2]], float)
+    mesh = trimesh.Trimesh(v, [[0, 1, 2], [3, 3, 0]], process=False)
+    cam = Camera(16, 16, eye=(0.3, 0.3, 3.0), target=(0.3, 0.3, 0.0))
+    posed = eye_space_mesh(mesh, cam)
+    assert (posed.n_faces, posed.n_degenerate) == (2, 1)
+    for camera in (cam, cam.downsampled(2)):
+        with pytest.warns(DegenerateTriangleWarning, match="dropped 1 degenerate triangle"):
+            gb = rasterize(posed, camera)
+        assert (gb.face[0] == 0).any()
+    moved = dataclasses.replace(cam, eye=(0.3, 0.3, 3.5))
+    with pytest.raises(ValueError, match="another camera pose"):
+        rasterize(posed, moved)
+    with pytest.raises(ValueError, match="camera"):
+        eye_space_mesh(mesh, (16, 16))
+    with pytest.raises(ValueError, match="mesh"):
+        eye_space_mesh("box.obj", cam)
