@@ -5,6 +5,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 import ssao_ref
 from ssao_ref import Camera, builtin_scene, hbao, joint_bilateral_upsample, rasterize, render
@@ -97,15 +98,22 @@ def test_threshold_1_is_the_upsampled_half_resolution_ao(scene):
     assert dual.half_occlusion.shape == (-(-scene.camera.height // 2), -(-scene.camera.width // 2))
 
 
-def test_pixels_are_recomputed_where_their_half_resolution_window_spreads(scene):
+@pytest.mark.parametrize("kernel", [3, 5])
+def test_pixels_are_recomputed_where_their_half_resolution_window_spreads(scene, kernel):
     t = 0.1
-    dual = dual_resolution_ao(scene.mesh, scene.camera, threshold=t, kernel=3, **HBAO)
+    dual = dual_resolution_ao(scene.mesh, scene.camera, threshold=t, kernel=kernel, **HBAO)
     half = dual.half_occlusion
-    # the spread by brute force: max - min over the clamped 3 x 3 window
+    # the spread by brute force: max - min over the clamped kernel x kernel window
     h, w = half.shape
-    pad = np.pad(half, 1, mode="edge")
-    windows = np.stack([pad[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)])
+    pad = np.pad(half, kernel // 2, mode="edge")
+    windows = np.stack([pad[dy:dy + h, dx:dx + w] for dy in range(kernel) for dx in range(kernel)])
     np.testing.assert_array_equal(dual.spread, windows.max(0) - windows.min(0))
+    # the separable filters of the slides (scipy's, an independent implementation)
+    hi = ndimage.maximum_filter1d(ndimage.maximum_filter1d(half, kernel, axis=0, mode="nearest"),
+                                  kernel, axis=1, mode="nearest")
+    lo = ndimage.minimum_filter1d(ndimage.minimum_filter1d(half, kernel, axis=0, mode="nearest"),
+                                  kernel, axis=1, mode="nearest")
+    np.testing.assert_array_equal(dual.spread, hi - lo)
     H, W = scene.camera.shape
     iy = np.floor((np.arange(H) + 0.5 - H / 2) / 2 + h / 2).astype(int)
     ix = np.floor((np.arange(W) + 0.5 - W / 2) / 2 + w / 2).astype(int)
