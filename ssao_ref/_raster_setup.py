@@ -32,6 +32,7 @@ __all__ = [
     "dense_bands",
     "sort_by_class",
     "merge_sorted",
+    "coarsen_classes",
     "work_units",
 ]
 
@@ -320,24 +321,66 @@ def sort_by_class(st: Stamps) -> Stamps:
     return dataclasses.replace(st.take(order), size_class=key)
 
 
-def merge_sorted(parts: list) -> Stamps | None:
+def merge_sorted(parts: list, merge_candidates: int = 0) -> Stamps | None:
     """One :class:`Stamps` sorted by size class from several sorted ones (None if none).
 
     The work units of the merged arrays hold as many triangles as the chunk allows, instead
     of one short unit per class and part: with the set-up split over two threads, stamping
     the parts' units as they were cost 1.6x the merged ones (half resolution of the
-    benchmark scene, 181 against 104 units).
+    benchmark scene, 181 against 104 units). With ``merge_candidates > 0`` sparse classes
+    are also stamped with a larger box (:func:`coarsen_classes`).
     """
     parts = [p for p in parts if p is not None and p.face.size]
-    if len(parts) <= 1:
-        return parts[0] if parts else None
-    joined = Stamps(**{
+    if not parts:
+        return None
+    if len(parts) == 1 and not merge_candidates:
+        return parts[0]
+    joined = parts[0] if len(parts) == 1 else Stamps(**{
         f.name: None if getattr(parts[0], f.name) is None
         else np.concatenate([getattr(p, f.name) for p in parts], axis=-1)
         for f in dataclasses.fields(Stamps)
     })
-    order = np.argsort(joined.size_class, kind="stable")  # uint16 keys: a radix sort
-    return joined.take(order)
+    key = coarsen_classes(joined.size_class, merge_candidates)
+    order = np.argsort(key, kind="stable")  # uint16 keys: a radix sort
+    return dataclasses.replace(joined.take(order), size_class=take(key, order))
+
+
+def coarsen_classes(key: np.ndarray, merge_candidates: int) -> np.ndarray:
+    """Size-class keys with sparse classes moved into larger ones (a copy; ``key`` itself if
+    nothing moves).
+
+    A work unit costs a fixed overhead (~50 us of NumPy calls on the reference machine) plus
+    ~8 ns per candidate pixel. A class of ``n`` triangles is moved into the smallest kept
+    class whose boxes contain its boxes (both sides at least as large) when that adds fewer
+    than ``merge_candidates`` candidates (``n`` times the difference of the box areas):
+    classes are visited from the largest box down, so a class is only ever moved into one
+    that stays. The kernel masks every candidate beyond a triangle's own box, so the class
+    a triangle is stamped with never changes its fragments. Half resolution of the
+    benchmark scene: 104 classes become 21, stamping 7.9 -> 4.3 ms (model; see
+    ``RasterTuning.merge_candidates``).
+    """
+    if key.size == 0 or merge_candidates <= 0:
+        return key
+    classes, counts = np.unique(key, return_counts=True)
+    iw, ih = np.divmod(classes.astype(np.int64), 256)
+    cw, ch = _CLASS_SIZES[iw].tolist(), _CLASS_SIZES[ih].tolist()
+    n = counts.tolist()
+    area = [w * h for w, h in zip(cw, ch)]
+    target = list(range(len(classes)))
+    kept: list[int] = []
+    for a in sorted(range(len(classes)), key=lambda i: (-area[i], i)):
+        best = -1
+        for b in kept:
+            if cw[b] >= cw[a] and ch[b] >= ch[a] and (best < 0 or area[b] < area[best]):
+                best = b
+        if best >= 0 and n[a] * (area[best] - area[a]) < merge_candidates:
+            target[a] = best
+        else:
+            kept.append(a)
+    if target == list(range(len(classes))):
+        return key
+    new_class = classes[np.asarray(target)]
+    return take(new_class, np.searchsorted(classes, key)).astype(np.uint16)
 
 
 def work_units(st: Stamps, chunk_candidates: int) -> list:

@@ -86,6 +86,12 @@ class RasterTuning:
         temporary memory to about 40 bytes times this, as long as the small triangles' boxes
         (below ``dense_min_pixels``, rounded up to a size class: at most 1.5625 times that)
         fit in a chunk; a bigger box gets a scratch of its own.
+    merge_candidates : int
+        A size class of small triangles is stamped with the boxes of a larger class when that
+        adds fewer than this many candidate pixels (its triangles times the difference of the
+        box areas): the ~50 us overhead of a work unit is worth ~6400 candidates at ~8 ns each
+        (reference machine); half that, 3200, measured best (half resolution of the benchmark
+        scene: 104 units become 21). 0: every class on its own.
     sparse_fill : float
         A band of a layer with fewer covered pixels than this fraction gets its normals and
         positions by a NaN fill and a scatter of the covered pixels (else by a gather of all).
@@ -111,6 +117,7 @@ class RasterTuning:
     dense_min_pixels: int = 4096  # [1, ~] px: pixel box size from which a triangle is dense
     dense_rows: int = 16  # [1, ~] px: rows per band of a dense triangle
     chunk_candidates: int = 1 << 17  # [1, ~]: candidate pixels per fragment work unit
+    merge_candidates: int = 3200  # [0, ~]: extra candidates a sparse class may cost to merge
     sparse_fill: float = 0.25  # [0, ~]: covered fraction below which a band is filled sparsely
     threads: int = _DEFAULT_THREADS  # [1, ~]: worker threads
     thread_min_faces: int = 2048  # [0, ~]: faces from which the set-up is split over threads
@@ -119,6 +126,7 @@ class RasterTuning:
         check_int(self.dense_min_pixels, "dense_min_pixels", minimum=1)
         check_int(self.dense_rows, "dense_rows", minimum=1)
         check_int(self.chunk_candidates, "chunk_candidates", minimum=1)
+        check_int(self.merge_candidates, "merge_candidates", minimum=0)
         check_real(self.sparse_fill, "sparse_fill", nonnegative=True)
         check_int(self.threads, "threads", minimum=1)
         check_int(self.thread_min_faces, "thread_min_faces", minimum=0)
@@ -331,7 +339,8 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
         # back and forth (measured: slower than one), so it runs here.
         units = [
             _raster_setup.work_units(st, tuning.chunk_candidates) if st is not None else []
-            for st in (_raster_setup.merge_sorted([small for small, _ in parts]),
+            for st in (_raster_setup.merge_sorted([small for small, _ in parts],
+                                                  tuning.merge_candidates),
                        _raster_setup.merge_sorted([bands for _, bands in parts]))
         ]
         frags, boxes = _raster_stamp.stamp(*units, camera, tuning.chunk_candidates)

@@ -41,6 +41,8 @@ RASTER_TUNINGS = {
     "dense-rows-1": RasterTuning(dense_min_pixels=1, dense_rows=1),
     "dense-rows-64": RasterTuning(dense_min_pixels=64, dense_rows=64),
     "tiny-chunks": RasterTuning(chunk_candidates=16),  # many units; boxes larger than a chunk
+    "own-classes": RasterTuning(merge_candidates=0),  # every size class stamped on its own
+    "few-classes": RasterTuning(merge_candidates=2**62),  # every class into an enclosing one
     "dense-fill": RasterTuning(sparse_fill=0.0),  # normals and positions by the dense fill only
     "sparse-fill": RasterTuning(sparse_fill=2.0),  # ... by the NaN fill and scatter only
     "one-thread": RasterTuning(threads=1),

@@ -365,12 +365,14 @@ def test_raster_tuning_defaults_and_validation():
     assert RasterTuning() == RASTER_TUNINGS["default"]
     t = RasterTuning()
     assert (t.dense_min_pixels, t.dense_rows, t.chunk_candidates) == (4096, 16, 1 << 17)
+    assert t.merge_candidates == 3200
     assert t.sparse_fill == 0.25 and t.thread_min_faces == 2048 and 1 <= t.threads <= 2
     for kwargs, match in [
         (dict(dense_min_pixels=0), "dense_min_pixels must be >= 1"),
         (dict(dense_rows=0), "dense_rows must be >= 1"),
         (dict(dense_rows=2.0), "dense_rows must be an integer"),
         (dict(chunk_candidates=0), "chunk_candidates must be >= 1"),
+        (dict(merge_candidates=-1), "merge_candidates must be >= 0"),
         (dict(sparse_fill=-0.5), "sparse_fill must be >= 0"),
         (dict(sparse_fill=float("nan")), "sparse_fill must be finite"),
         (dict(threads=0), "threads must be >= 1"),
