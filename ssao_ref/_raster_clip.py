@@ -49,30 +49,25 @@ class VertexClasses(NamedTuple):
     y_subpx: np.ndarray  # (V,) float64
 
 
-def vertex_classes(x_eye, y_eye, z_eye, camera: Camera, out: VertexClasses | None = None,
-                   rows=slice(None)) -> VertexClasses:
+def vertex_classes(x_eye, y_eye, z_eye, camera: Camera) -> VertexClasses:
     """The frustum and guard-band bits and the snapped pixel coordinates of eye-space vertices.
 
-    ``x_eye, y_eye, z_eye`` are ``(V,)`` float64; with ``out``, the vertices ``rows`` are
-    written into its arrays (so that threads can share the work). The bits are the tests that
+    ``x_eye, y_eye, z_eye`` are ``(V,)`` float64. The bits are the tests that
     :func:`clip_and_snap` makes per corner: ``depth < near``, ``depth > far``,
     ``x > kx depth``, ``-x > kx depth``, ``y > ky depth``, ``-y > ky depth`` (kx, ky the
     frustum's slopes) and, for :data:`_CLIP`, ``depth < near`` or outside the guard band.
     """
-    x, y = x_eye[rows], y_eye[rows]
-    d = -z_eye[rows]  # depth = -z_eye
-    if out is None:
-        out = VertexClasses(np.empty(len(d), np.uint8), np.empty(len(d)), np.empty(len(d)))
+    x, y = x_eye, y_eye
+    d = -z_eye  # depth = -z_eye
     near, far = camera.near, camera.far
     kx = camera.tan_half_fov_y * camera.aspect
     ky = camera.tan_half_fov_y
     # guard-band factor: |x_px - W/2| <= _GUARD_PX  <=>  |x_eye| <= gx * depth
     gx = kx * (_GUARD_PX / (camera.width / 2.0))
     gy = ky * (_GUARD_PX / (camera.height / 2.0))
-    bits = out.bits[rows]
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         behind = d < near
-        np.copyto(bits, behind)  # bit 1
+        bits = behind.astype(np.uint8)  # bit 1
         kd = kx * d
         bits |= (d > far).view(np.uint8) << 1
         bits |= (x > kd).view(np.uint8) << 2
@@ -83,9 +78,7 @@ def vertex_classes(x_eye, y_eye, z_eye, camera: Camera, out: VertexClasses | Non
         clip = behind | (np.abs(x) > gx * d) | (np.abs(y) > gy * d)
         bits |= clip.view(np.uint8) << 6
         x_snapped, y_snapped = _px_from_eye(x, y, d, camera)
-    out.x_subpx[rows] = x_snapped
-    out.y_subpx[rows] = y_snapped
-    return out
+    return VertexClasses(bits, x_snapped, y_snapped)
 
 
 def clip_and_snap(vertices_eye, corners, vc: VertexClasses, camera: Camera):

@@ -161,19 +161,25 @@ def triangle_setup(x_subpx, y_subpx, src, camera: Camera, inv_depth, face_ids, d
     half = S / 2.0
     x0, x1, x2 = x_subpx
     y0, y1, y2 = y_subpx
-    # orient every triangle so that its interior is on the positive side of all three edges
-    area2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
-    flip = area2 < 0
-    x1, x2 = np.where(flip, x2, x1), np.where(flip, x1, x2)
-    y1, y2 = np.where(flip, y2, y1), np.where(flip, y1, y2)
     # pixel bounding box: pixel x is a candidate when its centre (S x + S/2) is in [xmin, xmax]
+    # (the minimum and maximum of the three vertices, in whatever order they come)
     box_x = np.maximum(np.ceil((np.minimum(np.minimum(x0, x1), x2) - half) / S), 0)
     x_hi = np.minimum(np.floor((np.maximum(np.maximum(x0, x1), x2) - half) / S), W - 1)
     box_y = np.maximum(np.ceil((np.minimum(np.minimum(y0, y1), y2) - half) / S), 0)
     y_hi = np.minimum(np.floor((np.maximum(np.maximum(y0, y1), y2) - half) / S), H - 1)
     box_w = (x_hi - box_x + 1).astype(np.int64)  # <= 0 for an empty box
     box_h = (y_hi - box_y + 1).astype(np.int64)
-    live = (area2 != 0) & (box_w > 0) & (box_h > 0)
+    # only the triangles whose box holds a pixel centre go on (at 320x240, 1 in 8 of the
+    # benchmark scene's: most triangles fall between the centres)
+    boxed = np.flatnonzero((box_w > 0) & (box_h > 0))
+    x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src = (
+        take(a, boxed) for a in (x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src))
+    # orient every triangle so that its interior is on the positive side of all three edges
+    area2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+    flip = area2 < 0
+    x1, x2 = np.where(flip, x2, x1), np.where(flip, x1, x2)
+    y1, y2 = np.where(flip, y2, y1), np.where(flip, y1, y2)
+    live = area2 != 0
     big = live & (box_w * box_h >= dense_min_pixels)
     small = np.flatnonzero(live & ~big)
     # sorted before the set-up, so that only its inputs are gathered in class order

@@ -329,8 +329,8 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
                 stacklevel=2,
             )
         # 2-4: clip, snap, triangle set-up: the vertices' frustum tests and pixel coordinates
-        # (vertex ranges on the pool), then each share's triangles on the pool
-        vc = _vertex_classes(posed._vertices_eye, camera, pool, len(posed._shares))
+        # (here: measured slower split over the pool), then each share's triangles on the pool
+        vc = _raster_clip.vertex_classes(*posed._vertices_eye, camera)
         set_up = lambda share: _set_up(posed, share, vc, camera, tuning)  # noqa: E731
         parts = list(pool.map(set_up, posed._shares))
         # 4-5: stamp the fragment lists and dense boxes of keys (on this thread), the shares'
@@ -356,17 +356,6 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
             tuning.threads, tuning.sparse_fill,
         )
     return GBuffer(depth=depth, position=position, normal=normal, face=face, camera=camera)
-
-
-def _vertex_classes(vertices_eye, camera: Camera, pool, n_parts: int):
-    """:func:`~ssao_ref._raster_clip.vertex_classes` of every vertex, in ``n_parts`` ranges
-    of vertices on the pool."""
-    n = len(vertices_eye[0])
-    vc = _raster_clip.VertexClasses(np.empty(n, np.uint8), np.empty(n), np.empty(n))
-    bounds = [slice(i * n // n_parts, (i + 1) * n // n_parts) for i in range(n_parts)]
-    list(pool.map(lambda rows: _raster_clip.vertex_classes(*vertices_eye, camera, vc, rows),
-                  bounds))
-    return vc
 
 
 def _set_up(posed: EyeSpaceMesh, share: _Share, vc, camera: Camera, tuning: RasterTuning):
