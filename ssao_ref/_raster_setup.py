@@ -146,12 +146,14 @@ class Stamps:
         })
 
 
-def triangle_setup(x_subpx, y_subpx, src, camera: Camera, inv_depth, face_ids, dense_min_pixels):
+def triangle_setup(x_subpx, y_subpx, src, camera: Camera, planes, face_ids, dense_min_pixels):
     """The stamping arrays of snapped triangles: ``(small, big)``, two :class:`Stamps`.
 
     ``x_subpx``, ``y_subpx`` are the 3 vertices' snapped coordinates from
-    :func:`~ssao_ref._raster_clip.clip_and_snap`; ``src`` indexes ``inv_depth`` (the
-    :func:`inverse_depth_planes`) and ``face_ids`` (the faces' indices in the caller's mesh).
+    :func:`~ssao_ref._raster_clip.clip_and_snap`; ``src`` indexes ``planes``, the faces'
+    ``(normal_eye, offset)`` (:func:`face_planes`), and ``face_ids`` (their indices in the
+    caller's mesh). The :func:`inverse_depth_planes` are computed for the triangles that are
+    set up only (at 320x240, 1 in 8 of the benchmark scene's).
     Triangles whose pixel box is empty are dropped; those whose box holds at least
     ``dense_min_pixels`` pixels are ``big`` (with their vertices, or None if there are none),
     the others ``small``, sorted by size class.
@@ -185,14 +187,15 @@ def triangle_setup(x_subpx, y_subpx, src, camera: Camera, inv_depth, face_ids, d
     # sorted before the set-up, so that only its inputs are gathered in class order
     order, key = _class_order(take(box_w, small), take(box_h, small))
     arrays = (x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src)
-    out_small = _edge_setup(arrays, take(small, order), inv_depth, face_ids)
+    out_small = _edge_setup(arrays, take(small, order), camera, planes, face_ids)
     out_small = dataclasses.replace(out_small, size_class=key)
     big = np.flatnonzero(big)
-    out_big = _edge_setup(arrays, big, inv_depth, face_ids, vertices=True) if big.size else None
+    out_big = (_edge_setup(arrays, big, camera, planes, face_ids, vertices=True) if big.size
+               else None)
     return out_small, out_big
 
 
-def _edge_setup(arrays, idx, inv_depth, face_ids, vertices=False) -> Stamps:
+def _edge_setup(arrays, idx, camera: Camera, planes, face_ids, vertices=False) -> Stamps:
     """The :class:`Stamps` of the triangles ``idx`` of ``arrays`` (from triangle_setup), in
     that order; with ``vertices``, their oriented snapped vertices too."""
     S = float(SUBPIXEL)
@@ -215,8 +218,9 @@ def _edge_setup(arrays, idx, inv_depth, face_ids, vertices=False) -> Stamps:
         np.add(a * (p0x - xs[i]) + b * (p0y - ys[i]), topleft, out=edge0[e])
         np.multiply(a, S, out=edge_dx[e])
         np.multiply(b, S, out=edge_dy[e])
-    # 1/depth at the box origin and its steps per pixel (inverse_depth_planes)
-    pa, pb, pc = (take(c, src) for c in inv_depth)
+    # 1/depth at the box origin and its steps per pixel
+    normal_eye, offset = planes
+    pa, pb, pc = inverse_depth_planes(camera, [take(c, src) for c in normal_eye], take(offset, src))
     return Stamps(
         box_x=box_x, box_y=box_y, box_w=box_w, box_h=box_h,
         edge0=edge0, edge_dx=edge_dx, edge_dy=edge_dy,

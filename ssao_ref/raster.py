@@ -364,11 +364,11 @@ def _set_up(posed: EyeSpaceMesh, share: _Share, vc, camera: Camera, tuning: Rast
     Returns the small triangles and the bands of the big ones (None if there are none), each
     a :class:`~ssao_ref._raster_setup.Stamps` sorted by size class.
     """
-    inv_depth = _raster_setup.inverse_depth_planes(camera, share.normal_eye, share.offset)
     x_subpx, y_subpx, src = _raster_clip.clip_and_snap(posed._vertices_eye, share.corners, vc,
                                                        camera)
     small, big = _raster_setup.triangle_setup(
-        x_subpx, y_subpx, src, camera, inv_depth, share.face, tuning.dense_min_pixels
+        x_subpx, y_subpx, src, camera, (share.normal_eye, share.offset), share.face,
+        tuning.dense_min_pixels
     )
     bands = None
     if big is not None:
