@@ -101,6 +101,12 @@ class BilateralTuning:
         low-resolution one (an integer factor, e.g. dual resolution's half-resolution buffers)
         reads each window offset as one strided slice per phase of the lattice instead of a
         gather per output pixel; bitwise the same result (``False``: always the gathers).
+    lattice_tile_pixels : int
+        Output pixels per phase of the lattice in one tile of that path: its ~6 float32 work
+        arrays (~0.7 MB) stay in a core's L2 cache. It runs on one thread: with two, the
+        workers hand the GIL over at each of its 7 NumPy calls per window offset and phase,
+        which measured slower (dual resolution's 640x480 upsampling: 6.2 ms on one thread in
+        tiles of 96 x 320, 9.7 ms on two in tiles of 128 rows; 64 rows 6.3, 256 rows 7.6 ms).
 
     Examples
     --------
@@ -118,6 +124,7 @@ class BilateralTuning:
     threads: int = _DEFAULT_THREADS  # [1, ~] threads of the tile pool
     min_pixels_for_threads: int = 64 * 1024  # [0, ~] output pixels from which the pool is used
     upsample_lattice: bool = True  # strided slices instead of gathers on a lattice (upsampling)
+    lattice_tile_pixels: int = 96 * 320  # [1, ~] output pixels per phase per lattice tile
 
     def __post_init__(self):
         check_int(self.tile_rows, "tile_rows", minimum=1)
@@ -125,6 +132,7 @@ class BilateralTuning:
         check_int(self.threads, "threads", minimum=1)
         check_int(self.min_pixels_for_threads, "min_pixels_for_threads", minimum=0)
         check_bool(self.upsample_lattice, "upsample_lattice")
+        check_int(self.lattice_tile_pixels, "lattice_tile_pixels", minimum=1)
 
 
 # ============================================================================ validation
@@ -874,7 +882,12 @@ def _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, 
             np.divide(num, den, out=num, where=ok)
             out[py + Py * k0:py + Py * k1p:Py, px::Px] = np.where(ok, num, nearest)
 
-    _run_tiles(tile, 0, max(rows_of.values()), H * W, tuning)
+    # one thread, tiles of about lattice_tile_pixels outputs per phase (BilateralTuning)
+    n_rows = max(rows_of.values())
+    step = max(1, tuning.lattice_tile_pixels // max(cols_of.values()))
+    scratch: dict = {}
+    for k0 in range(0, n_rows, step):
+        tile(k0, min(k0 + step, n_rows), scratch)
 
 
 # ============================================================================ render stage

@@ -448,7 +448,8 @@ def test_upsample_lattice_is_bitwise_the_gather_path(grid, dtype):
     for kw in UPSAMPLE_KWARGS:
         expected = joint_bilateral_upsample(low, guide_lo, guide_hi, scale=scale,
                                             tuning=gathers, **kw)
-        for tuning in (None, *TUNINGS.values()):
+        tiles = BilateralTuning(lattice_tile_pixels=7)  # tiles of one row or less
+        for tuning in (None, tiles, *TUNINGS.values()):
             up = joint_bilateral_upsample(low, guide_lo, guide_hi, scale=scale, tuning=tuning,
                                           **kw)
             assert up.dtype == expected.dtype
@@ -529,6 +530,7 @@ def test_bilateral_tuning_is_validated():
         (dict(threads=1.0), "threads must be an integer"),
         (dict(min_pixels_for_threads=-1), "min_pixels_for_threads must be >= 0"),
         (dict(upsample_lattice=1), "upsample_lattice must be True or False"),
+        (dict(lattice_tile_pixels=0), "lattice_tile_pixels must be >= 1"),
     ]:
         with pytest.raises(ValueError, match=match):
             BilateralTuning(**kwargs)
