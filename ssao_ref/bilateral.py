@@ -850,7 +850,8 @@ def _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, 
                 continue
             n = k1p - k0
             y0, x0 = int(cy[py]) + k0 + r, int(cx[px]) + r  # the window centre in lo_pad
-            centre = g_hi_k[py + Py * k0:py + Py * k1p:Py, px::Px]  # guide at p (NaN if empty)
+            # the guide at p (NaN if empty), made contiguous once: read at every offset
+            centre = np.ascontiguousarray(g_hi_k[py + Py * k0:py + Py * k1p:Py, px::Px])
             num = _work(scratch, "num", n * nx, dtype).reshape(n, nx)
             den = _work(scratch, "den", n * nx, dtype).reshape(n, nx)
             d = _work(scratch, "d", n * nx, dtype).reshape(n, nx)
