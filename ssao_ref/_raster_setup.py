@@ -31,6 +31,8 @@ __all__ = [
     "triangle_setup",
     "dense_bands",
     "sort_by_class",
+    "merge_sorted",
+    "coarsen_classes",
     "work_units",
 ]
 
@@ -144,12 +146,14 @@ class Stamps:
         })
 
 
-def triangle_setup(x_subpx, y_subpx, src, camera: Camera, inv_depth, face_ids, dense_min_pixels):
+def triangle_setup(x_subpx, y_subpx, src, camera: Camera, planes, face_ids, dense_min_pixels):
     """The stamping arrays of snapped triangles: ``(small, big)``, two :class:`Stamps`.
 
     ``x_subpx``, ``y_subpx`` are the 3 vertices' snapped coordinates from
-    :func:`~ssao_ref._raster_clip.clip_and_snap`; ``src`` indexes ``inv_depth`` (the
-    :func:`inverse_depth_planes`) and ``face_ids`` (the faces' indices in the caller's mesh).
+    :func:`~ssao_ref._raster_clip.clip_and_snap`; ``src`` indexes ``planes``, the faces'
+    ``(normal_eye, offset)`` (:func:`face_planes`), and ``face_ids`` (their indices in the
+    caller's mesh). The :func:`inverse_depth_planes` are computed for the triangles that are
+    set up only (at 320x240, 1 in 8 of the benchmark scene's).
     Triangles whose pixel box is empty are dropped; those whose box holds at least
     ``dense_min_pixels`` pixels are ``big`` (with their vertices, or None if there are none),
     the others ``small``, sorted by size class.
@@ -159,32 +163,39 @@ def triangle_setup(x_subpx, y_subpx, src, camera: Camera, inv_depth, face_ids, d
     half = S / 2.0
     x0, x1, x2 = x_subpx
     y0, y1, y2 = y_subpx
-    # orient every triangle so that its interior is on the positive side of all three edges
-    area2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
-    flip = area2 < 0
-    x1, x2 = np.where(flip, x2, x1), np.where(flip, x1, x2)
-    y1, y2 = np.where(flip, y2, y1), np.where(flip, y1, y2)
     # pixel bounding box: pixel x is a candidate when its centre (S x + S/2) is in [xmin, xmax]
+    # (the minimum and maximum of the three vertices, in whatever order they come)
     box_x = np.maximum(np.ceil((np.minimum(np.minimum(x0, x1), x2) - half) / S), 0)
     x_hi = np.minimum(np.floor((np.maximum(np.maximum(x0, x1), x2) - half) / S), W - 1)
     box_y = np.maximum(np.ceil((np.minimum(np.minimum(y0, y1), y2) - half) / S), 0)
     y_hi = np.minimum(np.floor((np.maximum(np.maximum(y0, y1), y2) - half) / S), H - 1)
     box_w = (x_hi - box_x + 1).astype(np.int64)  # <= 0 for an empty box
     box_h = (y_hi - box_y + 1).astype(np.int64)
-    live = (area2 != 0) & (box_w > 0) & (box_h > 0)
+    # only the triangles whose box holds a pixel centre go on (at 320x240, 1 in 8 of the
+    # benchmark scene's: most triangles fall between the centres)
+    boxed = np.flatnonzero((box_w > 0) & (box_h > 0))
+    x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src = (
+        take(a, boxed) for a in (x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src))
+    # orient every triangle so that its interior is on the positive side of all three edges
+    area2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+    flip = area2 < 0
+    x1, x2 = np.where(flip, x2, x1), np.where(flip, x1, x2)
+    y1, y2 = np.where(flip, y2, y1), np.where(flip, y1, y2)
+    live = area2 != 0
     big = live & (box_w * box_h >= dense_min_pixels)
     small = np.flatnonzero(live & ~big)
     # sorted before the set-up, so that only its inputs are gathered in class order
     order, key = _class_order(take(box_w, small), take(box_h, small))
     arrays = (x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src)
-    out_small = _edge_setup(arrays, take(small, order), inv_depth, face_ids)
+    out_small = _edge_setup(arrays, take(small, order), camera, planes, face_ids)
     out_small = dataclasses.replace(out_small, size_class=key)
     big = np.flatnonzero(big)
-    out_big = _edge_setup(arrays, big, inv_depth, face_ids, vertices=True) if big.size else None
+    out_big = (_edge_setup(arrays, big, camera, planes, face_ids, vertices=True) if big.size
+               else None)
     return out_small, out_big
 
 
-def _edge_setup(arrays, idx, inv_depth, face_ids, vertices=False) -> Stamps:
+def _edge_setup(arrays, idx, camera: Camera, planes, face_ids, vertices=False) -> Stamps:
     """The :class:`Stamps` of the triangles ``idx`` of ``arrays`` (from triangle_setup), in
     that order; with ``vertices``, their oriented snapped vertices too."""
     S = float(SUBPIXEL)
@@ -207,8 +218,9 @@ def _edge_setup(arrays, idx, inv_depth, face_ids, vertices=False) -> Stamps:
         np.add(a * (p0x - xs[i]) + b * (p0y - ys[i]), topleft, out=edge0[e])
         np.multiply(a, S, out=edge_dx[e])
         np.multiply(b, S, out=edge_dy[e])
-    # 1/depth at the box origin and its steps per pixel (inverse_depth_planes)
-    pa, pb, pc = (take(c, src) for c in inv_depth)
+    # 1/depth at the box origin and its steps per pixel
+    normal_eye, offset = planes
+    pa, pb, pc = inverse_depth_planes(camera, [take(c, src) for c in normal_eye], take(offset, src))
     return Stamps(
         box_x=box_x, box_y=box_y, box_w=box_w, box_h=box_h,
         edge0=edge0, edge_dx=edge_dx, edge_dy=edge_dy,
@@ -317,6 +329,68 @@ def sort_by_class(st: Stamps) -> Stamps:
     """``st`` sorted by the size class of its boxes (with the classes as ``size_class``)."""
     order, key = _class_order(st.box_w, st.box_h)
     return dataclasses.replace(st.take(order), size_class=key)
+
+
+def merge_sorted(parts: list, merge_candidates: int = 0) -> Stamps | None:
+    """One :class:`Stamps` sorted by size class from several sorted ones (None if none).
+
+    The work units of the merged arrays hold as many triangles as the chunk allows, instead
+    of one short unit per class and part: with the set-up split over two threads, stamping
+    the parts' units as they were cost 1.6x the merged ones (half resolution of the
+    benchmark scene, 181 against 104 units). With ``merge_candidates > 0`` sparse classes
+    are also stamped with a larger box (:func:`coarsen_classes`).
+    """
+    parts = [p for p in parts if p is not None and p.face.size]
+    if not parts:
+        return None
+    if len(parts) == 1 and not merge_candidates:
+        return parts[0]
+    joined = parts[0] if len(parts) == 1 else Stamps(**{
+        f.name: None if getattr(parts[0], f.name) is None
+        else np.concatenate([getattr(p, f.name) for p in parts], axis=-1)
+        for f in dataclasses.fields(Stamps)
+    })
+    key = coarsen_classes(joined.size_class, merge_candidates)
+    order = np.argsort(key, kind="stable")  # uint16 keys: a radix sort
+    return dataclasses.replace(joined.take(order), size_class=take(key, order))
+
+
+def coarsen_classes(key: np.ndarray, merge_candidates: int) -> np.ndarray:
+    """Size-class keys with sparse classes moved into larger ones (a copy; ``key`` itself if
+    nothing moves).
+
+    A work unit costs a fixed overhead (~50 us of NumPy calls on the reference machine) plus
+    ~8 ns per candidate pixel. A class of ``n`` triangles is moved into the smallest kept
+    class whose boxes contain its boxes (both sides at least as large) when that adds fewer
+    than ``merge_candidates`` candidates (``n`` times the difference of the box areas):
+    classes are visited from the largest box down, so a class is only ever moved into one
+    that stays. The kernel masks every candidate beyond a triangle's own box, so the class
+    a triangle is stamped with never changes its fragments. Half resolution of the
+    benchmark scene: 104 classes become 21, stamping 7.9 -> 4.3 ms (model; see
+    ``RasterTuning.merge_candidates``).
+    """
+    if key.size == 0 or merge_candidates <= 0:
+        return key
+    classes, counts = np.unique(key, return_counts=True)
+    iw, ih = np.divmod(classes.astype(np.int64), 256)
+    cw, ch = _CLASS_SIZES[iw].tolist(), _CLASS_SIZES[ih].tolist()
+    n = counts.tolist()
+    area = [w * h for w, h in zip(cw, ch)]
+    target = list(range(len(classes)))
+    kept: list[int] = []
+    for a in sorted(range(len(classes)), key=lambda i: (-area[i], i)):
+        best = -1
+        for b in kept:
+            if cw[b] >= cw[a] and ch[b] >= ch[a] and (best < 0 or area[b] < area[best]):
+                best = b
+        if best >= 0 and n[a] * (area[best] - area[a]) < merge_candidates:
+            target[a] = best
+        else:
+            kept.append(a)
+    if target == list(range(len(classes))):
+        return key
+    new_class = classes[np.asarray(target)]
+    return take(new_class, np.searchsorted(classes, key)).astype(np.uint16)
 
 
 def work_units(st: Stamps, chunk_candidates: int) -> list:

@@ -1,13 +1,17 @@
 """Dual-resolution SSAO (ssao_ref.dual_resolution): the lecture's endpoints, the recompute rule,
 odd sizes, the stage."""
 
+import dataclasses
+
 import numpy as np
 import pytest
+from scipy import ndimage
 
 import ssao_ref
 from ssao_ref import Camera, builtin_scene, hbao, joint_bilateral_upsample, rasterize, render
 from ssao_ref.bilateral import DEFAULT_DEPTH_THRESHOLD
 from ssao_ref.dual_resolution import DualResolutionParams, dual_resolution_ao
+from ssao_ref.raster import eye_space_mesh
 
 HBAO = {"radius": 0.6, "directions": 4, "steps": 6, "seed": 3}
 
@@ -47,6 +51,29 @@ def test_upsampling_about_the_centre_maps_odd_sides_geometrically():
     np.testing.assert_array_equal(out[0], [0, 0, 1, 2, 2])
 
 
+@pytest.mark.parametrize("layers, guard_band", [(1, 0), (2, 3)])
+def test_an_eye_space_mesh_gives_bitwise_the_result_of_the_mesh(scene, layers, guard_band):
+    # both rasterizations from the caller's eye-space mesh (the one its full-resolution
+    # G-buffer came from), or from one made here, or each from the mesh: the same bits
+    kw = dict(HBAO, threshold=0.1, layers=layers, guard_band=guard_band)
+    full_cam = scene.camera.with_guard_band(2 * guard_band)
+    posed = eye_space_mesh(scene.mesh, scene.camera)
+    gb = rasterize(posed, full_cam, layers=layers)
+    plain = dual_resolution_ao(scene.mesh, scene.camera,
+                               gbuffer=rasterize(scene.mesh, full_cam, layers=layers), **kw)
+    runs = [dual_resolution_ao(posed, scene.camera, gbuffer=gb, **kw),
+            dual_resolution_ao(posed, scene.camera, **kw),
+            dual_resolution_ao(scene.mesh, scene.camera, **kw)]
+    for run in runs:
+        for name in ("occlusion", "recomputed", "half_occlusion", "upsampled", "spread"):
+            np.testing.assert_array_equal(getattr(run, name), getattr(plain, name), err_msg=name)
+    assert runs[0].seconds["eye_space"] == runs[0].seconds["raster_full"] == 0.0
+    assert runs[2].seconds["eye_space"] > 0.0
+    moved = dataclasses.replace(scene.camera, eye=(0.0, 5.0, 5.0))
+    with pytest.raises(ValueError, match="another camera pose"):
+        dual_resolution_ao(posed, moved, **kw)
+
+
 def test_threshold_0_is_full_resolution_hbao(scene):
     dual = dual_resolution_ao(scene.mesh, scene.camera, threshold=0.0, **HBAO)
     full = hbao(rasterize(scene.mesh, scene.camera), **HBAO)
@@ -71,15 +98,22 @@ def test_threshold_1_is_the_upsampled_half_resolution_ao(scene):
     assert dual.half_occlusion.shape == (-(-scene.camera.height // 2), -(-scene.camera.width // 2))
 
 
-def test_pixels_are_recomputed_where_their_half_resolution_window_spreads(scene):
+@pytest.mark.parametrize("kernel", [3, 5])
+def test_pixels_are_recomputed_where_their_half_resolution_window_spreads(scene, kernel):
     t = 0.1
-    dual = dual_resolution_ao(scene.mesh, scene.camera, threshold=t, kernel=3, **HBAO)
+    dual = dual_resolution_ao(scene.mesh, scene.camera, threshold=t, kernel=kernel, **HBAO)
     half = dual.half_occlusion
-    # the spread by brute force: max - min over the clamped 3 x 3 window
+    # the spread by brute force: max - min over the clamped kernel x kernel window
     h, w = half.shape
-    pad = np.pad(half, 1, mode="edge")
-    windows = np.stack([pad[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)])
+    pad = np.pad(half, kernel // 2, mode="edge")
+    windows = np.stack([pad[dy:dy + h, dx:dx + w] for dy in range(kernel) for dx in range(kernel)])
     np.testing.assert_array_equal(dual.spread, windows.max(0) - windows.min(0))
+    # the separable filters of the slides (scipy's, an independent implementation)
+    hi = ndimage.maximum_filter1d(ndimage.maximum_filter1d(half, kernel, axis=0, mode="nearest"),
+                                  kernel, axis=1, mode="nearest")
+    lo = ndimage.minimum_filter1d(ndimage.minimum_filter1d(half, kernel, axis=0, mode="nearest"),
+                                  kernel, axis=1, mode="nearest")
+    np.testing.assert_array_equal(dual.spread, hi - lo)
     H, W = scene.camera.shape
     iy = np.floor((np.arange(H) + 0.5 - H / 2) / 2 + h / 2).astype(int)
     ix = np.floor((np.arange(W) + 0.5 - W / 2) / 2 + w / 2).astype(int)
@@ -160,8 +194,10 @@ def test_dual_resolution_stage_shares_the_gbuffer_and_reports_its_steps():
     np.testing.assert_array_equal(result["dual_resolution_recomputed"], direct.recomputed)
     run = result.report[result.stages_run.index("dual_resolution")]
     assert run.details["fraction_recomputed"] == direct.fraction_recomputed
-    assert set(run.details["seconds"]) == {"raster_half", "hbao_half", "spread", "raster_full",
-                                           "upsample", "hbao_full"}
+    assert set(run.details["seconds"]) == {"eye_space", "raster_half", "hbao_half", "spread",
+                                           "raster_full", "upsample", "hbao_full"}
+    # it reuses the G-buffer stage's eye-space set-up
+    assert run.details["seconds"]["eye_space"] == 0.0
     # the guard band it asks of the G-buffer stage is twice its own (full-resolution pixels)
     banded = render(scene, effects={"dual_resolution": {"guard_band": 2}})
     assert banded.gbuffer.camera.guard_band == 4
