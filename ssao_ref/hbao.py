@@ -452,8 +452,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
                             pending[entry].append((y0 + a + TILE * i) * w + (x0 + b + TILE * j))
                             run(entry)
         rest = [p for parts in pending.values() for p in parts]
-        if rest:
-            rest = np.concatenate(rest)
+        if rest:  # in image order, so that a chunk's samples read a compact part of the field
+            rest = np.sort(np.concatenate(rest))
             for c0 in range(0, len(rest), capacity):
                 compute(rest[c0:c0 + capacity], None)
     # Deviation: clip the mean to [0, 1]. With an even number of directions opposite
