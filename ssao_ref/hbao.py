@@ -18,6 +18,7 @@ each deviation) and the render stage.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -140,6 +141,20 @@ def rotation_tile(directions: int, *, jitter: bool = True, seed: int = 0):
     random offset ``a, b`` each, so that every 4x4 block sees 16 distinct rotations and 16
     distinct jitters (an *N*-rooks pattern) instead of clumps.
     """
+    rot, jit = _rotation_tile(directions, jitter, seed)
+    return rot.copy(), jit.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _rotation_tile(directions: int, jitter: bool, seed: int):
+    """:func:`rotation_tile`, cached (a generator costs ~50 us, a call of :func:`hbao` on a
+    small mask less than a millisecond); the arrays are read-only."""
+    rot, jit = _draw_rotation_tile(directions, jitter, seed)
+    rot.flags.writeable = jit.flags.writeable = False
+    return rot, jit
+
+
+def _draw_rotation_tile(directions: int, jitter: bool, seed: int):
     if not jitter:
         return np.zeros((TILE, TILE)), np.full((TILE, TILE), 0.5)
     rng = np.random.default_rng(seed)
@@ -362,7 +377,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         )
 
     # slide "project that sphere into screen space": R_px = R f / z_P
-    r_px = np.divide(radius * cam.focal_px, depth, out=np.zeros((h, w)), where=covered)
+    with np.errstate(divide="ignore", invalid="ignore"):  # only covered pixels are read
+        r_px = np.divide(radius * cam.focal_px, depth).astype(np.float64)  # in depth's dtype
     if max_radius_px is not None:
         np.minimum(r_px, max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)  # projected radius < 1 px: nothing to sample
@@ -372,7 +388,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         return out
 
     field = _height_field(sampled, radius, float(r_px[active].max()))
-    rot, jit = rotation_tile(directions, jitter=jitter, seed=seed)
+    rot, jit = _rotation_tile(directions, jitter, seed)
     g = cam.guard_band
     signs, quarters = _sides(directions)
     # every tile entry's pattern in float64: the first direction phi = 2 pi i / directions +
