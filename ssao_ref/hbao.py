@@ -287,7 +287,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     direction every choice open with ``K`` layers is open with ``K + 1``: adding a layer
     never lowers the occlusion. Without attenuation the best choice is the highest sample of
     every location, the multi-layer height field's horizon. ``sample_layers=1`` runs the
-    plain update. Cost (160x120, 8 x 8): 2-6x the single-layer time for 2 layers, 4-11x for 3.
+    plain update. Cost (160x120, 8 x 8, measured on default, colonnade, grazing-floor and
+    cornell-box): 5.6-7.1x the single-layer time for 2 layers, 10.7-14.1x for 3.
 
     **What it converges to.** With bias 0, no attenuation and many directions and steps, the
     mean of ``sin(theta_H) - sin(theta_T)`` over directions is ``(1/2 pi)`` times the solid
