@@ -632,11 +632,15 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     index_pm = by_sign(index)
     layers = field.layers
     if layers > 1:  # the sample of each layer, and the states of the choice (_max_over_layers)
-        ao_l, W_l, inside_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
-                               for k in ("ao_l", "W_l", "inside_l"))
+        ao_l, W_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
+                     for k in ("ao_l", "W_l"))
         n_states = 1 + steps * layers
-        horizon_s, wao_s = (ws.array(k, n_states * sides, n).reshape(n_states, sides, n)
-                            for k in ("horizon_s", "wao_s"))
+        horizon_s, wao_s, rise_s, gain_s = (
+            ws.array(k, n_states * sides, n).reshape(n_states, sides, n)
+            for k in ("horizon_s", "wao_s", "rise_s", "gain_s"))
+        rises_s, all_rise_s = (ws.array(k, n_states * sides, n, bool).reshape(n_states, sides, n)
+                               for k in ("rises_s", "all_rise_s"))
+        dp_work = (rise_s, gain_s, rises_s, all_rise_s)
         index_j = ws.array("index_j", sides, n, index_dtype)
 
     g_s, sigma, e, h2, h, _, r2, _, _ = sample
@@ -764,12 +768,12 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
                     np.add(index, j * field.plane, out=index_j)
                     read_sample(index_j)
                     np.subtract(sin_theta_h, sin_theta_t, out=ao_l[j])  # its AO
+                    np.multiply(ao_l[j], inside, out=ao_l[j])  # 0 outside, as in the plain update
                     np.copyto(W_l[j], W)
-                    np.copyto(inside_l[j], inside)
                 # slide "at each sample location determine which layer gives the maximal AO,
                 # use just that layer" (hbao Notes, "Multi-layer sampling")
                 n_live = _max_over_layers(horizon_s, wao_s, 1 + k * layers, ao_l, W_l,
-                                          inside_l, attenuation)
+                                          attenuation, dp_work)
                 continue
             read_sample(index)
             # slide "AO = sin(horizon) - sin(tangent)"
@@ -792,7 +796,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     return occlusion / directions  # the mean over directions
 
 
-def _max_over_layers(horizon, wao, n, ao, W, inside, attenuation) -> int:
+def _max_over_layers(horizon, wao, n, ao, W, attenuation, work) -> int:
     """One sample location of the multi-layer update, in place; returns the new state count.
 
     The slide's update, ``if (AO > AO_prev) { WAO += W (AO - AO_prev); AO_prev = AO }``, run
@@ -800,26 +804,32 @@ def _max_over_layers(horizon, wao, n, ao, W, inside, attenuation) -> int:
     largest WAO: a state is a running horizon (``AO_prev``: the AO of the sample that set
     it, 0 at the start) with the largest ``WAO`` of the choices so far that lead to it
     (``-inf``: none). ``horizon, wao`` are ``(states, sides, n)``, the first ``n`` in use;
-    ``ao, W, inside`` ``(layers, sides, n)``: this location's sample of each layer
-    (``inside`` 0 for a sample that does not count; NaN AO for an empty one).
+    ``ao, W`` ``(layers, sides, n)``: this location's sample of each layer, its AO 0 where
+    the sample does not count (outside the sphere: it cannot rise above ``AO_prev >= 0``) and
+    NaN where it is empty; ``work``: four ``(states, sides, n)`` scratch arrays (two float,
+    two bool).
 
-    Using layer ``j`` from state ``s``: if its sample counts and ``AO_j > AO_prev_s``, the
-    horizon rises to ``AO_j`` and ``WAO`` grows by ``W_j (AO_j - AO_prev_s)`` (a new state per
-    layer, the best over ``s``); otherwise nothing changes, so state ``s`` survives the
-    location if at least one layer does not rise from it. With one layer this is exactly the
-    slide's update; every choice open with ``K`` layers is open with ``K + 1``, so the best
-    WAO never falls when a layer is added.
+    Using layer ``j`` from state ``s``: if ``AO_j > AO_prev_s`` the horizon rises to ``AO_j``
+    and ``WAO`` grows by ``W_j (AO_j - AO_prev_s)`` (a new state per layer, the best over
+    ``s``); otherwise nothing changes, so state ``s`` survives the location if at least one
+    layer does not rise from it. The arithmetic of a choice is the plain update's, so with
+    one layer this is exactly the slide's update, and every choice open with ``K`` layers is
+    open with ``K + 1``: the best WAO never falls when a layer is added.
     """
     layers = ao.shape[0]
     h, v = horizon[:n], wao[:n]
-    survives = np.zeros(h.shape, bool)
+    rise, gain, rises, all_rise = (a[:n] for a in work)
+    all_rise[...] = True
     for j in range(layers):
-        rise = ao[j] - h  # AO - AO_prev (NaN for an empty sample: it does not rise)
-        rises = (rise > 0) & (inside[j] > 0)
-        survives |= ~rises
-        gain = v + (W[j] * rise if attenuation else rise)  # slide: WAO += W (AO - AO_prev)
-        gain[~rises] = -np.inf
-        np.max(gain, axis=0, out=wao[n + j])
+        np.subtract(ao[j], h, out=rise)  # AO - AO_prev (NaN for an empty sample: no rise)
+        np.greater(rise, 0.0, out=rises)
+        np.logical_and(all_rise, rises, out=all_rise)
+        if attenuation:  # slide: WAO += W (AO - AO_prev)
+            np.multiply(rise, W[j], out=gain)
+            np.add(gain, v, out=gain)
+        else:
+            np.add(rise, v, out=gain)
+        np.maximum.reduce(gain, axis=0, out=wao[n + j], where=rises, initial=-np.inf)
         horizon[n + j] = ao[j]  # slide: AO_prev = AO
-    v[~survives] = -np.inf
+    np.copyto(v, -np.inf, where=all_rise)  # every layer rose: the horizon cannot stay
     return n + layers
