@@ -617,11 +617,14 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
                                                                        index_dtype)
     correction, correction_g, t_along, t2_across2 = (ws.array(k, quarters, n) for k in (
         "correction", "correction_g", "t_along", "t2_across2"))
-    sin_theta_t, wao, ao_prev, ao_next, ao, rise = (ws.array(k, sides, n) for k in (
-        "sin_theta_t", "wao", "ao_prev", "ao_next", "ao", "rise"))
-    names = ("g_s", "sigma", "e", "h2", "h", "sin_theta_h", "r2", "W", "inside")
-    sample = tuple(ws.array(k, sides, n) for k in names)  # of layer 0, then the chosen one
-    sin_theta_h, W, inside = sample[5], sample[7], sample[8]
+    sin_theta_t, wao, ao_prev, ao_next = (ws.array(k, sides, n) for k in (
+        "sin_theta_t", "wao", "ao_prev", "ao_next"))
+    # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
+    # that fewer arrays pass through the cache: e -> |H / z_S|^2 -> inside, |H / z_S| -> r^2
+    # -> W, sin(theta_H) -> AO -> the rise AO - AO_prev
+    g_s, sigma, e, h, sin_theta_h = (ws.array(k, sides, n) for k in (
+        "g_s", "sigma", "e", "h", "sin_theta_h"))
+    h2, inside, r2, W, ao, rise = e, e, h, h, sin_theta_h, sin_theta_h
     ones = ws.array("ones", sides, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
 
@@ -643,12 +646,11 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         dp_work = (rise_s, gain_s, rises_s, all_rise_s)
         index_j = ws.array("index_j", sides, n, index_dtype)
 
-    g_s, sigma, e, h2, h, _, r2, _, _ = sample
     g_pm, sigma_pm, e_pm, h2_pm = by_sign(g_s), by_sign(sigma), by_sign(e), by_sign(h2)
 
     def read_sample(index):
         """The samples at the flat indices ``index`` (their nearest pixels, one sampled layer)
-        for the current step, into ``sample``: ``sin(theta_H)``, ``W`` and ``inside``."""
+        for the current step: ``sin_theta_h``, ``W`` and ``inside``, in place."""
         # g_S = R / z_S; NaN: empty or outside the image. Every index lies in the padded
         # field, so mode="wrap" changes no value; it skips the bounds check of the default
         # "raise" (measured 1.5x faster per gather)
