@@ -45,12 +45,12 @@ TILE = 4
 #: the Notes of :func:`hbao` for the shared-step variant that was measured and removed.
 SAMPLINGS = ("exact",)
 
-#: Work chunk: a block of (rows, columns) pixels of one entry of the rotation tile (a
-#: (4 rows, 4 columns) larger block of the image). Large enough that the ~1 us cost of a
-#: ufunc call is small against its 64k elements (4 directions x 16k pixels), measured fastest
-#: of (32, 128) to (128, 256) on ``bench_hbao.py``'s default scene. Every pixel is computed on
-#: its own, so results do not depend on it.
-_BLOCK = (64, 256)
+#: Work chunk: a contiguous block of (rows, columns) pixels, each with its own entry of the
+#: rotation tile. Large enough that the ~1 us cost of a ufunc call is small against its 64k
+#: elements (4 directions x 16k pixels), and compact, so that its samples read a small part
+#: of the height field; measured fastest of (16, 1024) to (128, 128) on ``bench_hbao.py``'s
+#: default scene. Every pixel is computed on its own, so results do not depend on it.
+_BLOCK = (32, 512)
 
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
 #: to ``|dir|``) so that the tangent plane stays defined; the rasterizer turns normals toward
@@ -310,8 +310,9 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     was removed. ``sampling`` stays the place where a faster, documented variant would be
     selected.
 
-    **Implementation.** The pixels are processed in blocks of :data:`_BLOCK` pixels of one
-    entry of the 4x4 rotation tile (same rotation and jitter). The height field holds inverse
+    **Implementation.** The pixels are processed in contiguous blocks of :data:`_BLOCK`
+    pixels (a sparse ``pixels`` mask: its pixels in image order, in chunks of that size),
+    each with its entry of the 4x4 rotation tile. The height field holds inverse
     depth ``R / z`` (the correction is affine in it; ``r`` is one division by it). Per sample
     the kernel gathers one value per pixel (``np.take``) and runs 22 in-place ufuncs on the
     block, all in the G-buffer's float dtype; the directions ``phi + {0, 90, 180, 270} deg``
@@ -402,17 +403,13 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     a_table = np.arange(steps)[:, None] + jit.ravel()[None, :]  # (steps, TILE**2)
     a2_table = a_table * a_table
 
-    tables = (cos_table, sin_table, a_table, a2_table)
-    tables_dt = tuple(t.astype(dtype) for t in tables)
+    tables = tuple(t.astype(dtype) for t in (cos_table, sin_table, a_table, a2_table))
 
     def pattern(entry):
-        """The kernel's pattern arguments, ``(cos_phi, sin_phi, a, a^2)``, each a function of
-        the group or step index: for one entry (an int) Python floats, which NumPy rounds to
-        the working dtype in each operation; for an array of entries (one per pixel) arrays of
-        the same values rounded to the working dtype once. The arithmetic is the same."""
-        if isinstance(entry, int):
-            return tuple((lambda i, t=t: float(t[i, entry])) for t in tables)
-        return tuple((lambda i, t=t: t[i].take(entry)) for t in tables_dt)
+        """The kernel's pattern arguments ``(cos_phi, sin_phi, a, a^2)`` for pixels of the tile
+        entries ``entry``: each a function of the group or step index giving one value per
+        pixel, rounded to the working dtype once (the same whatever pixels share a chunk)."""
+        return tuple((lambda i, t=t: t[i].take(entry)) for t in tables)
 
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
                        bias_rad=math.radians(bias_deg), attenuation=attenuation)
@@ -422,57 +419,37 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     capacity = _BLOCK[0] * _BLOCK[1]
     workspace = _Workspace(capacity, dtype)
 
-    def compute(f, entry):
+    def compute(f):
         y, x = np.divmod(f, w)
-        if entry is None:  # the pixels' own entries (rotation_tile), in view coordinates
-            entry = ((y - g) % TILE) * TILE + (x - g) % TILE
+        # the pixels' own entries of the rotation tile, indexed in the view's coordinates so
+        # that a guard band of any width leaves a view pixel's pattern as it is
+        entry = ((y - g) % TILE) * TILE + (x - g) % TILE
         # np.take(axis=0) rather than [f]: 4x faster for (N, 3) rows
         out_flat[f] = _exact_kernel(
             field, y, x, np.take(directions_eye, f, axis=0), np.take(normal_flat, f, axis=0),
             r_px_flat[f], workspace, *pattern(entry), **kernel_args)
 
-    # pixels waiting for the kernel, per entry of the rotation tile: a block of a dense image
-    # fills its entry's list to `capacity` and runs at once with the entry's pattern; what is
-    # left at the end (sparse pixels of a mask, the image's edges) runs in whole chunks with
-    # a pattern per pixel, so that the kernel's per-call cost is paid per `capacity` pixels
-    pending = {e: [] for e in range(TILE * TILE)}
-
-    def run(entry):
-        parts = pending[entry]
-        n = sum(len(p) for p in parts)
-        if n < capacity:
-            return
-        f_all = np.concatenate(parts) if len(parts) > 1 else parts[0]
-        parts.clear()
-        full = n - n % capacity
-        for c0 in range(0, full, capacity):
-            compute(f_all[c0:c0 + capacity], entry)
-        if full < n:
-            parts.append(f_all[full:])
-
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
-        # image blocks of (TILE * _BLOCK) pixels, and in each the pixels of one entry of the
-        # rotation tile at a time: the part of the height field a block's samples read stays
-        # in the cache for its 16 entries
-        rows, cols = TILE * _BLOCK[0], TILE * _BLOCK[1]
+        # contiguous image blocks, so that a chunk's samples read a compact part of the field;
+        # the pixels of a sparse mask gather over blocks into whole chunks, so that the
+        # kernel's per-call cost is paid per `capacity` pixels
+        pending, n_pending = [], 0
+        rows, cols = _BLOCK
         for y0 in range(0, h, rows):
             for x0 in range(0, w, cols):
-                for a in range(TILE):
-                    for b in range(TILE):
-                        # the pixels (y, x) = (TILE i + a, TILE j + b) share a rotation and a
-                        # jitter (rotation_tile), indexed in the view's coordinates so that a
-                        # guard band of any width leaves a view pixel's pattern as it is
-                        entry = ((a + y0 - g) % TILE) * TILE + (b + x0 - g) % TILE
-                        sub = active[y0 + a:y0 + rows:TILE, x0 + b:x0 + cols:TILE]
-                        i, j = np.divmod(np.flatnonzero(sub), sub.shape[1])
-                        if len(i):
-                            pending[entry].append((y0 + a + TILE * i) * w + (x0 + b + TILE * j))
-                            run(entry)
-        rest = [p for parts in pending.values() for p in parts]
-        if rest:  # in image order, so that a chunk's samples read a compact part of the field
-            rest = np.sort(np.concatenate(rest))
-            for c0 in range(0, len(rest), capacity):
-                compute(rest[c0:c0 + capacity], None)
+                i, j = np.divmod(np.flatnonzero(active[y0:y0 + rows, x0:x0 + cols]),
+                                 min(cols, w - x0))
+                if len(i):
+                    pending.append((y0 + i) * w + (x0 + j))
+                    n_pending += len(i)
+                if n_pending >= capacity:
+                    f_all = np.concatenate(pending)
+                    full = n_pending - n_pending % capacity
+                    for c0 in range(0, full, capacity):
+                        compute(f_all[c0:c0 + capacity])
+                    pending, n_pending = [f_all[full:]], n_pending - full
+        if n_pending:
+            compute(np.concatenate(pending))
     # Deviation: clip the mean to [0, 1]. With an even number of directions opposite
     # directions pair up and the mean stays in [0, 1]; with an odd number one direction's
     # sin(theta_H) - sin(theta_T) (up to 2 on a steep slope) is not paired and can push the mean
@@ -545,8 +522,7 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
 
     The pixels' pattern (:func:`rotation_tile`): ``cos_phi(i), sin_phi(i)`` the first
     direction of group ``i`` of directions, ``a_steps(k), a2_steps(k)`` the multiplier
-    ``a = k + jitter`` of step ``k`` and ``a^2``: Python floats when the pixels share one tile
-    entry, else ``(n,)`` arrays in the working dtype (the same values, rounded alike).
+    ``a = k + jitter`` of step ``k`` and ``a^2``, ``(n,)`` arrays in the working dtype.
 
     Notation, per pixel ``P`` unless a scalar: ``dir_P = (u, v, -1)`` the eye ray through P's
     centre (``P = z_P dir_P``), ``m = |dir_P|^2``, ``s`` the pixel size at depth 1, ``g = R / z``

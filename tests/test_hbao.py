@@ -595,9 +595,9 @@ def test_hbao_pixels_computes_just_those_and_each_as_in_the_full_image():
 
 
 def test_hbao_pixels_of_a_sparse_mask_equal_those_of_a_dense_image():
-    # A fully covered 512x512 depth: every entry of the rotation tile fills whole work chunks,
-    # which run with the entry's pattern as scalars; the pixels of a sparse mask run together
-    # with one pattern per pixel. Both round the pattern to float32 alike: bit for bit the same.
+    # A fully covered 512x512 depth runs in whole contiguous blocks; the pixels of a sparse
+    # mask gather over many blocks into one chunk. A pixel's arithmetic is its own (its
+    # pattern, rounded to float32 once): bit for bit the same.
     cam = Camera(512, 512, fov_y_deg=60.0)
     yy, xx = np.mgrid[:512, :512] / 512.0
     depth = 3.0 + 0.3 * np.sin(23 * xx) * np.cos(19 * yy) + 0.4 * (xx > 0.5) * (yy > 0.3)
