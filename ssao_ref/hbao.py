@@ -370,7 +370,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     if not covered.any():
         return out
     with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as wanted
-        bad = covered & ~np.isfinite(normal[..., 0] + normal[..., 1] + normal[..., 2])
+        bad = covered & ~np.isfinite(normal @ np.ones(3, dtype))  # the sum of the components
     if bad.any():
         count, first = count_and_first(bad)
         raise ValueError(
@@ -389,7 +389,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     if not active.any():
         return out
 
-    field = _height_field(sampled, radius, float(r_px[active].max()))
+    field = _height_field(sampled, radius, float(r_px[active].max()), covered)
     rot, jit = _rotation_tile(directions, jitter, seed)
     g = cam.guard_band
     signs, quarters = _sides(directions)
@@ -473,7 +473,9 @@ class _HeightField:
     clip: float | None  # pixel offsets are clipped to +-clip (radii beyond the image) or None
 
 
-def _height_field(depths, radius, r_max_px) -> _HeightField:
+def _height_field(depths, radius, r_max_px, covered0) -> _HeightField:
+    """The height field of the sampled layers ``depths``; ``covered0``: where ``depths[0]``
+    is covered (finite and > 0), already known to the caller."""
     h, w = depths[0].shape
     # samples reach t <= steps * step = R_px from P (plus half a pixel of rounding); offsets
     # beyond the image are outside for every pixel and are clipped into the pad
@@ -483,8 +485,11 @@ def _height_field(depths, radius, r_max_px) -> _HeightField:
     hp, wp = h + 2 * pad, w + 2 * pad
     g = np.full((len(depths), hp, wp), np.nan, dtype=depths[0].dtype)
     for j, depth in enumerate(depths):
-        covered = np.isfinite(depth) & (depth > 0)
-        np.divide(radius, depth, out=g[j, pad:pad + h, pad:pad + w], where=covered)
+        covered = covered0 if j == 0 else np.isfinite(depth) & (depth > 0)
+        inner = g[j, pad:pad + h, pad:pad + w]
+        with np.errstate(divide="ignore", invalid="ignore"):  # the uncovered become NaN below
+            np.divide(radius, depth, out=inner)
+        np.copyto(inner, np.nan, where=~covered)
     return _HeightField(g=g.ravel(), layers=len(depths), plane=hp * wp, pad=pad, wp=wp,
                         clip=clip)
 
