@@ -77,33 +77,27 @@ def stamp_fragments(st, cw: int, ch: int, t: slice, camera: Camera, sc: Scratch)
     n_t = t.stop - t.start
     lut_x, lut_y, lut_pix = _offsets(cw, ch, W)
     # inside edge e  <=>  E0 + B dy + A dx > 0  <=>  (E0 + B dy) > -(A dx): one broadcast
-    # comparison of a (ch, n) and a (cw, n) array per edge. Triangles are the last axis, so
-    # the inner loops run over the chunk's triangles rather than over a box's few pixels.
-    dx = np.arange(cw, dtype=np.float64)[:, None]
-    dy = np.arange(ch, dtype=np.float64)[:, None]
+    # comparison of a (ch, n) and a (cw, n) array per edge. The longer of the box's pixels
+    # and the unit's triangles is the last axis, so that the inner loops are long: triangles
+    # last for the many small boxes, pixels last for a few big ones. (The order of the
+    # fragments differs between the two; the depth test and the peel do not depend on it.)
     if per * n_t > sc.b_mask.size:  # one box bigger than a chunk: scratch for it alone
         sc = Scratch(per * n_t)
-    mask = sc.b_mask[: per * n_t].reshape(ch, cw, n_t)
-    inside = sc.b_ok[: per * n_t].reshape(ch, cw, n_t)
-    for e in range(3):
-        neg_col = dx * -st.edge_dx[e, t]  # (cw, n)
-        row = dy * st.edge_dy[e, t]
-        row += st.edge0[e, t]  # (ch, n)
-        if e == 0:  # candidates beyond the (clamped) bounding box are outside
-            neg_col[dx >= st.box_w[t]] = np.inf
-            row[dy >= st.box_h[t]] = -np.inf
-            np.greater(row[:, None, :], neg_col[None, :, :], out=mask)
-        else:
-            np.greater(row[:, None, :], neg_col[None, :, :], out=inside)
-            mask &= inside
+    triangles_last = n_t >= per
+    mask = _edge_mask(st, t, cw, ch, sc, triangles_last)
     flat = np.flatnonzero(mask)  # 1-D nonzero is far faster than 3-D
     n = flat.size
     if n == 0:
         return None
+    if triangles_last:
+        rem = np.floor_divide(flat, n_t, out=sc.i_rem[:n])  # the candidate's offset in its box
+        local = np.multiply(rem, n_t, out=sc.i_local[:n])
+        np.subtract(flat, local, out=local)  # the candidate's triangle in the unit
+    else:
+        local = np.floor_divide(flat, per, out=sc.i_local[:n])  # the candidate's triangle
+        rem = np.multiply(local, per, out=sc.i_rem[:n])
+        np.subtract(flat, rem, out=rem)  # the candidate's offset in its box
     # gathers come from this chunk's small per-triangle arrays
-    rem = np.floor_divide(flat, n_t, out=sc.i_rem[:n])  # the candidate's offset in its box
-    local = np.multiply(rem, n_t, out=sc.i_local[:n])
-    np.subtract(flat, local, out=local)  # the candidate's triangle in the unit
     inv = take(st.inv0[t], local, out=sc.f_acc[:n])
     tmp, tmp2 = sc.f_tmp[:n], sc.f_tmp2[:n]
     take(st.inv_dx[t], local, out=tmp)
@@ -125,6 +119,41 @@ def stamp_fragments(st, cw: int, ch: int, t: slice, camera: Camera, sc: Scratch)
     if not ok.all():
         pix, face, depth = pix[ok], face[ok], depth[ok]
     return pix, pack_keys(depth, face)
+
+
+def _edge_mask(st, t: slice, cw: int, ch: int, sc: Scratch, triangles_last: bool) -> np.ndarray:
+    """Which candidates of the triangles ``t`` (boxes at most ``cw x ch``) are inside all
+    three edges (top-left rule), in ``sc.b_mask``: ``(ch, cw, n)`` with ``triangles_last``,
+    else ``(n, ch, cw)``. The edge functions are exact integers, so both give the same
+    values."""
+    n_t = t.stop - t.start
+    size = cw * ch * n_t
+    shape = (ch, cw, n_t) if triangles_last else (n_t, ch, cw)
+    mask = sc.b_mask[:size].reshape(shape)
+    inside = sc.b_ok[:size].reshape(shape)
+    dx = np.arange(cw, dtype=np.float64)
+    dy = np.arange(ch, dtype=np.float64)
+    for e in range(3):
+        if triangles_last:
+            neg_col = dx[:, None] * -st.edge_dx[e, t]  # (cw, n)
+            row = dy[:, None] * st.edge_dy[e, t]
+            row += st.edge0[e, t]  # (ch, n)
+            if e == 0:  # candidates beyond the (clamped) bounding box are outside
+                neg_col[dx[:, None] >= st.box_w[t]] = np.inf
+                row[dy[:, None] >= st.box_h[t]] = -np.inf
+            rows, cols = row[:, None, :], neg_col[None, :, :]
+        else:
+            neg_col = -st.edge_dx[e, t][:, None] * dx  # (n, cw)
+            row = st.edge_dy[e, t][:, None] * dy
+            row += st.edge0[e, t][:, None]  # (n, ch)
+            if e == 0:
+                neg_col[dx >= st.box_w[t][:, None]] = np.inf
+                row[dy >= st.box_h[t][:, None]] = -np.inf
+            rows, cols = row[:, :, None], neg_col[:, None, :]
+        np.greater(rows, cols, out=mask if e == 0 else inside)
+        if e:
+            mask &= inside
+    return mask
 
 
 def stamp_boxes(st, cw: int, ch: int, t: slice, camera: Camera):
