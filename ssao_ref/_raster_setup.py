@@ -364,8 +364,9 @@ def coarsen_classes(key: np.ndarray, merge_candidates: int) -> np.ndarray:
     class whose boxes contain its boxes (both sides at least as large) when that adds fewer
     than ``merge_candidates`` candidates (``n`` times the difference of the box areas):
     classes are visited from the largest box down, so a class is only ever moved into one
-    that stays. The kernel masks every candidate beyond a triangle's own box, so the class
-    a triangle is stamped with never changes its fragments. Half resolution of the
+    that stays. The fragment kernel masks every candidate beyond a triangle's own box and
+    the box kernel cuts its keys to the band's own box, so the class a triangle or band is
+    stamped with never changes its fragments or keys. Half resolution of the
     benchmark scene: 104 classes become 21, stamping 7.9 -> 4.3 ms (model; see
     ``RasterTuning.merge_candidates``).
     """

@@ -87,11 +87,13 @@ class RasterTuning:
         (below ``dense_min_pixels``, rounded up to a size class: at most 1.5625 times that)
         fit in a chunk; a bigger box gets a scratch of its own.
     merge_candidates : int
-        A size class of small triangles is stamped with the boxes of a larger class when that
-        adds fewer than this many candidate pixels (its triangles times the difference of the
-        box areas): the ~50 us overhead of a work unit is worth ~6400 candidates at ~8 ns each
-        (reference machine); half that, 3200, measured best (half resolution of the benchmark
-        scene: 104 units become 21). 0: every class on its own.
+        A size class of small triangles, or of bands of big ones, is stamped with the boxes of
+        a larger class when that adds fewer than this many candidate pixels (its triangles
+        times the difference of the box areas): the ~50 us overhead of a work unit is worth
+        ~6400 candidates at ~8 ns each (reference machine); half that, 3200, measured best
+        (half resolution of the benchmark scene: 104 fragment units become 21, and 16 units of
+        bands 2; at 640x480 86 units of bands become 12, stamping them 8.5 -> 5.9 ms). 0: every
+        class on its own.
     sparse_fill : float
         A band of a layer with fewer covered pixels than this fraction gets its normals and
         positions by a NaN fill and a scatter of the covered pixels (else by a gather of all).
@@ -341,7 +343,8 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
             _raster_setup.work_units(st, tuning.chunk_candidates) if st is not None else []
             for st in (_raster_setup.merge_sorted([small for small, _ in parts],
                                                   tuning.merge_candidates),
-                       _raster_setup.merge_sorted([bands for _, bands in parts]))
+                       _raster_setup.merge_sorted([bands for _, bands in parts],
+                                                  tuning.merge_candidates))
         ]
         frags, boxes = _raster_stamp.stamp(*units, camera, tuning.chunk_candidates)
         # 6-7: depth test and peeling (on this thread); the fill of each layer (on the pool,
