@@ -6,7 +6,9 @@ Triangles wholly behind the near plane, beyond the far plane or outside a side p
 frustum are culled; the rest are clipped against the near plane and a guard band
 (Sutherland-Hodgman, one plane at a time, each producing 0, 1 or 2 triangles), then taken
 ``eye -> px`` and snapped to a 1/SUBPIXEL pixel grid, so that edge functions are exact
-integers held in float64 and the top-left fill rule is exact.
+integers held in float64 and the top-left fill rule is exact. The snapped coordinates are
+held as int32 (they are integers below 2^24 in magnitude, see ``_GUARD_PX``): the set-up's
+gathers and pixel boxes of all triangles move half the bytes of float64.
 
 The tests against the frustum and the guard band, and the projection of an unclipped
 triangle, are the same per vertex whichever triangle the vertex belongs to: they are computed
@@ -27,8 +29,8 @@ __all__ = ["VertexClasses", "vertex_classes", "clip_and_snap"]
 
 #: Screen positions are kept within +-_GUARD_PX pixels of the image centre's half size (the
 #: guard band). With image sides <= 16384 px every snapped coordinate is below 2^24 in
-#: magnitude, edge vectors below 2^25 and every edge-function product and sum below 2^52:
-#: exact in float64, which makes the fill rule exact.
+#: magnitude (an int32), edge vectors below 2^25 and every edge-function product and sum
+#: below 2^52: exact in float64, which makes the fill rule exact.
 _GUARD_PX = 2**13
 
 
@@ -45,8 +47,8 @@ class VertexClasses(NamedTuple):
     """Per vertex, for one camera (:func:`vertex_classes`)."""
 
     bits: np.ndarray  # (V,) uint8: _OUTSIDE_BITS and _CLIP
-    x_subpx: np.ndarray  # (V,) float64: the snapped pixel coordinates (garbage where _CLIP)
-    y_subpx: np.ndarray  # (V,) float64
+    x_subpx: np.ndarray  # (V,) int32: the snapped pixel coordinates (garbage where _CLIP)
+    y_subpx: np.ndarray  # (V,) int32
 
 
 def vertex_classes(x_eye, y_eye, z_eye, camera: Camera) -> VertexClasses:
@@ -77,7 +79,8 @@ def vertex_classes(x_eye, y_eye, z_eye, camera: Camera) -> VertexClasses:
         bits |= (-y > kd).view(np.uint8) << 5
         clip = behind | (np.abs(x) > gx * d) | (np.abs(y) > gy * d)
         bits |= clip.view(np.uint8) << 6
-        x_snapped, y_snapped = _px_from_eye(x, y, d, camera)
+        # (garbage, possibly NaN, where _CLIP: those vertices are clipped, never gathered)
+        x_snapped, y_snapped = (a.astype(np.int32) for a in _px_from_eye(x, y, d, camera))
     return VertexClasses(bits, x_snapped, y_snapped)
 
 
@@ -97,7 +100,7 @@ def clip_and_snap(vertices_eye, corners, vc: VertexClasses, camera: Camera):
 
     Returns
     -------
-    x_subpx, y_subpx : lists of 3 (m,) float64
+    x_subpx, y_subpx : lists of 3 (m,) int32
         The snapped pixel-space vertices ``x_px * SUBPIXEL`` (integers), ``x_px`` the column
         coordinate (pixel ``x`` has its centre at ``x + 0.5``) and ``y_px`` the row one (row 0
         at the top). A clipped triangle may give several.
@@ -147,8 +150,8 @@ def clip_and_snap(vertices_eye, corners, vc: VertexClasses, camera: Camera):
                 tri = np.concatenate([tri[~cut], clipped])
                 tsrc = np.concatenate([tsrc[~cut], csrc])
         x_snapped, y_snapped = _px_from_eye(tri[..., 0], tri[..., 1], -tri[..., 2], camera)
-        x_subpx = [np.concatenate([x_subpx[k], x_snapped[:, k]]) for k in range(3)]
-        y_subpx = [np.concatenate([y_subpx[k], y_snapped[:, k]]) for k in range(3)]
+        x_subpx = [np.concatenate([x_subpx[k], x_snapped[:, k].astype(np.int32)]) for k in range(3)]
+        y_subpx = [np.concatenate([y_subpx[k], y_snapped[:, k].astype(np.int32)]) for k in range(3)]
         out_src = np.concatenate([out_src, tsrc])
     return x_subpx, y_subpx, out_src
 

@@ -36,6 +36,11 @@ __all__ = [
     "work_units",
 ]
 
+#: SUBPIXEL as a shift: snapped coordinates are int32, ``c >> _SUBPIXEL_BITS`` is
+#: ``floor(c / SUBPIXEL)``.
+_SUBPIXEL_BITS = SUBPIXEL.bit_length() - 1
+assert SUBPIXEL == 1 << _SUBPIXEL_BITS
+
 #: A triangle whose area is below this fraction of its longest edge squared has no
 #: well-defined normal (its unit normal would carry errors above ~1e-4 rad) and is degenerate.
 _DEGENERATE_RELATIVE_AREA = 1e-12
@@ -149,7 +154,7 @@ class Stamps:
 def triangle_setup(x_subpx, y_subpx, src, camera: Camera, planes, face_ids, dense_min_pixels):
     """The stamping arrays of snapped triangles: ``(small, big)``, two :class:`Stamps`.
 
-    ``x_subpx``, ``y_subpx`` are the 3 vertices' snapped coordinates from
+    ``x_subpx``, ``y_subpx`` are the 3 vertices' snapped coordinates (int32) from
     :func:`~ssao_ref._raster_clip.clip_and_snap`; ``src`` indexes ``planes``, the faces'
     ``(normal_eye, offset)`` (:func:`face_planes`), and ``face_ids`` (their indices in the
     caller's mesh). The :func:`inverse_depth_planes` are computed for the triangles that are
@@ -159,23 +164,25 @@ def triangle_setup(x_subpx, y_subpx, src, camera: Camera, planes, face_ids, dens
     the others ``small``, sorted by size class.
     """
     W, H = camera.width, camera.height
-    S = float(SUBPIXEL)
-    half = S / 2.0
     x0, x1, x2 = x_subpx
     y0, y1, y2 = y_subpx
     # pixel bounding box: pixel x is a candidate when its centre (S x + S/2) is in [xmin, xmax]
-    # (the minimum and maximum of the three vertices, in whatever order they come)
-    box_x = np.maximum(np.ceil((np.minimum(np.minimum(x0, x1), x2) - half) / S), 0)
-    x_hi = np.minimum(np.floor((np.maximum(np.maximum(x0, x1), x2) - half) / S), W - 1)
-    box_y = np.maximum(np.ceil((np.minimum(np.minimum(y0, y1), y2) - half) / S), 0)
-    y_hi = np.minimum(np.floor((np.maximum(np.maximum(y0, y1), y2) - half) / S), H - 1)
-    box_w = (x_hi - box_x + 1).astype(np.int64)  # <= 0 for an empty box
-    box_h = (y_hi - box_y + 1).astype(np.int64)
+    # (the minimum and maximum of the three vertices, in whatever order they come):
+    # ceil((xmin - S/2) / S) <= x <= floor((xmax - S/2) / S), in int32 (exact; S = SUBPIXEL)
+    box_x = _first_centre(np.minimum(np.minimum(x0, x1), x2), 0)
+    x_hi = _last_centre(np.maximum(np.maximum(x0, x1), x2), W - 1)
+    box_y = _first_centre(np.minimum(np.minimum(y0, y1), y2), 0)
+    y_hi = _last_centre(np.maximum(np.maximum(y0, y1), y2), H - 1)
     # only the triangles whose box holds a pixel centre go on (at 320x240, 1 in 8 of the
-    # benchmark scene's: most triangles fall between the centres)
-    boxed = np.flatnonzero((box_w > 0) & (box_h > 0))
-    x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src = (
-        take(a, boxed) for a in (x0, x1, x2, y0, y1, y2, box_x, box_y, box_w, box_h, src))
+    # benchmark scene's: most triangles fall between the centres), in float64 (box sides
+    # int64) from here on
+    boxed = np.flatnonzero((x_hi >= box_x) & (y_hi >= box_y))
+    box_w = take(x_hi, boxed) - take(box_x, boxed) + 1
+    box_h = take(y_hi, boxed) - take(box_y, boxed) + 1
+    box_w, box_h = box_w.astype(np.int64), box_h.astype(np.int64)
+    x0, x1, x2, y0, y1, y2, box_x, box_y = (
+        take(a, boxed).astype(np.float64) for a in (x0, x1, x2, y0, y1, y2, box_x, box_y))
+    src = take(src, boxed)
     # orient every triangle so that its interior is on the positive side of all three edges
     area2 = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
     flip = area2 < 0
@@ -193,6 +200,20 @@ def triangle_setup(x_subpx, y_subpx, src, camera: Camera, planes, face_ids, dens
     out_big = (_edge_setup(arrays, big, camera, planes, face_ids, vertices=True) if big.size
                else None)
     return out_small, out_big
+
+
+def _first_centre(lo_subpx: np.ndarray, first: int) -> np.ndarray:
+    """``max(ceil((lo - S/2) / S), first)`` of int32 snapped coordinates (in place)."""
+    lo_subpx += SUBPIXEL // 2 - 1  # ceil(a / S) = floor((a + S - 1) / S)
+    lo_subpx >>= _SUBPIXEL_BITS
+    return np.maximum(lo_subpx, first, out=lo_subpx)
+
+
+def _last_centre(hi_subpx: np.ndarray, last: int) -> np.ndarray:
+    """``min(floor((hi - S/2) / S), last)`` of int32 snapped coordinates (in place)."""
+    hi_subpx -= SUBPIXEL // 2
+    hi_subpx >>= _SUBPIXEL_BITS
+    return np.minimum(hi_subpx, last, out=hi_subpx)
 
 
 def _edge_setup(arrays, idx, camera: Camera, planes, face_ids, vertices=False) -> Stamps:
