@@ -156,6 +156,10 @@ def _check_guide(guide, name: str, shape: tuple, dtype, *, relative: bool) -> np
         raise ValueError(f"{name} must be a 2-D (H, W) image, got shape {g.shape}")
     if shape is not None and g.shape != shape:
         raise ValueError(f"{name} must have shape {shape}, got {g.shape}")
+    # one comparison passes every valid guide (NaN, -inf and, if relative, values <= 0 fail
+    # it; +inf passes): the checks below, which name the culprit, only run on a bad one
+    if (g > 0).all() if relative else (g > -np.inf).all():
+        return g
     bad = np.isnan(g) | (g == -np.inf)
     if bad.any():
         count, first = count_and_first(bad)
@@ -246,7 +250,8 @@ def _prepare_guide(guide: np.ndarray, kind: str, value: float, relative: bool):
     absolute Gaussian, scaled by 1 / (sqrt(2) sigma_r) once instead of once per offset."""
     empty = np.isinf(guide)
     has_empty = bool(empty.any())
-    g = np.where(empty, np.nan, guide).astype(guide.dtype, copy=False)
+    g = guide.copy()
+    np.copyto(g, np.nan, where=empty)  # (half the time of np.where)
     if kind == "gaussian":
         scale = 0.0 if math.isinf(value) else 1.0 / (math.sqrt(2.0) * value)
         if not relative:
