@@ -279,15 +279,19 @@ def dual_resolution_ao(
     covered = np.isfinite(full_depth)
     need = spread > threshold if threshold > 0 else np.ones(spread.shape, bool)
     rows, cols = full_cam.inner
-    view = np.zeros(full_gb.shape, bool)
-    view[rows, cols] = True  # only the view's pixels are recomputed
     # (two 1-D takes: 4x faster than the 2-D fancy index need[iy[:, None], ix[None, :]])
-    recompute = need.take(iy, axis=0).take(ix, axis=1) & covered & view
+    recompute = need.take(iy, axis=0).take(ix, axis=1) & covered
+    if b:  # only the view's pixels are recomputed, not the guard band's
+        view = np.zeros(full_gb.shape, bool)
+        view[rows, cols] = True
+        recompute &= view
     # HBAO for those pixels only (each the value the full image would have; none: zeros)
     full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, pixels=recompute,
                     sample_layers=layers, **params)
-    # empty pixels are 0 in both (the upsampler leaves them 0, recompute is within covered)
-    occlusion = np.where(recompute, full_ao, upsampled)
+    # empty pixels are 0 in both (the upsampler leaves them 0, recompute is within covered);
+    # (a copy and a masked copy: half the time of np.where)
+    occlusion = upsampled.copy()
+    np.copyto(occlusion, full_ao, where=recompute)
     hr, hc = half_cam.inner
     return DualResolution(
         occlusion=np.ascontiguousarray(occlusion[rows, cols]),
