@@ -29,8 +29,12 @@ from .camera import Camera
 __all__ = ["stamp", "stamp_fragments", "stamp_boxes", "far_limit", "Scratch"]
 
 #: Boxes of at most this many candidates have their pixel offsets cached (the many small
-#: classes); bigger ones are rare and computed per unit.
+#: classes) ...
 _CACHED_OFFSETS = 1024
+#: ... and up to this many in a smaller cache (the few big classes of a view, each used by
+#: every rasterization of that view: 12 us a unit to make; at most 32 x 8192 x 24 bytes);
+#: bigger ones are rare and computed per unit.
+_CACHED_BIG_OFFSETS = 8192
 
 
 def stamp(fragment_units, box_units, camera: Camera, chunk_candidates: int):
@@ -202,9 +206,11 @@ def stamp_boxes(st, cw: int, ch: int, t: slice, camera: Camera):
 def _offsets(cw: int, ch: int, width: int):
     """Pixel offsets of the ``ch x cw`` candidates of a box, row-major: ``dx``, ``dy``
     (float64) and the pixel-index offset ``dy * width + dx`` (int64), each ``(cw * ch,)``.
-    Small classes (the many) are cached."""
+    Small classes (the many) and big ones up to _CACHED_BIG_OFFSETS are cached."""
     if cw * ch <= _CACHED_OFFSETS:
         return _offsets_cached(cw, ch, width)
+    if cw * ch <= _CACHED_BIG_OFFSETS:
+        return _offsets_big(cw, ch, width)
     return _offsets_cached.__wrapped__(cw, ch, width)
 
 
@@ -216,3 +222,6 @@ def _offsets_cached(cw: int, ch: int, width: int):
     for a in (dx, dy, pix):
         a.flags.writeable = False
     return dx, dy, pix
+
+
+_offsets_big = functools.lru_cache(maxsize=32)(_offsets_cached.__wrapped__)
