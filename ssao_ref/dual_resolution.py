@@ -249,8 +249,7 @@ def dual_resolution_ao(
                     **params)
 
     # 2. the variance proxy: separable max and min over kernel x kernel
-    spread = timed("spread", lambda ao: _window_filter(ao, kernel, np.maximum)
-                   - _window_filter(ao, kernel, np.minimum), half_ao)
+    spread = timed("spread", _spread, half_ao, kernel)
 
     # 4a. full resolution G-buffer on the same frame (2b full-resolution pixels each side)
     full_cam = camera.with_guard_band(2 * b)
@@ -304,23 +303,28 @@ def dual_resolution_ao(
     )
 
 
-def _window_filter(image: np.ndarray, kernel: int, op) -> np.ndarray:
-    """The separable ``kernel x kernel`` maximum (``op=np.maximum``) or minimum filter of an
-    image, edge pixels repeated beyond the border (``scipy.ndimage.maximum_filter1d`` along
-    both axes with ``mode="nearest"``, the same values: a maximum is exact). Written as the
-    ``kernel`` shifted slices of the padded image per axis: 0.4 against 2.6 ms for scipy's
-    four filters on the benchmark's 320 x 240 AO."""
+def _spread(image: np.ndarray, kernel: int) -> np.ndarray:
+    """``max(AO) - min(AO)`` over each ``kernel x kernel`` window of an image, edge pixels
+    repeated beyond the border: the separable maximum and minimum filters
+    (``scipy.ndimage.maximum_filter1d`` / ``minimum_filter1d`` along both axes with
+    ``mode="nearest"``, the same values: a maximum is exact). Written as the ``kernel``
+    shifted slices per axis of the image padded once on both axes (the row filter of an
+    edge-padded column is the edge-padded row filter): 0.4 against 2.6 ms for scipy's four
+    filters on the benchmark's 320 x 240 AO, one padding instead of four another ~0.1 ms."""
     r = kernel // 2
     h, w = image.shape
-    padded = np.pad(image, ((r, r), (0, 0)), mode="edge")
-    out = padded[:h].copy()
-    for k in range(1, kernel):
-        op(out, padded[k:k + h], out=out)
-    padded = np.pad(out, ((0, 0), (r, r)), mode="edge")
-    out = padded[:, :w].copy()
-    for k in range(1, kernel):
-        op(out, padded[:, k:k + w], out=out)
-    return out
+    padded = np.pad(image, r, mode="edge")
+    filtered = []
+    for op in (np.maximum, np.minimum):
+        rows = padded[:h].copy()  # (h, w + 2r): along the rows ...
+        for k in range(1, kernel):
+            op(rows, padded[k:k + h], out=rows)
+        out = rows[:, :w].copy()  # ... then along the columns
+        for k in range(1, kernel):
+            op(out, rows[:, k:k + w], out=out)
+        filtered.append(out)
+    high, low = filtered
+    return np.subtract(high, low, out=high)
 
 
 def _check_full_gbuffer(gbuffer, full_cam: Camera, layers: int) -> GBuffer:
