@@ -35,8 +35,8 @@ _GUARD_PX = 2**13
 
 
 #: Bits of :func:`vertex_classes`: the vertex is outside a plane of the frustum (a triangle
-#: whose three vertices share one of these bits is culled) ...
-_OUTSIDE_BITS = {"near": 1, "far": 2, "right": 4, "left": 8, "top": 16, "bottom": 32}
+#: whose three vertices share one of these bits is culled): near 1, far 2, right 4, left 8,
+#: top 16, bottom 32 ...
 _OUTSIDE = 63
 #: ... or it is in front of the near plane or outside the guard band (a triangle with such a
 #: vertex is clipped).
@@ -46,7 +46,7 @@ _CLIP = 64
 class VertexClasses(NamedTuple):
     """Per vertex, for one camera (:func:`vertex_classes`)."""
 
-    bits: np.ndarray  # (V,) uint8: _OUTSIDE_BITS and _CLIP
+    bits: np.ndarray  # (V,) uint8: the outside bits (_OUTSIDE) and _CLIP
     x_subpx: np.ndarray  # (V,) int32: the snapped pixel coordinates (garbage where _CLIP)
     y_subpx: np.ndarray  # (V,) int32
 

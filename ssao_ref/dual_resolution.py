@@ -309,17 +309,17 @@ def _spread(image: np.ndarray, kernel: int) -> np.ndarray:
     (``scipy.ndimage.maximum_filter1d`` / ``minimum_filter1d`` along both axes with
     ``mode="nearest"``, the same values: a maximum is exact). Written as the ``kernel``
     shifted slices per axis of the image padded once on both axes (the row filter of an
-    edge-padded column is the edge-padded row filter): 0.4 against 2.6 ms for scipy's four
-    filters on the benchmark's 320 x 240 AO, one padding instead of four another ~0.1 ms."""
+    edge-padded column is the edge-padded row filter): 0.3-0.7 ms against 2.6 ms for scipy's
+    four filters on the benchmark's 320 x 240 AO."""
     r = kernel // 2
     h, w = image.shape
     padded = np.pad(image, r, mode="edge")
     filtered = []
     for op in (np.maximum, np.minimum):
-        rows = padded[:h].copy()  # (h, w + 2r): along the rows ...
+        rows = padded[:h].copy()  # (h, w + 2r): along axis 0 ...
         for k in range(1, kernel):
             op(rows, padded[k:k + h], out=rows)
-        out = rows[:, :w].copy()  # ... then along the columns
+        out = rows[:, :w].copy()  # ... then along axis 1
         for k in range(1, kernel):
             op(out, rows[:, k:k + w], out=out)
         filtered.append(out)

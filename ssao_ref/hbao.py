@@ -380,7 +380,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
 
     # slide "project that sphere into screen space": R_px = R f / z_P
     with np.errstate(divide="ignore", invalid="ignore"):  # only covered pixels are read
-        r_px = np.divide(radius * cam.focal_px, depth).astype(np.float64)  # in depth's dtype
+        r_px = np.divide(radius * cam.focal_px, depth).astype(np.float64)  # divided in depth's dtype
     if max_radius_px is not None:
         np.minimum(r_px, max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)  # projected radius < 1 px: nothing to sample
@@ -408,7 +408,9 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     def pattern(entry):
         """The kernel's pattern arguments ``(cos_phi, sin_phi, a, a^2)`` for pixels of the tile
         entries ``entry``: each a function of the group or step index giving one value per
-        pixel, rounded to the working dtype once (the same whatever pixels share a chunk)."""
+        pixel, rounded to the working dtype once (the same whatever pixels share a chunk);
+        functions rather than ``(steps, n)`` arrays, so that memory does not grow with the
+        steps."""
         return tuple((lambda i, t=t: t[i].take(entry)) for t in tables)
 
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
@@ -669,11 +671,11 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         np.subtract(1.0, W, out=W)
         np.ceil(W, out=inside)
 
+    sin_t_pm = by_sign(sin_theta_t)
     for i in range(directions // sides):
         # slide "sample from the point in a few uniformly spaced directions ... rotate": the
         # group phi + (sign, quarter) turns; quarter 1 is d turned by +90 deg: (-s_, c)
         c, s_ = cos_phi(i), sin_phi(i)  # phi = 2 pi i / directions + rotation
-        sin_t_pm = by_sign(sin_theta_t)
         for k, (cq, sq) in enumerate(((c, s_), (-s_, c))[:quarters]):
             eps = eps_step_over_m[k]  # eps = D . dir_P, in place
             np.multiply(s_u, cq, out=eps)

@@ -32,8 +32,10 @@ rows of big triangles):
 Triangles are double-sided: back faces are drawn, and every normal is turned to face the
 camera.
 
-Threads (see rasterize): the per-triangle set-up (steps 1-4 up to the stamping) and step 7
-run on a pool; steps 4-6 run on the calling thread. Which kernel, band height, chunk size,
+Threads (see rasterize): the per-triangle set-up (steps 2-4 up to the stamping, but the
+vertex classes) and step 7 run on a pool; steps 4-6 run on the calling thread. Step 1 is
+done once per pose by :func:`eye_space_mesh` (which :func:`rasterize` calls when given a
+plain mesh), so that cameras of one pose can share it. Which kernel, band height, chunk size,
 fill and thread count are used is :class:`RasterTuning`'s choice; the output never depends
 on it.
 """

@@ -407,9 +407,11 @@ def test_upsample_of_a_smooth_image_interpolates():
 
 
 #: (low shape, output shape, scale): factor 2 about the common centre with even and odd output
-#: sides (dual resolution's half-resolution buffers), factor 2 and 3 with aligned frames
-#: (scale None), and grids that are no lattice (4/9, 1/3 at a clipped border) or only along
-#: one axis; each is compared with the gather path.
+#: sides (dual resolution's half-resolution buffers) and with aligned frames (scale None),
+#: factor 3 with aligned frames (its phases' spatial weights differ by an ulp, so it is no
+#: lattice to the bit and every tuning runs the gather path), and grids that
+#: are no lattice (4/9, 1/3 at a clipped border) or only along one axis; each is compared
+#: with the gather path.
 UPSAMPLE_GRIDS = [
     ((24, 32), (48, 64), 0.5),
     ((25, 33), (49, 65), 0.5),
@@ -448,7 +450,7 @@ def test_upsample_lattice_is_bitwise_the_gather_path(grid, dtype):
     for kw in UPSAMPLE_KWARGS:
         expected = joint_bilateral_upsample(low, guide_lo, guide_hi, scale=scale,
                                             tuning=gathers, **kw)
-        tiles = BilateralTuning(lattice_tile_pixels=7)  # tiles of one row or less
+        tiles = BilateralTuning(lattice_tile_pixels=7)  # tiles of one row
         for tuning in (None, tiles, *TUNINGS.values()):
             up = joint_bilateral_upsample(low, guide_lo, guide_hi, scale=scale, tuning=tuning,
                                           **kw)
