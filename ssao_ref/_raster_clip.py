@@ -51,6 +51,14 @@ class VertexClasses(NamedTuple):
     y_subpx: np.ndarray  # (V,) int32
 
 
+def _slopes(camera: Camera):
+    """``(kx, ky, gx, gy)``: the frustum's slopes (``|x_eye| <= kx depth`` inside it) and the
+    guard band's (``|x_px - W/2| <= _GUARD_PX  <=>  |x_eye| <= gx depth``)."""
+    kx = camera.tan_half_fov_y * camera.aspect
+    ky = camera.tan_half_fov_y
+    return kx, ky, kx * (_GUARD_PX / (camera.width / 2.0)), ky * (_GUARD_PX / (camera.height / 2.0))
+
+
 def vertex_classes(x_eye, y_eye, z_eye, camera: Camera) -> VertexClasses:
     """The frustum and guard-band bits and the snapped pixel coordinates of eye-space vertices.
 
@@ -62,11 +70,7 @@ def vertex_classes(x_eye, y_eye, z_eye, camera: Camera) -> VertexClasses:
     x, y = x_eye, y_eye
     d = -z_eye  # depth = -z_eye
     near, far = camera.near, camera.far
-    kx = camera.tan_half_fov_y * camera.aspect
-    ky = camera.tan_half_fov_y
-    # guard-band factor: |x_px - W/2| <= _GUARD_PX  <=>  |x_eye| <= gx * depth
-    gx = kx * (_GUARD_PX / (camera.width / 2.0))
-    gy = ky * (_GUARD_PX / (camera.height / 2.0))
+    kx, ky, gx, gy = _slopes(camera)
     with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
         behind = d < near
         bits = behind.astype(np.uint8)  # bit 1
@@ -123,10 +127,7 @@ def clip_and_snap(vertices_eye, corners, vc: VertexClasses, camera: Camera):
     out_src = direct
     if todo.size:
         near = camera.near
-        kx = camera.tan_half_fov_y * camera.aspect
-        ky = camera.tan_half_fov_y
-        gx = kx * (_GUARD_PX / (camera.width / 2.0))
-        gy = ky * (_GUARD_PX / (camera.height / 2.0))
+        _, _, gx, gy = _slopes(camera)
         tri = np.stack(
             [np.stack([take(comp, take(c, todo)) for comp in vertices_eye], axis=1)
              for c in corners],

@@ -756,16 +756,10 @@ def joint_bilateral_upsample(
     offsets = [int(o) for o in np.arange(-r, r + 1)]
     fy = {o: np.exp(-((cy + o) - uy) ** 2 * inv2s).astype(dtype) for o in offsets}
     fx = {o: np.exp(-((cx + o) - ux) ** 2 * inv2s).astype(dtype) for o in offsets}
-    # f multiplies the range weight afterwards: _range_weight's spatial factor is 1 (ln 1 = 0)
-    no_spatial = dtype.type(1) if kind == "step" else dtype.type(0)
+    no_spatial = _no_spatial(kind, dtype)
     out = np.empty((H, W), dtype)
     lattice_y = _lattice(cy, fy, offsets) if tuning.upsample_lattice else None
     lattice_x = _lattice(cx, fx, offsets) if lattice_y is not None else None
-    if lattice_x is not None:
-        _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, (cy, cx), (fy, fx),
-                          (lattice_y, lattice_x), offsets, r, tuning)
-        out[np.isinf(g_hi)] = 0
-        return out
 
     def tile(y0: int, y1: int, scratch: dict):
         n = y1 - y0
@@ -793,10 +787,21 @@ def joint_bilateral_upsample(
         np.divide(num, den, out=num, where=ok)
         out[y0:y1] = np.where(ok, num, nearest)
 
-    _run_tiles(tile, 0, H, H * W, tuning)
+    if lattice_x is not None:
+        _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, (cy, cx), (fy, fx),
+                          (lattice_y, lattice_x), offsets, r, tuning)
+    else:
+        _run_tiles(tile, 0, H, H * W, tuning)
     # empty output pixels (guide_high inf) take no value: 0, as every empty pixel
     out[np.isinf(g_hi)] = 0
     return out
+
+
+def _no_spatial(kind: str, dtype) -> np.floating:
+    """The spatial factor that leaves :func:`_range_weight`'s weight the range weight alone
+    (1 for the step, ``ln 1 = 0`` for the Gaussian): the upsampler multiplies its separable
+    spatial weights in afterwards."""
+    return dtype.type(1) if kind == "step" else dtype.type(0)
 
 
 def _lattice(c: np.ndarray, f: dict, offsets) -> int | None:
@@ -842,7 +847,7 @@ def _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, 
     Py, Px = periods
     H, W = out.shape
     dtype = out.dtype
-    no_spatial = dtype.type(1) if spec.kind == "step" else dtype.type(0)
+    no_spatial = _no_spatial(spec.kind, dtype)
     phases = [(py, px) for py in range(Py) for px in range(Px)]
     rows_of = {py: len(range(py, H, Py)) for py in range(Py)}
     cols_of = {px: len(range(px, W, Px)) for px in range(Px)}
@@ -873,9 +878,8 @@ def _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, 
                     if spec.kind == "step":
                         # g f_y f_x with g in {0, 1}: 0, or (1 f_y) f_x rounded as the
                         # gather path rounds it (the same float ops on the same scalars)
-                        np.abs(d, out=d)
-                        np.less_equal(d, centre_term, out=mask)
-                        wgt = np.multiply(mask, no_spatial * f_y * fx[ox][px], out=d)
+                        wgt = _range_weight(d, spec, centre_term, no_spatial * f_y * fx[ox][px],
+                                            d, mask)
                     else:
                         wgt = _range_weight(d, spec, centre_term, no_spatial, d, mask)  # g
                         wgt *= f_y
