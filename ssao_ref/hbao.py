@@ -415,21 +415,25 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
 
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
                        bias_rad=math.radians(bias_deg), attenuation=attenuation)
+    # the pixel rays (u, v, -1): u depends on the column only, v on the row only
+    directions_eye = cam.pixel_directions_eye(np.float64, writeable=False)
+    u_of_x, v_of_y = directions_eye[0, :, 0].copy(), directions_eye[:, 0, 1].copy()
+    # the pixels' own entries of the rotation tile, indexed in the view's coordinates so that
+    # a guard band of any width leaves a view pixel's pattern as it is
+    entry_of_y = ((np.arange(h) - g) % TILE) * TILE
+    entry_of_x = (np.arange(w) - g) % TILE
     # flat views of the per-pixel inputs, read by flat index
-    directions_eye = cam.pixel_directions_eye(np.float64, writeable=False).reshape(-1, 3)
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
     capacity = _BLOCK[0] * _BLOCK[1]
     workspace = _Workspace(capacity, dtype)
 
-    def compute(f):
-        y, x = np.divmod(f, w)
-        # the pixels' own entries of the rotation tile, indexed in the view's coordinates so
-        # that a guard band of any width leaves a view pixel's pattern as it is
-        entry = ((y - g) % TILE) * TILE + (x - g) % TILE
+    def compute(y, x):
+        f = y * w + x
+        entry = entry_of_y.take(y) + entry_of_x.take(x)
         # np.take(axis=0) rather than [f]: 4x faster for (N, 3) rows
         out_flat[f] = _exact_kernel(
-            field, y, x, np.take(directions_eye, f, axis=0), np.take(normal_flat, f, axis=0),
-            r_px_flat[f], workspace, *pattern(entry), **kernel_args)
+            field, y, x, u_of_x.take(x), v_of_y.take(y), np.take(normal_flat, f, axis=0),
+            r_px_flat.take(f), workspace, *pattern(entry), **kernel_args)
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
         # contiguous image blocks, so that a chunk's samples read a compact part of the field;
@@ -437,21 +441,27 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         # kernel's per-call cost is paid per `capacity` pixels
         pending, n_pending = [], 0
         rows, cols = _BLOCK
+        whole = np.divmod(np.arange(capacity), cols)  # (i, j) of every pixel of a whole block
         for y0 in range(0, h, rows):
             for x0 in range(0, w, cols):
-                i, j = np.divmod(np.flatnonzero(active[y0:y0 + rows, x0:x0 + cols]),
-                                 min(cols, w - x0))
+                block = active[y0:y0 + rows, x0:x0 + cols]
+                if block.size == capacity and block.all():
+                    i, j = whole[0].copy(), whole[1].copy()
+                else:
+                    i, j = np.divmod(np.flatnonzero(block), block.shape[1])
                 if len(i):
-                    pending.append((y0 + i) * w + (x0 + j))
+                    i += y0
+                    j += x0
+                    pending.append((i, j))
                     n_pending += len(i)
                 if n_pending >= capacity:
-                    f_all = np.concatenate(pending)
+                    y_all, x_all = (np.concatenate(c) for c in zip(*pending))
                     full = n_pending - n_pending % capacity
                     for c0 in range(0, full, capacity):
-                        compute(f_all[c0:c0 + capacity])
-                    pending, n_pending = [f_all[full:]], n_pending - full
+                        compute(y_all[c0:c0 + capacity], x_all[c0:c0 + capacity])
+                    pending, n_pending = [(y_all[full:], x_all[full:])], n_pending - full
         if n_pending:
-            compute(np.concatenate(pending))
+            compute(*(np.concatenate(c) for c in zip(*pending)))
     # Deviation: clip the mean to [0, 1]. With an even number of directions opposite
     # directions pair up and the mean stays in [0, 1]; with an odd number one direction's
     # sin(theta_H) - sin(theta_T) (up to 2 on a steep slope) is not paired and can push the mean
@@ -522,11 +532,13 @@ def _sides(directions: int) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------------------- the kernel
-def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace,
+def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
                   cos_phi, sin_phi, a_steps, a2_steps, *, pixel_size, directions, steps,
                   bias_rad, attenuation):
     """HBAO of the pixels ``(y, x)``, the lecture's sampling.
 
+    Per pixel: ``u, v`` its eye ray ``(u, v, -1)`` (float64), ``normal`` ``(n, 3)``, ``r_px``
+    the projected radius (float64).
     The pixels' pattern (:func:`rotation_tile`): ``cos_phi(i), sin_phi(i)`` the first
     direction of group ``i`` of directions, ``a_steps(k), a2_steps(k)`` the multiplier
     ``a = k + jitter`` of step ``k`` and ``a^2``, ``(n,)`` arrays in the working dtype.
@@ -564,9 +576,10 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     signs, quarters = _sides(directions)
     sides = signs * quarters
     # -- per pixel P, in float64 (once per pixel), then in the working dtype
-    u, v = dir_p[:, 0], dir_p[:, 1]
     m = 1.0 + u * u + v * v  # |dir_P|^2
-    n_x, n_y, n_z = (normal[:, j].astype(np.float64) for j in range(3))
+    normal64 = ws.array("normal64", 3, n, np.float64)
+    np.copyto(normal64.T, normal)  # (n, 3) rows -> three contiguous float64 rows
+    n_x, n_y, n_z = normal64
     n_dot_dir = np.minimum(n_x * u + n_y * v - n_z, -_EDGE_ON * np.sqrt(m))  # < 0: faces us
     G = ws.array("G", 2, n)  # the screen gradient of g / g_P on P's tangent plane
     np.divide(n_x * s, n_dot_dir, out=G[0], casting="same_kind")
@@ -578,13 +591,18 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     # g_P, exactly what a sample of P's own pixel reads; per-pixel operands as full (sides, n)
     # rows (a broadcast operand costs more than a plain one)
     g_p = ws.array("g_p", sides, n)
-    g_p[...] = field.g[base]
+    np.take(field.g, base, out=g_p[0])
+    g_p[1:] = g_p[0]
     m_s = ws.array("m_s", sides, n)
     m_s[...] = m.astype(dt)
-    eps_step_over_m = ws.array("eps_step_over_m", quarters, n)
+    # the step's screen vector and t eps / m at t = one step, as one array so that one
+    # multiplication by the step multiplier gives both the offsets and t eps / m
+    step_eps = ws.array("step_eps", 2 + quarters, n)
+    step_xy, eps_step_over_m = step_eps[:2], step_eps[2:]
     across2 = ws.array("across2", quarters, n)
     lam, q = ws.array("lam", quarters, n), ws.array("q", quarters, n)
-    step_xy = ws.array("step_xy", 2, n)
+    G_swapped = ws.array("G_swapped", 2, n)  # (G_y, G_x): for the turned residual
+    G_swapped[0], G_swapped[1] = G[1], G[0]
     step_dt = step.astype(dt)
     s_u, s_v = (s * u).astype(dt), (s * v).astype(dt)
     step_over_m, step2_over_m = (step / m).astype(dt), (step * step / m).astype(dt)
@@ -593,13 +611,15 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
     occlusion = np.zeros(n, dt)
 
     # -- work arrays: (2, n) screen vectors, (quarters, n) per step, (sides, n) per row
-    offset_xy, pixel_xy, residual_xy = (ws.array(k, 2, n) for k in (
-        "offset_xy", "pixel_xy", "residual_xy"))
-    pixel_i = ws.array("pixel_i", 2, n, index_dtype)
+    offset_t = ws.array("offset_t", 2 + quarters, n)  # the step's offsets and t eps / m
+    offset_xy, t_along = offset_t[:2], offset_t[2:]
+    pixel_xy, residual_xy, product, product_turned = (ws.array(k, 2, n) for k in (
+        "pixel_xy", "residual_xy", "product", "product_turned"))
+    pixel_i, pixel_wp = (ws.array(k, 2, n, index_dtype) for k in ("pixel_i", "pixel_wp"))
     flat, index = ws.array("flat", quarters, n, index_dtype), ws.array("index", sides, n,
                                                                        index_dtype)
-    correction, correction_g, t_along, t2_across2 = (ws.array(k, quarters, n) for k in (
-        "correction", "correction_g", "t_along", "t2_across2"))
+    correction, correction_g, t2_across2 = (ws.array(k, quarters, n) for k in (
+        "correction", "correction_g", "t2_across2"))
     sin_theta_t, wao, ao_prev, ao_next = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev", "ao_next"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
@@ -721,32 +741,29 @@ def _exact_kernel(field: _HeightField, y, x, dir_p, normal, r_px, ws: _Workspace
         for k in range(steps):  # slide "For all samples"
             a = a_steps(k)  # slide "jitter samples": t = a step, t_1 = jitter step
             # slide "Sample linearly out from the point": the exact point p + t d and its
-            # nearest pixel q = p + o (turned rows: p + R o)
-            np.multiply(step_xy, a, out=offset_xy)
+            # nearest pixel q = p + o (turned rows: p + R o); and t eps / m
+            np.multiply(step_eps, a, out=offset_t)
             np.rint(offset_xy, out=pixel_xy)
             if field.clip is not None:  # radii beyond the image: keep the offsets in the pad
                 np.clip(pixel_xy, -field.clip, field.clip, out=pixel_xy)
             np.copyto(pixel_i, pixel_xy, casting="unsafe")  # exact: whole numbers
             # flat offsets: o_y wp + o_x; turned by 90 deg (-o_y, o_x): o_x wp - o_y
-            np.multiply(pixel_i[1], field.wp, out=flat[0])
-            np.add(flat[0], pixel_i[0], out=flat[0])
-            np.add(base, flat[0], out=index_pm[0, 0])
-            if signs == 2:
-                np.subtract(base, flat[0], out=index_pm[1, 0])
-            np.subtract(offset_xy, pixel_xy, out=residual_xy)
-            np.multiply(residual_xy, G, out=offset_xy)  # offset_xy is free: G_x r_x, G_y r_y
-            np.add(offset_xy[0], offset_xy[1], out=correction[0])
+            np.multiply(pixel_i, field.wp, out=pixel_wp)
+            np.add(pixel_wp[1], pixel_i[0], out=flat[0])
             if quarters == 2:
-                np.multiply(pixel_i[0], field.wp, out=flat[1])
-                np.subtract(flat[1], pixel_i[1], out=flat[1])
-                np.add(base, flat[1], out=index_pm[0, 1])
-                np.subtract(base, flat[1], out=index_pm[1, 1])
-                # the residual turned: (-r_y, r_x): G_y r_x - G_x r_y
-                np.multiply(residual_xy[0], G[1], out=offset_xy[0])
-                np.multiply(residual_xy[1], G[0], out=offset_xy[1])
-                np.subtract(offset_xy[0], offset_xy[1], out=correction[1])
+                np.subtract(pixel_wp[0], pixel_i[1], out=flat[1])
+            np.add(base, flat, out=index_pm[0])
+            if signs == 2:
+                np.subtract(base, flat, out=index_pm[1])
+            # the correction G . (f - q): G_x r_x + G_y r_y; for the residual turned,
+            # (-r_y, r_x): G_y r_x - G_x r_y
+            np.subtract(offset_xy, pixel_xy, out=residual_xy)
+            np.multiply(residual_xy, G, out=product)
+            np.add(product[0], product[1], out=correction[0])
+            if quarters == 2:
+                np.multiply(residual_xy, G_swapped, out=product_turned)
+                np.subtract(product_turned[0], product_turned[1], out=correction[1])
             np.multiply(correction, g_p[:quarters], out=correction_g)
-            np.multiply(eps_step_over_m, a, out=t_along)
             np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
                 for j in range(layers):  # the sample of every layer at this location
