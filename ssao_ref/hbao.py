@@ -624,10 +624,9 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         "sin_theta_t", "wao", "ao_prev", "ao_next"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
     # that fewer arrays pass through the cache: e -> |H / z_S|^2 -> inside, |H / z_S| -> r^2
-    # -> W, sin(theta_H) -> AO -> the rise AO - AO_prev
-    g_s, sigma, e, h, sin_theta_h = (ws.array(k, sides, n) for k in (
-        "g_s", "sigma", "e", "h", "sin_theta_h"))
-    h2, inside, r2, W, ao, rise = e, e, h, h, sin_theta_h, sin_theta_h
+    # -> W, sigma -> sin(theta_H) -> AO -> the rise AO - AO_prev
+    g_s, sigma, e, h = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e", "h"))
+    h2, inside, r2, W, sin_theta_h, ao, rise = e, e, h, h, sigma, sigma, sigma
     ones = ws.array("ones", sides, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
 
