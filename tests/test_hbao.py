@@ -214,6 +214,18 @@ def test_hbao_does_not_depend_on_image_size(sampling):
     np.testing.assert_allclose(occ_big[big.inner], occ, atol=1e-9)
 
 
+@pytest.mark.parametrize("size", [(96, 72), (33, 17), (640, 480)])
+def test_pixel_rays_are_a_column_and_a_row_table(size):
+    # hbao reads a pixel's eye ray (u, v, -1) as u of its column and v of its row; that holds
+    # only while the camera's pixel rays are separable, as camera.pixel_directions_eye writes
+    # them: this fails if they ever stop being so
+    cam = Camera(*size, fov_y_deg=50.0).with_guard_band(3)
+    d = cam.pixel_directions_eye(np.float64, writeable=False)
+    np.testing.assert_array_equal(d[..., 0], np.broadcast_to(d[:1, :, 0], d.shape[:2]))
+    np.testing.assert_array_equal(d[..., 1], np.broadcast_to(d[:, :1, 1], d.shape[:2]))
+    assert (d[..., 2] == -1.0).all()
+
+
 def test_hbao_defaults_are_written_once_in_hbao_params():
     # every HBAOParams field is an hbao keyword with the field's default, and vice versa,
     # but for `pixels`: a per-call input (which pixels to compute), not a parameter
