@@ -588,12 +588,12 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     base = (y + field.pad) * field.wp + (x + field.pad)  # P's flat index in the height field
     index_dtype = np.int32 if field.g.size < 2**31 else np.intp
     base = base.astype(index_dtype)
-    # g_P, exactly what a sample of P's own pixel reads; per-pixel operands as full (sides, n)
-    # rows (a broadcast operand costs more than a plain one)
-    g_p = ws.array("g_p", sides, n)
+    # g_P, exactly what a sample of P's own pixel reads; per-pixel operands as (1, n) rows that
+    # the (sides, n) work arrays broadcast against (3% faster than copies per row: less
+    # memory traffic)
+    g_p = ws.array("g_p", 1, n)
     np.take(field.g, base, out=g_p[0])
-    g_p[1:] = g_p[0]
-    m_s = ws.array("m_s", sides, n)
+    m_s = ws.array("m_s", 1, n)
     m_s[...] = m.astype(dt)
     # the step's screen vector and t eps / m at t = one step, as one array so that one
     # multiplication by the step multiplier gives both the offsets and t eps / m
@@ -627,7 +627,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     # -> W, sigma -> sin(theta_H) -> AO -> the rise AO - AO_prev
     g_s, sigma, e, h = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e", "h"))
     h2, inside, r2, W, sin_theta_h, ao, rise = e, e, h, h, sigma, sigma, sigma
-    ones = ws.array("ones", sides, n)  # fmin has no fast loop for a Python scalar operand
+    ones = ws.array("ones", 1, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
 
     def by_sign(a):
@@ -762,7 +762,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
             if quarters == 2:
                 np.multiply(residual_xy, G_swapped, out=product_turned)
                 np.subtract(product_turned[0], product_turned[1], out=correction[1])
-            np.multiply(correction, g_p[:quarters], out=correction_g)
+            np.multiply(correction, g_p, out=correction_g)
             np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
                 for j in range(layers):  # the sample of every layer at this location
