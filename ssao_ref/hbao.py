@@ -620,13 +620,14 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
                                                                        index_dtype)
     correction, correction_g, t2_across2 = (ws.array(k, quarters, n) for k in (
         "correction", "correction_g", "t2_across2"))
-    sin_theta_t, wao, ao_prev, ao_next = (ws.array(k, sides, n) for k in (
-        "sin_theta_t", "wao", "ao_prev", "ao_next"))
+    sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
+        "sin_theta_t", "wao", "ao_prev"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
     # that fewer arrays pass through the cache: e -> |H / z_S|^2 -> inside, |H / z_S| -> r^2
-    # -> W, sigma -> sin(theta_H) -> AO -> the rise AO - AO_prev
+    # -> W, sigma -> sin(theta_H) -> AO -> the new AO_prev; the old AO_prev's array takes the
+    # rise and then the next sample's sigma (sigma and AO_prev trade arrays every step)
     g_s, sigma, e, h = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e", "h"))
-    h2, inside, r2, W, sin_theta_h, ao, rise = e, e, h, h, sigma, sigma, sigma
+    h2, inside, r2, W = e, e, h, h
     ones = ws.array("ones", 1, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
 
@@ -648,14 +649,16 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         dp_work = (rise_s, gain_s, rises_s, all_rise_s)
         index_j = ws.array("index_j", sides, n, index_dtype)
 
-    g_pm, sigma_pm, e_pm, h2_pm = by_sign(g_s), by_sign(sigma), by_sign(e), by_sign(h2)
+    g_pm, e_pm, h2_pm = by_sign(g_s), by_sign(e), by_sign(h2)
 
-    def read_sample(index):
+    def read_sample(index, sigma):
         """The samples at the flat indices ``index`` (their nearest pixels, one sampled layer)
-        for the current step: ``sin_theta_h``, ``W`` and ``inside``, in place."""
+        for the current step: ``W`` and ``inside`` in place, and ``sin_theta_h``, returned in
+        the array ``sigma``."""
         # g_S = R / z_S; NaN: empty or outside the image. Every index lies in the padded
         # field, so mode="wrap" changes no value; it skips the bounds check of the default
         # "raise" (measured 1.5x faster per gather)
+        sigma_pm = by_sign(sigma)
         np.take(field.g, index, out=g_s, mode="wrap")
         # sigma = (g_S - g_P) / g_P = z_P / z_S - 1 (the difference is exact for nearby depths)
         np.subtract(g_s, g_p, out=sigma)
@@ -680,7 +683,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         np.add(h2_pm, t2_across2, out=h2_pm)
         # slide "Calculate two angles", horizon angle: sin(theta_H) = H_z / |H|
         np.sqrt(h2, out=h)
-        np.divide(sigma, h, out=sin_theta_h)
+        sin_theta_h = np.divide(sigma, h, out=sigma)
         # slide "per-sample attenuation factor": r = |S - P| / R = |H / z_S| / g_S
         np.divide(h, g_s, out=r2)
         np.square(r2, out=r2)
@@ -689,6 +692,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         np.fmin(r2, ones, out=W)
         np.subtract(1.0, W, out=W)
         np.ceil(W, out=inside)
+        return sin_theta_h
 
     sin_t_pm = by_sign(sin_theta_t)
     for i in range(directions // sides):
@@ -767,7 +771,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
             if layers > 1:
                 for j in range(layers):  # the sample of every layer at this location
                     np.add(index, j * field.plane, out=index_j)
-                    read_sample(index_j)
+                    sin_theta_h = read_sample(index_j, sigma)
                     np.subtract(sin_theta_h, sin_theta_t, out=ao_l[j])  # its AO
                     np.multiply(ao_l[j], inside, out=ao_l[j])  # 0 outside, as in the plain update
                     np.copyto(W_l[j], W)
@@ -776,21 +780,22 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
                 n_live = _max_over_layers(horizon_s, wao_s, 1 + k * layers, ao_l, W_l,
                                           attenuation, dp_work)
                 continue
-            read_sample(index)
+            sin_theta_h = read_sample(index, sigma)
             # slide "AO = sin(horizon) - sin(tangent)"
-            np.subtract(sin_theta_h, sin_theta_t, out=ao)
+            ao = np.subtract(sin_theta_h, sin_theta_t, out=sin_theta_h)
             # a sample outside the sphere counts as AO = 0 (NaN if empty): it cannot rise
             # above AO_prev >= 0
             np.multiply(ao, inside, out=ao)
             # slide "If (horizon > horizon_prev) ... AO_prev = AO": the new AO_prev is the
-            # larger (fmax: NaN -> AO_prev); the rise AO - AO_prev is 0 where none
-            np.fmax(ao_prev, ao, out=ao_next)
-            np.subtract(ao_next, ao_prev, out=rise)
-            ao_prev, ao_next = ao_next, ao_prev
+            # larger (fmax: NaN -> AO_prev), written over AO; the rise AO - AO_prev, 0 where
+            # none, over the old AO_prev
+            np.fmax(ao_prev, ao, out=ao)
+            rise = np.subtract(ao, ao_prev, out=ao_prev)
             # slide "WAO += W(S) (AO - AO_prev)"; W = 1 without attenuation
             if attenuation:
                 np.multiply(rise, W, out=rise)
             np.add(wao, rise, out=wao)
+            ao_prev, sigma = ao, rise  # the rise's array takes the next sample
         if layers > 1:  # the best choice of layers: the largest WAO of the states
             np.max(wao_s[:n_live], axis=0, out=wao)
         np.add(occlusion, wao.sum(axis=0), out=occlusion)
