@@ -613,11 +613,12 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     # -- work arrays: (2, n) screen vectors, (quarters, n) per step, (sides, n) per row
     offset_t = ws.array("offset_t", 2 + quarters, n)  # the step's offsets and t eps / m
     offset_xy, t_along = offset_t[:2], offset_t[2:]
-    pixel_xy, residual_xy, product, product_turned = (ws.array(k, 2, n) for k in (
-        "pixel_xy", "residual_xy", "product", "product_turned"))
+    # pixel -> the residual, o wp -> the flat offsets (rows reversed: flat[k] is row 1 - k)
+    pixel_xy, product = (ws.array(k, 2, n) for k in ("pixel_xy", "product"))
+    residual_xy = pixel_xy
     pixel_i, pixel_wp = (ws.array(k, 2, n, index_dtype) for k in ("pixel_i", "pixel_wp"))
-    flat, index = ws.array("flat", quarters, n, index_dtype), ws.array("index", sides, n,
-                                                                       index_dtype)
+    flat = pixel_wp[::-1][:quarters]
+    index = ws.array("index", sides, n, index_dtype)
     correction, correction_g, t2_across2 = (ws.array(k, quarters, n) for k in (
         "correction", "correction_g", "t2_across2"))
     sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
@@ -752,7 +753,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
             np.copyto(pixel_i, pixel_xy, casting="unsafe")  # exact: whole numbers
             # flat offsets: o_y wp + o_x; turned by 90 deg (-o_y, o_x): o_x wp - o_y
             np.multiply(pixel_i, field.wp, out=pixel_wp)
-            np.add(pixel_wp[1], pixel_i[0], out=flat[0])
+            np.add(pixel_wp[1], pixel_i[0], out=flat[0])  # in place: flat[0] is pixel_wp[1]
             if quarters == 2:
                 np.subtract(pixel_wp[0], pixel_i[1], out=flat[1])
             np.add(base, flat, out=index_pm[0])
@@ -760,12 +761,12 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
                 np.subtract(base, flat, out=index_pm[1])
             # the correction G . (f - q): G_x r_x + G_y r_y; for the residual turned,
             # (-r_y, r_x): G_y r_x - G_x r_y
-            np.subtract(offset_xy, pixel_xy, out=residual_xy)
+            np.subtract(offset_xy, pixel_xy, out=residual_xy)  # in place: pixel_xy is free
             np.multiply(residual_xy, G, out=product)
             np.add(product[0], product[1], out=correction[0])
             if quarters == 2:
-                np.multiply(residual_xy, G_swapped, out=product_turned)
-                np.subtract(product_turned[0], product_turned[1], out=correction[1])
+                np.multiply(residual_xy, G_swapped, out=product)
+                np.subtract(product[0], product[1], out=correction[1])
             np.multiply(correction, g_p, out=correction_g)
             np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
