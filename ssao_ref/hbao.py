@@ -314,12 +314,15 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     pixels (a sparse ``pixels`` mask: its pixels in image order, in chunks of that size),
     each with its entry of the 4x4 rotation tile. The height field holds inverse
     depth ``R / z`` (the correction is affine in it; ``r`` is one division by it). Per sample
-    the kernel gathers one value per pixel (``np.take``) and runs 21 in-place ufuncs on the
-    block, all in the G-buffer's float dtype; the directions ``phi + {0, 90, 180, 270} deg``
+    the kernel gathers one value per pixel (``np.take``) and runs 21 ufuncs on the block, in
+    place where it can (the kernel is bound by memory traffic: an operand fewer is measurably
+    faster), all in the G-buffer's float dtype; per-pixel operands are single rows that the
+    work arrays broadcast against. The directions ``phi + {0, 90, 180, 270} deg``
     (``directions % 4 == 0``; else the opposite pair, or one) share the index and correction
-    arithmetic of a step, about 6 more ufuncs per sample (``_exact_kernel``). Memory is
-    ``O(H W)`` and does not grow with ``directions * steps``. Time against 64 ``np.take``
-    gathers of the image size: ``benchmarks/bench_hbao.py`` and the README.
+    arithmetic of a step, 15 ufuncs and two small gathers per step, about 4 per sample
+    (``_exact_kernel``). Memory is ``O(H W)`` and does not grow with ``directions * steps``.
+    Time against 64 ``np.take`` gathers of the image size: ``benchmarks/bench_hbao.py`` and
+    the README.
 
     References
     ----------
