@@ -603,7 +603,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     step_eps = ws.array("step_eps", 2 + quarters, n)
     step_xy, eps_step_over_m = step_eps[:2], step_eps[2:]
     across2 = ws.array("across2", quarters, n)
-    lam, q = ws.array("lam", quarters, n), ws.array("q", quarters, n)
+    lam, q, d_x, d_y = (ws.array(k, quarters, n) for k in ("lam", "q", "d_x", "d_y"))
     G_swapped = ws.array("G_swapped", 2, n)  # (G_y, G_x): for the turned residual
     G_swapped[0], G_swapped[1] = G[1], G[0]
     step_dt = step.astype(dt)
@@ -703,28 +703,32 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         # slide "sample from the point in a few uniformly spaced directions ... rotate": the
         # group phi + (sign, quarter) turns; quarter 1 is d turned by +90 deg: (-s_, c)
         c, s_ = cos_phi(i), sin_phi(i)  # phi = 2 pi i / directions + rotation
-        for k, (cq, sq) in enumerate(((c, s_), (-s_, c))[:quarters]):
-            eps = eps_step_over_m[k]  # eps = D . dir_P, in place
-            np.multiply(s_u, cq, out=eps)
-            np.multiply(s_v, sq, out=q[k])
-            np.subtract(eps, q[k], out=eps)
-            np.multiply(G[0], cq, out=lam[k])
-            np.multiply(G[1], sq, out=q[k])
-            np.add(lam[k], q[k], out=lam[k])  # lam = G . d
-            # slide "Calculate two angles", tangent angle: on P's tangent plane
-            # sigma = t lam, so sin(theta_T) = lam / sqrt(m lam^2 - 2 lam eps + s^2)
-            np.multiply(m_s[0], lam[k], out=q[k])
-            np.subtract(q[k], eps, out=q[k])
-            np.subtract(q[k], eps, out=q[k])
-            np.multiply(q[k], lam[k], out=q[k])
-            np.add(q[k], s * s, out=q[k])
-            np.sqrt(q[k], out=q[k])
-            np.divide(lam[k], q[k], out=sin_t_pm[0, k])
-            # t^2 (s^2 - eps^2 / m) and t eps / m at t = one step (a = 1)
-            np.multiply(eps, eps, out=across2[k])
-            np.multiply(across2[k], step2_over_m, out=across2[k])
-            np.subtract(step2_s2, across2[k], out=across2[k])
-            np.multiply(eps, step_over_m, out=eps)
+        # the screen direction of each quarter, as (quarters, n) rows: d = (c, s_), turned
+        d_x[0], d_y[0] = c, s_
+        if quarters == 2:
+            np.negative(s_, out=d_x[1])
+            d_y[1] = c
+        eps = eps_step_over_m  # eps = D . dir_P, in place
+        np.multiply(s_u, d_x, out=eps)
+        np.multiply(s_v, d_y, out=q)
+        np.subtract(eps, q, out=eps)
+        np.multiply(G[0], d_x, out=lam)
+        np.multiply(G[1], d_y, out=q)
+        np.add(lam, q, out=lam)  # lam = G . d
+        # slide "Calculate two angles", tangent angle: on P's tangent plane
+        # sigma = t lam, so sin(theta_T) = lam / sqrt(m lam^2 - 2 lam eps + s^2)
+        np.multiply(m_s, lam, out=q)
+        np.subtract(q, eps, out=q)
+        np.subtract(q, eps, out=q)
+        np.multiply(q, lam, out=q)
+        np.add(q, s * s, out=q)
+        np.sqrt(q, out=q)
+        np.divide(lam, q, out=sin_t_pm[0])
+        # t^2 (s^2 - eps^2 / m) and t eps / m at t = one step (a = 1)
+        np.multiply(eps, eps, out=across2)
+        np.multiply(across2, step2_over_m, out=across2)
+        np.subtract(step2_s2, across2, out=across2)
+        np.multiply(eps, step_over_m, out=eps)
         if signs == 2:
             np.negative(sin_t_pm[0], out=sin_t_pm[1])
         if bias_rad > 0.0:
