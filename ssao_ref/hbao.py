@@ -52,6 +52,10 @@ SAMPLINGS = ("exact",)
 #: default scene. Every pixel is computed on its own, so results do not depend on it.
 _BLOCK = (32, 512)
 
+#: Steps up to which a chunk's step multipliers ``a``, ``a^2`` are gathered once for all its
+#: groups of directions (2% faster at 8 x 8; memory: at most this many rows per chunk).
+_GATHERED_STEPS = 8
+
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
 #: to ``|dir|``) so that the tangent plane stays defined; the rasterizer turns normals toward
 #: the camera, so only exactly edge-on triangles reach it.
@@ -411,9 +415,15 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     def pattern(entry):
         """The kernel's pattern arguments ``(cos_phi, sin_phi, a, a^2)`` for pixels of the tile
         entries ``entry``: each a function of the group or step index giving one value per
-        pixel, rounded to the working dtype once (the same whatever pixels share a chunk);
-        functions rather than ``(steps, n)`` arrays, so that memory does not grow with the
-        steps."""
+        pixel, rounded to the working dtype once (the same whatever pixels share a chunk).
+        Up to :data:`_GATHERED_STEPS` steps, every step's ``a`` and ``a^2`` are gathered once
+        per chunk (each group of directions reads them again); beyond, one step at a time,
+        so that memory stays bounded whatever the steps."""
+        cos_phi, sin_phi, a_table, a2_table = tables
+        if steps <= _GATHERED_STEPS:
+            a_all, a2_all = a_table.take(entry, axis=1), a2_table.take(entry, axis=1)
+            return (lambda i: cos_phi[i].take(entry), lambda i: sin_phi[i].take(entry),
+                    a_all.__getitem__, a2_all.__getitem__)
         return tuple((lambda i, t=t: t[i].take(entry)) for t in tables)
 
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
