@@ -226,6 +226,23 @@ def test_pixel_rays_are_a_column_and_a_row_table(size):
     assert (d[..., 2] == -1.0).all()
 
 
+def test_hbao_step_multipliers_gathered_per_chunk_or_per_step_agree(monkeypatch):
+    # up to _GATHERED_STEPS steps a chunk gathers every step's multipliers at once; beyond,
+    # one step at a time: the two ways must give the same occlusion bit for bit
+    import importlib
+
+    hbao_module = importlib.import_module("ssao_ref.hbao")  # the module, not the function
+    scene = builtin_scene("corner")
+    gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=120, height=90), layers=2)
+    kw = dict(radius=0.6, directions=8, steps=5, angle_bias_deg=0.0)
+    at_once = hbao(gb, **kw)
+    two_layers = hbao(gb, sample_layers=2, **kw)
+    monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", 0)
+    np.testing.assert_array_equal(hbao(gb, **kw), at_once)
+    np.testing.assert_array_equal(hbao(gb, sample_layers=2, **kw), two_layers)
+    assert at_once.max() > 0.05
+
+
 def test_hbao_defaults_are_written_once_in_hbao_params():
     # every HBAOParams field is an hbao keyword with the field's default, and vice versa,
     # but for `pixels`: a per-call input (which pixels to compute), not a parameter
