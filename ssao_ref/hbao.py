@@ -323,8 +323,9 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     faster), all in the G-buffer's float dtype; per-pixel operands are single rows that the
     work arrays broadcast against. The directions ``phi + {0, 90, 180, 270} deg``
     (``directions % 4 == 0``; else the opposite pair, or one) share the index and correction
-    arithmetic of a step, 15 ufuncs and two small gathers per step, about 4 per sample
-    (``_exact_kernel``). Memory is ``O(H W)`` and does not grow with ``directions * steps``.
+    arithmetic of a step, 15 ufuncs per step, about 4 per sample (beyond
+    :data:`_GATHERED_STEPS` steps also two small gathers; ``_exact_kernel``). Memory is
+    ``O(H W)`` and does not grow with ``directions * steps``.
     Time against 64 ``np.take`` gathers of the image size: ``benchmarks/bench_hbao.py`` and
     the README.
 
