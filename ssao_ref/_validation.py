@@ -97,6 +97,16 @@ def check_choice(value, name: str, choices) -> str:
     return value
 
 
+def check_tuning(tuning, cls, default):
+    """``tuning`` as a ``cls``: ``default`` for None, else it must be a ``cls`` (named in the
+    error)."""
+    if tuning is None:
+        return default
+    if not isinstance(tuning, cls):
+        raise ValueError(f"tuning must be a {cls.__name__} or None, got {type(tuning).__name__}")
+    return tuning
+
+
 def check_vector3(value, name: str) -> tuple[float, float, float]:
     try:
         a = np.asarray(value)

@@ -46,6 +46,7 @@ from ._validation import (
     check_finite,
     check_int,
     check_real,
+    check_tuning,
     count_and_first,
 )
 
@@ -177,14 +178,6 @@ def _check_guide(guide, name: str, shape: tuple, dtype, *, relative: bool) -> np
                 f"{g[first]!r} at index {first}"
             )
     return g
-
-
-def _check_tuning(tuning) -> BilateralTuning:
-    if tuning is None:
-        return BilateralTuning()
-    if not isinstance(tuning, BilateralTuning):
-        raise ValueError(f"tuning must be a BilateralTuning or None, got {type(tuning).__name__}")
-    return tuning
 
 
 def _check_range(range, depth_threshold, sigma_range):
@@ -514,7 +507,7 @@ def bilateral(image, *, radius, sigma_spatial, sigma_range, window="square", bor
     sigma_range = check_real(sigma_range, "sigma_range", positive=True, allow_inf=True)
     check_choice(window, "window", WINDOWS)
     check_choice(border, "border", BORDERS)
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, BilateralTuning, BilateralTuning())
     if img.size == 0 or radius == 0:
         return img.copy()
     guide, spec = _prepare_guide(img, "gaussian", sigma_range, False)
@@ -624,7 +617,7 @@ def cross_bilateral(
     kind, value = _check_range(range, depth_threshold, sigma_range)
     check_choice(window, "window", WINDOWS)
     check_choice(border, "border", BORDERS)
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, BilateralTuning, BilateralTuning())
     if img.size == 0 or radius == 0:
         return img.copy()
     guide_k, spec = _prepare_guide(g, kind, value, relative)
@@ -727,7 +720,7 @@ def joint_bilateral_upsample(
     sigma_spatial = check_real(sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
     kind, value = _check_range(range, depth_threshold, sigma_range)
     check_choice(border, "border", BORDERS)
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, BilateralTuning, BilateralTuning())
     dtype = lo.dtype
     if H * W == 0:
         return np.zeros((H, W), dtype)

@@ -51,7 +51,7 @@ import numpy as np
 
 from . import _raster_clip, _raster_peel, _raster_setup, _raster_stamp
 from ._raster_common import take
-from ._validation import check_int, check_real
+from ._validation import check_int, check_real, check_tuning
 from .camera import Camera
 from .gbuffer import GBuffer
 from .meshes import mesh_arrays
@@ -216,7 +216,7 @@ def eye_space_mesh(mesh, camera: Camera, *, tuning: RasterTuning | None = None) 
     """
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, RasterTuning, RasterTuning())
     with ThreadPoolExecutor(tuning.threads) as pool:
         return _eye_space_mesh(mesh, camera, tuning, pool)
 
@@ -263,14 +263,6 @@ def _eye_space_mesh(mesh, camera: Camera, tuning: RasterTuning, pool) -> EyeSpac
     )
 
 
-def _check_tuning(tuning) -> RasterTuning:
-    if tuning is None:
-        return RasterTuning()
-    if not isinstance(tuning, RasterTuning):
-        raise ValueError(f"tuning must be a RasterTuning or None, got {type(tuning).__name__}")
-    return tuning
-
-
 def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | None = None) -> GBuffer:
     """Rasterize a triangle mesh into a depth-peeled G-buffer.
 
@@ -314,7 +306,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
     layers = check_int(layers, "layers", minimum=1, maximum=_MAX_LAYERS)
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, RasterTuning, RasterTuning())
     if isinstance(mesh, EyeSpaceMesh) and not np.array_equal(mesh.eye_from_world,
                                                               camera.eye_from_world):
         raise ValueError(

@@ -88,7 +88,14 @@ from typing import NamedTuple
 import numpy as np
 
 from . import origins, rays, raytrace
-from ._validation import as_float_array, check_choice, check_finite, check_int, check_real
+from ._validation import (
+    as_float_array,
+    check_choice,
+    check_finite,
+    check_int,
+    check_real,
+    check_tuning,
+)
 from .gbuffer import GBuffer
 from .heightfield import heightfield_mesh
 from .meshes import mesh_arrays
@@ -178,14 +185,6 @@ def _check_options(radius, samples, weighting, falloff, seed, target_stderr):
     if target_stderr is not None:
         target_stderr = check_real(target_stderr, "target_stderr", positive=True)
     return radius, samples, seed, target_stderr
-
-
-def _check_tuning(tuning):
-    if tuning is None:
-        return rays.DEFAULT_TUNING
-    if not isinstance(tuning, RayTuning):
-        raise ValueError(f"tuning must be a RayTuning or None, got {type(tuning).__name__}")
-    return tuning
 
 
 def _unit_normals(normals: np.ndarray, name: str) -> np.ndarray:
@@ -319,7 +318,7 @@ def reference_ao_at(
     radius, samples, seed, target_stderr = _check_options(
         radius, samples, weighting, falloff, seed, target_stderr
     )
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, RayTuning, rays.DEFAULT_TUNING)
     points_in = as_float_array(points, "points")
     points = points_in.astype(np.float64)
     normals = as_float_array(normals, "normals", dtype=np.float64)
@@ -486,7 +485,7 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
         radius, samples, weighting, falloff, seed, target_stderr
     )
     check_choice(target, "target", TARGETS)
-    tuning = _check_tuning(tuning)
+    tuning = check_tuning(tuning, RayTuning, rays.DEFAULT_TUNING)
     # the mesh is traced only for target="mesh"; the height field is built from the G-buffer
     vertices, faces = _check_mesh(mesh) if target == "mesh" else (None, None)
     layer = check_int(layer, "layer", minimum=0, maximum=gbuffer.layers - 1)
