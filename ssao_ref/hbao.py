@@ -53,7 +53,8 @@ SAMPLINGS = ("exact",)
 _BLOCK = (32, 512)
 
 #: Steps up to which a chunk's step multipliers ``a``, ``a^2`` are gathered once for all its
-#: groups of directions (2% faster at 8 x 8; memory: at most this many rows per chunk).
+#: groups of directions (3% faster at 8 x 8 on `default`, median of 21 alternated rounds;
+#: memory: at most this many rows per chunk).
 _GATHERED_STEPS = 8
 
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
