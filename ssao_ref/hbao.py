@@ -616,8 +616,6 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     step_xy, eps_step_over_m = step_eps[:2], step_eps[2:]
     across2 = ws.array("across2", quarters, n)
     lam, q, d_x, d_y = (ws.array(k, quarters, n) for k in ("lam", "q", "d_x", "d_y"))
-    G_swapped = ws.array("G_swapped", 2, n)  # (G_y, G_x): for the turned residual
-    G_swapped[0], G_swapped[1] = G[1], G[0]
     step_dt = step.astype(dt)
     s_u, s_v = (s * u).astype(dt), (s * v).astype(dt)
     step_over_m, step2_over_m = (step / m).astype(dt), (step * step / m).astype(dt)
@@ -628,22 +626,27 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     # -- work arrays: (2, n) screen vectors, (quarters, n) per step, (sides, n) per row
     offset_t = ws.array("offset_t", 2 + quarters, n)  # the step's offsets and t eps / m
     offset_xy, t_along = offset_t[:2], offset_t[2:]
-    # pixel -> the residual, o wp -> the flat offsets (rows reversed: flat[k] is row 1 - k)
-    pixel_xy, product = (ws.array(k, 2, n) for k in ("pixel_xy", "product"))
-    residual_xy = pixel_xy
-    pixel_i, pixel_wp = (ws.array(k, 2, n, index_dtype) for k in ("pixel_i", "pixel_wp"))
-    flat = pixel_wp[::-1][:quarters]
-    index = ws.array("index", sides, n, index_dtype)
-    correction, correction_g, t2_across2 = (ws.array(k, quarters, n) for k in (
-        "correction", "correction_g", "t2_across2"))
+    # the residual is written over the offsets; one array holds in turn the nearest pixel,
+    # the products of the correction and g_P times the correction
+    residual_xy = offset_xy
+    pixel_xy = product = ws.array("pixel_xy", 2, n)
+    correction_g = pixel_xy[:quarters]
+    # the integer work of the index in one (4, n) array, in turn: the pixel offsets o (rows
+    # 2, 3), o wp (rows 1, 0), the flat offsets (rows 0, 1) and the flat indices (rows :sides)
+    index_work = ws.array("index_work", 4, n, index_dtype)
+    pixel_i, pixel_wp, flat = index_work[2:], index_work[1::-1], index_work[:quarters]
+    index = index_work[:sides]
+    correction, t2_across2 = (ws.array(k, quarters, n) for k in ("correction", "t2_across2"))
     sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
-    # that fewer arrays pass through the cache: e -> |H / z_S|^2 -> inside, |H / z_S| -> r^2
-    # -> W, sigma -> sin(theta_H) -> AO -> the new AO_prev; the old AO_prev's array takes the
-    # rise and then the next sample's sigma (sigma and AO_prev trade arrays every step)
-    g_s, sigma, e, h = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e", "h"))
-    h2, inside, r2, W = e, e, h, h
+    # that fewer arrays pass through the cache: e -> |H / z_S|^2 -> |H / z_S| -> r -> r^2 ->
+    # W, g_S -> inside, sigma -> sin(theta_H) -> AO -> the new AO_prev; the old AO_prev's
+    # array takes the rise and then the next sample's sigma (sigma and AO_prev trade arrays
+    # every step)
+    g_s, sigma, e = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e"))
+    h2 = h = r2 = W = e
+    inside = g_s
     ones = ws.array("ones", 1, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
 
@@ -775,17 +778,17 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
             np.add(pixel_wp[1], pixel_i[0], out=flat[0])  # in place: flat[0] is pixel_wp[1]
             if quarters == 2:
                 np.subtract(pixel_wp[0], pixel_i[1], out=flat[1])
-            np.add(base, flat, out=index_pm[0])
-            if signs == 2:
+            if signs == 2:  # first, over o (no longer needed); then over the flat offsets
                 np.subtract(base, flat, out=index_pm[1])
+            np.add(base, flat, out=index_pm[0])
             # the correction G . (f - q): G_x r_x + G_y r_y; for the residual turned,
             # (-r_y, r_x): G_y r_x - G_x r_y
-            np.subtract(offset_xy, pixel_xy, out=residual_xy)  # in place: pixel_xy is free
-            np.multiply(residual_xy, G, out=product)
+            np.subtract(offset_xy, pixel_xy, out=residual_xy)  # in place over the offsets
+            np.multiply(residual_xy, G, out=product)  # over the nearest pixel, now free
             np.add(product[0], product[1], out=correction[0])
             if quarters == 2:
-                np.multiply(residual_xy, G_swapped, out=product)
-                np.subtract(product[0], product[1], out=correction[1])
+                np.multiply(residual_xy[::-1], G, out=product)  # (r_y G_x, r_x G_y)
+                np.subtract(product[1], product[0], out=correction[1])
             np.multiply(correction, g_p, out=correction_g)
             np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
