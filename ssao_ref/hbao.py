@@ -631,11 +631,6 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     residual_xy = offset_xy
     pixel_xy = product = ws.array("pixel_xy", 2, n)
     correction_g = pixel_xy[:quarters]
-    # the integer work of the index in one (4, n) array, in turn: the pixel offsets o (rows
-    # 2, 3), o wp (rows 1, 0), the flat offsets (rows 0, 1) and the flat indices (rows :sides)
-    index_work = ws.array("index_work", 4, n, index_dtype)
-    pixel_i, pixel_wp, flat = index_work[2:], index_work[1::-1], index_work[:quarters]
-    index = index_work[:sides]
     correction, t2_across2 = (ws.array(k, quarters, n) for k in ("correction", "t2_across2"))
     sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev"))
@@ -649,13 +644,22 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     inside = g_s
     ones = ws.array("ones", 1, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
+    # the integer work of the index in one (4, n) array, in turn: the pixel offsets o (rows
+    # 2, 3), o wp (rows 1, 0), the flat offsets (rows 0, 1) and the flat indices (rows :sides).
+    # With one sampled layer and 4 rows, e's memory: the index is read before e is written
+    layers = field.layers
+    if layers == 1 and sides == 4 and np.dtype(index_dtype).itemsize == e.itemsize:
+        index_work = e.view(index_dtype)
+    else:
+        index_work = ws.array("index_work", 4, n, index_dtype)
+    pixel_i, pixel_wp, flat = index_work[2:], index_work[1::-1], index_work[:quarters]
+    index = index_work[:sides]
 
     def by_sign(a):
         """A ``(sides, n)`` array as ``(signs, quarters, n)``: ``[0]`` the + rows, ``[1]`` the -."""
         return a.reshape(signs, quarters, n)
 
     index_pm = by_sign(index)
-    layers = field.layers
     if layers > 1:  # the sample of each layer, and the states of the choice (_max_over_layers)
         ao_l, W_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
                      for k in ("ao_l", "W_l"))
