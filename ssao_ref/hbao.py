@@ -626,12 +626,14 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     # -- work arrays: (2, n) screen vectors, (quarters, n) per step, (sides, n) per row
     offset_t = ws.array("offset_t", 2 + quarters, n)  # the step's offsets and t eps / m
     offset_xy, t_along = offset_t[:2], offset_t[2:]
-    # the residual is written over the offsets; one array holds in turn the nearest pixel,
-    # the products of the correction and g_P times the correction
+    # the residual is written over the offsets, and t^2 (s^2 - eps^2 / m) over the residual
+    # once the correction is known; one array holds in turn the nearest pixel, the products of
+    # the correction and g_P times the correction
     residual_xy = offset_xy
+    t2_across2 = residual_xy[:quarters]
     pixel_xy = product = ws.array("pixel_xy", 2, n)
     correction_g = pixel_xy[:quarters]
-    correction, t2_across2 = (ws.array(k, quarters, n) for k in ("correction", "t2_across2"))
+    correction = ws.array("correction", quarters, n)
     sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
