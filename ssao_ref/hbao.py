@@ -573,7 +573,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     |H / z_S| / g_S``. On P's tangent plane ``g / g_P = 1 + G . (f - p)`` at the screen point
     ``f`` (``G`` the screen gradient, from the geometric normal), so the tangent's ``sigma`` is
     ``t G . d``, and a sample read at pixel ``q`` is moved to the exact point ``f`` by adding
-    ``G . (f - q)`` to its ``sigma`` and ``g_P G . (f - q)`` to its ``g``.
+    ``g_P G . (f - q)`` to its ``g`` (to ``g_S - g_P``, then ``sigma`` and ``g_S`` follow).
 
     *Implementation, not a deviation:* the directions of a group (:func:`_sides`) are
     ``d`` turned by quarter or half turns, and so are their samples: ``rint`` is odd and
@@ -608,6 +608,8 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     # memory traffic)
     g_p = ws.array("g_p", 1, n)
     np.take(field.g, base, out=g_p[0])
+    G_g = ws.array("G_g", 2, n)  # g_P G: the screen gradient of g on P's tangent plane
+    np.multiply(G, g_p, out=G_g)
     m_s = ws.array("m_s", 1, n)
     m_s[...] = m.astype(dt)
     # the step's screen vector and t eps / m at t = one step, as one array so that one
@@ -628,12 +630,12 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     offset_xy, t_along = offset_t[:2], offset_t[2:]
     # the residual is written over the offsets, and t^2 (s^2 - eps^2 / m) over the residual
     # once the correction is known; one array holds in turn the nearest pixel, the products of
-    # the correction and g_P times the correction
+    # the correction and the correction itself
     residual_xy = offset_xy
     t2_across2 = residual_xy[:quarters]
     pixel_xy = product = ws.array("pixel_xy", 2, n)
     correction_g = pixel_xy[:quarters]
-    correction = ws.array("correction", quarters, n)
+    product_turned = ws.array("product_turned", 2, n)
     sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
@@ -674,7 +676,7 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         dp_work = (rise_s, gain_s, rises_s, all_rise_s)
         index_j = ws.array("index_j", sides, n, index_dtype)
 
-    g_pm, e_pm, h2_pm = by_sign(g_s), by_sign(e), by_sign(h2)
+    e_pm, h2_pm = by_sign(e), by_sign(h2)
 
     def read_sample(index, sigma):
         """The samples at the flat indices ``index`` (their nearest pixels, one sampled layer)
@@ -685,19 +687,18 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
         # "raise" (measured 1.5x faster per gather)
         sigma_pm = by_sign(sigma)
         np.take(field.g, index, out=g_s, mode="wrap")
-        # sigma = (g_S - g_P) / g_P = z_P / z_S - 1 (the difference is exact for nearby depths)
+        # g_S - g_P (exact for nearby depths)
         np.subtract(g_s, g_p, out=sigma)
-        np.divide(sigma, g_p, out=sigma)
         # [deviation] the sample moved from q's centre to the exact point along P's tangent
-        # plane: sigma += G . (f - q), g_S += g_P G . (f - q) (rows -: the residual is
-        # opposite). Added to sigma, not to g_S before the difference: sigma is small, and
-        # g_S + g_P G . (f - q) would round at g's magnitude (10x the occlusion of a float32
-        # tilted plane at bias 0, measured)
-        np.add(sigma_pm[0], correction, out=sigma_pm[0])
-        np.add(g_pm[0], correction_g, out=g_pm[0])
+        # plane: g_S += g_P G . (f - q) (rows -: the residual is opposite). Added to the small
+        # difference, not to g_S: g_S + g_P G . (f - q) would round at g's magnitude (10x the
+        # occlusion of a float32 tilted plane at bias 0, measured)
+        np.add(sigma_pm[0], correction_g, out=sigma_pm[0])
         if signs == 2:
-            np.subtract(sigma_pm[1], correction, out=sigma_pm[1])
-            np.subtract(g_pm[1], correction_g, out=g_pm[1])
+            np.subtract(sigma_pm[1], correction_g, out=sigma_pm[1])
+        np.add(sigma, g_p, out=g_s)  # the moved sample's g_S
+        # sigma = (g_S - g_P) / g_P = z_P / z_S - 1
+        np.divide(sigma, g_p, out=sigma)
         # e = sigma - t eps / m (rows -: + t eps / m)
         np.subtract(sigma_pm[0], t_along, out=e_pm[0])
         if signs == 2:
@@ -787,15 +788,15 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
             if signs == 2:  # first, over o (no longer needed); then over the flat offsets
                 np.subtract(base, flat, out=index_pm[1])
             np.add(base, flat, out=index_pm[0])
-            # the correction G . (f - q): G_x r_x + G_y r_y; for the residual turned,
-            # (-r_y, r_x): G_y r_x - G_x r_y
+            # the correction of g, g_P G . (f - q): G_x r_x + G_y r_y with G_g = g_P G; for
+            # the residual turned, (-r_y, r_x): G_y r_x - G_x r_y
             np.subtract(offset_xy, pixel_xy, out=residual_xy)  # in place over the offsets
-            np.multiply(residual_xy, G, out=product)  # over the nearest pixel, now free
-            np.add(product[0], product[1], out=correction[0])
+            np.multiply(residual_xy, G_g, out=product)  # over the nearest pixel, now free
             if quarters == 2:
-                np.multiply(residual_xy[::-1], G, out=product)  # (r_y G_x, r_x G_y)
-                np.subtract(product[1], product[0], out=correction[1])
-            np.multiply(correction, g_p, out=correction_g)
+                np.multiply(residual_xy[::-1], G_g, out=product_turned)  # (r_y G_x, r_x G_y)
+            np.add(product[0], product[1], out=correction_g[0])  # in place
+            if quarters == 2:
+                np.subtract(product_turned[1], product_turned[0], out=correction_g[1])
             np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
                 for j in range(layers):  # the sample of every layer at this location
