@@ -56,6 +56,7 @@ _BLOCK = (32, 512)
 #: groups of directions (3% faster at 8 x 8 on `default`, median of 21 alternated rounds;
 #: memory: at most this many rows per chunk).
 _GATHERED_STEPS = 8
+assert _BLOCK[0] % TILE == 0 and _BLOCK[1] % TILE == 0  # every whole block has one pattern
 
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
 #: to ``|dir|``) so that the tangent plane stays defined; the rasterizer turns normals toward
@@ -439,31 +440,51 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     entry_of_x = (np.arange(w) - g) % TILE
     # flat views of the per-pixel inputs, read by flat index
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
-    capacity = _BLOCK[0] * _BLOCK[1]
+    rows, cols = _BLOCK
+    capacity = rows * cols
     workspace = _Workspace(capacity, dtype)
+    # P's flat index in the height field, in the kernel's index type
+    index_dtype = np.int32 if field.g.size < 2**31 else np.intp
+    pad, wp = field.pad, field.wp
 
     def compute(y, x):
+        """The pixels ``(y, x)``, any of them."""
         f = y * w + x
         entry = entry_of_y.take(y) + entry_of_x.take(x)
+        base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
         # np.take(axis=0) rather than [f]: 4x faster for (N, 3) rows
         out_flat[f] = _exact_kernel(
-            field, y, x, u_of_x.take(x), v_of_y.take(y), np.take(normal_flat, f, axis=0),
+            field, base, u_of_x.take(x), v_of_y.take(y), np.take(normal_flat, f, axis=0),
             r_px_flat.take(f), workspace, *pattern(entry), **kernel_args)
+
+    # a whole block, read and written by slicing: its pixels in row order, and their pattern,
+    # the same for every whole block (its corner is a multiple of the tile in both axes)
+    whole_i, whole_j = np.divmod(np.arange(capacity), cols)
+    whole_base = (whole_i * wp + whole_j).astype(index_dtype)
+    whole_pattern = []  # made at the first whole block
+
+    def compute_block(y0, x0):
+        """The whole block of ``_BLOCK`` pixels at ``(y0, x0)``."""
+        if not whole_pattern:
+            whole_pattern.extend(pattern(entry_of_y.take(whole_i) + entry_of_x.take(whole_j)))
+        block = (slice(y0, y0 + rows), slice(x0, x0 + cols))
+        out[block] = _exact_kernel(
+            field, whole_base + ((y0 + pad) * wp + (x0 + pad)), np.tile(u_of_x[x0:x0 + cols], rows),
+            np.repeat(v_of_y[y0:y0 + rows], cols), normal[block], r_px[block].ravel(), workspace,
+            *whole_pattern, **kernel_args).reshape(rows, cols)
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
         # contiguous image blocks, so that a chunk's samples read a compact part of the field;
-        # the pixels of a sparse mask gather over blocks into whole chunks, so that the
-        # kernel's per-call cost is paid per `capacity` pixels
+        # the pixels of other blocks (edges, a sparse mask) gather over blocks into whole
+        # chunks, so that the kernel's per-call cost is paid per `capacity` pixels
         pending, n_pending = [], 0
-        rows, cols = _BLOCK
-        whole = np.divmod(np.arange(capacity), cols)  # (i, j) of every pixel of a whole block
         for y0 in range(0, h, rows):
             for x0 in range(0, w, cols):
                 block = active[y0:y0 + rows, x0:x0 + cols]
                 if block.size == capacity and block.all():
-                    i, j = whole[0].copy(), whole[1].copy()
-                else:
-                    i, j = np.divmod(np.flatnonzero(block), block.shape[1])
+                    compute_block(y0, x0)
+                    continue
+                i, j = np.divmod(np.flatnonzero(block), block.shape[1])
                 if len(i):
                     i += y0
                     j += x0
@@ -547,13 +568,14 @@ def _sides(directions: int) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------------------- the kernel
-def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
+def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
                   cos_phi, sin_phi, a_steps, a2_steps, *, pixel_size, directions, steps,
                   bias_rad, attenuation):
-    """HBAO of the pixels ``(y, x)``, the lecture's sampling.
+    """HBAO of ``n`` pixels, the lecture's sampling; their occlusion, ``(n,)``.
 
-    Per pixel: ``u, v`` its eye ray ``(u, v, -1)`` (float64), ``normal`` ``(n, 3)``, ``r_px``
-    the projected radius (float64).
+    Per pixel: ``base`` its flat index in ``field`` (an integer array, the index type of the
+    samples), ``u, v`` its eye ray ``(u, v, -1)`` (float64), ``normal`` ``(..., 3)`` (the
+    pixels in row order over the leading axes), ``r_px`` the projected radius (float64).
     The pixels' pattern (:func:`rotation_tile`): ``cos_phi(i), sin_phi(i)`` the first
     direction of group ``i`` of directions, ``a_steps(k), a2_steps(k)`` the multiplier
     ``a = k + jitter`` of step ``k`` and ``a^2``, ``(n,)`` arrays in the working dtype.
@@ -587,22 +609,21 @@ def _exact_kernel(field: _HeightField, y, x, u, v, normal, r_px, ws: _Workspace,
     """
     dt = ws.dtype
     s = pixel_size
-    n = len(y)
+    n = len(base)
     signs, quarters = _sides(directions)
     sides = signs * quarters
     # -- per pixel P, in float64 (once per pixel), then in the working dtype
     m = 1.0 + u * u + v * v  # |dir_P|^2
     normal64 = ws.array("normal64", 3, n, np.float64)
-    np.copyto(normal64.T, normal)  # (n, 3) rows -> three contiguous float64 rows
+    # (..., 3) rows -> three contiguous float64 rows
+    np.copyto(normal64.reshape(3, *normal.shape[:-1]), np.moveaxis(normal, -1, 0))
     n_x, n_y, n_z = normal64
     n_dot_dir = np.minimum(n_x * u + n_y * v - n_z, -_EDGE_ON * np.sqrt(m))  # < 0: faces us
     G = ws.array("G", 2, n)  # the screen gradient of g / g_P on P's tangent plane
     np.divide(n_x * s, n_dot_dir, out=G[0], casting="same_kind")
     np.divide(n_y * -s, n_dot_dir, out=G[1], casting="same_kind")
     step = r_px / steps  # slide "use this to set the filter radius": each pixel its own step
-    base = (y + field.pad) * field.wp + (x + field.pad)  # P's flat index in the height field
-    index_dtype = np.int32 if field.g.size < 2**31 else np.intp
-    base = base.astype(index_dtype)
+    index_dtype = base.dtype
     # g_P, exactly what a sample of P's own pixel reads; per-pixel operands as (1, n) rows that
     # the (sides, n) work arrays broadcast against (3% faster than copies per row: less
     # memory traffic)
