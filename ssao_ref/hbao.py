@@ -661,9 +661,9 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
         "sin_theta_t", "wao", "ao_prev"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
     # that fewer arrays pass through the cache: e -> |H / z_S|^2 -> |H / z_S| -> r -> r^2 ->
-    # W, g_S -> inside, sigma -> sin(theta_H) -> AO -> the new AO_prev; the old AO_prev's
-    # array takes the rise and then the next sample's sigma (sigma and AO_prev trade arrays
-    # every step)
+    # W, the moved sample's g_S -> inside, sigma's: g_S as read -> g_S - g_P -> sigma ->
+    # sin(theta_H) -> AO -> the new AO_prev; the old AO_prev's array takes the rise and then
+    # the next sample's sigma (sigma and AO_prev trade arrays every step)
     g_s, sigma, e = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e"))
     h2 = h = r2 = W = e
     inside = g_s
@@ -703,13 +703,14 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
         """The samples at the flat indices ``index`` (their nearest pixels, one sampled layer)
         for the current step: ``W`` and ``inside`` in place, and ``sin_theta_h``, returned in
         the array ``sigma``."""
-        # g_S = R / z_S; NaN: empty or outside the image. Every index lies in the padded
-        # field, so mode="wrap" changes no value; it skips the bounds check of the default
-        # "raise" (measured 1.5x faster per gather)
+        # g_S = R / z_S, read into sigma's array (the difference is taken in place); NaN:
+        # empty or outside the image. Every index lies in the padded field, so mode="wrap"
+        # changes no value; it skips the bounds check of the default "raise" (measured 1.5x
+        # faster per gather)
         sigma_pm = by_sign(sigma)
-        np.take(field.g, index, out=g_s, mode="wrap")
+        np.take(field.g, index, out=sigma, mode="wrap")
         # g_S - g_P (exact for nearby depths)
-        np.subtract(g_s, g_p, out=sigma)
+        np.subtract(sigma, g_p, out=sigma)
         # [deviation] the sample moved from q's centre to the exact point along P's tangent
         # plane: g_S += g_P G . (f - q) (rows -: the residual is opposite). Added to the small
         # difference, not to g_S: g_S + g_P G . (f - q) would round at g's magnitude (10x the
