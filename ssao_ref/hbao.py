@@ -410,24 +410,33 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
            for i in range(directions // (signs * quarters))]
     cos_table = np.array([[math.cos(p) for p in row] for row in phi])  # (groups, TILE**2)
     sin_table = np.array([[math.sin(p) for p in row] for row in phi])
+    # the screen direction d = (cos phi, sin phi) of each quarter: quarter 1 is d turned by
+    # +90 deg, (-sin phi, cos phi); (groups, quarters, TILE**2)
+    dx_table = np.stack([cos_table, -sin_table][:quarters], axis=1).astype(dtype)
+    dy_table = np.stack([sin_table, cos_table][:quarters], axis=1).astype(dtype)
     a_table = np.arange(steps)[:, None] + jit.ravel()[None, :]  # (steps, TILE**2)
-    a2_table = a_table * a_table
+    a_table, a2_table = a_table.astype(dtype), (a_table * a_table).astype(dtype)
+    groups = len(phi)
 
-    tables = tuple(t.astype(dtype) for t in (cos_table, sin_table, a_table, a2_table))
+    def pattern(entry, keep=False):
+        """The kernel's pattern arguments ``(direction, a, a^2)`` for pixels of the tile
+        entries ``entry``, each a function of the group or step index: ``direction(i)`` the
+        screen directions ``(d_x, d_y)`` of group ``i``, ``(quarters, n)`` each, and the step
+        multiplier ``a`` and ``a^2`` of step ``k``, ``(n,)``; rounded to the working dtype once
+        (the same whatever pixels share a chunk). Up to :data:`_GATHERED_STEPS` steps, every
+        step's ``a`` and ``a^2`` are gathered at once (each group of directions reads them
+        again); beyond, one step at a time, so that memory stays bounded whatever the steps.
+        ``keep``: the pattern serves many chunks (a whole block's), so that up to
+        :data:`_GATHERED_STEPS` groups, their directions are gathered once too."""
+        def direction(i):
+            return dx_table[i].take(entry, axis=1), dy_table[i].take(entry, axis=1)
 
-    def pattern(entry):
-        """The kernel's pattern arguments ``(cos_phi, sin_phi, a, a^2)`` for pixels of the tile
-        entries ``entry``: each a function of the group or step index giving one value per
-        pixel, rounded to the working dtype once (the same whatever pixels share a chunk).
-        Up to :data:`_GATHERED_STEPS` steps, every step's ``a`` and ``a^2`` are gathered once
-        per chunk (each group of directions reads them again); beyond, one step at a time,
-        so that memory stays bounded whatever the steps."""
-        cos_phi, sin_phi, a_table, a2_table = tables
+        if keep and groups <= _GATHERED_STEPS:
+            direction = [direction(i) for i in range(groups)].__getitem__
         if steps <= _GATHERED_STEPS:
             a_all, a2_all = a_table.take(entry, axis=1), a2_table.take(entry, axis=1)
-            return (lambda i: cos_phi[i].take(entry), lambda i: sin_phi[i].take(entry),
-                    a_all.__getitem__, a2_all.__getitem__)
-        return tuple((lambda i, t=t: t[i].take(entry)) for t in tables)
+            return direction, a_all.__getitem__, a2_all.__getitem__
+        return direction, lambda k: a_table[k].take(entry), lambda k: a2_table[k].take(entry)
 
     kernel_args = dict(pixel_size=cam.pixel_size, directions=directions, steps=steps,
                        bias_rad=math.radians(bias_deg), attenuation=attenuation)
@@ -466,7 +475,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     def compute_block(y0, x0):
         """The whole block of ``_BLOCK`` pixels at ``(y0, x0)``."""
         if not whole_pattern:
-            whole_pattern.extend(pattern(entry_of_y.take(whole_i) + entry_of_x.take(whole_j)))
+            entry = entry_of_y.take(whole_i) + entry_of_x.take(whole_j)
+            whole_pattern.extend(pattern(entry, keep=True))
         block = (slice(y0, y0 + rows), slice(x0, x0 + cols))
         out[block] = _exact_kernel(
             field, whole_base + ((y0 + pad) * wp + (x0 + pad)), np.tile(u_of_x[x0:x0 + cols], rows),
@@ -569,16 +579,18 @@ def _sides(directions: int) -> tuple[int, int]:
 
 # ---------------------------------------------------------------------------- the kernel
 def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
-                  cos_phi, sin_phi, a_steps, a2_steps, *, pixel_size, directions, steps,
+                  direction, a_steps, a2_steps, *, pixel_size, directions, steps,
                   bias_rad, attenuation):
     """HBAO of ``n`` pixels, the lecture's sampling; their occlusion, ``(n,)``.
 
     Per pixel: ``base`` its flat index in ``field`` (an integer array, the index type of the
     samples), ``u, v`` its eye ray ``(u, v, -1)`` (float64), ``normal`` ``(..., 3)`` (the
     pixels in row order over the leading axes), ``r_px`` the projected radius (float64).
-    The pixels' pattern (:func:`rotation_tile`): ``cos_phi(i), sin_phi(i)`` the first
-    direction of group ``i`` of directions, ``a_steps(k), a2_steps(k)`` the multiplier
-    ``a = k + jitter`` of step ``k`` and ``a^2``, ``(n,)`` arrays in the working dtype.
+    The pixels' pattern (:func:`rotation_tile`): ``direction(i)`` the screen directions
+    ``(d_x, d_y)`` of group ``i`` of directions, ``(quarters, n)`` each (row 0: the first
+    direction ``(cos phi, sin phi)``; row 1: turned by +90 deg), ``a_steps(k), a2_steps(k)``
+    the multiplier ``a = k + jitter`` of step ``k`` and ``a^2``, ``(n,)``; in the working
+    dtype.
 
     Notation, per pixel ``P`` unless a scalar: ``dir_P = (u, v, -1)`` the eye ray through P's
     centre (``P = z_P dir_P``), ``m = |dir_P|^2``, ``s`` the pixel size at depth 1, ``g = R / z``
@@ -638,7 +650,7 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     step_eps = ws.array("step_eps", 2 + quarters, n)
     step_xy, eps_step_over_m = step_eps[:2], step_eps[2:]
     across2 = ws.array("across2", quarters, n)
-    lam, q, d_x, d_y = (ws.array(k, quarters, n) for k in ("lam", "q", "d_x", "d_y"))
+    lam, q = (ws.array(k, quarters, n) for k in ("lam", "q"))
     step_dt = step.astype(dt)
     s_u, s_v = (s * u).astype(dt), (s * v).astype(dt)
     step_over_m, step2_over_m = (step / m).astype(dt), (step * step / m).astype(dt)
@@ -745,13 +757,9 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     sin_t_pm = by_sign(sin_theta_t)
     for i in range(directions // sides):
         # slide "sample from the point in a few uniformly spaced directions ... rotate": the
-        # group phi + (sign, quarter) turns; quarter 1 is d turned by +90 deg: (-s_, c)
-        c, s_ = cos_phi(i), sin_phi(i)  # phi = 2 pi i / directions + rotation
-        # the screen direction of each quarter, as (quarters, n) rows: d = (c, s_), turned
-        d_x[0], d_y[0] = c, s_
-        if quarters == 2:
-            np.negative(s_, out=d_x[1])
-            d_y[1] = c
+        # group phi + (sign, quarter) turns, phi = 2 pi i / directions + rotation; the screen
+        # direction of each quarter, as (quarters, n) rows: d = (cos phi, sin phi), turned
+        d_x, d_y = direction(i)
         eps = eps_step_over_m  # eps = D . dir_P, in place
         np.multiply(s_u, d_x, out=eps)
         np.multiply(s_v, d_y, out=q)
@@ -785,8 +793,8 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
             np.multiply(sin_theta_t, cos_b, out=sin_theta_t)
             np.multiply(e, sin_b, out=e)
             np.add(sin_theta_t, e, out=sin_theta_t)
-        np.multiply(step_dt, c, out=step_xy[0])
-        np.multiply(step_dt, s_, out=step_xy[1])
+        np.multiply(step_dt, d_x[0], out=step_xy[0])
+        np.multiply(step_dt, d_y[0], out=step_xy[1])
         # slide "WAO = 0; AO_prev = 0" (AO_prev = 0: the horizon starts at the biased tangent)
         wao[...] = 0.0
         ao_prev[...] = 0.0
