@@ -662,13 +662,9 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     offset_t = ws.array("offset_t", 2 + quarters, n)  # the step's offsets and t eps / m
     offset_xy, t_along = offset_t[:2], offset_t[2:]
     # the residual is written over the offsets, and t^2 (s^2 - eps^2 / m) over the residual
-    # once the correction is known; one array holds in turn the nearest pixel, the products of
-    # the correction and the correction itself
+    # once the correction is known
     residual_xy = offset_xy
     t2_across2 = residual_xy[:quarters]
-    pixel_xy = product = ws.array("pixel_xy", 2, n)
-    correction_g = pixel_xy[:quarters]
-    product_turned = ws.array("product_turned", 2, n)
     sin_theta_t, wao, ao_prev = (ws.array(k, sides, n) for k in (
         "sin_theta_t", "wao", "ao_prev"))
     # a sample's arrays; a quantity that is no longer needed gives its array to the next, so
@@ -682,13 +678,19 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     ones = ws.array("ones", 1, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
     # the integer work of the index in one (4, n) array, in turn: the pixel offsets o (rows
-    # 2, 3), o wp (rows 1, 0), the flat offsets (rows 0, 1) and the flat indices (rows :sides).
-    # With one sampled layer and 4 rows, e's memory: the index is read before e is written
+    # 2, 3), o wp (rows 1, 0), the flat offsets (rows 0, 1) and the flat indices (rows :sides);
+    # and two (2, n) arrays: the nearest pixel, then the products of the correction, then (in
+    # the first) the correction itself. With one sampled layer and 4 rows, they use the memory
+    # of e and g_S, whose quantities are dead until a sample is read (the index is read before
+    # e is written, the correction before g_S is)
     layers = field.layers
     if layers == 1 and sides == 4 and np.dtype(index_dtype).itemsize == e.itemsize:
-        index_work = e.view(index_dtype)
+        index_work, pixel_xy, product_turned = e.view(index_dtype), g_s[:2], g_s[2:]
     else:
         index_work = ws.array("index_work", 4, n, index_dtype)
+        pixel_xy, product_turned = (ws.array(k, 2, n) for k in ("pixel_xy", "product_turned"))
+    product = pixel_xy
+    correction_g = pixel_xy[:quarters]
     pixel_i, pixel_wp, flat = index_work[2:], index_work[1::-1], index_work[:quarters]
     index = index_work[:sides]
 
