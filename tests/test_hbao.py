@@ -639,6 +639,33 @@ def test_hbao_pixels_of_a_sparse_mask_equal_those_of_a_dense_image():
     assert (full[mask] > 0).mean() > 0.1
 
 
+@pytest.mark.parametrize("gathered_steps", [None, 0])
+def test_hbao_whole_blocks_read_by_slicing_equal_the_same_pixels_read_by_gathers(
+        monkeypatch, gathered_steps):
+    # A whole block of the default scene is read and written by slicing, with one tile
+    # pattern made for all whole blocks (its directions and step multipliers gathered once);
+    # any other chunk gathers its pixels' inputs one by one. Leaving one pixel out of every
+    # block sends all the others through the gathering path: bit for bit the same. With
+    # _GATHERED_STEPS = 0, both paths gather per group and per step instead.
+    import importlib
+
+    hbao_module = importlib.import_module("ssao_ref.hbao")  # the module, not the function
+    if gathered_steps is not None:
+        monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", gathered_steps)
+    rows, cols = hbao_module._BLOCK
+    scene = builtin_scene("default")
+    gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=cols, height=cols))
+    kw = dict(directions=8, steps=3)
+    active = np.isfinite(gb.depth[0])
+    assert active[rows:].all()  # every block but the first is whole
+    whole = hbao(gb, **kw)
+    mask = active.copy()
+    mask[::rows, 0] = False  # one pixel out of every block
+    gathered = hbao(gb, pixels=mask, **kw)
+    np.testing.assert_array_equal(gathered[mask], whole[mask])
+    assert (whole[mask] > 0.01).mean() > 0.05  # the room occludes: the inputs matter
+
+
 def test_hbao_view_pixels_do_not_depend_on_the_guard_band_width():
     # the rotation tile is indexed in view coordinates; the same depth with a guard band of
     # empty pixels (any width, not only multiples of 4) gives the same view
