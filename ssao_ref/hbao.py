@@ -54,7 +54,8 @@ _BLOCK = (32, 512)
 
 #: Steps up to which a chunk's step multipliers ``a``, ``a^2`` are gathered once for all its
 #: groups of directions (3% faster at 8 x 8 on `default`, median of 21 alternated rounds;
-#: memory: at most this many rows per chunk).
+#: memory: at most this many rows per chunk); and groups of directions up to which the whole
+#: blocks' pattern keeps every group's screen directions.
 _GATHERED_STEPS = 8
 assert _BLOCK[0] % TILE == 0 and _BLOCK[1] % TILE == 0  # every whole block has one pattern
 
@@ -317,16 +318,20 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     selected.
 
     **Implementation.** The pixels are processed in contiguous blocks of :data:`_BLOCK`
-    pixels (a sparse ``pixels`` mask: its pixels in image order, in chunks of that size),
-    each with its entry of the 4x4 rotation tile. The height field holds inverse
-    depth ``R / z`` (the correction is affine in it; ``r`` is one division by it). Per sample
-    the kernel gathers one value per pixel (``np.take``) and runs 21 ufuncs on the block, in
-    place where it can (the kernel is bound by memory traffic: an operand fewer is measurably
-    faster), all in the G-buffer's float dtype; per-pixel operands are single rows that the
-    work arrays broadcast against. The directions ``phi + {0, 90, 180, 270} deg``
-    (``directions % 4 == 0``; else the opposite pair, or one) share the index and correction
-    arithmetic of a step, 15 ufuncs per step, about 4 per sample (beyond
-    :data:`_GATHERED_STEPS` steps also two small gathers; ``_exact_kernel``). Memory is
+    pixels, each with its entry of the 4x4 rotation tile. A whole block is read and written
+    by slicing, with one tile pattern for all whole blocks; the pixels of other blocks (image
+    edges, empty pixels, a sparse ``pixels`` mask) are gathered in image order into chunks of
+    that size. Every pixel's arithmetic is its own, so the grouping changes no bit. The
+    height field holds inverse depth ``R / z`` (the correction is affine in it; ``r`` is one
+    division by it). Per sample the kernel gathers one value per pixel (``np.take``) and runs
+    21 ufuncs on the block, all in the G-buffer's float dtype. The directions ``phi + {0, 90,
+    180, 270} deg`` (``directions % 4 == 0``; else the opposite pair, or one) share the index
+    and correction arithmetic of a step: 14 ufuncs per step, about 4 per sample (beyond
+    :data:`_GATHERED_STEPS` steps also two small gathers; ``_exact_kernel``). The kernel is
+    bound by memory traffic, not by the count of ufuncs: a chunk's work arrays pass through
+    the cache at every step, so it works in place where it can, per-pixel operands are single
+    rows that the work arrays broadcast against, and a quantity that is no longer needed gives
+    its array to the next (each sharing is commented where the arrays are made). Memory is
     ``O(H W)`` and does not grow with ``directions * steps``.
     Time against 64 ``np.take`` gathers of the image size: ``benchmarks/bench_hbao.py`` and
     the README.
