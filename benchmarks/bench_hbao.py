@@ -23,8 +23,12 @@ Checks before timing: the result is finite, in [0, 1], float32, zero on empty pi
 plane gives zero (bias 0). Peak memory: ``tracemalloc`` peak of one run at 4x4, 8x8 and 16x16
 directions x steps on the first input (it must not grow with them).
 
+``--multilayer``: instead, the cost of sampling more layers (``sample_layers`` 2 and 3 against
+1, median of the per-round ratios) at 160x120, 8 x 8, on four built-in scenes peeled to 3
+layers.
+
 Run: ``python benchmarks/bench_hbao.py [--size 1024] [--repeats 7]
-[--inputs default,grazing-floor,synthetic]``
+[--inputs default,grazing-floor,synthetic] [--multilayer]``
 """
 
 from __future__ import annotations
@@ -97,12 +101,35 @@ def check(gb, occ) -> None:
     assert (occ[~np.isfinite(depth)] == 0).all()
 
 
+def multilayer_cost(repeats: int) -> None:
+    """``sample_layers`` 2 and 3 against 1 at 160x120, 8 x 8 (hbao defaults otherwise)."""
+    print(f"160x120, hbao() defaults, 3 peeled layers; {repeats} rounds; time of sample_layers "
+          "K over sample_layers 1 (median of the per-round ratios)")
+    print(f"{'scene':>14s} {'1 layer ms':>10s} {'2 layers':>9s} {'3 layers':>9s}")
+    for name in ("default", "colonnade", "grazing-floor", "cornell-box"):
+        scene = builtin_scene(name)
+        cam = dataclasses.replace(scene.camera, width=160, height=120)
+        gb = rasterize(scene.mesh, cam, layers=3)
+        times = {k: [] for k in (1, 2, 3)}
+        for _ in range(repeats):  # alternate, so load changes hit all three
+            for k in times:
+                times[k].append(seconds(lambda gb=gb, k=k: hbao(gb, sample_layers=k)))
+        one = np.array(times[1])
+        ratio = {k: float(np.median(np.array(times[k]) / one)) for k in (2, 3)}
+        print(f"{name:>14s} {np.median(one) * 1e3:10.1f} {ratio[2]:8.1f}x {ratio[3]:8.1f}x")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--inputs", default="default,grazing-floor,synthetic")
+    ap.add_argument("--multilayer", action="store_true",
+                    help="the cost of sample_layers 2 and 3 at 160x120 instead")
     args = ap.parse_args()
+    if args.multilayer:
+        multilayer_cost(args.repeats)
+        return
     n = args.size
     names = args.inputs.split(",")
     print("load average before: %.2f %.2f %.2f" % os.getloadavg())

@@ -295,7 +295,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     never lowers the occlusion. Without attenuation the best choice is the highest sample of
     every location, the multi-layer height field's horizon. ``sample_layers=1`` runs the
     plain update. Cost (160x120, 8 x 8, measured on default, colonnade, grazing-floor and
-    cornell-box): 5.8-8.7x the single-layer time for 2 layers, 8.1-13.8x for 3.
+    cornell-box; ``benchmarks/bench_hbao.py --multilayer``): 5.9-9.1x the single-layer time
+    for 2 layers, 9.2-14.8x for 3.
 
     **What it converges to.** With bias 0, no attenuation and many directions and steps, the
     mean of ``sin(theta_H) - sin(theta_T)`` over directions is ``(1/2 pi)`` times the solid
