@@ -738,7 +738,8 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
         np.add(sigma_pm[0], correction_g, out=sigma_pm[0])
         if signs == 2:
             np.subtract(sigma_pm[1], correction_g, out=sigma_pm[1])
-        np.add(sigma, g_p, out=g_s)  # the moved sample's g_S
+        # the moved sample's g_S; only now, as the correction may be in g_S's memory
+        np.add(sigma, g_p, out=g_s)
         # sigma = (g_S - g_P) / g_P = z_P / z_S - 1
         np.divide(sigma, g_p, out=sigma)
         # e = sigma - t eps / m (rows -: + t eps / m)
