@@ -476,18 +476,18 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     # the same for every whole block (its corner is a multiple of the tile in both axes)
     whole_i, whole_j = np.divmod(np.arange(capacity), cols)
     whole_base = (whole_i * wp + whole_j).astype(index_dtype)
-    whole_pattern = []  # made at the first whole block
+
+    @functools.cache  # made at the first whole block
+    def whole_pattern():
+        return pattern(entry_of_y.take(whole_i) + entry_of_x.take(whole_j), keep=True)
 
     def compute_block(y0, x0):
         """The whole block of ``_BLOCK`` pixels at ``(y0, x0)``."""
-        if not whole_pattern:
-            entry = entry_of_y.take(whole_i) + entry_of_x.take(whole_j)
-            whole_pattern.extend(pattern(entry, keep=True))
         block = (slice(y0, y0 + rows), slice(x0, x0 + cols))
         out[block] = _exact_kernel(
             field, whole_base + ((y0 + pad) * wp + (x0 + pad)), np.tile(u_of_x[x0:x0 + cols], rows),
             np.repeat(v_of_y[y0:y0 + rows], cols), normal[block], r_px[block].ravel(), workspace,
-            *whole_pattern, **kernel_args).reshape(rows, cols)
+            *whole_pattern(), **kernel_args).reshape(rows, cols)
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):  # NaN: ignored samples
         # contiguous image blocks, so that a chunk's samples read a compact part of the field;
@@ -690,7 +690,7 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     # of e and g_S, whose quantities are dead until a sample is read (the index is read before
     # e is written, the correction before g_S is)
     layers = field.layers
-    if layers == 1 and sides == 4 and np.dtype(index_dtype).itemsize == e.itemsize:
+    if layers == 1 and sides == 4 and base.itemsize == e.itemsize:
         index_work, pixel_xy, product_turned = e.view(index_dtype), g_s[:2], g_s[2:]
     else:
         index_work = ws.array("index_work", 4, n, index_dtype)
