@@ -1,0 +1,85 @@
+"""Benchmark: this checkout's ``hbao`` against the one of an earlier git revision, in one process.
+
+A kernel change is measured as a ratio of times against the kernel it replaces, run in the
+same process and alternated round by round, so that the shared machine's load hits both
+alike (separate runs of ``bench_hbao.py`` move by 5-15 % with the machine). The earlier
+``ssao_ref/hbao.py`` is read with ``git show REV:ssao_ref/hbao.py`` and run against this
+checkout's other modules, so the revision's ``hbao`` must be compatible with them (true for
+changes confined to ``hbao.py``).
+
+Inputs: built-in scenes rasterized at ``--size`` (one layer), ``hbao`` defaults. For each, the
+largest difference between the two results (0: bitwise the same), then ``--rounds`` alternated
+rounds of process time: the median of the per-round ratios new / old and its interquartile
+range.
+
+Run: ``python benchmarks/ab_hbao.py --against REV [--scenes default,grazing-floor]
+[--size 1024] [--rounds 21]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ssao_ref
+from ssao_ref import builtin_scene, rasterize
+from ssao_ref.hbao import hbao
+
+
+def hbao_at(rev: str):
+    """``hbao`` of ``ssao_ref/hbao.py`` at git revision ``rev``, as a module of this package."""
+    root = Path(ssao_ref.__file__).resolve().parent.parent
+    try:
+        source = subprocess.run(["git", "show", f"{rev}:ssao_ref/hbao.py"], cwd=root,
+                                check=True, capture_output=True, text=True).stdout
+    except subprocess.CalledProcessError as exc:
+        sys.exit(f"--against {rev!r}: git show failed: {exc.stderr.strip()}")
+    name = "ssao_ref._hbao_at_" + "".join(c if c.isalnum() else "_" for c in rev)
+    module = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader=None))
+    module.__package__ = "ssao_ref"  # its relative imports resolve to this checkout's modules
+    sys.modules[name] = module  # dataclasses look their module up
+    exec(compile(source, f"{rev}:ssao_ref/hbao.py", "exec"), module.__dict__)
+    return module.hbao
+
+
+def seconds(fn) -> float:
+    t0 = time.process_time()
+    fn()
+    return time.process_time() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--against", required=True, help="git revision of the earlier hbao.py")
+    ap.add_argument("--scenes", default="default,grazing-floor")
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--rounds", type=int, default=21)
+    args = ap.parse_args()
+    old = hbao_at(args.against)
+    print(f"hbao() defaults at {args.size}x{args.size}, this checkout (new) against "
+          f"{args.against} (old), {args.rounds} alternated rounds of process time")
+    print(f"{'scene':>14s} {'max |new - old|':>15s} {'old s':>7s} {'new s':>7s} "
+          f"{'new / old':>9s} {'interquartile':>15s}")
+    for name in args.scenes.split(","):
+        scene = builtin_scene(name)
+        cam = dataclasses.replace(scene.camera, width=args.size, height=args.size)
+        gb = rasterize(scene.mesh, cam, layers=1)
+        diff = float(np.max(np.abs(hbao(gb).astype(np.float64) - old(gb))))
+        t_old, t_new = [], []
+        for _ in range(args.rounds):
+            t_old.append(seconds(lambda gb=gb: old(gb)))
+            t_new.append(seconds(lambda gb=gb: hbao(gb)))
+        q1, med, q3 = np.percentile(np.array(t_new) / np.array(t_old), [25, 50, 75])
+        print(f"{name:>14s} {diff:15.2e} {np.median(t_old):7.3f} {np.median(t_new):7.3f} "
+              f"{med:9.3f} {q1:7.3f}-{q3:.3f}")
+
+
+if __name__ == "__main__":
+    main()
