@@ -7,7 +7,8 @@ alike (separate runs of ``bench_hbao.py`` move by 5-15 % with the machine). The 
 checkout's other modules, so the revision's ``hbao`` must be compatible with them (true for
 changes confined to ``hbao.py``).
 
-Inputs: built-in scenes rasterized at ``--size`` (one layer), ``hbao`` defaults. For each, the
+Inputs: ``bench_hbao.py``'s (built-in scenes rasterized at ``--size``, one layer, or
+``synthetic``), ``hbao`` defaults. For each, the
 largest difference between the two results (0: bitwise the same), then ``--rounds`` alternated
 rounds of process time: the median of the per-round ratios new / old and its interquartile
 range.
@@ -19,7 +20,6 @@ Run: ``python benchmarks/ab_hbao.py --against REV [--scenes default,grazing-floo
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import importlib.util
 import subprocess
 import sys
@@ -27,9 +27,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+from bench_hbao import gbuffer_of  # this folder is on sys.path when the script runs
 
 import ssao_ref
-from ssao_ref import builtin_scene, rasterize
 from ssao_ref.hbao import hbao
 
 
@@ -68,9 +68,7 @@ def main():
     print(f"{'scene':>14s} {'max |new - old|':>15s} {'old s':>7s} {'new s':>7s} "
           f"{'new / old':>9s} {'interquartile':>15s}")
     for name in args.scenes.split(","):
-        scene = builtin_scene(name)
-        cam = dataclasses.replace(scene.camera, width=args.size, height=args.size)
-        gb = rasterize(scene.mesh, cam, layers=1)
+        gb = gbuffer_of(name, args.size)
         diff = float(np.max(np.abs(hbao(gb).astype(np.float64) - old(gb))))
         t_old, t_new = [], []
         for _ in range(args.rounds):
