@@ -54,9 +54,13 @@ _BLOCK = (32, 512)
 
 #: Steps up to which a chunk's step multipliers ``a``, ``a^2`` are gathered once for all its
 #: groups of directions (3% faster at 8 x 8 on `default`, median of 21 alternated rounds;
-#: memory: at most this many rows per chunk); and groups of directions up to which the whole
-#: blocks' pattern keeps every group's screen directions.
+#: memory: at most this many rows per chunk).
 _GATHERED_STEPS = 8
+
+#: Groups of directions up to which the whole blocks' tile pattern keeps every group's screen
+#: directions (made once per call; memory: ``4 x`` this many rows); beyond, they are gathered
+#: per group and chunk.
+_GATHERED_GROUPS = 8
 assert _BLOCK[0] % TILE == 0 and _BLOCK[1] % TILE == 0  # every whole block has one pattern
 
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
@@ -433,11 +437,11 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         step's ``a`` and ``a^2`` are gathered at once (each group of directions reads them
         again); beyond, one step at a time, so that memory stays bounded whatever the steps.
         ``keep``: the pattern serves many chunks (a whole block's), so that up to
-        :data:`_GATHERED_STEPS` groups, their directions are gathered once too."""
+        :data:`_GATHERED_GROUPS` groups, their directions are gathered once too."""
         def direction(i):
             return dx_table[i].take(entry, axis=1), dy_table[i].take(entry, axis=1)
 
-        if keep and groups <= _GATHERED_STEPS:
+        if keep and groups <= _GATHERED_GROUPS:
             direction = [direction(i) for i in range(groups)].__getitem__
         if steps <= _GATHERED_STEPS:
             a_all, a2_all = a_table.take(entry, axis=1), a2_table.take(entry, axis=1)
@@ -659,8 +663,9 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     lam, q = (ws.array(k, quarters, n) for k in ("lam", "q"))
     step_dt = step.astype(dt)
     s_u, s_v = (s * u).astype(dt), (s * v).astype(dt)
-    step_over_m, step2_over_m = (step / m).astype(dt), (step * step / m).astype(dt)
-    step2_s2 = (step * step * (s * s)).astype(dt)
+    step2 = step * step
+    step_over_m, step2_over_m = (step / m).astype(dt), (step2 / m).astype(dt)
+    step2_s2 = (step2 * (s * s)).astype(dt)
     cos_b, sin_b = math.cos(bias_rad), math.sin(bias_rad)
     occlusion = np.zeros(n, dt)
 

@@ -646,12 +646,13 @@ def test_hbao_whole_blocks_read_by_slicing_equal_the_same_pixels_read_by_gathers
     # pattern made for all whole blocks (its directions and step multipliers gathered once);
     # any other chunk gathers its pixels' inputs one by one. Leaving one pixel out of every
     # block sends all the others through the gathering path: bit for bit the same. With
-    # _GATHERED_STEPS = 0, both paths gather per group and per step instead.
+    # _GATHERED_STEPS = _GATHERED_GROUPS = 0, both paths gather per group and per step instead.
     import importlib
 
     hbao_module = importlib.import_module("ssao_ref.hbao")  # the module, not the function
     if gathered_steps is not None:
         monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", gathered_steps)
+        monkeypatch.setattr(hbao_module, "_GATHERED_GROUPS", gathered_steps)
     rows, cols = hbao_module._BLOCK
     scene = builtin_scene("default")
     gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=cols, height=cols))
