@@ -3,8 +3,8 @@
 A kernel change is measured as a ratio of times against the kernel it replaces, run in the
 same process and alternated round by round, so that the shared machine's load hits both
 alike (separate runs of ``bench_hbao.py`` move by 5-15 % with the machine). The earlier
-``ssao_ref/hbao.py`` is read with ``git show REV:ssao_ref/hbao.py`` and run against this
-checkout's other modules, so the revision's ``hbao`` must be compatible with them (true for
+``ssao_ref/methods/hbao.py`` is read with ``git show REV:ssao_ref/methods/hbao.py`` and run against
+this checkout's other modules, so the revision's ``hbao`` must be compatible with them (true for
 changes confined to ``hbao.py``).
 
 Inputs: ``bench_hbao.py``'s (built-in scenes rasterized at ``--size``, one layer, or
@@ -30,22 +30,38 @@ import numpy as np
 from bench_hbao import gbuffer_of  # this folder is on sys.path when the script runs
 
 import ssao_ref
-from ssao_ref.hbao import hbao
+from ssao_ref.methods.hbao import hbao
+
+#: Where hbao.py lived before the package was laid out in folders, and how its relative
+#: imports read from ``ssao_ref.methods`` (so earlier revisions can still be measured).
+_FLAT_PATH = "ssao_ref/hbao.py"
+_FLAT_IMPORTS = {"from ._validation import": "from .._validation import",
+                 "from .gbuffer import": "from ..raster.gbuffer import"}
 
 
 def hbao_at(rev: str):
-    """``hbao`` of ``ssao_ref/hbao.py`` at git revision ``rev``, as a module of this package."""
+    """``hbao`` of ``ssao_ref/methods/hbao.py`` at git revision ``rev``, as a module of this package.
+
+    A revision from before the folder layout has the file at ``ssao_ref/hbao.py``; its two
+    relative imports are pointed at the same modules' new homes.
+    """
     root = Path(ssao_ref.__file__).resolve().parent.parent
-    try:
-        source = subprocess.run(["git", "show", f"{rev}:ssao_ref/hbao.py"], cwd=root,
-                                check=True, capture_output=True, text=True).stdout
-    except subprocess.CalledProcessError as exc:
-        sys.exit(f"--against {rev!r}: git show failed: {exc.stderr.strip()}")
-    name = "ssao_ref._hbao_at_" + "".join(c if c.isalnum() else "_" for c in rev)
+    source = None
+    for path in ("ssao_ref/methods/hbao.py", _FLAT_PATH):
+        proc = subprocess.run(["git", "show", f"{rev}:{path}"], cwd=root, capture_output=True, text=True)
+        if proc.returncode == 0:
+            source = proc.stdout
+            break
+    if source is None:
+        sys.exit(f"--against {rev!r}: git show failed: {proc.stderr.strip()}")
+    if path == _FLAT_PATH:
+        for flat, moved in _FLAT_IMPORTS.items():
+            source = source.replace(flat, moved)
+    name = "ssao_ref.methods._hbao_at_" + "".join(c if c.isalnum() else "_" for c in rev)
     module = importlib.util.module_from_spec(importlib.util.spec_from_loader(name, loader=None))
-    module.__package__ = "ssao_ref"  # its relative imports resolve to this checkout's modules
+    module.__package__ = "ssao_ref.methods"  # relative imports resolve to this checkout's modules
     sys.modules[name] = module  # dataclasses look their module up
-    exec(compile(source, f"{rev}:ssao_ref/hbao.py", "exec"), module.__dict__)
+    exec(compile(source, f"{rev}:{path}", "exec"), module.__dict__)
     return module.hbao
 
 

@@ -24,7 +24,7 @@ import time
 import cv2
 import numpy as np
 
-from ssao_ref.bilateral import BilateralTuning, bilateral, cross_bilateral
+from ssao_ref.methods.bilateral import BilateralTuning, bilateral, cross_bilateral
 
 RADIUS = 7
 SIGMA_SPATIAL = 3.5  # px, radius / 2 (the blur stage's default)

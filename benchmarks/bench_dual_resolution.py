@@ -14,7 +14,7 @@ per pixel.
 
 Timing: full-resolution HBAO on the full-resolution G-buffer, and ``dual_resolution_ao`` given
 that same G-buffer and the eye-space mesh it was rasterized from
-(``ssao_ref.raster.eye_space_mesh``: the resolution-independent set-up, step 1 of the
+(``ssao_ref.raster.rasterizer.eye_space_mesh``: the resolution-independent set-up, step 1 of the
 rasterizer, which the render graph's ``gbuffer`` stage shares the same way), so that its time
 is exactly what it adds; alternated, medians of ``--repeats`` runs, the ratio as the median of
 the per-round ratios. ``own eye`` is the same ratio with the plain mesh (dual resolution then
@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from ssao_ref import builtin_scene, dual_resolution_ao, hbao, rasterize, reference_ao
-from ssao_ref.raster import eye_space_mesh
+from ssao_ref.raster.rasterizer import eye_space_mesh
 
 
 def rmse(a, b, covered):

@@ -42,9 +42,9 @@ import tracemalloc
 import numpy as np
 
 from ssao_ref import builtin_scene, rasterize
-from ssao_ref.camera import Camera
-from ssao_ref.depth import gbuffer_from_depth
-from ssao_ref.hbao import hbao
+from ssao_ref.methods.hbao import hbao
+from ssao_ref.raster.depth import gbuffer_from_depth
+from ssao_ref.scene.camera import Camera
 
 
 def synthetic_depth(n: int) -> np.ndarray:

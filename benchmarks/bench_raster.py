@@ -22,8 +22,8 @@ import numpy as np
 import trimesh
 
 from ssao_ref import Camera, rasterize
-from ssao_ref.meshes import concatenate
-from ssao_ref.raytrace import build_scene, first_hits
+from ssao_ref.reference.raytrace import build_scene, first_hits
+from ssao_ref.scene.meshes import concatenate
 
 
 def scene():

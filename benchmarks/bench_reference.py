@@ -11,7 +11,7 @@ made moments apart, and the table shows medians with the spread of the ratios):
 
 - ``tasks``: the reference's tracing tasks alone (generation + trace + counting);
 - ``call``: the whole ``reference_ao`` call (G-buffer unpacking, setup, estimates), with the
-  Embree scene cached from the previous call (:func:`ssao_ref.raytrace.cached_scene`);
+  Embree scene cached from the previous call (:func:`ssao_ref.reference.raytrace.cached_scene`);
 - ``cold call``: the same with the cache cleared first, so the BVH build (~0.1 s) counts;
 - at ``samples=256`` (the default) the 65M rays are too many to store, so the baseline is the
   raw rate on the rays of ``--subset`` tasks spread over the image (every k-th task), and
@@ -42,10 +42,10 @@ import tracemalloc
 
 import numpy as np
 
-from ssao_ref import rays, raytrace
-from ssao_ref import reference as ref
-from ssao_ref.raster import rasterize
-from ssao_ref.scene import builtin_scene
+from ssao_ref.raster.rasterizer import rasterize
+from ssao_ref.reference import estimator as ref
+from ssao_ref.reference import rays, raytrace
+from ssao_ref.scene.scenes import builtin_scene
 
 
 def build_inputs(size: int):

@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from ssao_ref import builtin_scene, builtin_scene_names, render
-from ssao_ref.bilateral import BlurParams, cross_bilateral
+from ssao_ref.methods.bilateral import BlurParams, cross_bilateral
 
 
 def parse_size(text: str) -> tuple[int, int]:

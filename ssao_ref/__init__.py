@@ -6,8 +6,10 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 *occlusion* (0 open, 1 fully blocked); angles in the public API are degrees named ``*_deg``.
 """
 
-from .bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
-from .buffers import (
+from .methods.bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
+from .methods.dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
+from .methods.hbao import HBAOParams, hbao
+from .oracle.buffers import (
     read_ao,
     read_camera,
     read_depth,
@@ -16,22 +18,21 @@ from .buffers import (
     write_exr,
     write_image,
 )
-from .camera import Camera
-from .depth import gbuffer_from_depth
-from .dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
-from .gbuffer import GBuffer
-from .graph import Pipeline, Result, Stage, StageRun, render
-from .hbao import HBAOParams, hbao
-from .metrics import Comparison, Figures, compare, compare_result, matching_reference
-from .raster import DegenerateTriangleWarning, GBufferParams, rasterize
-from .reference import (
+from .oracle.metrics import Comparison, Figures, compare, compare_result, matching_reference
+from .pipeline.graph import Pipeline, Result, Stage, StageRun
+from .pipeline.stages import render
+from .raster.depth import gbuffer_from_depth
+from .raster.gbuffer import GBuffer
+from .raster.rasterizer import DegenerateTriangleWarning, GBufferParams, rasterize
+from .reference.estimator import (
     ReferenceAO,
     ReferenceParams,
     heightfield_mesh,
     reference_ao,
     reference_ao_at,
 )
-from .scene import Scene, builtin_scene, builtin_scene_names, load_scene, parse_scene
+from .scene.camera import Camera
+from .scene.scenes import Scene, builtin_scene, builtin_scene_names, load_scene, parse_scene
 
 __all__ = [
     "BlurParams",

@@ -116,7 +116,7 @@ def _build_parser() -> argparse.ArgumentParser:
 
 
 def _load(scene_arg: str):
-    from .scene import builtin_scene, builtin_scene_names, load_scene
+    from .scene.scenes import builtin_scene, builtin_scene_names, load_scene
 
     if scene_arg in builtin_scene_names():
         return builtin_scene(scene_arg)
@@ -144,7 +144,7 @@ def _render(args) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         result = ssao_ref.render(scene, effects=effects, progress=progress)
-    from .output import save_result
+    from .oracle.output import save_result
 
     written = save_result(result, args.out, exr=args.exr)
     for w in caught:
@@ -171,7 +171,7 @@ def _effect_list(text: str, option: str) -> list[str]:
 
 def _effect_tables(path, *, only_effects: bool = True) -> dict:
     """The ``[effects.NAME]`` tables of a --params (or camera) file."""
-    from .buffers import load_table
+    from .oracle.buffers import load_table
 
     data = load_table(Path(path), "--params" if only_effects else "camera")
     effects = data.get("effects", {})
@@ -185,7 +185,7 @@ def _effect_tables(path, *, only_effects: bool = True) -> dict:
 
 def _with_normals(gbuffer, normals: np.ndarray, path: str):
     """The G-buffer with the user's normals (unit, turned to face the camera)."""
-    from .gbuffer import GBuffer
+    from .raster.gbuffer import GBuffer
 
     h, w = gbuffer.shape
     if normals.shape != (h, w, 3):
@@ -249,11 +249,11 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False):
     import time
     from types import SimpleNamespace
 
-    from .bilateral import BlurParams, cross_bilateral
-    from .graph import Result, StageRun, make_params, params_dict
-    from .hbao import HBAOParams, hbao
-    from .metrics import compare_result, matching_reference
-    from .reference import ReferenceParams, reference_ao
+    from .methods.bilateral import BlurParams, cross_bilateral
+    from .methods.hbao import HBAOParams, hbao
+    from .oracle.metrics import compare_result, matching_reference
+    from .pipeline.graph import Result, StageRun, make_params, params_dict
+    from .reference.estimator import ReferenceParams, reference_ao
 
     tables = dict(tables or {})
     wanted = list(dict.fromkeys(effects))
@@ -326,9 +326,9 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False):
 def _reference(args) -> int:
     import trimesh
 
-    from .buffers import read_camera, read_depth, read_normals
-    from .depth import DEPTH_KINDS, gbuffer_from_depth
-    from .output import save_result
+    from .oracle.buffers import read_camera, read_depth, read_normals
+    from .oracle.output import save_result
+    from .raster.depth import DEPTH_KINDS, gbuffer_from_depth
 
     if args.kind not in DEPTH_KINDS:
         raise ValueError(f"--kind must be one of {', '.join(DEPTH_KINDS)}; got {args.kind!r}")
@@ -409,9 +409,9 @@ def _parse_tolerance(text):
 
 
 def _compare(args) -> int:
-    from .buffers import read_ao
-    from .metrics import compare
-    from .output import save_comparison
+    from .oracle.buffers import read_ao
+    from .oracle.metrics import compare
+    from .oracle.output import save_comparison
 
     tol = _parse_tolerance(args.tolerance)
     if args.candidate_is not in ("visibility", "occlusion"):
@@ -466,21 +466,21 @@ def _compare(args) -> int:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    if argv[:1] == ["study"]:  # its own parser (ssao_ref.study), its own --help
-        from .study import main as study_main
+    if argv[:1] == ["study"]:  # its own parser (ssao_ref.study.run), its own --help
+        from .study.run import main as study_main
 
         return study_main(argv[1:])
     parser = _build_parser()
     args = parser.parse_args(argv)
     try:
         if args.command == "scenes":
-            from .scene import builtin_scene, builtin_scene_names
+            from .scene.scenes import builtin_scene, builtin_scene_names
 
             for name in builtin_scene_names():
                 print(f"{name:<16} {builtin_scene(name).description}")
             return 0
         if args.command == "effects":
-            from .stages import PIPELINE
+            from .pipeline.stages import PIPELINE
 
             for name, stage in sorted(PIPELINE.stages.items()):
                 print(f"{name:<16} {stage.doc}")

@@ -7,7 +7,7 @@
 - ``thorough``: many examples, for a long local run (``HYPOTHESIS_PROFILE=thorough``).
 - ``derandomized``: the same examples every run, for reproducing a report.
 
-``RASTER_TUNINGS``: named :class:`ssao_ref.raster.RasterTuning` objects (which triangles take
+``RASTER_TUNINGS``: named :class:`ssao_ref.raster.rasterizer.RasterTuning` objects (which triangles take
 the dense-box kernel, bands, chunk size, sparse fill, threads), passed as
 ``rasterize(..., tuning=...)`` so that tests can run every code path on the same input and
 compare.
@@ -17,7 +17,7 @@ import os
 
 from hypothesis import HealthCheck, settings
 
-from ssao_ref.raster import RasterTuning
+from ssao_ref.raster.rasterizer import RasterTuning
 
 settings.register_profile(
     "ci",

@@ -24,7 +24,7 @@ import scipy.ndimage as ndi
 
 import ssao_ref
 from ssao_ref import Camera
-from ssao_ref.bilateral import (
+from ssao_ref.methods.bilateral import (
     DEFAULT_DEPTH_THRESHOLD,
     BilateralTuning,
     bilateral,
@@ -474,7 +474,7 @@ def test_upsample_refuses_bad_arguments():
 
 def test_public_names_are_importable_from_the_module():
     # the package __init__ exports the filters (so the name ssao_ref.bilateral is the function,
-    # and the module is reached by ``from ssao_ref.bilateral import ...``)
+    # and the module is reached by ``from ssao_ref.methods.bilateral import ...``)
     for fn in (bilateral, cross_bilateral, joint_bilateral_upsample):
         assert getattr(ssao_ref, fn.__name__) is fn
     assert math.isclose(DEFAULT_DEPTH_THRESHOLD, 0.05)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import tifffile
 
-from ssao_ref.buffers import (
+from ssao_ref.oracle.buffers import (
     read_ao,
     read_depth,
     read_image,
@@ -228,7 +228,7 @@ def _d3d(fov_deg, aspect, n, f):
 
 @pytest.mark.parametrize("maker, convention", [(_gl, "opengl"), (_d3d, "direct3d")])
 def test_camera_from_projection_recovers_fov_near_far(maker, convention):
-    from ssao_ref.buffers import camera_from_projection
+    from ssao_ref.oracle.buffers import camera_from_projection
 
     p = maker(50.0, 64 / 48, 0.25, 80.0)
     c = camera_from_projection(p, 64, 48, convention=convention)
@@ -249,7 +249,7 @@ def test_camera_from_projection_recovers_fov_near_far(maker, convention):
 
 def test_camera_from_projection_infinite_far_and_the_camera_own_matrix():
     from ssao_ref import Camera
-    from ssao_ref.buffers import camera_from_projection
+    from ssao_ref.oracle.buffers import camera_from_projection
 
     cam = Camera(32, 20, fov_y_deg=75.0, near=0.5, far=np.inf)
     c = camera_from_projection(cam.ndc_from_eye, 32, 20)
@@ -269,7 +269,7 @@ def test_camera_from_projection_infinite_far_and_the_camera_own_matrix():
     ],
 )
 def test_camera_from_projection_refuses_what_a_camera_cannot_be(edit, match):
-    from ssao_ref.buffers import camera_from_projection
+    from ssao_ref.oracle.buffers import camera_from_projection
 
     p = _gl(60.0, 4 / 3, 0.1, 100.0)
     edit(p)
@@ -281,7 +281,7 @@ def test_read_camera_with_projection_and_view(tmp_path):
     import json
 
     from ssao_ref import Camera
-    from ssao_ref.buffers import read_camera
+    from ssao_ref.oracle.buffers import read_camera
 
     ref = Camera(40, 30, fov_y_deg=55.0, near=0.2, far=30.0, eye=(1.0, 2.0, 3.0), target=(0.0, 0.5, 0.0))
     (tmp_path / "c.json").write_text(json.dumps({"width": 40, "height": 30, "projection": ref.ndc_from_eye.tolist()}))

@@ -96,7 +96,7 @@ def test_cli_error_with_a_line_break_in_a_key_stays_on_one_line(tmp_path, capsys
 
 
 def test_cli_render_exr_writes_result_exr(tmp_path):
-    from ssao_ref.buffers import read_image
+    from ssao_ref.oracle.buffers import read_image
 
     out = tmp_path / "o"
     assert main(["render", "corner", "--size", "16x12", "--effects", "hbao", "--exr", "--out", str(out), "--quiet"]) == 0

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import ssao_ref
-from ssao_ref.buffers import read_image, write_image
 from ssao_ref.cli import main
+from ssao_ref.oracle.buffers import read_image, write_image
 
 W, H = 48, 36
 
@@ -280,7 +280,7 @@ def test_reference_reads_effect_tables_beside_the_camera_and_params_replace_them
 
 
 def test_compare_an_exr_candidate_by_channel(reference_dir, tmp_path):
-    from ssao_ref.buffers import write_exr
+    from ssao_ref.oracle.buffers import write_exr
 
     with np.load(reference_dir / "result.npz") as npz:
         ref = npz["reference_occlusion"]

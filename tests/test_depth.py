@@ -1,4 +1,4 @@
-"""Tests of ssao_ref.depth.gbuffer_from_depth: the four depth kinds, NaN, normals."""
+"""Tests of ssao_ref.raster.depth.gbuffer_from_depth: the four depth kinds, NaN, normals."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ssao_ref.camera import Camera
-from ssao_ref.depth import gbuffer_from_depth, linear_depth
+from ssao_ref.raster.depth import gbuffer_from_depth, linear_depth
+from ssao_ref.scene.camera import Camera
 
 
 def sphere_on_plane_depth(cam: Camera) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Dual-resolution SSAO (ssao_ref.dual_resolution): the lecture's endpoints, the recompute rule,
+"""Dual-resolution SSAO (ssao_ref.methods.dual_resolution): the lecture's endpoints, the recompute rule,
 odd sizes, the stage."""
 
 import dataclasses
@@ -9,9 +9,9 @@ from scipy import ndimage
 
 import ssao_ref
 from ssao_ref import Camera, builtin_scene, hbao, joint_bilateral_upsample, rasterize, render
-from ssao_ref.bilateral import DEFAULT_DEPTH_THRESHOLD
-from ssao_ref.dual_resolution import DualResolutionParams, dual_resolution_ao
-from ssao_ref.raster import eye_space_mesh
+from ssao_ref.methods.bilateral import DEFAULT_DEPTH_THRESHOLD
+from ssao_ref.methods.dual_resolution import DualResolutionParams, dual_resolution_ao
+from ssao_ref.raster.rasterizer import eye_space_mesh
 
 HBAO = {"radius": 0.6, "directions": 4, "steps": 6, "seed": 3}
 

@@ -7,7 +7,8 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-from ssao_ref import figures, study  # noqa: E402
+from ssao_ref.study import figures  # noqa: E402
+from ssao_ref.study import run as study  # noqa: E402
 
 
 @pytest.fixture(scope="module")

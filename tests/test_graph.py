@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from ssao_ref import Pipeline, Stage, builtin_scene, render
-from ssao_ref.graph import Output
-from ssao_ref.stages import PIPELINE
+from ssao_ref.pipeline.graph import Output
+from ssao_ref.pipeline.stages import PIPELINE
 
 
 @dataclass(frozen=True)

@@ -10,12 +10,12 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from ssao_ref import builtin_scene, rasterize
-from ssao_ref.camera import Camera
-from ssao_ref.depth import gbuffer_from_depth
-from ssao_ref.gbuffer import GBuffer
-from ssao_ref.graph import make_params, render
-from ssao_ref.hbao import SAMPLINGS, HBAOParams, hbao, rotation_tile
+from ssao_ref import builtin_scene, rasterize, render
+from ssao_ref.methods.hbao import SAMPLINGS, HBAOParams, hbao, rotation_tile
+from ssao_ref.pipeline.graph import make_params
+from ssao_ref.raster.depth import gbuffer_from_depth
+from ssao_ref.raster.gbuffer import GBuffer
+from ssao_ref.scene.camera import Camera
 
 
 # ------------------------------------------------------------------------------ helpers
@@ -231,7 +231,7 @@ def test_hbao_step_multipliers_gathered_per_chunk_or_per_step_agree(monkeypatch)
     # one step at a time: the two ways must give the same occlusion bit for bit
     import importlib
 
-    hbao_module = importlib.import_module("ssao_ref.hbao")  # the module, not the function
+    hbao_module = importlib.import_module("ssao_ref.methods.hbao")  # the module, not the function
     scene = builtin_scene("corner")
     gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=120, height=90), layers=2)
     kw = dict(radius=0.6, directions=8, steps=5, angle_bias_deg=0.0)
@@ -462,7 +462,7 @@ def test_hbao_params_are_validated_and_typed():
 
 
 def test_hbao_stage_computes_on_the_guard_band_and_crops():
-    from ssao_ref.scene import builtin_scene
+    from ssao_ref.scene.scenes import builtin_scene
 
     scene = builtin_scene("corner").with_size(40, 30)
     params = {"radius": 0.5, "directions": 4, "steps": 4}
@@ -489,9 +489,9 @@ def test_hbao_error_falls_against_the_heightfield_reference(scene_name):
     # ~0.003 on the corner, ~0.012 on the stairs and ~0.02 next to the sphere, where the
     # reference's solid column behind a silhouette lies within R of P but the surface point
     # HBAO samples does not).
-    from ssao_ref.raster import rasterize
-    from ssao_ref.reference import reference_ao
-    from ssao_ref.scene import builtin_scene
+    from ssao_ref.raster.rasterizer import rasterize
+    from ssao_ref.reference.estimator import reference_ao
+    from ssao_ref.scene.scenes import builtin_scene
 
     scene = builtin_scene(scene_name).with_size(48, 36)
     gb = rasterize(scene.mesh, scene.camera, layers=1)
@@ -649,7 +649,7 @@ def test_hbao_whole_blocks_read_by_slicing_equal_the_same_pixels_read_by_gathers
     # _GATHERED_STEPS = _GATHERED_GROUPS = 0, both paths gather per group and per step instead.
     import importlib
 
-    hbao_module = importlib.import_module("ssao_ref.hbao")  # the module, not the function
+    hbao_module = importlib.import_module("ssao_ref.methods.hbao")  # the module, not the function
     if gathered_steps is not None:
         monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", gathered_steps)
         monkeypatch.setattr(hbao_module, "_GATHERED_GROUPS", gathered_steps)

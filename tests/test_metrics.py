@@ -6,7 +6,14 @@ import pytest
 
 import ssao_ref
 from ssao_ref import Camera, HBAOParams, compare, gbuffer_from_depth, matching_reference
-from ssao_ref.metrics import BANDS, BORDER_PX, GRAZING_COS, HALO_PX, band_masks, compare_result
+from ssao_ref.oracle.metrics import (
+    BANDS,
+    BORDER_PX,
+    GRAZING_COS,
+    HALO_PX,
+    band_masks,
+    compare_result,
+)
 
 
 def _reference(shape=(64, 80), seed=0):

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from ssao_ref import builtin_scene, compare, hbao, rasterize, reference_ao, render
-from ssao_ref.graph import make_params
-from ssao_ref.stages import MULTILAYER_GUARD_BAND, MultilayerParams
+from ssao_ref.pipeline.graph import make_params
+from ssao_ref.pipeline.stages import MULTILAYER_GUARD_BAND, MultilayerParams
 
 HB = {"radius": 0.5, "directions": 4, "steps": 6, "angle_bias_deg": 0.0}
 

@@ -15,9 +15,9 @@ from ssao_ref import (
     builtin_scene_names,
     rasterize,
 )
-from ssao_ref.meshes import concatenate, plane
-from ssao_ref.raster import RasterTuning, eye_space_mesh
-from ssao_ref.raytrace import build_scene, first_hits
+from ssao_ref.raster.rasterizer import RasterTuning, eye_space_mesh
+from ssao_ref.reference.raytrace import build_scene, first_hits
+from ssao_ref.scene.meshes import concatenate, plane
 from ssao_ref.testing.invariants import check_gbuffer
 
 EPS32 = 2.0**-24

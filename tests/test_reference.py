@@ -15,16 +15,16 @@ import numpy as np
 import pytest
 import trimesh
 
-from ssao_ref import origins, rays, raytrace
-from ssao_ref.camera import Camera
-from ssao_ref.gbuffer import GBuffer
-from ssao_ref.reference import (
+from ssao_ref.raster.gbuffer import GBuffer
+from ssao_ref.reference import origins, rays, raytrace
+from ssao_ref.reference.estimator import (
     RayTuning,
     ReferenceAO,
     heightfield_mesh,
     reference_ao,
     reference_ao_at,
 )
+from ssao_ref.scene.camera import Camera
 from ssao_ref.testing import analytic
 
 #: Reported standard errors allowed: with the estimates' errors ~normal, 4 sigma is exceeded
@@ -643,8 +643,8 @@ def test_reference_ao_bad_input():
 
 # ------------------------------------------------------------------------------- the stage
 def test_reference_stage_in_render_graph():
-    from ssao_ref.graph import render
-    from ssao_ref.scene import Scene
+    from ssao_ref import render
+    from ssao_ref.scene.scenes import Scene
 
     cam = Camera(24, 16, fov_y_deg=60, eye=(0, -2, 1.5), target=(0, 0, 0), up=(0, 0, 1))
     box = trimesh.creation.box(extents=[1, 1, 1]).apply_translation([0, 0, 0.5])
@@ -687,7 +687,7 @@ def test_sobol_points_match_scipy():
     # the built-in direction numbers (no SciPy import on the first call) are SciPy's, bit for bit
     from scipy.stats import qmc as scipy_qmc
 
-    from ssao_ref import qmc
+    from ssao_ref.reference import qmc
 
     for m in (0, 1, 3, 7, 12):
         expected = scipy_qmc.Sobol(d=2, scramble=False).random_base2(m)
@@ -698,7 +698,7 @@ def test_reference_defaults_are_the_params_fields():
     import dataclasses
     import inspect
 
-    from ssao_ref.reference import ReferenceParams, reference_rays
+    from ssao_ref.reference.estimator import ReferenceParams, reference_rays
 
     fields = {f.name: f.default for f in dataclasses.fields(ReferenceParams)}
     for fn in (reference_ao, reference_ao_at, reference_rays):
@@ -730,7 +730,7 @@ def test_ray_tuning_bad_input(bad):
 def test_reference_ao_independent_of_tuning(target):
     # the per-pixel setup runs in blocks on the pool and the rays in tasks: neither size may
     # change a bit of the answer (DESIGN: no answer depends on a tile or chunk size)
-    from ssao_ref.raster import rasterize
+    from ssao_ref.raster.rasterizer import rasterize
 
     cam = Camera(40, 30, fov_y_deg=60, eye=(0, -2, 1.5), target=(0, 0, 0), up=(0, 0, 1))
     box = trimesh.creation.box(extents=[1, 1, 1]).apply_translation([0, 0, 0.5])
@@ -746,8 +746,8 @@ def test_reference_ao_independent_of_tuning(target):
 
 def test_reference_rays_are_the_traced_rays():
     # reference_rays gives the rays a call traces: raw Embree on them reproduces the estimate
-    from ssao_ref.raster import rasterize
-    from ssao_ref.reference import reference_rays
+    from ssao_ref.raster.rasterizer import rasterize
+    from ssao_ref.reference.estimator import reference_rays
 
     cam = Camera(24, 16, fov_y_deg=60, eye=(0, -2, 1.5), target=(0, 0, 0), up=(0, 0, 1))
     box = trimesh.creation.box(extents=[1, 1, 1]).apply_translation([0, 0, 0.5])

@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from ssao_ref import origins
-from ssao_ref.reference import REPLICATES, reference_ao_at, stderr_floor
+from ssao_ref.reference import origins
+from ssao_ref.reference.estimator import REPLICATES, reference_ao_at, stderr_floor
 from ssao_ref.testing.analytic import polygon_occlusion
 
 K_SIGMA = 4.0  # as in test_reference.py: 6e-5 per check for normal errors, seeds fixed
@@ -481,9 +481,9 @@ def test_gbuffer_pixel_on_a_crease(weighting, s):
     point, so the centre pixel of an odd-sized image does): 0.5 at R = inf, whichever face
     the rasterizer's tie gives it. Its position carries float32 rounding (off the crease by
     ~u |p|, on either side), which the origin's move towards the eye clears."""
-    from ssao_ref.camera import Camera
-    from ssao_ref.raster import rasterize
-    from ssao_ref.reference import reference_ao
+    from ssao_ref.raster.rasterizer import rasterize
+    from ssao_ref.reference.estimator import reference_ao
+    from ssao_ref.scene.camera import Camera
 
     mesh = placed(crease_mesh(), s)
     target = s * (np.array([0.0, 0.0, 0.3]) + SHIFT)

@@ -20,10 +20,10 @@ import warnings
 import numpy as np
 import pytest
 
-from ssao_ref.gbuffer import GBuffer
-from ssao_ref.raster import rasterize
-from ssao_ref.reference import reference_ao
-from ssao_ref.scene import builtin_scene, builtin_scene_names
+from ssao_ref.raster.gbuffer import GBuffer
+from ssao_ref.raster.rasterizer import rasterize
+from ssao_ref.reference.estimator import reference_ao
+from ssao_ref.scene.scenes import builtin_scene, builtin_scene_names
 
 MOVE_REL = 1e-4  # of the depth, towards the eye
 K_SIGMA = 4.0

@@ -24,7 +24,7 @@ def test_builtin_scenes_include_the_required_ones_and_all_load():
 
 
 def test_builtin_scenes_are_mirrored_under_data_scenes():
-    pkg = REPO / "ssao_ref" / "scenes"
+    pkg = REPO / "ssao_ref" / "scene" / "builtin"
     data = REPO / "data" / "scenes"
     pkg_names = sorted(p.name for p in pkg.glob("*.toml"))
     assert pkg_names == sorted(p.name for p in data.glob("*.toml"))

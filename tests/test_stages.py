@@ -1,4 +1,4 @@
-"""The built-in stages (ssao_ref.stages): contracts, typed outputs, one crop of the guard band."""
+"""The built-in stages (ssao_ref.pipeline.stages): contracts, typed outputs, one crop of the guard band."""
 
 import dataclasses
 
@@ -7,8 +7,8 @@ import pytest
 
 import ssao_ref
 from ssao_ref import BlurParams, Camera, builtin_scene, cross_bilateral, render
-from ssao_ref.graph import StageContext, make_params
-from ssao_ref.stages import PIPELINE, GBufferOut, OcclusionOut, ReferenceOut
+from ssao_ref.pipeline.graph import StageContext, make_params
+from ssao_ref.pipeline.stages import PIPELINE, GBufferOut, OcclusionOut, ReferenceOut
 
 
 def _tilted_depth(camera: Camera) -> np.ndarray:
@@ -109,7 +109,7 @@ def test_report_lists_each_stage_once_upstream_first():
 
 def test_compare_stage_judges_every_occlusion_output_and_reports_the_figures():
     from ssao_ref import compare
-    from ssao_ref.stages import CompareOut
+    from ssao_ref.pipeline.stages import CompareOut
 
     scene = builtin_scene("default").with_size(48, 36)
     result = render(scene, effects=["hbao", "blur", "dual_resolution", "compare"])
@@ -142,7 +142,7 @@ def test_a_dependency_takes_its_parameters_from_the_scenes_table():
 
 def test_a_stage_may_not_need_one_that_runs_last():
     from ssao_ref import Stage
-    from ssao_ref.graph import Output
+    from ssao_ref.pipeline.graph import Output
 
     @dataclasses.dataclass(frozen=True)
     class _P:

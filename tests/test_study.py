@@ -9,8 +9,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from ssao_ref import study
-from ssao_ref.study import PARTS, _errors, _split, main, pareto_front
+from ssao_ref.study import run as study
+from ssao_ref.study.run import PARTS, _errors, _split, main, pareto_front
 
 # ------------------------------------------------------------------------------ metrics
 
@@ -94,7 +94,7 @@ def test_main_out_that_is_a_file_is_refused(tmp_path, capsys):
 
 
 def test_samplings_are_the_kernels():
-    from ssao_ref.hbao import SAMPLINGS
+    from ssao_ref.methods.hbao import SAMPLINGS
 
     assert study.samplings() == tuple(SAMPLINGS) and "exact" in study.samplings()
 

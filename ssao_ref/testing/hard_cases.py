@@ -25,8 +25,8 @@ from typing import Callable
 import numpy as np
 import trimesh
 
-from ..camera import Camera
-from ..meshes import concatenate, cylinder, plane
+from ..scene.camera import Camera
+from ..scene.meshes import concatenate, cylinder, plane
 
 __all__ = ["HardCase", "CATALOGUE", "by_name"]
 

@@ -118,8 +118,8 @@ def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, 
     >>> float(gb.depth.min()), float(gb.depth.max())
     (3.0, 3.0)
     """
-    from ..camera import Camera
-    from ..depth import gbuffer_from_depth
+    from ..raster.depth import gbuffer_from_depth
+    from ..scene.camera import Camera
 
     cam = Camera(width, height, fov_y_deg=fov_y_deg, near=distance * 1e-2, far=distance * 100.0)
     t = math.radians(tilt_deg)
@@ -141,7 +141,7 @@ def scaled_gbuffer(gbuffer, scale: float):
     """
     from dataclasses import replace
 
-    from ..gbuffer import GBuffer
+    from ..raster.gbuffer import GBuffer
 
     cam = gbuffer.camera
     cam = replace(cam, near=cam.near * scale, far=cam.far * scale,
@@ -251,7 +251,7 @@ def check_more_layers_more_occlusion(kernel, gbuffer, *, radius: float, atol: fl
     ...     return np.where(np.isfinite(gbuffer.depth[0]), 1 - 0.5 ** gbuffer.layers, 0.0)
     >>> check_more_layers_more_occlusion(max_over_layers, plane_gbuffer(0.0), radius=0.5)
     """
-    from ..gbuffer import GBuffer
+    from ..raster.gbuffer import GBuffer
 
     covered = _covered(gbuffer.depth)
     prev = None

@@ -16,7 +16,7 @@ import trimesh
 from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
-from ..camera import Camera
+from ..scene.camera import Camera
 
 __all__ = ["cameras", "unit_vectors", "planar_triangulations", "triangle_soups", "images", "depth_images"]
 

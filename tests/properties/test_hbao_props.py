@@ -4,8 +4,8 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from ssao_ref.depth import gbuffer_from_depth
-from ssao_ref.hbao import hbao
+from ssao_ref.methods.hbao import hbao
+from ssao_ref.raster.depth import gbuffer_from_depth
 from ssao_ref.testing import strategies as sst
 
 radii = st.floats(0.05, 5.0)
@@ -75,7 +75,7 @@ def test_hbao_more_sampled_layers_never_lower_occlusion(dc, data, radius, direct
     the occlusion: every choice of layers open with one layer is open with two and the best
     is kept. Exactly: the plain update and the multi-layer one both carry AO_prev as the AO
     of the sample that set it, so the plain choice's WAO is computed alike in both."""
-    from ssao_ref.gbuffer import GBuffer
+    from ssao_ref.raster.gbuffer import GBuffer
 
     depth, cam = dc
     rng = np.random.default_rng(data.draw(st.integers(0, 2**32 - 1)))

@@ -1,0 +1,556 @@
+"""Error figures of an occlusion image against a reference, split into bands: one module owns them.
+
+:func:`compare` is what a graphics engineer calls to judge a shader's AO buffer against the
+ray-traced reference, and what this project's tests, benchmarks and notebooks call instead of
+recomputing RMSEs by hand. :func:`matching_reference` gives the reference estimand an HBAO
+setting converges to. :func:`compare_result` compares every occlusion output of a render with
+its reference (the ``compare`` render stage).
+
+Conventions (DESIGN.md): every figure is of *occlusion* (0 open, 1 blocked); a candidate that
+holds visibility (``1 - occlusion``, what a picture shows) is turned into occlusion first.
+Empty pixels (depth ``inf``) are left out of every figure.
+
+Bands
+-----
+Every figure is also given per band, a partition of the covered pixels in this order of
+precedence (a pixel belongs to the first band whose test it passes):
+
+1. ``border``: within :data:`BORDER_PX` pixels of the image edge (screen-space kernels lose
+   their samples outside the image there);
+2. ``halo``: the :data:`HALO_PX` pixels on each side of a depth discontinuity (Chebyshev
+   distance, so diagonally too),
+   i.e. of a pair of 4-neighbours whose depths differ by more than :data:`DISCONTINUITY_REL`
+   of the nearer one (the blur's step threshold, ``DEFAULT_DEPTH_THRESHOLD``), or of which one
+   is empty (a silhouette against the background); both sides of the step are in the band;
+3. ``grazing``: ``n . v <`` :data:`GRAZING_COS`, with ``n`` the unit normal and ``v`` the unit
+   vector from the surface point to the eye;
+4. ``interior``: the rest.
+
+Bands that need an input that was not given are empty: without ``depth`` there is no halo
+band (and every pixel counts as covered), without ``normal`` no grazing band.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from .._validation import check_choice, check_int, count_and_first
+from ..methods.bilateral import DEFAULT_DEPTH_THRESHOLD
+
+__all__ = [
+    "BANDS",
+    "BORDER_PX",
+    "Comparison",
+    "DISCONTINUITY_REL",
+    "Figures",
+    "GRAZING_COS",
+    "HALO_PX",
+    "band_masks",
+    "compare",
+    "compare_result",
+    "matching_reference",
+]
+
+#: Band names, in order of precedence (see the module docstring).
+BANDS = ("border", "halo", "grazing", "interior")
+
+#: Width of the border band in pixels: an HBAO sample of a pixel this close to the edge leaves
+#: the image as soon as the projected radius exceeds 8 px (the default kernels' radii project
+#: to 10-40 px on the built-in scenes).
+BORDER_PX = 8
+
+#: Pixels on each side of a depth discontinuity that form the halo band (Chebyshev distance):
+#: the band a depth-aware blur's step range and a screen-space kernel's silhouette errors occupy.
+HALO_PX = 2
+
+#: Relative depth step that makes a discontinuity: ``|z_p - z_q| > DISCONTINUITY_REL *
+#: min(z_p, z_q)``, the cross-bilateral blur's default step threshold (5 %).
+DISCONTINUITY_REL = DEFAULT_DEPTH_THRESHOLD
+
+#: ``n . v`` below which a pixel is at a grazing angle (78.5 degrees from the view ray).
+GRAZING_COS = 0.2
+
+_CANDIDATE_IS = ("visibility", "occlusion")
+
+
+@dataclass(frozen=True)
+class Figures:
+    """Error figures of a candidate occlusion against the reference over a set of pixels.
+
+    Attributes
+    ----------
+    pixels : int
+        Number of pixels the figures are over (0 gives NaN figures).
+    rmse, mae : float
+        Root-mean-square and mean absolute error of the occlusion.
+    bias : float
+        Mean signed error ``candidate - reference``: > 0 over-occludes, < 0 under-occludes.
+    max_abs : float
+        Largest absolute error.
+    p95_abs : float
+        95th percentile of the absolute error (linear interpolation, :func:`numpy.percentile`).
+    psnr : float
+        Peak signal-to-noise ratio in dB for a peak of 1: ``-10 log10(mse)``; ``inf`` for an
+        exact match.
+    beyond_3se : float or None
+        Fraction of the pixels more than 3 reference standard errors away from the reference
+        (``|error| > 3 stderr``; a pixel with stderr 0, an exact reference, counts when it
+        differs at all). ``None`` when no standard error was given. A candidate that equals
+        the true occlusion has about 0.3 % there (for normal errors of the reference).
+    """
+
+    pixels: int
+    rmse: float
+    mae: float
+    bias: float
+    max_abs: float
+    p95_abs: float
+    psnr: float
+    beyond_3se: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as JSON-ready values (NaN -> None, inf -> "inf")."""
+        return {f.name: _json_number(getattr(self, f.name)) for f in fields(Figures)}
+
+
+@dataclass(frozen=True)
+class Comparison(Figures):
+    """What :func:`compare` returns: the figures over all covered pixels, and per band.
+
+    Attributes
+    ----------
+    bands : dict of str to Figures
+        The same figures over each band of :data:`BANDS` (a partition of the covered pixels).
+    candidate_is : str
+        How the candidate was read, ``"visibility"`` or ``"occlusion"``.
+    """
+
+    bands: dict[str, Figures] = field(default_factory=dict)
+    candidate_is: str = "visibility"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the overall figures, ``candidate_is`` and ``bands`` (name -> figures)."""
+        d = Figures.to_dict(self)
+        d["candidate_is"] = self.candidate_is
+        d["bands"] = {name: b.to_dict() for name, b in self.bands.items()}
+        return d
+
+    def table(self) -> str:
+        """A short text table: one row for all covered pixels and one per band."""
+        head = f"{'pixels':<10}{'count':>8}{'rmse':>10}{'mae':>10}{'bias':>11}{'max_abs':>10}{'psnr':>8}{'>3se':>8}"
+        rows = [head]
+        for name, fig in [("all", self), *self.bands.items()]:
+            if fig.pixels == 0:
+                rows.append(f"{name:<10}{0:>8d}" + "".join(f"{'-':>{w}}" for w in (10, 10, 11, 10, 8, 8)))
+                continue
+            b3 = "-" if fig.beyond_3se is None or fig.pixels == 0 else f"{fig.beyond_3se:.2%}"
+            psnr = "inf" if math.isinf(fig.psnr) else f"{fig.psnr:.1f}"
+            rows.append(
+                f"{name:<10}{fig.pixels:>8d}{fig.rmse:>10.4g}{fig.mae:>10.4g}{fig.bias:>+11.3e}"
+                f"{fig.max_abs:>10.4g}{psnr:>8}{b3:>8}"
+            )
+        return "\n".join(rows)
+
+
+def _json_number(v):
+    if isinstance(v, float):
+        if math.isnan(v):
+            return None
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+    return v
+
+
+# ------------------------------------------------------------------------------ inputs
+def _image(value, name: str) -> np.ndarray:
+    try:
+        a = np.asarray(value)
+    except Exception:
+        raise ValueError(f"{name} must be an array, got {type(value).__name__}") from None
+    if a.dtype.kind not in "biuf":
+        raise ValueError(f"{name} must be a real numeric array, got dtype {a.dtype}")
+    return a
+
+
+def _layer0(value, name: str, shape: tuple[int, int], vector: bool) -> np.ndarray:
+    """``(H, W)`` (or ``(H, W, 3)``) from an image or a one-or-more-layer ``(L, H, W[, 3])`` stack."""
+    a = _image(value, name)
+    want = shape + ((3,) if vector else ())
+    if a.shape == want:
+        return a
+    if a.ndim == len(want) + 1 and a.shape[1:] == want and a.shape[0] >= 1:
+        return a[0]
+    raise ValueError(
+        f"{name} must have shape {want} (or (L,) + {want}, of which layer 0 is used) like the "
+        f"reference, got {a.shape}"
+    )
+
+
+def _where(index: tuple[int, ...]) -> str:
+    return f"[y={index[0]}, x={index[1]}]" if len(index) == 2 else str(list(index))
+
+
+def band_masks(
+    covered: np.ndarray,
+    *,
+    depth: np.ndarray | None = None,
+    normal: np.ndarray | None = None,
+    view: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
+    """The bands of :data:`BANDS` as boolean ``(H, W)`` masks, a partition of ``covered``.
+
+    Parameters
+    ----------
+    covered : (H, W) bool
+        The pixels the figures are over.
+    depth : (H, W) float, optional
+        Positive linear depth, ``inf`` where empty; gives the halo band.
+    normal : (H, W, 3) float, optional
+        Unit eye-space normals; gives the grazing band, with ``view``.
+    view : (H, W, 3) float, optional
+        Eye-space vectors from the surface to the eye (any length; normalised here). ``None``
+        takes the view axis ``(0, 0, 1)`` everywhere (exact at the image centre).
+
+    Returns
+    -------
+    dict of str to (H, W) bool
+        One mask per band name, in :data:`BANDS` order; they do not overlap and their union is
+        ``covered``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> depth = np.ones((20, 20)); depth[:, 10:] = 2.0          # a step between columns 9 and 10
+    >>> m = band_masks(np.ones((20, 20), bool), depth=depth)
+    >>> np.flatnonzero(m["halo"][10]).tolist()                  # 2 px either side, inside the border
+    [8, 9, 10, 11]
+    """
+    covered = np.asarray(covered, dtype=bool)
+    h, w = covered.shape
+    taken = ~covered
+    out = {}
+    border = np.zeros((h, w), bool)
+    k = BORDER_PX
+    border[:k, :] = border[-k:, :] = True
+    border[:, :k] = border[:, -k:] = True
+    out["border"] = border & ~taken
+    taken = taken | out["border"]
+    halo = np.zeros((h, w), bool)
+    if depth is not None:
+        halo = _discontinuity_halo(np.asarray(depth, dtype=np.float64))
+    out["halo"] = halo & ~taken
+    taken = taken | out["halo"]
+    grazing = np.zeros((h, w), bool)
+    if normal is not None:
+        n = np.asarray(normal, dtype=np.float64)
+        v = np.broadcast_to(np.array([0.0, 0.0, 1.0]), n.shape) if view is None else np.asarray(view, np.float64)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cos = np.sum(n * v, axis=-1) / (np.linalg.norm(n, axis=-1) * np.linalg.norm(v, axis=-1))
+        grazing = cos < GRAZING_COS  # NaN (empty) compares False
+    out["grazing"] = grazing & ~taken
+    taken = taken | out["grazing"]
+    out["interior"] = ~taken
+    return out
+
+
+def _discontinuity_halo(depth: np.ndarray) -> np.ndarray:
+    """Pixels within HALO_PX of a depth step (both sides marked)."""
+    edge = np.zeros(depth.shape, bool)
+    finite = np.isfinite(depth)
+    for axis in (0, 1):
+        a = depth[(slice(None), slice(0, -1)) if axis == 1 else (slice(0, -1), slice(None))]
+        b = depth[(slice(None), slice(1, None)) if axis == 1 else (slice(1, None), slice(None))]
+        fa = finite[(slice(None), slice(0, -1)) if axis == 1 else (slice(0, -1), slice(None))]
+        fb = finite[(slice(None), slice(1, None)) if axis == 1 else (slice(1, None), slice(None))]
+        with np.errstate(invalid="ignore"):
+            step = np.abs(a - b) > DISCONTINUITY_REL * np.minimum(a, b)
+        step = np.where(fa & fb, step, fa != fb)  # covered next to empty: a silhouette
+        if axis == 1:
+            edge[:, :-1] |= step
+            edge[:, 1:] |= step
+        else:
+            edge[:-1, :] |= step
+            edge[1:, :] |= step
+    if not edge.any():
+        return edge
+    # the pixels touching a step are the first on each side; HALO_PX - 1 more each way
+    size = 2 * HALO_PX - 1
+    return ndimage.binary_dilation(edge, structure=np.ones((size, size), bool))
+
+
+def _figures(err: np.ndarray, beyond: np.ndarray | None) -> Figures:
+    n = int(err.size)
+    if n == 0:
+        nan = float("nan")
+        return Figures(0, nan, nan, nan, nan, nan, nan, None if beyond is None else nan)
+    mse = float(np.mean(err * err))
+    psnr = math.inf if mse == 0 else -10.0 * math.log10(mse)
+    return Figures(
+        pixels=n,
+        rmse=math.sqrt(mse),
+        mae=float(np.mean(np.abs(err))),
+        bias=float(np.mean(err)),
+        max_abs=float(np.max(np.abs(err))),
+        p95_abs=float(np.percentile(np.abs(err), 95)),
+        psnr=psnr,
+        beyond_3se=None if beyond is None else float(np.mean(beyond)),
+    )
+
+
+def compare(
+    candidate,
+    reference,
+    *,
+    reference_stderr=None,
+    depth=None,
+    normal=None,
+    candidate_is="visibility",
+    camera=None,
+    position=None,
+) -> Comparison:
+    """Error figures of a candidate AO image against a reference occlusion, split into bands.
+
+    Parameters
+    ----------
+    candidate : (H, W) float array
+        The implementation's AO image; visibility (``1 - occlusion``, white = open) unless
+        ``candidate_is="occlusion"``. NaN or inf on a covered pixel is refused (how many and
+        where); on an empty pixel it is ignored, like the rest of that pixel.
+    reference : (H, W) float array
+        The reference occlusion (``reference_occlusion`` of :func:`ssao_ref.render`).
+    reference_stderr : (H, W) float array, optional
+        Its standard error; gives ``beyond_3se``.
+    depth : (H, W) or (L, H, W) float array, optional
+        Positive linear depth (layer 0 of a stack), ``inf`` where empty: empty pixels are left
+        out, and the halo band is found from it. Without it every pixel counts.
+    normal : (H, W, 3) or (L, H, W, 3) float array, optional
+        Unit eye-space normals: the grazing band.
+    candidate_is : {"visibility", "occlusion"}
+        What ``candidate`` holds.
+    camera : Camera, optional
+        Gives the per-pixel view vectors of the grazing test
+        (:meth:`~ssao_ref.Camera.pixel_directions_eye`).
+    position : (H, W, 3) or (L, H, W, 3) float array, optional
+        Eye-space positions; the view vector is ``-position`` (used when ``camera`` is not
+        given). Without either, the view axis ``(0, 0, 1)`` stands for every pixel's view
+        vector.
+
+    Returns
+    -------
+    Comparison
+        ``rmse``, ``mae``, ``bias`` (signed: > 0 is over-occlusion), ``max_abs``, ``psnr``
+        (peak 1), ``beyond_3se`` and ``bands`` (:data:`BANDS`), all of occlusion over the
+        covered pixels.
+
+    Raises
+    ------
+    ValueError
+        For shapes that differ from the reference's, a bad ``candidate_is``, NaN or inf in the
+        candidate on a covered pixel, and non-finite reference values on a covered pixel.
+
+    Notes
+    -----
+    ``err = occ_candidate - reference`` per covered pixel; ``rmse = sqrt(mean(err^2))``,
+    ``psnr = -10 log10(mean(err^2))``. See the module docstring for the bands.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ref = np.full((16, 16), 0.25)
+    >>> c = compare(1.0 - ref - 0.1, ref)       # a visibility image 0.1 too dark everywhere
+    >>> round(c.rmse, 6), round(c.bias, 6)      # over-occludes by 0.1
+    (0.1, 0.1)
+    >>> c.bands["border"].pixels + c.bands["interior"].pixels
+    256
+    """
+    check_choice(candidate_is, "candidate_is", _CANDIDATE_IS)
+    ref = _image(reference, "reference").astype(np.float64)
+    if ref.ndim != 2:
+        raise ValueError(f"reference must be an (H, W) image, got shape {ref.shape}")
+    shape = ref.shape
+    cand = _image(candidate, "candidate")
+    if cand.shape != shape:
+        raise ValueError(f"candidate has shape {cand.shape}, the reference {shape}")
+    cand = cand.astype(np.float64)
+    if depth is not None:
+        d = _layer0(depth, "depth", shape, vector=False).astype(np.float64)
+        if np.isnan(d).any():
+            count, first = count_and_first(np.isnan(d))
+            raise ValueError(f"depth has {count} NaN value(s); the first at {_where(first)}")
+        covered = np.isfinite(d)
+    else:
+        d = None
+        covered = np.ones(shape, bool)
+    n = None if normal is None else _layer0(normal, "normal", shape, vector=True)
+    view = None
+    if camera is not None:
+        if tuple(camera.shape) != shape:
+            raise ValueError(f"camera is {camera.width}x{camera.height}, the reference {shape[1]}x{shape[0]}")
+        view = -camera.pixel_directions_eye(np.float64, writeable=False)
+    elif position is not None:
+        view = -_layer0(position, "position", shape, vector=True).astype(np.float64)
+    bad = covered & ~np.isfinite(cand)
+    if bad.any():
+        count, first = count_and_first(bad)
+        kind = "NaN" if np.isnan(cand[first]) else "infinite"
+        raise ValueError(
+            f"candidate has {count} non-finite value(s) on covered pixels (NaN: "
+            f"{int(np.isnan(cand[bad]).sum())}); the first is {kind} at {_where(first)} "
+            "(row 0 at the top)"
+        )
+    bad = covered & ~np.isfinite(ref)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(f"reference has {count} non-finite value(s) on covered pixels; the first at {_where(first)}")
+    se = None
+    if reference_stderr is not None:
+        se = _image(reference_stderr, "reference_stderr").astype(np.float64)
+        if se.shape != shape:
+            raise ValueError(f"reference_stderr has shape {se.shape}, the reference {shape}")
+        if not (se[covered] >= 0).all():
+            count, first = count_and_first(covered & ~(se >= 0))
+            raise ValueError(f"reference_stderr must be >= 0; {count} value(s) are not, the first at {_where(first)}")
+    occ = 1.0 - cand if candidate_is == "visibility" else cand
+    err_img = occ - ref
+    beyond_img = None if se is None else np.abs(err_img) > 3.0 * se
+    masks = band_masks(covered, depth=d, normal=n, view=view)
+
+    def figs(mask):
+        return _figures(err_img[mask], None if beyond_img is None else beyond_img[mask])
+
+    overall = figs(covered)
+    return Comparison(
+        **{f.name: getattr(overall, f.name) for f in fields(Figures)},
+        bands={name: figs(m) for name, m in masks.items()},
+        candidate_is=candidate_is,
+    )
+
+
+# ------------------------------------------------------------------------------ estimands
+def matching_reference(hbao_params=None, **overrides):
+    """The reference estimand and parameters that HBAO with these settings converges to.
+
+    Parameters
+    ----------
+    hbao_params : HBAOParams or mapping, optional
+        The kernel's settings (a ``[effects.hbao]`` table as a mapping, or defaults).
+    **overrides
+        Other fields of :class:`~ssao_ref.ReferenceParams` to set (``samples``, ``seed``,
+        ``target_stderr``, ``target="mesh"`` to trace the true geometry).
+
+    Returns
+    -------
+    ReferenceParams
+        ``weighting="uniform"`` (HBAO's ``sin(theta_H) - sin(theta_T)`` integrates the solid
+        angle, not Lambert's cosine), ``radius`` = the kernel's ``R``, ``falloff="quadratic"``
+        when ``attenuation`` is on (the lecture's ``W(r) = 1 - r^2``) and ``"none"`` otherwise,
+        and ``target="heightfield"`` (the depth buffer closed into a height field: what a
+        screen-space kernel reaches with unlimited directions and steps) for layer 0; for a
+        deeper layer ``target="mesh"`` on that layer.
+
+    Notes
+    -----
+    Convergence also needs ``angle_bias_deg = 0`` (a bias removes occlusion the reference
+    counts) and no ``max_radius_px`` clamp that cuts the projected radius; neither has a
+    reference counterpart, so they are not reflected here.
+
+    Examples
+    --------
+    >>> from ssao_ref import HBAOParams
+    >>> p = matching_reference(HBAOParams(radius=0.3, attenuation=True), samples=512)
+    >>> p.weighting, p.radius, p.falloff, p.target, p.samples
+    ('uniform', 0.3, 'quadratic', 'heightfield', 512)
+    """
+    from ..methods.hbao import HBAOParams
+    from ..pipeline.graph import make_params
+    from ..reference.estimator import ReferenceParams
+
+    hp = make_params(HBAOParams, hbao_params, "hbao_params")
+    base = dict(
+        weighting="uniform",
+        radius=float(hp.radius),
+        falloff="quadratic" if hp.attenuation else "none",
+        target="heightfield" if hp.layer == 0 else "mesh",
+        layer=hp.layer,
+    )
+    p = make_params(ReferenceParams, base, "matching_reference")
+    if overrides:
+        p = make_params(ReferenceParams, {**{f.name: getattr(p, f.name) for f in fields(p)}, **overrides},
+                        "matching_reference")
+    return p
+
+
+# ------------------------------------------------------------------------------ the compare stage
+def compare_result(values, *, layer: int | None = None) -> dict[str, Comparison]:
+    """Compare every occlusion output of a render with its reference (the ``compare`` stage).
+
+    Parameters
+    ----------
+    values : Result or mapping of str to typed stage output
+        :class:`ssao_ref.Result` (its ``values``), or the mapping itself: stage name ->
+        the stage's typed output (:mod:`ssao_ref.pipeline.stages`). It must hold ``"gbuffer"`` (a
+        ``.gbuffer``) and ``"reference"`` (a ``.reference``, :class:`~ssao_ref.ReferenceAO`).
+        Every other value with an ``occlusion`` array is a candidate: on the G-buffer's frame
+        (guard band included, cropped here) or on the view's; a value that says which
+        ``layer`` it is of is compared only when that is the reference's layer.
+    layer : int, optional
+        The G-buffer layer the reference was traced on. Default: the ``layer`` of the
+        reference stage's output (:class:`ssao_ref.pipeline.stages.ReferenceOut` records it), else 0.
+
+    Returns
+    -------
+    dict of str to Comparison
+        Stage name -> :func:`compare` of its occlusion (``candidate_is="occlusion"``) with the
+        reference's occlusion and standard error, on the scene camera's view, with the
+        G-buffer's depth, normals and camera for the bands. Sorted by stage name.
+
+    Examples
+    --------
+    >>> import ssao_ref
+    >>> scene = ssao_ref.builtin_scene("corner").with_size(24, 18)
+    >>> r = ssao_ref.render(scene, effects={"hbao": {"radius": 0.3},
+    ...                     "reference": {"samples": 16, "radius": 0.3}})
+    >>> sorted(compare_result(r))
+    ['hbao']
+    """
+    if not isinstance(values, Mapping):
+        values = getattr(values, "values", values)  # a Result
+    if not isinstance(values, Mapping):
+        raise ValueError(f"values must be a Result or a mapping of stage outputs, got {type(values).__name__}")
+    for need, attr in (("gbuffer", "gbuffer"), ("reference", "reference")):
+        if not hasattr(values.get(need), attr):
+            raise ValueError(f"compare needs the {need!r} stage's output; the values hold: {', '.join(sorted(values))}")
+    gbuffer = values["gbuffer"].gbuffer
+    ref = values["reference"].reference
+    if layer is None:
+        layer = getattr(values["reference"], "layer", 0)
+    layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
+    rows, cols = gbuffer.camera.inner
+    view_cam = gbuffer.camera.without_guard_band()
+
+    def crop(a):
+        a = np.asarray(a)
+        return a[rows, cols] if a.shape[:2] == gbuffer.shape else a
+
+    ref_occ, ref_se = crop(ref.occlusion), crop(ref.stderr)
+    depth = gbuffer.depth[layer][rows, cols]
+    normal = gbuffer.normal[layer][rows, cols]
+    out = {}
+    for name in sorted(values):
+        if name in ("gbuffer", "reference"):
+            continue
+        occ = getattr(values[name], "occlusion", None)
+        if occ is None:
+            continue
+        if getattr(values[name], "layer", layer) != layer:
+            continue
+        occ = crop(occ)
+        out[name] = compare(occ, ref_occ, reference_stderr=ref_se, depth=depth, normal=normal,
+                            candidate_is="occlusion", camera=view_cam)
+    return out

@@ -1,0 +1,343 @@
+"""The stages of the render graph, declared in one place.
+
+Each entry of :data:`PIPELINE` says what a stage takes (its parameter dataclass, the upstream
+stages it needs and what it asks of them), what it computes (a call of a plain kernel
+function that knows nothing of the graph) and what it gives (a typed output below, and the
+arrays exported from it). Adding a stage is one entry here plus its kernel.
+
+Data flow (DESIGN.md)::
+
+    gbuffer ──┬── reference ──────────────┐
+              ├── hbao ── blur            ├── compare (runs last, judges every occlusion)
+              ├── multilayer              │
+              └── dual_resolution ────────┘
+
+Typed outputs:
+
+- :class:`GBufferOut`: the full depth-peeled :class:`~ssao_ref.GBuffer`, guard band included.
+- :class:`OcclusionOut`: an occlusion on the G-buffer's frame (guard band included) and the
+  G-buffer layer it belongs to (its depth guides a filter downstream): ``hbao``, ``blur``,
+  ``multilayer``.
+- :class:`ReferenceOut`: the full :class:`~ssao_ref.ReferenceAO` and its layer.
+- :class:`~ssao_ref.DualResolution`: already in the view (it crops its own frames).
+- :class:`CompareOut`: a :class:`~ssao_ref.Comparison` per judged stage, in the report.
+
+Exported arrays declared on the G-buffer's frame are cropped to the view once, by
+:func:`ssao_ref.render` (:class:`ssao_ref.pipeline.graph.Output`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import check_bool, check_int
+from ..methods.bilateral import BlurParams, cross_bilateral
+from ..methods.dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
+from ..methods.hbao import HBAOParams, hbao
+from ..methods.hbao_fields import with_hbao_fields
+from ..oracle.metrics import compare_result
+from ..raster.gbuffer import GBuffer
+from ..raster.rasterizer import EyeSpaceMesh, GBufferParams, eye_space_mesh, rasterize
+from ..reference.estimator import ReferenceAO, ReferenceParams, reference_ao
+from .graph import Output, Pipeline, Result, Stage, StageContext
+
+__all__ = [
+    "PIPELINE",
+    "render",
+    "MultilayerParams",
+    "GBufferOut",
+    "OcclusionOut",
+    "ReferenceOut",
+    "CompareOut",
+    "CompareParams",
+]
+
+
+# ------------------------------------------------------------------------------ typed outputs
+@dataclass(frozen=True)
+class GBufferOut:
+    """Output of the ``gbuffer`` stage."""
+
+    gbuffer: GBuffer  # depth-peeled layers on the guard-banded camera
+    eye_mesh: EyeSpaceMesh | None = None  # the scene mesh it was rasterized from, in eye space
+
+
+@dataclass(frozen=True)
+class OcclusionOut:
+    """An occlusion computed on the G-buffer's frame.
+
+    ``occlusion`` is ``(H + 2b, W + 2b)``, guard band included; ``layer`` is the G-buffer
+    layer whose surface it is the occlusion of (a downstream filter is guided by that layer's
+    depth).
+    """
+
+    occlusion: np.ndarray
+    layer: int
+
+
+@dataclass(frozen=True)
+class ReferenceOut:
+    """Output of the ``reference`` stage: the ray-traced estimate on the G-buffer's frame, of
+    the surface of G-buffer layer ``layer``."""
+
+    reference: ReferenceAO
+    layer: int = 0
+
+
+@dataclass(frozen=True)
+class CompareParams:
+    """Parameters of the ``compare`` stage (``[effects.compare]``): none. It compares every
+    occlusion output of the render with the ``reference`` stage's (which it needs; set its
+    estimand in ``[effects.reference]``, e.g. from :func:`ssao_ref.matching_reference`)."""
+
+
+@dataclass(frozen=True)
+class CompareOut:
+    """Output of the ``compare`` stage: a :class:`~ssao_ref.Comparison` per judged stage."""
+
+    comparisons: dict
+
+    @property
+    def report(self) -> dict:
+        """The figures, for the render report (``details``)."""
+        return {name: c.to_dict() for name, c in self.comparisons.items()}
+
+
+# ------------------------------------------------------------------------------ gbuffer
+def _combine_gbuffer(params: GBufferParams, requests) -> GBufferParams:
+    """Every consumer gets at least what it asked for: the maximum of each parameter."""
+    layers = max([params.layers] + [r.get("layers", 1) for r in requests])
+    guard = max([params.guard_band] + [r.get("guard_band", 0) for r in requests])
+    return GBufferParams(layers=layers, guard_band=guard)
+
+
+def _run_gbuffer(ctx: StageContext) -> GBufferOut:
+    p: GBufferParams = ctx.params
+    camera = ctx.scene.camera.with_guard_band(p.guard_band)
+    # kept for the other rasterizations of the same pose (dual resolution's half resolution)
+    eye_mesh = eye_space_mesh(ctx.scene.mesh, camera)
+    return GBufferOut(rasterize(eye_mesh, camera, layers=p.layers), eye_mesh)
+
+
+# ------------------------------------------------------------------------------ reference
+def _run_reference(ctx: StageContext) -> ReferenceOut:
+    p: ReferenceParams = ctx.params
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    return ReferenceOut(
+        reference_ao(ctx.scene.mesh, gbuffer, **dataclasses.asdict(p), progress=ctx.progress),
+        layer=p.layer,
+    )
+
+
+# ------------------------------------------------------------------------------ hbao
+def _run_hbao(ctx: StageContext) -> OcclusionOut:
+    p: HBAOParams = ctx.params
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    # the parameters are hbao's keywords; computed on the full buffer (guard band included)
+    return OcclusionOut(hbao(gbuffer, **dataclasses.asdict(p)), layer=p.layer)
+
+
+# ------------------------------------------------------------------------------ blur
+def _run_blur(ctx: StageContext) -> OcclusionOut:
+    p: BlurParams = ctx.params
+    occ: OcclusionOut = ctx.inputs["hbao"]
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    # guided by the depth of the layer HBAO ran on; the guard band is filtered too
+    blurred = cross_bilateral(occ.occlusion, gbuffer.depth[occ.layer], **p.filter_kwargs())
+    return OcclusionOut(blurred, layer=occ.layer)
+
+
+# ------------------------------------------------------------------------------ dual resolution
+def _dual_needs(p) -> dict:
+    # the full-resolution G-buffer it needs anyway, on the same frame as its half-resolution one
+    return {"gbuffer": {"layers": p.layers, "guard_band": 2 * p.guard_band}}
+
+
+def _run_dual(ctx: StageContext) -> DualResolution:
+    p = ctx.params
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    if gbuffer.camera.guard_band != 2 * p.guard_band:
+        raise ValueError(
+            f"effects.dual_resolution.guard_band = {p.guard_band} needs a full-resolution guard "
+            f"band of {2 * p.guard_band} pixels, but effects.gbuffer.guard_band is "
+            f"{gbuffer.camera.guard_band}"
+        )
+    view = gbuffer.camera.without_guard_band()
+    mesh = ctx.inputs["gbuffer"].eye_mesh  # the G-buffer's eye-space set-up, when it has one
+    if mesh is None:
+        mesh = ctx.scene.mesh
+    return dual_resolution_ao(mesh, view, gbuffer=gbuffer, **p.function_kwargs())
+
+
+# ------------------------------------------------------------------------------ multilayer
+#: The guard band (pixels on each side) and radius clamp of the ``multilayer`` effect when
+#: neither ``guard_band`` nor ``max_radius_px`` is given: the lecture's ``B`` as
+#: ``(W + B) x (H + B)`` with ``B = 2 * 32`` (a 640x480 view grows by 10% across, 13% down).
+MULTILAYER_GUARD_BAND = 32
+
+
+def _check_multilayer(own: dict, hbao_values: dict) -> None:
+    check_int(own["layers"], "layers", minimum=1)
+    if own["guard_band"] is not None:
+        check_int(own["guard_band"], "guard_band", minimum=0)
+    check_bool(own["blur"], "blur")
+    HBAOParams(**hbao_values)
+
+
+def _multilayer_band(self) -> tuple[int, float | None]:
+    """``(guard band, radius clamp)``: the guard band given, or the clamp rounded up, or
+    :data:`MULTILAYER_GUARD_BAND`; the clamp given, or the guard band (none when 0)."""
+    clamp = self.max_radius_px
+    band = self.guard_band
+    if band is None:
+        band = MULTILAYER_GUARD_BAND if clamp is None else int(-(-clamp // 1))
+    if clamp is None and band > 0:
+        clamp = float(band)
+    return band, clamp
+
+
+MultilayerParams = with_hbao_fields(
+    "MultilayerParams",
+    [("layers", int, 3), ("guard_band", int | None, None), ("blur", bool, True)],
+    exclude=("layer", "sample_layers"),
+    check=_check_multilayer,
+    module=__name__,
+    doc="""Parameters of the ``multilayer`` effect (``[effects.multilayer]``), Bavoil and Sainz
+    2009 as the lecture's "Multi-Layer" slides state it.
+
+    ``layers`` (default 3, "usually good enough") depth-peeled layers are rendered enlarged by
+    ``guard_band`` pixels on each side (default: the radius clamp rounded up, else
+    :data:`MULTILAYER_GUARD_BAND`); HBAO samples every layer (``sample_layers=layers``) with its
+    projected radius clamped to ``max_radius_px`` (default: the guard band), so no sample of a
+    view pixel leaves the enlarged frame; with ``blur`` the cross-bilateral blur (``BlurParams``
+    defaults) filters the whole enlarged frame; the result is cropped to the view. The other
+    fields are HBAO's, with its defaults.""",
+    methods={"band": _multilayer_band},
+)
+
+
+def _multilayer_needs(p) -> dict:
+    band, _ = p.band()
+    return {"gbuffer": {"layers": p.layers, "guard_band": band}}
+
+
+def _run_multilayer(ctx: StageContext) -> OcclusionOut:
+    p = ctx.params
+    band, clamp = p.band()
+    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    if gbuffer.camera.guard_band < band:
+        raise ValueError(f"multilayer needs a guard band of {band} pixels, the G-buffer has "
+                         f"{gbuffer.camera.guard_band}")
+    kwargs = dict(p.hbao_kwargs(), max_radius_px=clamp)
+    occlusion = hbao(gbuffer, sample_layers=p.layers, **kwargs)
+    if p.blur:
+        occlusion = cross_bilateral(occlusion, gbuffer.depth[0], **BlurParams().filter_kwargs())
+    return OcclusionOut(occlusion, layer=0)
+
+
+def _layers_for(layer: int) -> dict:
+    return {"gbuffer": {"layers": layer + 1}}  # layer k needs k + 1 peeled layers
+
+
+# ------------------------------------------------------------------------------ compare
+def _run_compare(ctx: StageContext) -> CompareOut:
+    # ctx.inputs holds every output computed before it (sees_all)
+    return CompareOut(compare_result(ctx.inputs))
+
+
+# ------------------------------------------------------------------------------ the table
+PIPELINE = Pipeline(
+    [
+        Stage(
+            name="gbuffer",
+            params=GBufferParams,
+            run=_run_gbuffer,
+            combine=_combine_gbuffer,
+            outputs=(
+                Output("depth", lambda o: o.gbuffer.depth),
+                Output("position", lambda o: o.gbuffer.position, vector=True),
+                Output("normal", lambda o: o.gbuffer.normal, vector=True),
+                Output("face", lambda o: o.gbuffer.face),
+            ),
+            doc="Rasterize the scene into a depth-peeled G-buffer (cropped to the scene's camera).",
+        ),
+        Stage(
+            name="reference",
+            params=ReferenceParams,
+            run=_run_reference,
+            needs=lambda p: _layers_for(p.layer),
+            outputs=(
+                Output("reference_occlusion", lambda o: o.reference.occlusion),
+                Output("reference_stderr", lambda o: o.reference.stderr),
+                Output("reference_samples", lambda o: o.reference.samples),
+            ),
+            doc="Ray-traced ground-truth AO (Embree) with its standard error.",
+        ),
+        Stage(
+            name="hbao",
+            params=HBAOParams,
+            run=_run_hbao,
+            # layer k sampling K layers reads layers k .. k + K - 1
+            needs=lambda p: {"gbuffer": {"layers": p.layer + (p.sample_layers or 1)}},
+            outputs=(Output("hbao_occlusion", lambda o: o.occlusion),),
+            doc="Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
+        ),
+        Stage(
+            name="blur",
+            params=BlurParams,
+            run=_run_blur,
+            needs=lambda p: {"hbao": {}, "gbuffer": {}},
+            outputs=(Output("blurred_occlusion", lambda o: o.occlusion),),
+            doc="Cross-bilateral blur of the HBAO occlusion, guided by the depth of the layer "
+            "HBAO ran on.",
+        ),
+        Stage(
+            name="multilayer",
+            params=MultilayerParams,
+            run=_run_multilayer,
+            needs=_multilayer_needs,
+            outputs=(Output("multilayer_occlusion", lambda o: o.occlusion),),
+            doc="Multi-layer HBAO (Bavoil & Sainz 2009): every peeled layer sampled, on an "
+            "enlarged (guard-banded) frame with the radius clamped to it, blurred, cropped.",
+        ),
+        Stage(
+            name="dual_resolution",
+            params=DualResolutionParams,
+            run=_run_dual,
+            needs=_dual_needs,
+            outputs=(
+                Output("dual_resolution_occlusion", lambda o: o.occlusion, frame="view"),
+                Output("dual_resolution_recomputed", lambda o: o.recomputed, frame="view"),
+            ),
+            doc="Dual-resolution HBAO (Bavoil & Sainz 2009): half-resolution AO, upsampled, "
+            "recomputed at full resolution where max - min AO exceeds a threshold.",
+        ),
+        Stage(
+            name="compare",
+            params=CompareParams,
+            run=_run_compare,
+            needs=lambda p: {"gbuffer": {}, "reference": {}},
+            sees_all=True,
+            doc="Compare every occlusion output with the reference (figures in the report).",
+        ),
+    ]
+)
+"""The built-in stages. ``PIPELINE.with_stages(...)`` extends it; ``ssao_ref.render`` runs it."""
+
+
+def render(scene, *, effects=None, progress: bool = False) -> Result:
+    """Run the built-in stages that the asked-for effects need, each at most once.
+
+    ``PIPELINE.render(scene, ...)``; see :meth:`ssao_ref.pipeline.graph.Pipeline.render` for the
+    parameters. ``effects=None`` runs the scene's own effects (or just the ``gbuffer``).
+
+    Returns
+    -------
+    Result
+        Output arrays by name (cropped to the scene camera's view) and a report of the stages
+        that ran.
+    """
+    return PIPELINE.render(scene, effects=effects, progress=progress)

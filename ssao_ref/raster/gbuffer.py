@@ -1,0 +1,111 @@
+"""The G-buffer: depth-peeled layers of depth, eye-space position, normal and face index."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import check_int, count_and_first
+from ..scene.camera import Camera
+
+__all__ = ["GBuffer"]
+
+
+@dataclass(frozen=True)
+class GBuffer:
+    """Depth-peeled geometry buffers, front to back.
+
+    Attributes
+    ----------
+    depth : (L, H, W) float32 (or float64)
+        Positive linear eye depth ``-z_eye``; ``inf`` where the layer is empty. Layers are front
+        to back: ``depth[k] <= depth[k + 1]`` wherever both are covered.
+    position : (L, H, W, 3) float
+        Eye-space position, NaN where empty.
+    normal : (L, H, W, 3) float
+        Unit geometric (face) normal in eye space, turned to face the camera; NaN where empty.
+    face : (L, H, W) int32
+        Index into the caller's ``mesh.faces``; -1 where empty (or unknown, for a G-buffer built
+        from someone else's depth buffer).
+    camera : Camera
+        The camera the buffers were made with (possibly with a guard band).
+    """
+
+    depth: np.ndarray
+    position: np.ndarray
+    normal: np.ndarray
+    face: np.ndarray
+    camera: Camera
+
+    def __post_init__(self):
+        d = self.depth
+        if d.ndim != 3:
+            raise ValueError(f"depth must be (L, H, W), got shape {d.shape}")
+        if d.shape[1:] != self.camera.shape:
+            raise ValueError(f"depth shape {d.shape} does not match camera {self.camera.shape}")
+        for name in ("position", "normal"):
+            a = getattr(self, name)
+            if a.shape != d.shape + (3,):
+                raise ValueError(f"{name} must have shape {d.shape + (3,)}, got {a.shape}")
+        if self.face.shape != d.shape:
+            raise ValueError(f"face must have shape {d.shape}, got {self.face.shape}")
+        if d.dtype.kind != "f":
+            raise ValueError(f"depth must be a float array, got dtype {d.dtype}")
+        if self.face.dtype.kind not in "iu":
+            raise ValueError(f"face must be an integer array, got dtype {self.face.dtype}")
+        # depth is positive, +inf where empty: NaN, zero, negative or -inf depth is refused
+        # (a kernel would otherwise take it silently for an empty pixel)
+        if not (d > 0).all():
+            count, first = count_and_first(~(d > 0))
+            raise ValueError(
+                f"depth must be > 0 (or +inf where empty); {count} value(s) are not, "
+                f"the first is {d[first]!r} at index {first}"
+            )
+
+    @property
+    def layers(self) -> int:
+        return self.depth.shape[0]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(H, W)``."""
+        return self.depth.shape[1:]
+
+    @property
+    def dtype(self) -> np.dtype:
+        return self.depth.dtype
+
+    @property
+    def covered(self) -> np.ndarray:
+        """``(L, H, W)`` bool: where each layer has a surface."""
+        return np.isfinite(self.depth)
+
+    def layer(self, k: int) -> "GBuffer":
+        """A one-layer G-buffer holding layer ``k``."""
+        k = check_int(k, "k", minimum=0, maximum=self.layers - 1)
+        sl = slice(k, k + 1)
+        return GBuffer(self.depth[sl], self.position[sl], self.normal[sl], self.face[sl], self.camera)
+
+    def crop_guard_band(self) -> "GBuffer":
+        """The G-buffer of the original camera, without the guard band (a view, no copy)."""
+        cam = self.camera
+        if cam.guard_band == 0:
+            return self
+        rows, cols = cam.inner
+        return GBuffer(
+            self.depth[:, rows, cols],
+            self.position[:, rows, cols],
+            self.normal[:, rows, cols],
+            self.face[:, rows, cols],
+            cam.without_guard_band(),
+        )
+
+    def arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
+        """The buffers by name, for saving: ``depth``, ``position``, ``normal``, ``face``."""
+        return {
+            prefix + "depth": self.depth,
+            prefix + "position": self.position,
+            prefix + "normal": self.normal,
+            prefix + "face": self.face,
+        }

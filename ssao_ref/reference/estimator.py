@@ -1,0 +1,713 @@
+"""Ray-traced ground-truth ambient occlusion with explicit estimands and honest error bars.
+
+The reference is what every screen-space kernel in this package is measured against, so it
+takes the estimand as parameters (DESIGN.md, "The reference estimands"):
+
+- ``weighting="cosine"``: ``O = (1/pi) * integral over the hemisphere of occ(w) cos(theta) dw``
+  (Lambertian AO, what GTAO estimates [3]_);
+  ``weighting="uniform"``: ``O = (1/2pi) * integral of occ(w) dw`` (what HBAO's
+  ``AO = sin(theta_H) - sin(theta_T)`` integrates over directions [1]_, lecture slide
+  "Calculate AO from those angles").
+- ``radius``: a hit counts only at distance ``t < radius``.
+- ``falloff="none"``: a hit counts 1; ``falloff="quadratic"``: a hit counts
+  ``W(r) = 1 - r^2``, ``r = t / radius`` (lecture slide "per-sample attenuation factor").
+- ``target="mesh"`` traces the mesh; ``target="heightfield"`` traces the G-buffer's layer-0
+  depth closed into a view-space height field (:func:`ssao_ref.reference.heightfield.heightfield_mesh`).
+
+The defaults of :func:`reference_ao` and :func:`reference_ao_at` are the fields of
+:class:`ReferenceParams` (the render graph's ``[effects.reference]`` table), written once.
+
+Sampling
+--------
+Randomized quasi-Monte Carlo with independent replicates [4]_ (:mod:`ssao_ref.reference.qmc`). Each
+point gets :data:`REPLICATES` independent Cranley-Patterson rotations (uniform random toroidal
+shifts) of one 2D Sobol' point set of ``samples // REPLICATES`` points; the shifts come from a
+counter-based hash of ``(seed, point index, replicate)``, so pixels are decorrelated, the
+result is deterministic for a seed, and a point's value does not depend on which other points
+are traced with it. Each shifted set is mapped to the hemisphere by the weighting's own
+inverse CDF (cosine: ``r = sqrt(u1)``, Malley's method; uniform: ``cos(theta) = 1 - u1``), so
+the per-ray estimator is just the hit weight. The estimate is the mean of the replicate means
+and the standard error is their sample standard deviation over ``sqrt(REPLICATES)``: an
+unbiased variance estimate for any integrand, which is what makes the error bar honest (QMC's
+own error has no such estimate).
+
+Ray origins
+-----------
+embreex starts rays at ``tnear = 0``, so a ray leaving a surface point hits that surface at
+``t ~ 0``; a ``tnear`` offset would also drop true contact occluders (a wall through the point
+is hit at ``t = 0`` too). Origins are moved off the point into free space by a distance derived
+from float32 error bounds (:mod:`ssao_ref.reference.origins`): ``o = p + d v + a n``, ``v`` a direction
+into free space, so that ``o`` clears *every* face through the point (at a crease, the other
+face too) by the bound, not only the point's own plane. The hemisphere stays the normal's, so
+geometry that touches the point still occludes: a wall through a floor point is hit at
+``t ~ d``. Free space is
+
+- for a G-buffer point (:func:`reference_ao`): the direction to the eye (a layer-0 point is
+  visible, so the segment to the eye is empty; a deeper layer's point is seen from the same
+  side, where its camera-facing normal points, and the move is a few hundred ulps: free unless
+  another surface lies that close);
+- for :func:`reference_ao_at`: ``towards`` when given (e.g. the direction to a viewer); without
+  it, at points equal to a mesh vertex, the normalised sum of the point's normal and the
+  distinct normals of the faces around the vertex (their winding's side); elsewhere the normal
+  itself, which clears the point's own face and convex edges but not a concave crease the point
+  lies on (pass ``towards`` for those).
+
+Standard error floor
+--------------------
+The replicate spread can be exactly 0 for an estimate strictly between 0 and 1: each replicate
+mean is a multiple of ``h = 1 / n`` (``n`` Sobol' points per replicate), and when all
+:data:`REPLICATES` agree the spread says only that the true error is below the resolution
+``h``. The reported standard error is at least ``h sqrt(2 / ((M + 2) (M + 3)))`` there
+(:func:`stderr_floor`; ``0.135 h`` for ``M = 8``): the posterior standard deviation of ``O``
+given ``M`` agreeing replicates, when a replicate's count takes the two integers next to
+``n O`` with mean ``n O`` (a shifted net counts any interval of one coordinate that way) and
+``O`` has a flat prior: the likelihood of ``x = n O - k`` is ``(1 - |x|)^M`` on ``(-1, 1)``,
+whose variance is ``2 / ((M + 2)(M + 3))``. With ``falloff="quadratic"`` a replicate mean is
+not quantized, but which rays hit still is, and the same floor is kept. Estimates of exactly 0
+or 1 keep their spread (0 when every ray agrees: an open plane is exactly 0).
+
+Performance
+-----------
+Ray generation and tracing live in :mod:`ssao_ref.reference.rays` (its docstring says where the time
+goes); the Embree scene is cached by mesh contents (:func:`ssao_ref.reference.raytrace.cached_scene`),
+so repeated calls on one scene skip the BVH build. A first call pays that build and nothing
+else: it imports no SciPy (the Sobol' points are built in, :mod:`ssao_ref.reference.qmc`; importing
+``scipy.stats.qmc`` cost 0.3-1.4 s) and tqdm only with ``progress=True``. Measured at 512x512,
+64 rays per pixel, 102k triangles (``benchmarks/bench_reference.py --cold``): of a 1.45 s first
+call, 0.09 s is the BVH build, 0.06-0.12 s the per-pixel setup, 1.21 s ray generation and
+tracing, 0.03 s the estimates.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .._validation import (
+    as_float_array,
+    check_choice,
+    check_finite,
+    check_int,
+    check_real,
+    check_tuning,
+)
+from ..raster.gbuffer import GBuffer
+from ..raster.rasterizer import DegenerateTriangleWarning
+from ..scene.meshes import mesh_arrays
+from . import origins, rays, raytrace
+from .heightfield import heightfield_mesh
+from .rays import RayTuning
+
+__all__ = [
+    "ReferenceAO",
+    "ReferenceParams",
+    "ReferenceRays",
+    "RayTuning",
+    "reference_ao",
+    "reference_ao_at",
+    "reference_rays",
+    "stderr_floor",
+    "heightfield_mesh",
+    "REPLICATES",
+]
+
+WEIGHTINGS = ("cosine", "uniform")
+FALLOFFS = ("none", "quadratic")
+TARGETS = ("mesh", "heightfield")
+
+#: Independent randomized-QMC replicates per point. The standard error is estimated from their
+#: spread with REPLICATES - 1 degrees of freedom (per-point relative noise ~1/sqrt(2 * 7) = 27%,
+#: unbiased on average); more replicates make that estimate steadier but each replicate's
+#: Sobol' set smaller, which loses some of the QMC variance reduction.
+REPLICATES = 8
+
+#: First adaptive stage, in points per replicate (8 replicates x 4 = 32 rays per point).
+_ADAPTIVE_FIRST = 4
+
+#: Reported stderr when a point has a single sample (no spread to estimate it from): the largest
+#: standard deviation a single [0, 1]-valued sample can have, an honest upper bound.
+_SINGLE_SAMPLE_STDERR = 0.5
+
+
+@dataclass(frozen=True)
+class ReferenceAO:
+    """Ray-traced occlusion with its standard error.
+
+    Attributes
+    ----------
+    occlusion : (N,) or (H, W) float64
+        The estimate, 0 = open, 1 = fully blocked.
+    stderr : (N,) or (H, W) float64
+        Its standard error (0 where no sample was traced, i.e. empty pixels).
+    samples : (N,) or (H, W) int64
+        Rays traced for each point (0 for empty pixels).
+    """
+
+    occlusion: np.ndarray
+    stderr: np.ndarray
+    samples: np.ndarray
+
+
+# ------------------------------------------------------------------------------- validation
+def _check_mesh(mesh):
+    """The rasterizer's mesh checks (mesh_arrays), at least one face, and the same treatment of
+    triangles with a non-finite vertex: dropped, with one warning."""
+    vertices, faces = mesh_arrays(mesh)
+    if faces.size == 0:
+        raise ValueError(f"mesh has no faces (vertices {vertices.shape}, faces {faces.shape})")
+    finite = np.isfinite(vertices).all(axis=1)
+    bad = ~finite[faces].all(axis=1)
+    if bad.all():
+        check_finite(vertices, "mesh.vertices")
+    if bad.any():
+        warnings.warn(
+            f"reference: dropped {int(bad.sum())} triangle(s) of {len(faces)} with non-finite "
+            "vertices",
+            DegenerateTriangleWarning,
+            stacklevel=4,
+        )
+        faces = faces[~bad]
+    if not finite.all():
+        vertices = np.where(finite[:, None], vertices, 0.0)  # unreferenced now; Embree wants finite
+    return vertices, faces
+
+
+def _check_options(radius, samples, weighting, falloff, seed, target_stderr):
+    radius = check_real(radius, "radius", positive=True, allow_inf=True)
+    samples = check_int(samples, "samples", minimum=1)
+    check_choice(weighting, "weighting", WEIGHTINGS)
+    check_choice(falloff, "falloff", FALLOFFS)
+    seed = check_int(seed, "seed", minimum=0)
+    if target_stderr is not None:
+        target_stderr = check_real(target_stderr, "target_stderr", positive=True)
+    return radius, samples, seed, target_stderr
+
+
+def _unit_normals(normals: np.ndarray, name: str) -> np.ndarray:
+    norm = rays.row_norms(normals)
+    bad = ~(norm > 1e-12)
+    if bad.any():
+        first = int(np.argmax(bad))
+        raise ValueError(
+            f"{name} has {int(bad.sum())} zero-length vector(s); the first is at index {first}"
+        )
+    return normals / norm[:, None]
+
+
+# ------------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class ReferenceParams:
+    """Parameters of the ``reference`` stage, from a scene's ``[effects.reference]`` table."""
+
+    radius: float = math.inf  # (0, inf] world units: a hit counts only at t < radius
+    samples: int = 256  # [1, ~] rays per pixel (the cap with target_stderr)
+    weighting: str = "cosine"  # "cosine" | "uniform"
+    falloff: str = "none"  # "none" | "quadratic": a hit at t counts 1 - (t / radius)^2
+    target: str = "mesh"  # "mesh" | "heightfield" (layer-0 depth closed into a height field)
+    seed: int = 0  # [0, ~] sampling pattern
+    target_stderr: float | None = None  # (0, ~] adaptive sampling target, or none
+    layer: int = 0  # [0, layers) G-buffer layer whose surface is evaluated
+
+    def __post_init__(self):
+        _check_options(
+            self.radius, self.samples, self.weighting, self.falloff, self.seed,
+            self.target_stderr,
+        )
+        check_choice(self.target, "target", TARGETS)
+        check_int(self.layer, "layer", minimum=0)
+        if self.target == "heightfield" and self.layer != 0:
+            raise ValueError(f"layer must be 0 for target='heightfield', got {self.layer}")
+
+
+# ------------------------------------------------------------------------------- public API
+_P = ReferenceParams  # the defaults below are its fields (written once)
+
+
+def reference_ao_at(
+    mesh,
+    points,
+    normals,
+    *,
+    radius=_P.radius,
+    samples=_P.samples,
+    weighting=_P.weighting,
+    falloff=_P.falloff,
+    seed=_P.seed,
+    target_stderr=_P.target_stderr,
+    towards=None,
+    progress=False,
+    tuning=None,
+) -> ReferenceAO:
+    """Ray-traced ambient occlusion at arbitrary surface points.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        The occluding geometry (anything with ``vertices (V, 3)`` and ``faces (F, 3)``,
+        ``F >= 1``).
+    points : (N, 3) float
+        World-space surface points, finite.
+    normals : (N, 3) float
+        Their normals, finite and non-zero (normalised here); the hemisphere is the normal's.
+    radius : float
+        A hit counts only at distance ``t < radius`` (``inf`` allowed), ``> 0``.
+    samples : int
+        Rays per point, ``>= 1`` (the cap when ``target_stderr`` is set). The count used is
+        rounded down to a multiple of :data:`REPLICATES` when ``samples >= REPLICATES``.
+    weighting : {"cosine", "uniform"}
+        The estimand's direction weighting (module docstring).
+    falloff : {"none", "quadratic"}
+        ``"quadratic"`` weights a hit at distance ``t`` by ``1 - (t / radius)^2``.
+    seed : int
+        Seed of the sampling pattern, ``>= 0``.
+    target_stderr : float, optional
+        Adaptive sampling: trace more rays (doubling the count, up to ``samples``) only at
+        points whose standard error is still above this.
+    towards : (N, 3) float, optional
+        A direction into free space at each point, finite and non-zero (normalised here), e.g.
+        towards the viewer of a visible point: the ray origin moves off the point along it, so
+        it clears every face through the point (module docstring, "Ray origins"). Without it,
+        points equal to a mesh vertex (as float64: pass ``mesh.vertices`` for per-vertex AO)
+        get one from the faces around the vertex, and other points use their normal.
+    progress : bool
+        Show a tqdm progress bar (rays traced).
+    tuning : RayTuning, optional
+        Speed knobs of the ray generator (task and block sizes); no answer depends on them.
+
+    Returns
+    -------
+    ReferenceAO
+        ``occlusion`` (N,) float64, ``stderr`` (N,) float64, ``samples`` (N,) int64.
+
+    Notes
+    -----
+    The estimator is randomized QMC with :data:`REPLICATES` independent replicates (module
+    docstring). With ``r = t / radius`` and ``occ_k`` the hit weight of ray ``k``
+    (1, or ``1 - r^2``, or 0 on a miss), each replicate mean is an unbiased estimate of
+    ``O``, because the sampling density equals the weighting (``cos(theta)/pi`` or
+    ``1/(2 pi)``).
+
+    Ray origins are ``p + d v + a n`` (:func:`ssao_ref.reference.origins.offset_origins`), ``d`` and
+    ``a`` a few hundred float32 ulps of the scene's size; hit distances are measured from the
+    origin. The standard error is at least :func:`stderr_floor` where the estimate is strictly
+    between 0 and 1.
+
+    References
+    ----------
+    .. [1] Bavoil, Sainz, Dimitrov. Image-space horizon-based ambient occlusion. SIGGRAPH 2008
+       talks.
+    .. [2] Duff et al. Building an orthonormal basis, revisited. JCGT 6(1), 2017.
+    .. [3] Jimenez et al. Practical real-time strategies for accurate indirect occlusion.
+       SIGGRAPH 2016 course notes.
+    .. [4] Owen. Monte Carlo theory, methods and examples, ch. 17 (randomized QMC,
+       replicated estimates of variance), 2013.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> sphere = trimesh.creation.icosphere(4, radius=0.5).apply_translation([0, 0, 2])
+    >>> ao = reference_ao_at(sphere, [[0, 0, 0]], [[0, 0, 1]], samples=1024)
+    >>> float(ao.occlusion[0])  # (r / h)^2 = 0.0625 for the true sphere  # doctest: +SKIP
+    0.062...
+    """
+    vertices, faces = _check_mesh(mesh)
+    radius, samples, seed, target_stderr = _check_options(
+        radius, samples, weighting, falloff, seed, target_stderr
+    )
+    tuning = check_tuning(tuning, RayTuning, rays.DEFAULT_TUNING)
+    points_in = as_float_array(points, "points")
+    points = points_in.astype(np.float64)
+    normals = as_float_array(normals, "normals", dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"points must be (N, 3), got shape {points.shape}")
+    if normals.shape != points.shape:
+        raise ValueError(f"normals must have the shape of points {points.shape}, got {normals.shape}")
+    check_finite(points, "points")
+    check_finite(normals, "normals")
+    normals = _unit_normals(normals, "normals")
+    if towards is not None:
+        towards = as_float_array(towards, "towards", dtype=np.float64)
+        if towards.shape != points.shape:
+            raise ValueError(
+                f"towards must have the shape of points {points.shape}, got {towards.shape}"
+            )
+        check_finite(towards, "towards")
+        towards = _unit_normals(towards, "towards")
+    scene = raytrace.cached_scene(vertices, faces)
+    local = points - scene.shift
+    # float32 points carry their rounding (<= u |p_i| per coordinate, sqrt(3) u |p|_inf in all)
+    point_scale = rays.row_absmax(points) if points_in.dtype == np.float32 else 0.0
+    bound = origins.error_bound(
+        np.maximum(rays.row_absmax(local), scene.extent), point_scale, point_ulps=2.0
+    )
+    facing = None
+    if towards is None:
+        towards, facing = origins.vertex_free_directions(vertices, faces, points, normals)
+    ids = np.arange(len(points), dtype=np.int64)
+    s = _make_setup(
+        scene, local, normals, towards, bound, facing, ids, radius=radius, samples=samples,
+        weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
+    )
+    return _trace(s, samples, target_stderr, progress, tuning)
+
+
+def reference_ao(
+    mesh,
+    gbuffer,
+    *,
+    layer=_P.layer,
+    radius=_P.radius,
+    samples=_P.samples,
+    weighting=_P.weighting,
+    falloff=_P.falloff,
+    target=_P.target,
+    seed=_P.seed,
+    target_stderr=_P.target_stderr,
+    progress=False,
+    tuning=None,
+) -> ReferenceAO:
+    """Ray-traced ambient occlusion of the visible surface of one G-buffer layer.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        The world-space scene the G-buffer was rasterized from (traced and checked only for
+        ``target="mesh"``; the height field is built from the G-buffer alone).
+    gbuffer : GBuffer
+        Depth-peeled layers; its camera maps eye to world space.
+    layer : int
+        Which layer's surface points to evaluate, ``0 <= layer < gbuffer.layers``. The
+        ``"heightfield"`` target closes layer 0, so it needs ``layer=0``.
+    radius, samples, weighting, falloff, seed, target_stderr, progress, tuning
+        As in :func:`reference_ao_at`.
+    progress : bool
+        Show a tqdm progress bar over the rays (on a terminal).
+    target : {"mesh", "heightfield"}
+        ``"mesh"`` traces ``mesh``; ``"heightfield"`` traces :func:`heightfield_mesh` of layer
+        0's depth, in eye space: the limit that screen-space HBAO reaches with unlimited
+        directions and steps.
+
+    Returns
+    -------
+    ReferenceAO
+        Fields shaped ``(H, W)`` like the G-buffer (guard band included); empty pixels have
+        occlusion 0, stderr 0, samples 0.
+
+    Notes
+    -----
+    Points and normals are the layer's ``position`` and ``normal`` (eye space), taken to world
+    space with ``camera.world_from_eye`` for the mesh target. Pixel ``(y, x)`` seeds its
+    sampling pattern with index ``y * W + x``. Ray origins move off the point towards the eye
+    (module docstring, "Ray origins"); the error bound includes the G-buffer position's own
+    float32 rounding (:data:`ssao_ref.reference.origins.GBUFFER_ERROR_ULPS`). The keywords
+    are the fields of :class:`ReferenceParams`, so
+    ``reference_ao(mesh, gbuffer, **dataclasses.asdict(params))`` runs a scene's table.
+    """
+    return _reference_ao(
+        mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
+        falloff=falloff, target=target, seed=seed, target_stderr=target_stderr,
+        progress=progress, tuning=tuning,
+    )
+
+
+class ReferenceRays(NamedTuple):
+    """The rays :func:`reference_ao` traces, before tracing (for benchmarks and checks).
+
+    Attributes
+    ----------
+    setup : ssao_ref.reference.rays.RaySetup
+        Per-point origins, frames, ids and the estimand.
+    tasks : list of (pts, k0, k1)
+        The tracing tasks of a non-adaptive call, in order; ``ssao_ref.reference.rays.task_rays(setup,
+        *task)`` makes a task's rays, ``ssao_ref.reference.rays.trace_task(setup, task)`` traces them.
+    pixels : (N,) int64
+        Flat indices ``y * W + x`` of the covered pixels, in point order.
+    """
+
+    setup: rays.RaySetup
+    tasks: list
+    pixels: np.ndarray
+
+
+def reference_rays(
+    mesh,
+    gbuffer,
+    *,
+    layer=_P.layer,
+    radius=_P.radius,
+    samples=_P.samples,
+    weighting=_P.weighting,
+    falloff=_P.falloff,
+    target=_P.target,
+    seed=_P.seed,
+    tuning=None,
+) -> ReferenceRays | None:
+    """The rays of ``reference_ao(mesh, gbuffer, ...)``, untraced.
+
+    Parameters
+    ----------
+    mesh, gbuffer, layer, radius, samples, weighting, falloff, target, seed, tuning
+        As in :func:`reference_ao` (a fixed ``samples``: no adaptive stages).
+
+    Returns
+    -------
+    ReferenceRays or None
+        ``None`` when no pixel of the layer is covered.
+
+    Notes
+    -----
+    ``benchmarks/bench_reference.py`` feeds these rays to raw Embree, the baseline the
+    reference's own overhead is measured against.
+    """
+    prepared = _prepare_gbuffer(
+        mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
+        falloff=falloff, target=target, seed=seed, target_stderr=None, tuning=tuning,
+    )
+    if prepared is None:
+        return None
+    s, samples, _, tuning, flat = prepared
+    replicates = s.replicates
+    todo = list(rays.tasks(np.arange(len(flat)), replicates, 0, samples // replicates, tuning))
+    return ReferenceRays(setup=s, tasks=todo, pixels=flat)
+
+
+def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, falloff, target, seed,
+                     target_stderr, tuning):
+    """Validate, unpack the layer and set up its rays: ``(setup, samples, target_stderr,
+    tuning, covered pixel indices)``, or None when nothing is covered."""
+    if not isinstance(gbuffer, GBuffer):
+        raise ValueError(f"gbuffer must be a GBuffer, got {type(gbuffer).__name__}")
+    radius, samples, seed, target_stderr = _check_options(
+        radius, samples, weighting, falloff, seed, target_stderr
+    )
+    check_choice(target, "target", TARGETS)
+    tuning = check_tuning(tuning, RayTuning, rays.DEFAULT_TUNING)
+    # the mesh is traced only for target="mesh"; the height field is built from the G-buffer
+    vertices, faces = _check_mesh(mesh) if target == "mesh" else (None, None)
+    layer = check_int(layer, "layer", minimum=0, maximum=gbuffer.layers - 1)
+    if target == "heightfield" and layer != 0:
+        raise ValueError(
+            f"layer must be 0 for target='heightfield' (the height field closes layer 0, so "
+            f"deeper layers lie inside it), got {layer}"
+        )
+    cam = gbuffer.camera
+    covered = np.isfinite(gbuffer.depth[layer])
+    flat = np.flatnonzero(covered)
+    if flat.size == 0:
+        return None
+    if target == "mesh":
+        scene = raytrace.cached_scene(vertices, faces)
+        prepared = _mesh_points(gbuffer, layer, flat, scene, tuning)
+        if prepared is None:  # a non-finite value or a zero normal: raise the full message
+            _check_layer(gbuffer, layer, covered)
+        local, normals, towards, bound = prepared
+    else:
+        pos_eye, nrm_eye = _check_layer(gbuffer, layer, covered)
+        towards = -pos_eye / rays.row_norms(pos_eye)[:, None]  # towards the eye: free space
+        hf_vertices, hf_faces = heightfield_mesh(gbuffer.depth[0], cam, radius=radius)
+        if len(hf_faces) == 0:  # fewer than 3 covered neighbours anywhere: nothing to hit
+            hf_vertices, hf_faces = _far_dummy_triangle(pos_eye)
+        # The walls reach far behind the surface; centre Embree's frame on the visible surface
+        # and scale the bound by its extent: rounding near a point depends on the vertices
+        # near it (the walls' near edges are surface vertices), not on the far ends.
+        top = pos_eye  # the visible surface (the height field's top vertices)
+        centre = 0.5 * (top.min(axis=0) + top.max(axis=0))
+        scene = raytrace.cached_scene(hf_vertices, hf_faces, shift=centre)
+        base = float(np.max(np.abs(top - centre)))
+        local = pos_eye - scene.shift
+        normals = nrm_eye
+        # the G-buffer position's own float32 error is part of the bound
+        bound = origins.error_bound(np.maximum(rays.row_absmax(local), base),
+                                    rays.row_absmax(pos_eye))
+    s = _make_setup(
+        scene, local, normals, towards, bound, None, flat.astype(np.int64), radius=radius,
+        samples=samples, weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
+    )
+    return s, samples, target_stderr, tuning, flat
+
+
+def _check_layer(gbuffer, layer, covered):
+    """The covered pixels' eye-space positions and unit normals (float64), validated."""
+    pos_eye = gbuffer.position[layer][covered].astype(np.float64)
+    nrm_eye = gbuffer.normal[layer][covered].astype(np.float64)
+    check_finite(pos_eye, f"gbuffer.position[{layer}] (covered pixels)")
+    check_finite(nrm_eye, f"gbuffer.normal[{layer}] (covered pixels)")
+    return pos_eye, _unit_normals(nrm_eye, f"gbuffer.normal[{layer}]")
+
+
+def _mesh_points(gbuffer, layer, flat, scene, tuning):
+    """World-space inputs of the mesh target's rays, by blocks of points on the tracing threads:
+    ``(local points, unit normals, unit directions to the eye, error bounds)``, each (N, 3) or
+    (N,) float64 (points in Embree's frame), or None when a position or normal is not finite
+    or a normal is zero. Every value is a function of its own pixel: blocking changes no bit."""
+    n = len(flat)
+    pos_all = gbuffer.position[layer].reshape(-1, 3)
+    nrm_all = gbuffer.normal[layer].reshape(-1, 3)
+    m = gbuffer.camera.world_from_eye
+    rot, eye = m[:3, :3], m[:3, 3]
+    local = np.empty((n, 3))
+    normals = np.empty((n, 3))
+    towards = np.empty((n, 3))
+    bound = np.empty(n)
+
+    def block(a, b):
+        idx = flat[a:b]
+        pos = pos_all[idx].astype(np.float64)
+        nrm = nrm_all[idx].astype(np.float64)
+        if not (np.isfinite(pos).all() and np.isfinite(nrm).all()):
+            return False
+        norm = rays.row_norms(nrm)
+        if not np.all(norm > 1e-12):
+            return False
+        nrm /= norm[:, None]
+        # free space: towards the eye (at the eye-space origin); the point is visible
+        tw = pos / rays.row_norms(pos)[:, None]
+        np.negative(tw, out=tw)
+        lc = rays.rotate(rot, pos)
+        lc += eye - scene.shift
+        local[a:b] = lc
+        normals[a:b] = rays.rotate(rot, nrm)
+        towards[a:b] = rays.rotate(rot, tw)
+        # the G-buffer position's own float32 error is part of the bound
+        bound[a:b] = origins.error_bound(np.maximum(rays.row_absmax(lc), scene.extent),
+                                         rays.row_absmax(pos))
+        return True
+
+    if not all(rays.by_blocks(block, n, tuning)):
+        return None
+    return local, normals, towards, bound
+
+
+def _reference_ao(
+    mesh, gbuffer, *, layer, radius, samples, weighting, falloff, target, seed, target_stderr,
+    progress=False, tuning=None,
+) -> ReferenceAO:
+    prepared = _prepare_gbuffer(
+        mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
+        falloff=falloff, target=target, seed=seed, target_stderr=target_stderr, tuning=tuning,
+    )
+    h, w = gbuffer.shape
+    if prepared is None:  # nothing visible: occlusion 0, stderr 0, samples 0 everywhere
+        return ReferenceAO(np.zeros((h, w)), np.zeros((h, w)), np.zeros((h, w), dtype=np.int64))
+    s, samples, target_stderr, tuning, flat = prepared
+    res = _trace(s, samples, target_stderr, progress, tuning)
+    occ = np.zeros(h * w)
+    err = np.zeros(h * w)
+    cnt = np.zeros(h * w, dtype=np.int64)
+    occ[flat], err[flat], cnt[flat] = res.occlusion, res.stderr, res.samples
+    return ReferenceAO(occ.reshape(h, w), err.reshape(h, w), cnt.reshape(h, w))
+
+
+def _far_dummy_triangle(points):
+    c = np.zeros(3) if len(points) == 0 else points.mean(axis=0)
+    v = c + 1e30 * np.array([[1.0, 0, 0], [1.0, 1e-3, 0], [1.0, 0, 1e-3]])
+    return v, np.array([[0, 1, 2]])
+
+
+# ------------------------------------------------------------------------------- the kernel
+def _make_setup(scene, local, normals, towards, bound, facing, ids, *, radius, samples, weighting,
+                falloff, seed, tuning) -> rays.RaySetup:
+    """Ray origins clearing every face through each point (module doc, "Ray origins") and the
+    ray generator's per-point inputs. ``local``: points in Embree's frame."""
+    o = origins.offset_origins(local, normals, towards, bound, facing)
+    return rays.make_setup(
+        scene, o, normals, ids, radius=radius, weighting=weighting, falloff=falloff,
+        seed=seed, replicates=min(REPLICATES, samples), tuning=tuning,
+    )
+
+
+def _trace(s: rays.RaySetup, samples: int, target_stderr, progress, tuning) -> ReferenceAO:
+    """Trace all points of a setup, in adaptive stages when ``target_stderr`` is set."""
+    n_points = len(s.ids)
+    replicates = s.replicates
+    n_cap = samples // replicates  # Sobol' points per replicate
+    sums = np.zeros((n_points, replicates))
+    count = np.zeros(n_points, dtype=np.int64)  # Sobol' points per replicate used
+
+    # stages of the per-replicate count: all at once, or doubling for the adaptive mode
+    if target_stderr is None:
+        stages = [n_cap]
+    else:
+        stages = []
+        k = min(_ADAPTIVE_FIRST, n_cap)
+        while k < n_cap:
+            stages.append(k)
+            k *= 2
+        stages.append(n_cap)
+
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=n_points * replicates * n_cap, unit="ray", unit_scale=True,
+                   leave=False, desc="reference AO", disable=None)
+    active = np.arange(n_points)
+    k_done = 0
+    try:
+        for k_next in stages:
+            if len(active) == 0:
+                break
+            rays.trace_sums(s, active, k_done, k_next, sums, bar=bar, tuning=tuning)
+            count[active] = k_next
+            k_done = k_next
+            if target_stderr is not None:
+                _, err = _estimate(sums[active], count[active], replicates, tuning)
+                active = active[err > target_stderr]
+                if bar is not None:
+                    bar.total = bar.n + len(active) * replicates * (n_cap - k_done)
+                    bar.refresh()
+    finally:
+        if bar is not None:
+            bar.close()
+    occ, err = _estimate(sums, count, replicates, tuning)
+    return ReferenceAO(occlusion=occ, stderr=err, samples=count * replicates)
+
+
+def _estimate(sums: np.ndarray, count: np.ndarray, replicates: int, tuning: RayTuning):
+    """Mean of replicate means and its standard error ``std(ddof=1) / sqrt(M)``."""
+    if len(sums) <= tuning.block_points:
+        return _estimate_block(sums, count, replicates)
+    parts = rays.by_blocks(
+        lambda a, b: _estimate_block(sums[a:b], count[a:b], replicates), len(sums), tuning
+    )
+    return tuple(np.concatenate(p) for p in zip(*parts))
+
+
+def stderr_floor(n: np.ndarray, replicates: int) -> np.ndarray:
+    """The smallest standard error reported for an estimate strictly between 0 and 1.
+
+    Parameters
+    ----------
+    n : int or array of int
+        Sobol' points per replicate, ``>= 1``.
+    replicates : int
+        ``M >= 2``.
+
+    Returns
+    -------
+    float64 (shaped like ``n``)
+        ``(1 / n) sqrt(2 / ((M + 2) (M + 3)))``: the posterior standard deviation of the
+        occlusion given ``M`` replicate means that agree at the resolution ``1 / n`` (module
+        docstring, "Standard error floor").
+    """
+    return math.sqrt(2.0 / ((replicates + 2) * (replicates + 3))) / np.asarray(n, dtype=np.float64)
+
+
+def _estimate_block(sums: np.ndarray, count: np.ndarray, replicates: int):
+    if len(sums) == 0:
+        return np.zeros(0), np.zeros(0)
+    means = sums / np.maximum(count, 1)[:, None]
+    occ = means.mean(axis=1)
+    if replicates == 1:
+        err = np.full(len(sums), _SINGLE_SAMPLE_STDERR)
+    else:
+        err = means.std(axis=1, ddof=1) / math.sqrt(replicates)
+        inside = (occ > 0.0) & (occ < 1.0)  # module doc, "Standard error floor"
+        err[inside] = np.maximum(err[inside], stderr_floor(count[inside], replicates))
+    return occ, err
+
+

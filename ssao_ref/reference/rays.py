@@ -1,0 +1,424 @@
+"""Ray generation and tracing for the ray-traced reference (:mod:`ssao_ref.reference.estimator`).
+
+The reference's estimator (:mod:`ssao_ref.reference.estimator`) is randomized QMC over the hemisphere
+of each point; this module turns its per-point inputs into rays, traces them on the
+:mod:`ssao_ref.reference.raytrace` pool and sums the hit weights per (point, replicate). It knows
+nothing of estimands beyond the hit weight and nothing of G-buffers.
+
+Public pieces (the benchmark feeds :func:`task_rays` to raw Embree; tests check that
+:func:`task_rays` gives the same bits into a :class:`Workspace` as into fresh arrays):
+
+- :class:`RayTuning`: the speed knobs (task and block sizes). They never change an answer
+  (tested): a point's rays depend on its id and the seed alone.
+- :class:`RaySetup` and :func:`make_setup`: everything a task needs, per point, in float32.
+- :func:`tasks`, :func:`task_rays`, :func:`trace_task`, :func:`trace_sums`.
+
+Performance
+-----------
+Embree's own time per ray is the floor (``benchmarks/bench_reference.py`` compares the whole
+call with raw embreex ``OCCLUDED`` queries on the same rays); around it:
+
+- rays are made in tasks of :attr:`RayTuning.task_rays`, laid out (replicate, sample, point)
+  so every NumPy pass runs over rows of points, in float32, in place into per-thread buffers
+  that are reused from task to task (:class:`Workspace`); directions go to Embree as the
+  transpose of a ``(3, n)`` array (no interleaving copy);
+- one thread generates at a time (:data:`_GEN_LOCK`) while the other traces: two threads
+  running NumPy at once fight over the GIL;
+- the per-(point, replicate) work (hash shifts, the azimuth rotation, in float32) is done
+  per task, on the tracing threads; the per-point setup and the estimates run in blocks on
+  them too (:func:`by_blocks`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import qmc, raytrace
+
+__all__ = [
+    "RayTuning",
+    "DEFAULT_TUNING",
+    "RaySetup",
+    "Workspace",
+    "make_setup",
+    "tasks",
+    "task_rays",
+    "trace_task",
+    "trace_sums",
+    "by_blocks",
+    "row_norms",
+    "row_absmax",
+    "rotate",
+]
+
+
+@dataclass(frozen=True)
+class RayTuning:
+    """Speed knobs of the ray generator; no answer depends on them (tested).
+
+    Attributes
+    ----------
+    task_rays : int
+        Rays per tracing task, the unit of work a thread generates and traces at once,
+        ``>= 1``. The generator's rows are the task's points (``task_rays / samples`` of them),
+        and NumPy's passes get faster with longer rows: measured at samples=256 (2 threads,
+        reference rate over raw Embree), 2**14: 0.61, 2**15: 0.73, 2**16: 0.71-0.79,
+        2**17: 0.80, 2**18: 0.79. A task's buffers are ~50 bytes per ray (6.5 MB per thread at
+        2**17), reused from task to task.
+    block_points : int
+        Points per block of the per-point passes around the tracing (:func:`by_blocks`),
+        ``>= 1``: ~1 MB of arrays per block, cache-resident.
+    """
+
+    task_rays: int = 1 << 17
+    block_points: int = 1 << 15
+
+    def __post_init__(self):
+        for name in ("task_rays", "block_points"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+
+
+#: The tuning used when none is given.
+DEFAULT_TUNING = RayTuning()
+
+
+# ------------------------------------------------------------------------------- row helpers
+def row_norms(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=1)`` of (N, 3) ``x``, bit for bit (the same sums in the same
+    order), by columns: a reduction over a length-3 axis measured 3x slower."""
+    s = x[:, 0] * x[:, 0]
+    s += x[:, 1] * x[:, 1]
+    s += x[:, 2] * x[:, 2]
+    return np.sqrt(s, out=s)
+
+
+def row_absmax(x: np.ndarray) -> np.ndarray:
+    """``np.max(np.abs(x), axis=1)`` of (N, 3) ``x`` by columns (measured 8x faster)."""
+    m = np.abs(x[:, 0])
+    np.maximum(m, np.abs(x[:, 1]), out=m)
+    np.maximum(m, np.abs(x[:, 2]), out=m)
+    return m
+
+
+def rotate(rot: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``x @ rot.T`` for (N, 3) ``x``, as three axpys per output column (BLAS matmul on (N, 3)
+    measured 7x slower here, on a busy 2-core machine; (N, 1) x (3,) broadcasts 3x slower)."""
+    out = np.empty(x.shape, dtype=np.result_type(x, rot))
+    for i in range(3):
+        col = x[:, 0] * rot[i, 0]
+        col += x[:, 1] * rot[i, 1]
+        col += x[:, 2] * rot[i, 2]
+        out[:, i] = col
+    return out
+
+
+def by_blocks(fn, n: int, tuning: RayTuning = DEFAULT_TUNING) -> list:
+    """``[fn(a, b) for blocks [a, b) of [0, n)]``, computed on the tracing threads.
+
+    For the per-point passes before and after tracing (setup, estimates): every point's
+    values depend on that point alone, so blocking changes no bits, and the blocks' arrays
+    stay in cache. Blocks have ``tuning.block_points`` points.
+    """
+    step = tuning.block_points
+    bounds = [(a, min(a + step, n)) for a in range(0, n, step)]
+    return list(raytrace.map_ordered(lambda ab: fn(*ab), bounds))
+
+
+# ------------------------------------------------------------------------------- setup
+@dataclass(frozen=True, eq=False)
+class RaySetup:
+    """Everything a tracing task needs, precomputed per point (float32 for Embree).
+
+    Attributes
+    ----------
+    scene : ssao_ref.reference.raytrace.TraceScene
+    origin : (N, 3) float32
+        Ray origins in the Embree frame (``scene.shift`` subtracted).
+    frame : (3, 3, N) float32
+        ``t1, t2, normal`` (first axis), components (second axis).
+    ids : (N,) int64
+        Point ids seeding the Cranley-Patterson shifts.
+    seed, replicates : int
+    weighting : {"cosine", "uniform"}
+    falloff : {"none", "quadratic"}
+    radius : float
+    """
+
+    scene: object
+    origin: np.ndarray
+    frame: np.ndarray
+    ids: np.ndarray
+    seed: int
+    replicates: int
+    weighting: str
+    falloff: str
+    radius: float
+
+
+def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff, seed,
+               replicates, tuning: RayTuning = DEFAULT_TUNING) -> RaySetup:
+    """The per-point inputs of the ray generator.
+
+    Parameters
+    ----------
+    scene : ssao_ref.reference.raytrace.TraceScene
+    origins_local : (N, 3) float
+        Ray origins in the Embree frame (``scene.shift`` already subtracted), rounded to
+        float32 here.
+    normals : (N, 3) float
+        Unit normals; the hemisphere is the normal's.
+    ids : (N,) int
+        Point ids (seeds of each point's shifts).
+    radius, weighting, falloff, seed, replicates
+        The estimand and the sampling (:mod:`ssao_ref.reference.estimator`).
+    tuning : RayTuning
+
+    Returns
+    -------
+    RaySetup
+    """
+    n_points = len(origins_local)
+    origin = np.empty((n_points, 3), dtype=np.float32)
+    frame = np.empty((3, 3, n_points), dtype=np.float32)
+
+    def block(a, b):
+        nrm = normals[a:b]
+        origin[a:b] = origins_local[a:b]
+        t1, t2 = qmc.tangent_frames(nrm)
+        frame[0, :, a:b], frame[1, :, a:b], frame[2, :, a:b] = t1, t2, nrm.T  # to float32
+
+    by_blocks(block, n_points, tuning)
+    return RaySetup(
+        scene=scene,
+        origin=origin,
+        frame=frame,
+        ids=np.asarray(ids, dtype=np.int64),
+        seed=seed,
+        replicates=replicates,
+        weighting=weighting,
+        falloff=falloff,
+        radius=radius,
+    )
+
+
+# ------------------------------------------------------------------------------- rays
+class Workspace(threading.local):
+    """Per-thread scratch arrays, reused from task to task.
+
+    Tasks have at most ~``task_rays`` rays, so a thread keeps ~50 bytes per task ray
+    (6.5 MB at the default), mostly cache-resident from one pass to the next, and no task pays
+    for fresh pages (a new 1.5 MB array is a fresh mmap, zero-filled by the kernel on first
+    touch). Buffers grow to the largest request and are never shrunk; views returned by
+    :meth:`get` are valid until the next request of the same name in the same thread.
+    """
+
+    def __init__(self):
+        self.buffers: dict = {}
+
+    def get(self, name: str, shape: tuple, dtype) -> np.ndarray:
+        """A ``shape`` view of the thread's buffer ``name`` (contents undefined)."""
+        size = math.prod(shape)
+        buf = self.buffers.get(name)
+        if buf is None or buf.size < size or buf.dtype != dtype:
+            buf = np.empty(size, dtype=dtype)
+            self.buffers[name] = buf
+        return buf[:size].reshape(shape)
+
+
+_WORKSPACE = Workspace()
+
+#: Ray generation runs in one thread at a time, while the other threads trace (embreex
+#: releases the GIL in ``run``). Two threads generating at once contend for the GIL at each of
+#: the ~30 ufunc calls of a task: measured on 2 threads, generation cost 2.2x its 1-thread CPU
+#: time (15.9 vs 7.3 ns/ray), and the reference reached 0.74 of the raw rate instead of 0.8.
+#: Generation is ~1/6 of a task, so the lock is rarely contended.
+_GEN_LOCK = threading.Lock()
+
+
+def task_rays(s: RaySetup, pts: np.ndarray, k0: int, k1: int, ws: Workspace | None = None):
+    """Origins and directions of points ``pts`` for Sobol' points ``k0:k1`` of each replicate.
+
+    Parameters
+    ----------
+    s : RaySetup
+    pts : (P,) int
+        Indices into the setup's points.
+    k0, k1 : int
+        The Sobol' point range, ``0 <= k0 < k1``.
+    ws : Workspace, optional
+        Write into this workspace's buffers (views overwritten by the next call in the same
+        thread; directions then are the transpose of a ``(3, n)`` array, which Embree takes as
+        is). Without it the arrays are fresh and C-contiguous. Every float32 operation is the
+        same either way, so both give the same bits.
+
+    Returns
+    -------
+    origins, directions : (M * (k1 - k0) * P, 3) float32
+        In the Embree frame; ray order is (replicate, sample, point).
+
+    Notes
+    -----
+    The point axis, the longest, is innermost, so every NumPy pass runs over long contiguous
+    rows (measured 2.5x faster than point-major order). The Cranley-Patterson shift of u2 is a
+    rotation of the azimuth, applied to the tangent frame once per (point, replicate); the
+    shift of u1 is per ray.
+    """
+    own = ws is None
+    ws = Workspace() if own else ws
+    with np.errstate():  # scopes the ufunc buffer size set below
+        np.setbufsize(_bufsize(len(pts)))
+        return _task_rays_kernel(s, pts, k0, k1, ws, own)
+
+
+def _bufsize(row: int) -> int:
+    """Ufunc buffer size for rows of ``row`` elements: NumPy 2.4's iterator runs broadcast
+    operations (an (n, 1) times (1, P) outer product, an (n, P) times (P,) scaling) 2-3x
+    slower when its buffer (8192 elements by default) is longer than the innermost row,
+    measured here: 28 -> 8 us for a 65536-element outer product with 2048-element rows.
+    A buffer no longer than the row avoids that; NumPy wants a multiple of 16."""
+    return int(min(8192, max(16, row - row % 16)))
+
+
+def _task_rays_kernel(s, pts, k0, k1, ws, own):
+    b1, bc, bs = qmc.base_points(k1)
+    n, P, M = k1 - k0, len(pts), s.replicates
+    b1 = b1[k0:].reshape(1, n, 1)
+    bc = bc[k0:].reshape(1, n, 1)
+    bs = bs[k0:].reshape(1, n, 1)
+    sh1, phi = qmc.cranley_patterson_shifts(s.seed, np.take(s.ids, pts), M)  # (M, P) float32
+    # The azimuth rotation in float32 (a change from the first version, which rounded float64
+    # cos/sin: those cost 13 ns each here (scalar libm), a third of the generation at
+    # samples=32; float32 ones 0.5 ns). The angle is off by <= 2 pi 2**-25 ~ 2e-7 rad, below the
+    # float32 rounding of the directions themselves: on the benchmark scene no hit/miss changed
+    # (512x512, 8M rays), quadratic-falloff estimates moved by <= 1.3e-6 (hit distances).
+    c = np.cos(phi)  # (M, P)
+    si = np.sin(phi)
+    t1, t2, nrm = np.take(s.frame, pts, axis=2)  # each (3, P), rows contiguous
+    shape = (M, n, P)
+    u1, r, z, tmp = (ws.get(name, shape, np.float32) for name in ("u1", "r", "z", "tmp"))
+    np.add(b1, sh1[:, None, :], out=u1)  # (M, n, P), in [0, 2)
+    # the toroidal shift: u1 -= floor(u1), exact, and the same bits as subtracting 1 where
+    # u1 >= 1 (a float32 sum of two values below 1 reaches 2.0 only with >= 2**25 samples)
+    np.floor(u1, out=tmp)
+    np.subtract(u1, tmp, out=u1)
+    qmc.hemisphere_map(u1, s.weighting, r, z)
+    # local (x, y) = r (cos, sin)(phi_base + phi_shift); the shift rotates the frame:
+    # x_rot t1 + y_rot t2 = r [cb (c t1 + s t2) + sb (c t2 - s t1)]
+    dirs = ws.get("dirs", (3,) + shape, np.float32)
+    r1, r2, small = (ws.get(name, (M, P), np.float32) for name in ("r1", "r2", "small"))
+    for j in range(3):
+        np.multiply(c, t1[j], out=r1)  # r1 = c t1 + s t2, (M, P)
+        np.multiply(si, t2[j], out=small)
+        r1 += small
+        np.multiply(c, t2[j], out=r2)  # r2 = c t2 - s t1
+        np.multiply(si, t1[j], out=small)
+        r2 -= small
+        d = dirs[j]
+        np.multiply(bc, r1[:, None, :], out=d)
+        np.multiply(bs, r2[:, None, :], out=tmp)
+        d += tmp
+        d *= r
+        np.multiply(z, nrm[j], out=tmp)
+        d += tmp
+    origins = ws.get("origins", shape + (3,), np.float32)
+    np.copyto(origins, np.take(s.origin, pts, axis=0)[None, None])
+    dirs = dirs.reshape(3, -1).T
+    if own:
+        return origins.reshape(-1, 3).copy(), np.ascontiguousarray(dirs)
+    return origins.reshape(-1, 3), dirs
+
+
+# ------------------------------------------------------------------------------- tracing
+def trace_task(s: RaySetup, task) -> np.ndarray:
+    """Sum of hit weights per (point, replicate) for one task.
+
+    Parameters
+    ----------
+    s : RaySetup
+    task : (pts, k0, k1)
+        As made by :func:`tasks`.
+
+    Returns
+    -------
+    (P, M) float64
+        Hits (``falloff="none"``) or ``W(r) = 1 - r^2`` of the hits, ``r = t / radius``
+        (lecture slide "per-sample attenuation factor"), summed over the task's samples.
+    """
+    pts, k0, k1 = task
+    ws = _WORKSPACE
+    with _GEN_LOCK:  # one generator at a time: see _GEN_LOCK
+        o, d = task_rays(s, pts, k0, k1, ws)
+    embree = s.scene.embree
+    tfar = ws.get("tfar", (len(o),), np.float32)
+    tfar.fill(s.radius)  # refilled every task: INTERSECT overwrites it
+    shape = (s.replicates, k1 - k0, len(pts))
+    if s.falloff == "none":
+        hit = embree.run(o, d, dists=tfar, query="OCCLUDED") >= 0
+        return np.count_nonzero(hit.reshape(shape), axis=1).T.astype(np.float64)
+    res = embree.run(o, d, dists=tfar, query="INTERSECT", output=1)
+    t = res["tfar"].astype(np.float64)
+    r = t / s.radius
+    weight = np.where(res["primID"] >= 0, 1.0 - r * r, 0.0)  # lecture: W(r) = 1 - r^2
+    return weight.reshape(shape).sum(axis=1).T
+
+
+def tasks(active: np.ndarray, replicates: int, k0: int, k1: int,
+          tuning: RayTuning = DEFAULT_TUNING):
+    """Tasks ``(point indices, k0, k1)`` of at most ~``tuning.task_rays`` rays each.
+
+    Parameters
+    ----------
+    active : (P,) int
+        The points to trace, in order.
+    replicates : int
+    k0, k1 : int
+        Sobol' points ``k0:k1`` of each replicate.
+    tuning : RayTuning
+
+    Yields
+    ------
+    (pts, k0, k1)
+        Runs of ``active``; a point whose samples alone exceed a task is split over several.
+    """
+    per = max(1, tuning.task_rays // (replicates * (k1 - k0)))
+    for a in range(0, len(active), per):
+        pts = active[a : a + per]
+        # split the sample range too when one point alone exceeds a task
+        step = max(1, tuning.task_rays // (replicates * len(pts)))
+        for j0 in range(k0, k1, step):
+            yield pts, j0, min(j0 + step, k1)
+
+
+def trace_sums(s: RaySetup, active: np.ndarray, k0: int, k1: int, sums: np.ndarray, *,
+               bar=None, tuning: RayTuning = DEFAULT_TUNING) -> None:
+    """Add the hit weights of Sobol' points ``k0:k1`` of points ``active`` to ``sums``.
+
+    Parameters
+    ----------
+    s : RaySetup
+    active : (P,) int
+        Points to trace.
+    k0, k1 : int
+    sums : (N, M) float64
+        Per (point, replicate) sums, updated in place, in task order (deterministic).
+    bar : tqdm progress bar, optional
+        Updated with the rays traced.
+    tuning : RayTuning
+    """
+    todo = list(tasks(active, s.replicates, k0, k1, tuning))
+    for (pts, j0, j1), part in zip(
+        todo, raytrace.map_ordered(functools.partial(trace_task, s), todo)
+    ):
+        if pts[-1] - pts[0] == len(pts) - 1:  # a run of points: add in place
+            sums[pts[0] : pts[-1] + 1] += part
+        else:  # adaptive stages: gather, add, scatter
+            sums[pts] += part
+        if bar is not None:
+            bar.update(part.size * (j1 - j0))

@@ -1,0 +1,1 @@
+"""The scene: the camera, mesh primitives, and scene files (TOML) with the built-in scenes."""

@@ -1,0 +1,1 @@
+"""The study: what accuracy costs in time, and its figures."""
