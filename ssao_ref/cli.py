@@ -79,7 +79,17 @@ def _build_parser() -> argparse.ArgumentParser:
                    "fov_y_deg, near, far, or a 4x4 projection with convention opengl|direct3d")
     f.add_argument("--normals", help="eye-space normals (H, W, 3) instead of normals from depth derivatives")
     f.add_argument("--kind", default="linear", help="depth kind: linear | eye_z | window | window_reversed (default: linear)")
-    f.add_argument("--flip-y", action="store_true", help="the buffers have OpenGL's bottom-left origin")
+    f.add_argument("--depth-bits", type=int, choices=(16, 24, 32),
+                   help="a fixed-point (UNORM) window depth of that many bits (default: as "
+                   "precise as the file's float type; 24-bit and float32 window depth agree)")
+    f.add_argument("--empty", default="inf", choices=("inf", "far"),
+                   help="linear depth: what marks an empty pixel besides inf (far: the camera's "
+                   "far distance, a cleared linear buffer)")
+    f.add_argument("--strict", action="store_true",
+                   help="with --mesh: refuse a depth buffer with pixels that match no mesh "
+                   "surface within the depth's rounding bound (default: flag them)")
+    f.add_argument("--flip-y", action="store_true", help="the buffers have OpenGL's bottom-left origin "
+                   "(glReadPixels into .npy, .exr, .tiff, .png; a .pfm is bottom-up by its format already)")
     f.add_argument("--effects", default="reference,hbao",
                    help=f"comma-separated, of {', '.join(REFERENCE_EFFECTS)} (default: reference,hbao)")
     f.add_argument("--params", help="TOML/JSON file with [effects.NAME] tables, as in scene files "
@@ -141,14 +151,10 @@ def _render(args) -> int:
         if not effects:
             raise ValueError(f"--effects names no effect: {args.effects!r}")
     progress = not args.quiet and sys.stderr.isatty()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = ssao_ref.render(scene, effects=effects, progress=progress)
+    result = ssao_ref.render(scene, effects=effects, progress=progress)
     from .oracle.output import save_result
 
     written = save_result(result, args.out, exr=args.exr)
-    for w in caught:
-        print(f"ssao-ref: warning: {w.message}", file=sys.stderr)
     if not args.quiet:
         print(f"scene {scene.name or args.scene!r}: {scene.camera.width}x{scene.camera.height}, "
               f"{len(scene.mesh.faces)} triangles")
@@ -207,10 +213,11 @@ def _with_normals(gbuffer, normals: np.ndarray, path: str):
     n[flip] *= -1.0
     n[~covered] = np.nan
     return GBuffer(depth=gbuffer.depth, position=gbuffer.position,
-                   normal=n[None].astype(gbuffer.dtype), face=gbuffer.face, camera=gbuffer.camera)
+                   normal=n[None].astype(gbuffer.dtype), face=gbuffer.face, camera=gbuffer.camera,
+                   depth_error=gbuffer.depth_error)
 
 
-def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False):
+def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, strict=False):
     """Run the reference kernels on a one-layer G-buffer from a file, without the render graph.
 
     Parameters
@@ -300,11 +307,17 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False):
     order = [e for e in ("reference", "hbao", "blur") if e in wanted]
     for name in order:
         if name == "reference":
+            names = ("reference_occlusion", "reference_stderr", "reference_samples")
+            if rp.target == "mesh" and gbuffer.depth_error is not None:
+                names += ("reference_mismatch", "reference_depth_offset")
             ref = timed("reference", rp, lambda: reference_ao(
-                mesh, gbuffer, **{f: getattr(rp, f) for f in params_dict(rp)}, progress=progress),
-                ("reference_occlusion", "reference_stderr", "reference_samples"))
+                mesh, gbuffer, **{f: getattr(rp, f) for f in params_dict(rp)}, progress=progress,
+                strict=strict), names)
             arrays.update(reference_occlusion=ref.occlusion, reference_stderr=ref.stderr,
                           reference_samples=ref.samples)
+            if ref.mismatch is not None:
+                arrays.update(reference_mismatch=ref.mismatch,
+                              reference_depth_offset=ref.depth_offset)
             values["reference"] = SimpleNamespace(reference=ref)
         elif name == "hbao":
             occ = timed("hbao", hp, lambda: hbao(gbuffer, **params_dict(hp)), ("hbao_occlusion",))
@@ -340,13 +353,21 @@ def _reference(args) -> int:
     if args.params:
         tables.update(_effect_tables(args.params))  # a table of --params replaces the camera file's
     depth = read_depth(args.depth, key=args.depth_key, flip_y=args.flip_y)
+    if depth.ndim != 2:
+        raise ValueError(
+            f"--depth {args.depth!r} holds an array of shape {depth.shape}, not an image; the "
+            f"camera file says {camera.width}x{camera.height}: save it as "
+            f"(height, width) = ({camera.height}, {camera.width})"
+            + (" (np.reshape of a flat readback, rows as stored)" if depth.size == camera.width * camera.height else "")
+        )
     if depth.shape != camera.shape:
         raise ValueError(
             f"--depth {args.depth!r} is {depth.shape[1]}x{depth.shape[0]}, the camera file says "
             f"{camera.width}x{camera.height}"
         )
     try:
-        gbuffer = gbuffer_from_depth(depth, camera, kind=args.kind)
+        gbuffer = gbuffer_from_depth(depth, camera, kind=args.kind, depth_bits=args.depth_bits,
+                                     empty=args.empty)
     except ValueError as exc:
         raise ValueError(f"--depth {args.depth!r}: {exc}") from None
     if args.normals:
@@ -362,15 +383,16 @@ def _reference(args) -> int:
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
             raise ValueError(f"--mesh: {args.mesh!r} holds no triangles")
     progress = not args.quiet and sys.stderr.isatty()
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result = run_on_gbuffer(gbuffer, effects, tables, mesh=mesh, progress=progress)
+    result = run_on_gbuffer(gbuffer, effects, tables, mesh=mesh, progress=progress,
+                            strict=args.strict)
     ref_run = next((r for r in result.report if r.name == "reference"), None)
     target = ref_run.params["target"] if ref_run else None
     extra = {
         "input": {
             "depth": str(args.depth),
             "kind": args.kind,
+            "depth_bits": args.depth_bits,
+            "empty": args.empty,
             "flip_y": bool(args.flip_y),
             "normals": str(args.normals) if args.normals else "from depth derivatives",
             "camera": {"width": camera.width, "height": camera.height, "fov_y_deg": camera.fov_y_deg,
@@ -379,9 +401,9 @@ def _reference(args) -> int:
         },
         "reference_target": target,
     }
+    if "reference_mismatch" in result.arrays:
+        extra["reference_mismatch_pixels"] = int(result.arrays["reference_mismatch"].sum())
     written = save_result(result, args.out, exr=args.exr, extra_report=extra)
-    for w in caught:
-        print(f"ssao-ref: warning: {w.message}", file=sys.stderr)
     if not args.quiet:
         print(f"depth buffer {args.depth!r} ({args.kind}): {camera.width}x{camera.height}, "
               f"{int(np.isfinite(gbuffer.depth).sum())} covered pixels")
@@ -389,7 +411,11 @@ def _reference(args) -> int:
             print("  reference: traced the depth buffer's height field (target='heightfield'; "
                   "give --mesh and --view to trace the real mesh)")
         elif target == "mesh":
-            print(f"  reference: traced the mesh {args.mesh!r}")
+            print(f"  reference: traced the mesh {args.mesh!r}, each pixel's surface found on it")
+            if "reference_mismatch" in result.arrays:
+                bad = int(result.arrays["reference_mismatch"].sum())
+                print(f"  {bad} pixel(s) match no mesh surface within the depth's rounding bound"
+                      + (" (reference_mismatch; compare leaves them out)" if bad else ""))
         for run in result.report[1:]:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
         print(f"wrote {len(written)} files to {args.out}")
@@ -472,6 +498,17 @@ def main(argv=None) -> int:
         return study_main(argv[1:])
     parser = _build_parser()
     args = parser.parse_args(argv)
+    # every warning of a command is one line on stderr ("ssao-ref: warning: ..."), once
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            return _run(args)
+        finally:
+            for message in dict.fromkeys(_one_line(str(w.message)) for w in caught):
+                print(f"ssao-ref: warning: {message}", file=sys.stderr)
+
+
+def _run(args) -> int:
     try:
         if args.command == "scenes":
             from .scene.scenes import builtin_scene, builtin_scene_names

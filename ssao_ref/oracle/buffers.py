@@ -31,6 +31,7 @@ import io
 import os
 import struct
 import tempfile
+import warnings
 import zipfile
 import zlib
 from pathlib import Path
@@ -39,6 +40,7 @@ import numpy as np
 
 __all__ = [
     "write_atomic",
+    "FlipWarning",
     "IMAGE_SUFFIXES",
     "camera_from_projection",
     "read_camera",
@@ -49,6 +51,10 @@ __all__ = [
     "write_exr",
     "write_image",
 ]
+
+
+class FlipWarning(UserWarning):
+    """A flip that is probably one too many (``flip_y`` on a format that is bottom-up already)."""
 
 
 def write_atomic(path: Path, data: bytes) -> None:
@@ -163,7 +169,18 @@ def read_image(path, *, key: str | None = None, flip_y: bool = False, role: str 
     a = _to_float(np.asarray(a), path)
     if flip_y:
         if a.ndim < 2:
-            raise ValueError(f"{str(path)!r}: flip_y needs an image, got shape {a.shape}")
+            raise ValueError(
+                f"{str(path)!r}: flip_y needs an image (H, W) or (H, W, C), got a flat array of "
+                f"shape {a.shape}: save it as (height, width) first (np.reshape of the readback)"
+            )
+        if suffix == ".pfm":
+            warnings.warn(
+                f"{str(path)!r}: PFM stores the bottom row first by its format and is read top row "
+                "first, so flip_y turns it upside down again; a glReadPixels buffer written "
+                "straight to PFM needs no flip (drop flip_y / --flip-y)",
+                FlipWarning,
+                stacklevel=3,
+            )
         # rows are axis 0 of an image (H, W) or (H, W, C); axis 1 of a stack (L, H, W[, C])
         image = a.ndim == 2 or (a.ndim == 3 and a.shape[-1] in (1, 2, 3, 4))
         a = np.ascontiguousarray(a[::-1] if image else np.flip(a, axis=1))

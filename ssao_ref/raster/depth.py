@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 
@@ -10,21 +11,65 @@ from .._validation import as_float_array, check_choice, check_no_nan, count_and_
 from ..scene.camera import Camera
 from .gbuffer import GBuffer
 
-__all__ = ["gbuffer_from_depth", "DEPTH_KINDS", "linear_depth"]
+__all__ = [
+    "gbuffer_from_depth",
+    "DEPTH_KINDS",
+    "EMPTY_MARKERS",
+    "FORMAT_ULPS",
+    "FarDepthWarning",
+    "DepthKindWarning",
+    "linear_depth",
+    "depth_error_bound",
+]
 
 #: The depth conventions :func:`gbuffer_from_depth` reads.
 DEPTH_KINDS = ("linear", "eye_z", "window", "window_reversed")
 
+#: What marks an empty pixel of a linear depth buffer, besides ``inf``: nothing more, or the
+#: camera's far distance (a cleared linear buffer often holds ``far``).
+EMPTY_MARKERS = ("inf", "far")
 
-def linear_depth(depth, camera: Camera, *, kind: str = "linear") -> np.ndarray:
+#: Units in the last place of the stored depth that bound its error: half an ulp is the
+#: storage's rounding, and the GPU computes the value (a projection, a division by w, an
+#: interpolation across the triangle) in float32 before storing it, a few ulps more.
+FORMAT_ULPS = 4.0
+
+#: A linear buffer whose covered pixels sit at ``far`` for more than this fraction is taken to
+#: mark empty pixels with ``far`` (a warning says so and how to declare it).
+_FAR_MAJORITY = 0.5
+
+#: Relative slack of the near-plane and far-value tests: float32 rounding of the stored depth.
+_REL_SLACK = 1e-6
+
+
+#: A linear buffer whose covered values all lie in [0.5, 1) for a camera reaching at least 4
+#: units looks like window depth (which is above 0.5 beyond twice the near distance).
+_WINDOW_LIKE = (0.5, 4.0)
+
+
+class DepthKindWarning(UserWarning):
+    """A depth buffer's values look like another kind than the one it was read as."""
+
+
+class FarDepthWarning(UserWarning):
+    """Most of a linear depth buffer sits at the camera's far distance (an empty marker?)."""
+
+
+def linear_depth(depth, camera: Camera, *, kind: str = "linear", empty: str = "inf") -> np.ndarray:
     """Positive linear eye depth (``inf`` where empty) from a depth buffer of the given kind.
 
-    See :func:`gbuffer_from_depth` for the kinds. Validates like it; returns float32 unless
-    ``depth`` is float64.
+    See :func:`gbuffer_from_depth` for the kinds and ``empty``. Validates like it; returns
+    float32 unless ``depth`` is float64.
     """
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a Camera, got {type(camera).__name__}")
     check_choice(kind, "kind", DEPTH_KINDS)
+    check_choice(empty, "empty", EMPTY_MARKERS)
+    if empty == "far" and kind not in ("linear", "eye_z"):
+        raise ValueError(f"empty='far' is for linear depth; a {kind!r} buffer marks empty pixels "
+                         "with its far value already")
+    if empty == "far" and math.isinf(camera.far):
+        raise ValueError("empty='far' needs a finite camera far distance, got far=inf")
     d = as_float_array(depth, "depth")
     if d.ndim != 2 or d.shape != camera.shape:
         raise ValueError(f"depth must have shape {camera.shape} (the camera's), got {d.shape}")
@@ -59,10 +104,118 @@ def linear_depth(depth, camera: Camera, *, kind: str = "linear") -> np.ndarray:
             f"depth of kind {kind!r} must be {what}; {count} pixel(s) are not, the first is "
             f"{d[first]!r} at index {first}"
         )
+    if kind in ("linear", "eye_z"):
+        z = _linear_checks(z, d, camera, kind, empty)
     return z.astype(dtype)
 
 
-def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear") -> GBuffer:
+def _linear_checks(z, d, camera, kind, empty):
+    """A linear buffer's slips: depths nearer than ``near`` (window depth passed as linear?)
+    and ``far`` as the empty marker (declared with ``empty='far'``, or warned about)."""
+    n, f = camera.near, camera.far
+    finite = np.isfinite(z)
+    near_bad = finite & (z < n * (1.0 - _REL_SLACK))
+    if near_bad.any():
+        count, first = count_and_first(near_bad)
+        hint = (" (all of them in [0, 1]: is it window depth? pass kind='window', on the command "
+                "line --kind window)" if (d[finite] >= 0).all() and (np.abs(d[finite]) <= 1).all()
+                else "")
+        raise ValueError(
+            f"depth of kind {kind!r}: {count} pixel(s) are nearer than the camera's near plane "
+            f"(near={n:g}), the first is {d[first]!r} at index {first}{hint}"
+        )
+    zc = z[finite]
+    if zc.size and zc.min() >= _WINDOW_LIKE[0] and zc.max() < 1.0 and f >= _WINDOW_LIKE[1]:
+        warnings.warn(
+            f"depth of kind {kind!r}: every covered pixel lies in [{zc.min():.3g}, "
+            f"{zc.max():.3g}] while the camera reaches {f:g}: is it window depth? pass "
+            "kind='window' (on the command line --kind window)",
+            DepthKindWarning,
+            stacklevel=4,
+        )
+    if math.isinf(f):
+        return z
+    at_far = finite & (np.abs(z - f) <= _REL_SLACK * f)
+    if empty == "far":
+        return np.where(at_far, np.inf, z)
+    covered = int(finite.sum())
+    if covered and at_far.sum() > _FAR_MAJORITY * covered:
+        warnings.warn(
+            f"depth: {int(at_far.sum())} of {covered} pixel(s) sit at the camera's far distance "
+            f"({f:g}) and count as covered; if far marks empty pixels, pass empty='far' "
+            "(on the command line --empty far)",
+            FarDepthWarning,
+            stacklevel=4,
+        )
+    return z
+
+
+def depth_error_bound(depth, camera: Camera, *, kind: str = "linear", depth_bits=None,
+                      storage=np.float32) -> np.ndarray:
+    """A bound on the eye-depth error of a depth buffer from its storage and arithmetic.
+
+    Parameters
+    ----------
+    depth : (H, W) float array
+        The buffer's linear eye depth (:func:`linear_depth`), ``inf`` where empty.
+    camera : Camera
+        Its camera (``near`` and ``far`` for the window kinds).
+    kind : str
+        The buffer's kind (:data:`DEPTH_KINDS`).
+    depth_bits : {16, 24, 32}, optional
+        A fixed-point (UNORM) window depth buffer of that many bits (``GL_DEPTH_COMPONENT16``,
+        ``24``, ``32``): the stored values are multiples of ``1 / (2**bits - 1)``. ``None``:
+        the values are as precise as the float type ``storage`` they were given in.
+    storage : numpy float dtype
+        The dtype the buffer was stored in (float16, float32 or float64).
+
+    Returns
+    -------
+    (H, W) float64
+        ``FORMAT_ULPS`` units of the stored value's last place, in eye depth: for linear kinds
+        ``FORMAT_ULPS ulp(z)``; for window kinds ``FORMAT_ULPS delta_d |dz/dd|`` with
+        ``delta_d`` the spacing of stored values at ``d`` (``ulp(d)`` of the float type, at
+        least ``1 / (2**bits - 1)`` for UNORM) and ``|dz/dd| = z^2 (f - n) / (f n)``
+        (``z^2 / n`` for ``far = inf``), the same for reversed-Z. 0 where empty.
+
+    Notes
+    -----
+    This is the storage's part only. A GPU also snaps vertices to a sub-pixel grid, which
+    moves each triangle's depth plane by up to half a snap step times its depth gradient;
+    that part depends on the surface, so :func:`ssao_ref.reference.surface.mesh_surface` adds
+    it from the mesh.
+    """
+    check_choice(kind, "kind", DEPTH_KINDS)
+    if depth_bits is not None and depth_bits not in (16, 24, 32):
+        raise ValueError(f"depth_bits must be 16, 24 or 32 (UNORM depth), got {depth_bits!r}")
+    if depth_bits is not None and kind not in ("window", "window_reversed"):
+        raise ValueError(f"depth_bits is for window depth (UNORM buffers), not kind {kind!r}")
+    storage = np.dtype(storage)
+    if storage.kind != "f":
+        raise ValueError(f"storage must be a float dtype, got {storage}")
+    z = np.asarray(depth, dtype=np.float64)
+    covered = np.isfinite(z)
+    zc = np.where(covered, z, 1.0)
+    n, f = camera.near, camera.far
+    if kind in ("linear", "eye_z"):
+        err = FORMAT_ULPS * np.spacing(zc.astype(storage)).astype(np.float64)
+    else:
+        if math.isinf(f):
+            d = 1.0 - n / zc
+            dz_dd = zc * zc / n
+        else:
+            d = f * (zc - n) / (zc * (f - n))
+            dz_dd = zc * zc * (f - n) / (f * n)
+        stored = d if kind == "window" else 1.0 - d
+        step = np.abs(np.spacing(np.abs(stored).astype(storage))).astype(np.float64)
+        if depth_bits is not None:
+            step = np.maximum(step, 1.0 / (2.0**depth_bits - 1.0))
+        err = FORMAT_ULPS * step * dz_dd
+    return np.where(covered, err, 0.0)
+
+
+def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear", depth_bits=None,
+                       empty: str = "inf") -> GBuffer:
     """A one-layer G-buffer from a depth buffer, with normals from position derivatives.
 
     Parameters
@@ -78,12 +231,28 @@ def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear") -> GBuffe
         (``glDepthRange(0, 1)``, the ``gluPerspective`` projection of :attr:`Camera.ndc_from_eye`);
         1 (the far plane, the cleared value) is empty.
         ``"window_reversed"``: reversed-Z, ``1 - window depth``: near is 1, far and empty 0.
+    depth_bits : {16, 24, 32}, optional
+        A fixed-point (UNORM) window depth buffer of that many bits; ``None`` (default): as
+        precise as its float type (a float32 window depth and a 24-bit one have the same
+        spacing near 1). Sets the G-buffer's ``depth_error`` (:func:`depth_error_bound`).
+    empty : {"inf", "far"}
+        For linear kinds, what marks an empty pixel besides ``inf``: ``"far"`` also takes the
+        camera's far distance as empty (a cleared linear buffer). Without it, a warning
+        (:class:`FarDepthWarning`) fires when most covered pixels sit at ``far``.
 
     Returns
     -------
     GBuffer
         One layer: ``depth`` (1, H, W) linear (float32 unless ``depth`` is float64),
-        ``position`` from :meth:`Camera.unproject`, ``normal`` from derivatives, ``face`` -1.
+        ``position`` from :meth:`Camera.unproject`, ``normal`` from derivatives, ``face`` -1,
+        ``depth_error`` the buffer's own error bound (so the reference finds its surface on
+        the mesh: :func:`ssao_ref.reference.surface.mesh_surface`).
+
+    Raises
+    ------
+    ValueError
+        NaN, values outside the kind's range, and linear depths nearer than ``near`` (no
+        rasterizer draws them: a window depth passed as linear, the message says).
 
     Notes
     -----
@@ -111,7 +280,10 @@ def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear") -> GBuffe
     >>> (gb.normal[0, 2, 3].round(6) + 0.0).tolist()  # + 0.0 turns -0.0 into 0.0
     [0.0, 0.0, 1.0]
     """
-    z = linear_depth(depth, camera, kind=kind)
+    storage = np.asarray(depth).dtype
+    z = linear_depth(depth, camera, kind=kind, empty=empty)
+    err = depth_error_bound(z, camera, kind=kind, depth_bits=depth_bits,
+                            storage=storage if storage.kind == "f" else np.float32)
     dtype = z.dtype
     pos = camera.unproject(z)  # NaN where empty
     normal = _normals_from_positions(pos.astype(np.float64), z.astype(np.float64), camera)
@@ -121,6 +293,7 @@ def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear") -> GBuffe
         normal=normal[None].astype(dtype),
         face=np.full((1,) + z.shape, -1, dtype=np.int32),
         camera=camera,
+        depth_error=err[None],
     )
 
 

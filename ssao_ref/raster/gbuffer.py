@@ -30,6 +30,12 @@ class GBuffer:
         from someone else's depth buffer).
     camera : Camera
         The camera the buffers were made with (possibly with a guard band).
+    depth_error : (L, H, W) float64, optional
+        For a G-buffer read from someone else's depth buffer
+        (:func:`~ssao_ref.raster.depth.gbuffer_from_depth`): a bound on the error of ``depth``
+        from the buffer's own storage and arithmetic (eye units), so that its surface can be
+        found on the mesh (:func:`ssao_ref.reference.surface.mesh_surface`). ``None`` for a
+        rasterized G-buffer, whose points lie on the mesh.
     """
 
     depth: np.ndarray
@@ -37,6 +43,7 @@ class GBuffer:
     normal: np.ndarray
     face: np.ndarray
     camera: Camera
+    depth_error: np.ndarray | None = None
 
     def __post_init__(self):
         d = self.depth
@@ -62,6 +69,12 @@ class GBuffer:
                 f"depth must be > 0 (or +inf where empty); {count} value(s) are not, "
                 f"the first is {d[first]!r} at index {first}"
             )
+        e = self.depth_error
+        if e is not None:
+            if e.shape != d.shape:
+                raise ValueError(f"depth_error must have shape {d.shape}, got {e.shape}")
+            if not (e[np.isfinite(d)] >= 0).all():
+                raise ValueError("depth_error must be >= 0 and finite on covered pixels")
 
     @property
     def layers(self) -> int:
@@ -85,7 +98,9 @@ class GBuffer:
         """A one-layer G-buffer holding layer ``k``."""
         k = check_int(k, "k", minimum=0, maximum=self.layers - 1)
         sl = slice(k, k + 1)
-        return GBuffer(self.depth[sl], self.position[sl], self.normal[sl], self.face[sl], self.camera)
+        err = None if self.depth_error is None else self.depth_error[sl]
+        return GBuffer(self.depth[sl], self.position[sl], self.normal[sl], self.face[sl], self.camera,
+                       err)
 
     def crop_guard_band(self) -> "GBuffer":
         """The G-buffer of the original camera, without the guard band (a view, no copy)."""
@@ -99,6 +114,7 @@ class GBuffer:
             self.normal[:, rows, cols],
             self.face[:, rows, cols],
             cam.without_guard_band(),
+            None if self.depth_error is None else self.depth_error[:, rows, cols],
         )
 
     def arrays(self, prefix: str = "") -> dict[str, np.ndarray]:

@@ -101,6 +101,7 @@ from ..scene.meshes import mesh_arrays
 from . import origins, rays, raytrace
 from .heightfield import heightfield_mesh
 from .rays import RayTuning
+from .surface import mesh_surface
 
 __all__ = [
     "ReferenceAO",
@@ -113,7 +114,12 @@ __all__ = [
     "stderr_floor",
     "heightfield_mesh",
     "REPLICATES",
+    "SurfaceMismatchWarning",
 ]
+
+
+class SurfaceMismatchWarning(UserWarning):
+    """Pixels of a depth buffer whose depth matches no surface of the mesh within its bound."""
 
 WEIGHTINGS = ("cosine", "uniform")
 FALLOFFS = ("none", "quadratic")
@@ -145,11 +151,22 @@ class ReferenceAO:
         Its standard error (0 where no sample was traced, i.e. empty pixels).
     samples : (N,) or (H, W) int64
         Rays traced for each point (0 for empty pixels).
+    mismatch : (H, W) bool, optional
+        For a G-buffer read from a depth buffer (one with ``depth_error``): covered pixels
+        whose depth matches no surface of the mesh within the depth's own bound
+        (:func:`ssao_ref.reference.surface.mesh_surface`). Such a pixel is traced from the
+        mesh hit nearest to its depth, or not at all (occlusion 0, samples 0) where its ray
+        misses the mesh. ``None`` otherwise.
+    depth_offset : (H, W) float64, optional
+        With ``mismatch``: the buffer's depth minus the mesh's at the point traced (> 0: the
+        buffer lies behind the mesh); ``inf`` where the ray missed the mesh, 0 where empty.
     """
 
     occlusion: np.ndarray
     stderr: np.ndarray
     samples: np.ndarray
+    mismatch: np.ndarray | None = None
+    depth_offset: np.ndarray | None = None
 
 
 # ------------------------------------------------------------------------------- validation
@@ -369,6 +386,7 @@ def reference_ao(
     target_stderr=_P.target_stderr,
     progress=False,
     tuning=None,
+    strict=False,
 ) -> ReferenceAO:
     """Ray-traced ambient occlusion of the visible surface of one G-buffer layer.
 
@@ -388,19 +406,27 @@ def reference_ao(
         Show a tqdm progress bar over the rays (on a terminal).
     target : {"mesh", "heightfield"}
         ``"mesh"`` traces ``mesh``; ``"heightfield"`` traces :func:`heightfield_mesh` of layer
-        0's depth, in eye space: the limit that screen-space HBAO reaches with unlimited
-        directions and steps.
+        0's depth, in eye space: what a screen-space method could see if the depth buffer
+        were infinitely thick (not HBAO's limit: HBAO ignores samples beyond R).
+    strict : bool
+        For a G-buffer read from a depth buffer: raise a ValueError when any pixel's depth
+        matches no mesh surface (``mismatch``), instead of a :class:`SurfaceMismatchWarning`.
 
     Returns
     -------
     ReferenceAO
         Fields shaped ``(H, W)`` like the G-buffer (guard band included); empty pixels have
-        occlusion 0, stderr 0, samples 0.
+        occlusion 0, stderr 0, samples 0. ``mismatch`` and ``depth_offset`` for a G-buffer
+        read from a depth buffer with the mesh target.
 
     Notes
     -----
     Points and normals are the layer's ``position`` and ``normal`` (eye space), taken to world
-    space with ``camera.world_from_eye`` for the mesh target. Pixel ``(y, x)`` seeds its
+    space with ``camera.world_from_eye`` for the mesh target. A G-buffer read from someone
+    else's depth buffer (:func:`~ssao_ref.gbuffer_from_depth`, which sets ``depth_error``) is
+    rounded: with the mesh target its points and normals come from the mesh instead, the hit
+    of each pixel's primary ray that matches the buffer's depth within its bound
+    (:func:`ssao_ref.reference.surface.mesh_surface`), so no ray starts inside a solid. Pixel ``(y, x)`` seeds its
     sampling pattern with index ``y * W + x``. Ray origins move off the point towards the eye
     (module docstring, "Ray origins"); the error bound includes the G-buffer position's own
     float32 rounding (:data:`ssao_ref.reference.origins.GBUFFER_ERROR_ULPS`). The keywords
@@ -410,7 +436,7 @@ def reference_ao(
     return _reference_ao(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=target_stderr,
-        progress=progress, tuning=tuning,
+        progress=progress, tuning=tuning, strict=strict,
     )
 
 
@@ -466,19 +492,30 @@ def reference_rays(
     prepared = _prepare_gbuffer(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=None, tuning=tuning,
+        strict=False,
     )
-    if prepared is None:
+    if prepared.setup is None:
         return None
-    s, samples, _, tuning, flat = prepared
+    s, samples, tuning, flat = prepared.setup, prepared.samples, prepared.tuning, prepared.pixels
     replicates = s.replicates
     todo = list(rays.tasks(np.arange(len(flat)), replicates, 0, samples // replicates, tuning))
     return ReferenceRays(setup=s, tasks=todo, pixels=flat)
 
 
+class _Prepared(NamedTuple):
+    """A G-buffer layer's rays, set up: ``setup`` None when nothing is to be traced."""
+
+    setup: rays.RaySetup | None
+    samples: int
+    target_stderr: float | None
+    tuning: RayTuning
+    pixels: np.ndarray  # flat indices of the traced pixels
+    surface: object  # MeshSurface of a G-buffer from a depth buffer, or None
+
+
 def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, falloff, target, seed,
-                     target_stderr, tuning):
-    """Validate, unpack the layer and set up its rays: ``(setup, samples, target_stderr,
-    tuning, covered pixel indices)``, or None when nothing is covered."""
+                     target_stderr, tuning, strict):
+    """Validate, unpack the layer and set up its rays (:class:`_Prepared`)."""
     if not isinstance(gbuffer, GBuffer):
         raise ValueError(f"gbuffer must be a GBuffer, got {type(gbuffer).__name__}")
     radius, samples, seed, target_stderr = _check_options(
@@ -497,9 +534,25 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
     cam = gbuffer.camera
     covered = np.isfinite(gbuffer.depth[layer])
     flat = np.flatnonzero(covered)
+    surface = None
     if flat.size == 0:
-        return None
-    if target == "mesh":
+        return _Prepared(None, samples, target_stderr, tuning, flat, surface)
+    if target == "mesh" and gbuffer.depth_error is not None:
+        # a rounded depth buffer: its surface is found on the mesh (module surface)
+        scene = raytrace.cached_scene(vertices, faces)
+        surface = mesh_surface(vertices, faces, gbuffer, layer=layer)
+        _report_mismatch(surface, strict)
+        keep = surface.face >= 0
+        flat = surface.pixels[keep]
+        if flat.size == 0:
+            return _Prepared(None, samples, target_stderr, tuning, flat, surface)
+        points = surface.points[keep]
+        normals = surface.normals[keep]
+        towards = cam.world_from_eye[:3, 3] - points  # the segment to the eye is free
+        towards /= rays.row_norms(towards)[:, None]
+        local = points - scene.shift
+        bound = origins.error_bound(np.maximum(rays.row_absmax(local), scene.extent))
+    elif target == "mesh":
         scene = raytrace.cached_scene(vertices, faces)
         prepared = _mesh_points(gbuffer, layer, flat, scene, tuning)
         if prepared is None:  # a non-finite value or a zero normal: raise the full message
@@ -527,7 +580,32 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
         scene, local, normals, towards, bound, None, flat.astype(np.int64), radius=radius,
         samples=samples, weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
     )
-    return s, samples, target_stderr, tuning, flat
+    return _Prepared(s, samples, target_stderr, tuning, flat, surface)
+
+
+#: Mismatched pixels named in a message (the first few, row by row).
+_MISMATCH_SHOWN = 3
+
+
+def _report_mismatch(surface, strict: bool) -> None:
+    """Say how many pixels of a depth buffer lie off the mesh, where and how far (or raise)."""
+    bad = ~surface.matched
+    if not bad.any():
+        return
+    w = surface.shape[1]
+    where = ", ".join(f"(y={p // w}, x={p % w})" for p in surface.pixels[bad][:_MISMATCH_SHOWN])
+    off = surface.offset[bad]
+    missed = int(np.isinf(off).sum())
+    finite = off[np.isfinite(off)]
+    far = f"; the largest offset {finite[np.argmax(np.abs(finite))]:+.4g}" if finite.size else ""
+    msg = (f"reference: {int(bad.sum())} of {len(bad)} pixel(s) of the depth buffer match no "
+           f"mesh surface within the depth's rounding bound ({missed} where the ray misses the "
+           f"mesh{far} in depth units; first at {where}); they are traced from the nearest mesh "
+           "hit and flagged in reference_mismatch")
+    if strict:
+        raise ValueError(msg.replace("; they are traced from the nearest mesh hit and flagged in "
+                                     "reference_mismatch", "") + " (strict)")
+    warnings.warn(msg, SurfaceMismatchWarning, stacklevel=5)
 
 
 def _check_layer(gbuffer, layer, covered):
@@ -584,22 +662,27 @@ def _mesh_points(gbuffer, layer, flat, scene, tuning):
 
 def _reference_ao(
     mesh, gbuffer, *, layer, radius, samples, weighting, falloff, target, seed, target_stderr,
-    progress=False, tuning=None,
+    progress=False, tuning=None, strict=False,
 ) -> ReferenceAO:
     prepared = _prepare_gbuffer(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=target_stderr, tuning=tuning,
+        strict=strict,
     )
     h, w = gbuffer.shape
-    if prepared is None:  # nothing visible: occlusion 0, stderr 0, samples 0 everywhere
-        return ReferenceAO(np.zeros((h, w)), np.zeros((h, w)), np.zeros((h, w), dtype=np.int64))
-    s, samples, target_stderr, tuning, flat = prepared
-    res = _trace(s, samples, target_stderr, progress, tuning)
     occ = np.zeros(h * w)
     err = np.zeros(h * w)
     cnt = np.zeros(h * w, dtype=np.int64)
-    occ[flat], err[flat], cnt[flat] = res.occlusion, res.stderr, res.samples
-    return ReferenceAO(occ.reshape(h, w), err.reshape(h, w), cnt.reshape(h, w))
+    if prepared.setup is not None:  # else nothing to trace: occlusion 0, stderr 0, samples 0
+        flat = prepared.pixels
+        res = _trace(prepared.setup, prepared.samples, prepared.target_stderr, progress,
+                     prepared.tuning)
+        occ[flat], err[flat], cnt[flat] = res.occlusion, res.stderr, res.samples
+    surface = prepared.surface
+    extra = {}
+    if surface is not None:
+        extra = dict(mismatch=surface.mismatch, depth_offset=surface.image(surface.offset, 0.0))
+    return ReferenceAO(occ.reshape(h, w), err.reshape(h, w), cnt.reshape(h, w), **extra)
 
 
 def _far_dummy_triangle(points):

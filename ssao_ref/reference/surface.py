@@ -1,0 +1,212 @@
+"""Surface points of someone else's depth buffer, found on the mesh.
+
+A GPU's depth buffer is not the mesh: its values are rounded by the storage (24-bit or 16-bit
+UNORM, float32, float16) and by the rasterizer's own arithmetic, which snaps vertices to a
+sub-pixel grid (1/256 px on current hardware) and so moves each triangle's depth plane by up to
+half a snap step times its depth gradient, a lot at grazing angles. A point unprojected from
+such a depth can lie behind the true surface, inside the solid, where every ray is blocked.
+
+So when the reference has the mesh, each pixel's surface comes from the mesh
+(:func:`mesh_surface`): the pixel's primary ray (through its centre, from the eye) is
+intersected with the mesh, hit after hit front to back, and the first hit whose depth matches
+the buffer's within the bound
+
+``tolerance = depth_error + SNAP_PX * (|dz/dx| + |dz/dy|)``
+
+is the pixel's point, with that face's normal. ``depth_error`` is the storage's part
+(:func:`ssao_ref.raster.depth.depth_error_bound`, carried by the G-buffer); ``dz/dx``,
+``dz/dy`` are the hit plane's eye-depth gradient per pixel,
+``z s |n_x| / |n . D|`` and ``z s |n_y| / |n . D|`` (``n`` the eye-space normal, ``D`` the
+pixel's direction scaled to ``z = -1``, ``s`` the pixel size at depth 1).
+
+A pixel whose depth matches no hit (the buffer shows a surface the mesh does not have there,
+or the mesh a surface in front of the buffer's beyond the bound) is a *mismatch*: it is
+reported (:attr:`MeshSurface.matched`, :attr:`MeshSurface.offset`), never traced from the
+buffer's own point. The reference traces it from the hit nearest to the buffer's depth, or
+not at all when the ray misses the mesh, and says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..raster.gbuffer import GBuffer
+from . import raytrace
+
+__all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "MAX_HITS"]
+
+#: Snap step of the rasterizer's vertex grid, in pixels, used as the bound's factor on the depth
+#: gradient: a vertex snapped to a 1/256 px grid moves by at most 1/512 px per axis, which moves
+#: the depth plane at a pixel centre by at most (|dz/dx| + |dz/dy|) / 512 to first order; the
+#: whole step (twice that) also covers the triangle's tilt by its other snapped vertices and the
+#: second-order terms at grazing angles.
+SNAP_PX = 1.0 / 256.0
+
+#: Hits along one primary ray that are looked at, front to back, before a pixel is called a
+#: mismatch: a depth complexity no built-in scene reaches (the colonnade's is under 8).
+MAX_HITS = 16
+
+#: A continued primary ray starts this far (relative to the scene's extent and the distance
+#: travelled) past the last hit, so that Embree's float32 does not find the same face again.
+_CONTINUE_REL = 2.0**-18
+
+#: Relative float32 rounding of a depth computed by the rasterizer that made the buffer
+#: (a few ulps), added to every tolerance.
+_F32_REL = 4.0 * 2.0**-24
+
+
+@dataclass(frozen=True)
+class MeshSurface:
+    """The mesh surface under each covered pixel of one G-buffer layer.
+
+    Attributes
+    ----------
+    pixels : (N,) int64
+        Flat indices ``y * W + x`` of the covered pixels.
+    points : (N, 3) float64
+        World-space points on the mesh (the matched hit, or for a mismatch the hit nearest to
+        the buffer's depth); the eye where the ray missed the mesh (``face == -1``).
+    normals : (N, 3) float64
+        Unit world-space face normals, turned towards the eye.
+    face : (N,) int64
+        The face hit, ``-1`` where the ray missed the mesh.
+    matched : (N,) bool
+        Whether the buffer's depth matches ``points`` within ``tolerance``.
+    offset : (N,) float64
+        Buffer depth minus the mesh depth at ``points`` (> 0: the buffer lies behind the mesh);
+        ``inf`` where the ray missed the mesh.
+    tolerance : (N,) float64
+        The bound the depth was held to (module docstring; ``inf`` at a hit seen edge-on).
+    shape : (int, int)
+        ``(H, W)`` of the layer.
+    """
+
+    pixels: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    face: np.ndarray
+    matched: np.ndarray
+    offset: np.ndarray
+    tolerance: np.ndarray
+    shape: tuple[int, int]
+
+    def image(self, values, fill) -> np.ndarray:
+        """``(H, W)`` image of per-pixel ``values`` (N,), ``fill`` where not covered."""
+        values = np.asarray(values)
+        out = np.full(self.shape[0] * self.shape[1], fill, dtype=values.dtype)
+        out[self.pixels] = values
+        return out.reshape(self.shape)
+
+    @property
+    def mismatch(self) -> np.ndarray:
+        """``(H, W)`` bool: covered pixels whose depth matches no mesh hit."""
+        return self.image(~self.matched, False)
+
+
+def mesh_surface(vertices, faces, gbuffer: GBuffer, *, layer: int = 0,
+                 snap_px: float = SNAP_PX) -> MeshSurface:
+    """Find the surface of each covered pixel of a G-buffer layer on the mesh.
+
+    Parameters
+    ----------
+    vertices : (V, 3) float
+        World-space mesh vertices (checked by the caller: finite where referenced).
+    faces : (F, 3) int
+        Triangles.
+    gbuffer : GBuffer
+        Its ``depth[layer]`` is matched; ``depth_error[layer]`` (the storage's error bound) is
+        used when present, 0 otherwise.
+    layer : int
+        The layer.
+    snap_px : float
+        The rasterizer's vertex snap step in pixels (:data:`SNAP_PX`).
+
+    Returns
+    -------
+    MeshSurface
+        Per covered pixel: the point, normal and face on the mesh, whether it matched, the
+        buffer's offset from it and the tolerance.
+
+    Notes
+    -----
+    Primary rays go from the eye through pixel centres, ``(x + 0.5, y + 0.5)``, like a GPU's
+    samples. A hit's depth is computed in float64 from the face's plane, not from Embree's
+    float32 distance. Each miss of the tolerance in front of the buffer's depth continues the
+    ray past that hit (at most :data:`MAX_HITS` hits); a hit behind the buffer's depth by more
+    than the tolerance, or a miss, ends the search.
+    """
+    cam = gbuffer.camera
+    h, w = gbuffer.shape
+    z_all = gbuffer.depth[layer].astype(np.float64).ravel()
+    pixels = np.flatnonzero(np.isfinite(z_all))
+    n = len(pixels)
+    z_buf = z_all[pixels]
+    err = (np.zeros(n) if gbuffer.depth_error is None
+           else gbuffer.depth_error[layer].astype(np.float64).ravel()[pixels])
+    d_eye = cam.pixel_directions_eye(np.float64, writeable=False).reshape(-1, 3)[pixels]
+    d_len = np.linalg.norm(d_eye, axis=1)  # depth = t / |D| along the unit ray
+    m = cam.world_from_eye
+    rot, eye = m[:3, :3], m[:3, 3]
+    u_world = (d_eye / d_len[:, None]) @ rot.T
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    scene = raytrace.cached_scene(v, f)
+    s = cam.pixel_size
+
+    points = np.repeat(eye[None], n, axis=0)
+    normals = -u_world.copy()
+    face = np.full(n, -1, dtype=np.int64)
+    matched = np.zeros(n, dtype=bool)
+    offset = np.full(n, np.inf)
+    tolerance = np.full(n, np.inf)
+    best = np.full(n, np.inf)  # |offset| of the best hit so far (for mismatches)
+
+    active = np.arange(n)
+    t_from = np.zeros(n)  # where each active ray starts, along it from the eye
+    for _ in range(MAX_HITS):
+        if len(active) == 0:
+            break
+        hits = raytrace.first_hits(scene, eye + u_world[active] * t_from[active, None],
+                                   u_world[active])
+        hit = hits.face >= 0
+        active, fc = active[hit], hits.face[hit]
+        if len(active) == 0:
+            break
+        a, b, c = v[f[fc, 0]], v[f[fc, 1]], v[f[fc, 2]]
+        nrm = np.cross(b - a, c - a)
+        nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+        u = u_world[active]
+        cos = np.einsum("ij,ij->i", nrm, u)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_plane = np.einsum("ij,ij->i", nrm, a - eye) / cos
+        # edge-on (cos ~ 0) the plane's distance is undefined: Embree's own distance stands
+        t_hit = np.where(np.isfinite(t_plane) & (np.abs(cos) > 1e-12), t_plane,
+                         t_from[active] + hits.t[hit])
+        z_hit = t_hit / d_len[active]
+        nrm = np.where((cos > 0)[:, None], -nrm, nrm)  # towards the eye
+        n_eye = nrm @ rot  # rot^T applied to each row
+        with np.errstate(divide="ignore", invalid="ignore"):
+            grad = z_hit * s * (np.abs(n_eye[:, 0]) + np.abs(n_eye[:, 1])) / np.abs(
+                np.einsum("ij,ij->i", n_eye, d_eye[active]))
+        grad = np.where(np.isfinite(grad), grad, np.inf)
+        tol = err[active] + snap_px * grad + _F32_REL * z_hit
+        diff = z_buf[active] - z_hit
+        ok = np.abs(diff) <= tol
+        better = ~matched[active] & (np.abs(diff) < best[active])
+        take = ok | better
+        idx = active[take]
+        points[idx] = eye + u[take] * t_hit[take, None]
+        normals[idx] = nrm[take]
+        face[idx] = fc[take]
+        offset[idx] = diff[take]
+        tolerance[idx] = tol[take]
+        best[idx] = np.abs(diff[take])
+        matched[active[ok]] = True
+        # go on past hits in front of the buffer's depth; stop on a match or a hit behind it
+        go = ~ok & (diff > tol)
+        active = active[go]
+        t_from[active] = t_hit[go] + _CONTINUE_REL * (scene.extent + t_hit[go])
+    return MeshSurface(pixels=pixels.astype(np.int64), points=points, normals=normals, face=face,
+                       matched=matched, offset=offset, tolerance=tolerance, shape=(h, w))
