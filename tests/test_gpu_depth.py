@@ -26,7 +26,14 @@ from ssao_ref.raster.depth import (
 from ssao_ref.reference.estimator import SurfaceMismatchWarning
 from ssao_ref.reference.surface import mesh_surface
 from ssao_ref.scene.meshes import mesh_arrays
-from ssao_ref.testing.gpu_depth import FORMATS, gpu_depth, snap_vertices, window_depth
+from ssao_ref.testing.gpu_depth import (
+    FORMATS,
+    gpu_depth,
+    max_silhouette_flips,
+    silhouette_mask,
+    snap_vertices,
+    window_depth,
+)
 
 W, H = 96, 72
 SAMPLES = 64
@@ -36,21 +43,6 @@ SCENES = ("default", "cornell-box", "stairs", "thin-rods", "grazing-floor")
 #: from 8 replicates (7 degrees of freedom), so |difference| / combined SE is at most as
 #: heavy-tailed as Student's t_7, for which P(|t| > 3) = 0.020.
 T7_BEYOND_3 = 0.020
-
-
-def _silhouette(depth, px=1):
-    """Pixels within ``px`` of a 4-neighbour that is empty or more than 10 % deeper/nearer."""
-    d = np.where(np.isfinite(depth), depth, 1e30)
-    edge = np.zeros(d.shape, bool)
-    for axis in (0, 1):
-        a = np.moveaxis(d, axis, 0)
-        jump = np.abs(a[1:] - a[:-1]) > 0.1 * np.minimum(a[1:], a[:-1])
-        e = np.moveaxis(edge, axis, 0)
-        e[1:] |= jump
-        e[:-1] |= jump
-    from scipy import ndimage
-
-    return ndimage.binary_dilation(edge, iterations=px)
 
 
 @pytest.fixture(scope="module", params=SCENES)
@@ -86,13 +78,11 @@ def test_mesh_reference_of_a_gpu_depth_equals_that_of_the_exact_depth(scene_refs
     above = (ref.occlusion - hf.occlusion)[covered]
     above_exact = (exact.occlusion - hf.occlusion)[covered]
     assert np.all(above <= np.maximum(0.5, above_exact + 4.0 * se)), np.max(above)
-    # mismatches only where the snapped silhouette covers a centre the exact one does not:
-    # a centre within 1/512 px of an edge, 2/512 of a silhouette pixel's area at most (both
-    # sides), with a Poisson margin for small counts
+    # mismatches only where the snapped silhouette covers a centre the exact one does not
+    # (a centre within half a 1/256 px step of an edge)
     bad = ref.mismatch
-    assert not (bad & ~_silhouette(gb.depth[0])).any()
-    expected = _silhouette(gb.depth[0], px=0).sum() * 2.0 / 512.0
-    assert bad.sum() <= expected + 3.0 * math.sqrt(expected) + 3
+    assert not (bad & ~silhouette_mask(gb.depth[0])).any()
+    assert bad.sum() <= max_silhouette_flips(gb.depth[0], 0.5 / 256)
 
 
 def test_the_buffers_own_points_fail_where_the_mesh_surface_does_not(scene_refs):

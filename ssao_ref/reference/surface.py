@@ -11,7 +11,8 @@ So when the reference has the mesh, each pixel's surface comes from the mesh
 intersected with the mesh, hit after hit front to back, and the first hit whose depth matches
 the buffer's within the bound
 
-``tolerance = depth_error + SNAP_PX * (|dz/dx| + |dz/dy|)``
+``tolerance = depth_error + SNAP_PX * (|dz/dx| + |dz/dy|)`` (:data:`SNAP_PX`: two steps of the
+1/256 px grid)
 
 is the pixel's point, with that face's normal. ``depth_error`` is the storage's part
 (:func:`ssao_ref.raster.depth.depth_error_bound`, carried by the G-buffer); ``dz/dx``,
@@ -37,12 +38,13 @@ from . import raytrace
 
 __all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "MAX_HITS"]
 
-#: Snap step of the rasterizer's vertex grid, in pixels, used as the bound's factor on the depth
-#: gradient: a vertex snapped to a 1/256 px grid moves by at most 1/512 px per axis, which moves
-#: the depth plane at a pixel centre by at most (|dz/dx| + |dz/dy|) / 512 to first order; the
-#: whole step (twice that) also covers the triangle's tilt by its other snapped vertices and the
-#: second-order terms at grazing angles.
-SNAP_PX = 1.0 / 256.0
+#: The bound's factor on the depth gradient, in pixels. Rounding a vertex to a 1/256 px grid
+#: moves it by at most 1/512 px per axis, which moves the depth plane at a pixel centre by at
+#: most (|dz/dx| + |dz/dy|) / 512 to first order; a GPU's float32 plane set-up adds to that:
+#: Mesa's llvmpipe needs up to 1.54 steps of 1/256 px on grazing-floor's 24-bit window depth at
+#: 160x120 (0.98 at 333x250; under 0.3 on the other built-in scenes; measured over every
+#: built-in scene and GL format by tests/test_gl_depth.py's matching). The bound is two steps.
+SNAP_PX = 2.0 / 256.0
 
 #: Hits along one primary ray that are looked at, front to back, before a pixel is called a
 #: mismatch: a depth complexity no built-in scene reaches (the colonnade's is under 8).

@@ -27,7 +27,16 @@ from ..raster.rasterizer import rasterize
 from ..scene.camera import Camera
 from ..scene.meshes import mesh_arrays
 
-__all__ = ["GPU_SUBPIXEL", "FORMATS", "GPUDepth", "snap_vertices", "gpu_depth", "window_depth"]
+__all__ = [
+    "GPU_SUBPIXEL",
+    "FORMATS",
+    "GPUDepth",
+    "snap_vertices",
+    "gpu_depth",
+    "window_depth",
+    "silhouette_mask",
+    "max_silhouette_flips",
+]
 
 #: Sub-pixel grid of a GPU's vertex snapping, per pixel (8 bits).
 GPU_SUBPIXEL = 256
@@ -169,3 +178,38 @@ def gpu_depth(mesh, camera: Camera, fmt: str, *, subpixel: int = GPU_SUBPIXEL,
     if bottom_up:
         out = out[::-1].copy()
     return GPUDepth(out, kind, bits)
+
+
+def silhouette_mask(depth, *, px: int = 1, rel: float = 0.01) -> np.ndarray:
+    """``(H, W)`` bool: pixels within ``px`` (Chebyshev) of a silhouette of a depth image.
+
+    A silhouette lies between 4-neighbours of which one is empty (``inf``) or whose depths
+    differ by more than ``rel`` of the nearer one; both sides are marked, then dilated by
+    ``px`` (``px=0``: just the pixels on either side).
+    """
+    from scipy import ndimage
+
+    d = np.where(np.isfinite(depth), np.asarray(depth, dtype=np.float64), 1e30)
+    edge = np.zeros(d.shape, bool)
+    for axis in (0, 1):
+        a = np.moveaxis(d, axis, 0)
+        e = np.moveaxis(edge, axis, 0)  # a view: writes go to edge
+        jump = np.abs(a[1:] - a[:-1]) > rel * np.minimum(a[1:], a[:-1])
+        e[1:] |= jump
+        e[:-1] |= jump
+    if px:
+        edge = ndimage.binary_dilation(edge, structure=np.ones((3, 3), bool), iterations=px)
+    return edge
+
+
+def max_silhouette_flips(depth, snap_px: float) -> float:
+    """A 3-sigma bound on how many pixel centres a snap of ``snap_px`` moves across silhouettes.
+
+    A silhouette pixel's centre changes sides only when it lies within ``snap_px`` of the edge,
+    a fraction ``2 snap_px`` of the pixel at most (either side); with ``m`` such pixels
+    (:func:`silhouette_mask` with ``px=0``) the count is at most Poisson with mean
+    ``2 snap_px m``: the bound is that mean plus 3 of its standard deviations, plus 3 for the
+    small-count regime.
+    """
+    mean = 2.0 * snap_px * float(silhouette_mask(depth, px=0).sum())
+    return mean + 3.0 * mean**0.5 + 3.0
