@@ -27,7 +27,7 @@ from ..scene.camera import Camera
 from ..scene.meshes import mesh_arrays
 from .gpu_depth import GPUDepth
 
-__all__ = ["gl_available", "gl_depth", "GL_FORMATS"]
+__all__ = ["gl_available", "gl_context", "gl_depth", "GL_FORMATS"]
 
 #: name -> (kind, depth_bits, what the shader writes: 0 window, 1 linear, 2 reversed,
 #: 3 the depth attachment, colour target dtype, its clear value)
@@ -69,7 +69,8 @@ void main() {
 """
 
 
-def _context():
+def gl_context():
+    """A headless OpenGL context (moderngl, EGL); release it when done."""
     import moderngl
 
     return moderngl.create_standalone_context(backend="egl")
@@ -78,7 +79,7 @@ def _context():
 def gl_available() -> bool:
     """Whether moderngl and a headless OpenGL context can be had here."""
     try:
-        ctx = _context()
+        ctx = gl_context()
     except Exception:  # no moderngl, no EGL, no driver: each raises its own kind
         return False
     ctx.release()
@@ -108,7 +109,7 @@ def gl_depth(mesh, camera: Camera, fmt: str = "unorm24") -> GPUDepth:
     kind, bits, mode, dtype, clear = GL_FORMATS[fmt]
     vertices, faces = mesh_arrays(mesh)
     tri = np.ascontiguousarray(np.asarray(vertices, dtype=np.float32)[faces].reshape(-1, 3))
-    ctx = _context()
+    ctx = gl_context()
     try:
         prog = ctx.program(vertex_shader=_VERTEX, fragment_shader=_FRAGMENT)
         # GLSL matrices are column-major: the transpose's bytes
