@@ -18,7 +18,22 @@ from .oracle.buffers import (
     write_exr,
     write_image,
 )
-from .oracle.metrics import Comparison, Figures, compare, compare_result, matching_reference
+from .oracle.metrics import (
+    CandidateWarning,
+    Comparison,
+    Figures,
+    compare,
+    compare_result,
+    matching_reference,
+)
+from .oracle.verdict import (
+    HBAOLimit,
+    HBAOSpread,
+    Verdict,
+    hbao_limit,
+    hbao_spread,
+    same_method_verdict,
+)
 from .pipeline.graph import Pipeline, Result, Stage, StageRun
 from .pipeline.stages import render
 from .raster.depth import gbuffer_from_depth
@@ -65,7 +80,7 @@ __all__ = [
     "reference_ao",
     "reference_ao_at",
     "render",
-    # the oracle (issue 13): metrics, and buffers from other implementations' files
+    # the oracle: metrics, and buffers from other implementations' files
     "read_ao",
     "read_camera",
     "read_depth",
@@ -78,5 +93,13 @@ __all__ = [
     "compare",
     "compare_result",
     "matching_reference",
+    # the same-method verdict and the method's own limit
+    "CandidateWarning",
+    "HBAOLimit",
+    "HBAOSpread",
+    "Verdict",
+    "hbao_limit",
+    "hbao_spread",
+    "same_method_verdict",
 ]
 __version__ = "0.1.0"

@@ -28,11 +28,25 @@ precedence (a pixel belongs to the first band whose test it passes):
 
 Bands that need an input that was not given are empty: without ``depth`` there is no halo
 band (and every pixel counts as covered), without ``normal`` no grazing band.
+
+Candidate slips
+---------------
+Two mistakes in a candidate pass silently through an RMSE; :func:`compare` (and
+:func:`ssao_ref.oracle.verdict.same_method_verdict`) make them loud with a one-line
+:class:`CandidateWarning` and record them in the result:
+
+- values outside ``[0, 1]`` (beyond :data:`RANGE_TOLERANCE`): visibility below 0 (occlusion
+  above 1) is what a shader's strength or intensity knob above 1 gives;
+- a candidate upside down (an OpenGL read-back, row 0 at the bottom) or mirrored left-right:
+  the candidate is also compared flipped, and a flip that fits clearly better (RMSE below
+  :data:`FLIP_RATIO` of the as-given RMSE) is reported as its ``orientation``. Every figure is
+  of the candidate as given.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -46,15 +60,26 @@ from ..methods.bilateral import DEFAULT_DEPTH_THRESHOLD
 __all__ = [
     "BANDS",
     "BORDER_PX",
+    "CandidateWarning",
     "Comparison",
     "DISCONTINUITY_REL",
+    "FLIP_RATIO",
     "Figures",
     "GRAZING_COS",
     "HALO_PX",
+    "ORIENTATIONS",
+    "RANGE_TOLERANCE",
+    "CANDIDATE_IS",
+    "as_image",
     "band_masks",
+    "check_candidate_finite",
     "compare",
     "compare_result",
+    "json_number",
     "matching_reference",
+    "orientation_check",
+    "pixel_text",
+    "range_slips",
 ]
 
 #: Band names, in order of precedence (see the module docstring).
@@ -76,7 +101,41 @@ DISCONTINUITY_REL = DEFAULT_DEPTH_THRESHOLD
 #: ``n . v`` below which a pixel is at a grazing angle (78.5 degrees from the view ray).
 GRAZING_COS = 0.2
 
-_CANDIDATE_IS = ("visibility", "occlusion")
+CANDIDATE_IS = ("visibility", "occlusion")
+
+#: Candidate values up to this far outside ``[0, 1]`` are rounding, not a slip, and are not
+#: counted as out of range: a float32 shader that does not clamp its output computes AO from
+#: two sines per direction (horizon and tangent), each within Vulkan's required absolute error
+#: of ``2^-11`` for ``sin``/``cos``, so an open pixel may come out as ``-2^-10``. A strength
+#: knob above 1 gives excursions of the order of the occlusion itself (0.01 to 1).
+RANGE_TOLERANCE = 2.0**-10
+
+#: A flip of the candidate "fits clearly better" when its RMSE against the reference is below
+#: this fraction of the as-given RMSE (both over the same pixels). For a correct candidate
+#: ``c = r + e`` (``e`` errors that do not follow the image's mirror asymmetry) the flipped
+#: RMSE is about ``sqrt(D^2 + rmse^2)``, ``D`` the RMS difference between the reference and its
+#: mirror image (the cross term averages out): not below the as-given RMSE, so the test does
+#: not fire on noise; on a symmetric scene (``D = 0``) both fit equally (ratio 1). A flipped
+#: candidate with errors of RMS ``s`` has the ratio ``s / sqrt(D^2 + s^2)``, below 1/2 once
+#: ``D > sqrt(3) s``: the image's asymmetry clearly above the candidate's own error. Measured
+#: on the built-in scenes at 96x72, HBAO seed 1 against seed 0: 2.6-9.9 as given, 0.10-0.38
+#: flipped; left-right on the nearly symmetric corner, sphere-on-plane and thin-rods
+#: 0.92-1.42 as given and 0.70-1.09 mirrored (no warning: the mirror fits about as well).
+FLIP_RATIO = 0.5
+
+#: The orientations a candidate is tried in: as given, upside down (rows reversed,
+#: :func:`numpy.flipud`) and mirrored left-right (columns reversed, :func:`numpy.fliplr`).
+ORIENTATIONS = ("given", "flipud", "fliplr")
+
+
+class CandidateWarning(UserWarning):
+    """A candidate AO image that looks like a slip: values outside ``[0, 1]`` (a strength knob
+    above 1), or upside down / mirrored (it fits the reference clearly better flipped).
+
+    Issued by :func:`compare` and :func:`ssao_ref.oracle.verdict.same_method_verdict`, one line
+    that names the fix; the result records the counts and the orientation. Silence it with
+    ``warnings.simplefilter("ignore", CandidateWarning)``.
+    """
 
 
 @dataclass(frozen=True)
@@ -116,7 +175,7 @@ class Figures:
 
     def to_dict(self) -> dict[str, Any]:
         """The figures as JSON-ready values (NaN -> None, inf -> "inf")."""
-        return {f.name: _json_number(getattr(self, f.name)) for f in fields(Figures)}
+        return {f.name: json_number(getattr(self, f.name)) for f in fields(Figures)}
 
 
 @dataclass(frozen=True)
@@ -129,16 +188,42 @@ class Comparison(Figures):
         The same figures over each band of :data:`BANDS` (a partition of the covered pixels).
     candidate_is : str
         How the candidate was read, ``"visibility"`` or ``"occlusion"``.
+    below_0, above_1 : int
+        Covered pixels whose candidate value (as given, visibility or occlusion) is below
+        ``-RANGE_TOLERANCE`` or above ``1 + RANGE_TOLERANCE`` (:data:`RANGE_TOLERANCE`).
+    out_of_range : int
+        ``below_0 + above_1``.
+    out_of_range_fraction : float
+        ``out_of_range / pixels`` (0 when there are no pixels).
+    orientation : {"given", "flipud", "fliplr"}
+        ``"given"`` unless the candidate flipped upside down (``"flipud"``) or left-right
+        (``"fliplr"``) fits the reference clearly better: RMSE below :data:`FLIP_RATIO` of the
+        as-given RMSE. The figures are always of the candidate as given.
+    flip_rmse_ratio : dict of str to float
+        ``"flipud"`` and ``"fliplr"``: the flipped candidate's RMSE over the as-given RMSE,
+        both over the covered pixels whose mirror pixel is covered too (NaN when the as-given
+        RMSE is 0 there or no such pixel exists).
     """
 
     bands: dict[str, Figures] = field(default_factory=dict)
     candidate_is: str = "visibility"
+    below_0: int = 0
+    above_1: int = 0
+    out_of_range: int = 0
+    out_of_range_fraction: float = 0.0
+    orientation: str = "given"
+    flip_rmse_ratio: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: the overall figures, ``candidate_is`` and ``bands`` (name -> figures)."""
+        """JSON-ready: the overall figures, ``candidate_is``, ``bands`` (name -> figures), and
+        the slips: ``below_0``, ``above_1``, ``out_of_range``, ``out_of_range_fraction``,
+        ``orientation`` and ``flip_rmse_ratio``."""
         d = Figures.to_dict(self)
         d["candidate_is"] = self.candidate_is
         d["bands"] = {name: b.to_dict() for name, b in self.bands.items()}
+        for name in ("below_0", "above_1", "out_of_range", "out_of_range_fraction", "orientation"):
+            d[name] = json_number(getattr(self, name))
+        d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
         return d
 
     def table(self) -> str:
@@ -158,7 +243,8 @@ class Comparison(Figures):
         return "\n".join(rows)
 
 
-def _json_number(v):
+def json_number(v):
+    """A float for JSON: NaN becomes None and infinities the strings "inf" and "-inf"."""
     if isinstance(v, float):
         if math.isnan(v):
             return None
@@ -168,7 +254,8 @@ def _json_number(v):
 
 
 # ------------------------------------------------------------------------------ inputs
-def _image(value, name: str) -> np.ndarray:
+def as_image(value, name: str) -> np.ndarray:
+    """``value`` as a real numeric array, or a ValueError naming ``name``."""
     try:
         a = np.asarray(value)
     except Exception:
@@ -180,7 +267,7 @@ def _image(value, name: str) -> np.ndarray:
 
 def _layer0(value, name: str, shape: tuple[int, int], vector: bool) -> np.ndarray:
     """``(H, W)`` (or ``(H, W, 3)``) from an image or a one-or-more-layer ``(L, H, W[, 3])`` stack."""
-    a = _image(value, name)
+    a = as_image(value, name)
     want = shape + ((3,) if vector else ())
     if a.shape == want:
         return a
@@ -192,7 +279,8 @@ def _layer0(value, name: str, shape: tuple[int, int], vector: bool) -> np.ndarra
     )
 
 
-def _where(index: tuple[int, ...]) -> str:
+def pixel_text(index: tuple[int, ...]) -> str:
+    """A pixel index for a message: ``[y=.., x=..]`` (row 0 at the top)."""
     return f"[y={index[0]}, x={index[1]}]" if len(index) == 2 else str(list(index))
 
 
@@ -303,6 +391,91 @@ def _figures(err: np.ndarray, beyond: np.ndarray | None) -> Figures:
     )
 
 
+# ------------------------------------------------------------------------------ candidate slips
+def check_candidate_finite(cand: np.ndarray, covered: np.ndarray) -> None:
+    """Refuse NaN or inf in the candidate on a covered pixel: how many, and where the first is.
+    When the candidate turned upside down is finite on every covered pixel (its empty pixels
+    are NaN and it is upside down), the message says so."""
+    bad = covered & ~np.isfinite(cand)
+    if bad.any():
+        count, first = count_and_first(bad)
+        kind = "NaN" if np.isnan(cand[first]) else "infinite"
+        hint = ""
+        if np.isfinite(np.flipud(cand)[covered]).all():
+            hint = ("; flipped upside down it is finite on every covered pixel: is row 0 at the "
+                    "bottom? flip it with np.flipud or --flip-y")
+        raise ValueError(
+            f"candidate has {count} non-finite value(s) on covered pixels (NaN: "
+            f"{int(np.isnan(cand[bad]).sum())}); the first is {kind} at {pixel_text(first)} "
+            f"(row 0 at the top){hint}"
+        )
+
+
+def range_slips(cand: np.ndarray, covered: np.ndarray, candidate_is: str, *,
+                 stacklevel: int) -> tuple[int, int]:
+    """Counts of covered candidate values below ``-RANGE_TOLERANCE`` and above
+    ``1 + RANGE_TOLERANCE``; a one-line :class:`CandidateWarning` when there are any."""
+    v = cand[covered]
+    below = int(np.count_nonzero(v < -RANGE_TOLERANCE))
+    above = int(np.count_nonzero(v > 1.0 + RANGE_TOLERANCE))
+    if below or above:
+        # a strength knob above 1 pushes visibility below 0, occlusion above 1
+        strength_side = "below 0" if candidate_is == "visibility" else "above 1"
+        parts = []
+        if below:
+            parts.append(f"{below} below 0 (min {float(v.min()):.4g})")
+        if above:
+            parts.append(f"{above} above 1 (max {float(v.max()):.4g})")
+        hints = []
+        if (below if strength_side == "below 0" else above):
+            hints.append(f"values {strength_side}: is a strength or intensity knob above 1? "
+                         "set it to 1 for a check")
+        other = "above 1" if strength_side == "below 0" else "below 0"
+        if (above if other == "above 1" else below):
+            hints.append(f"values {other}: is the output unclamped, or not scaled to [0, 1]?")
+        warnings.warn(
+            f"candidate ({candidate_is}) has {below + above} of {v.size} covered value(s) "
+            f"outside [0, 1]: {', '.join(parts)}; {'; '.join(hints)}",
+            CandidateWarning, stacklevel=stacklevel,
+        )
+    return below, above
+
+
+def orientation_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str, *,
+                      stacklevel: int) -> tuple[str, dict[str, float]]:
+    """The candidate's orientation (:data:`ORIENTATIONS`) and the flipped-over-given RMSE
+    ratios; a one-line :class:`CandidateWarning` when a flip fits clearly better.
+
+    ``occ`` and ``ref`` are finite on ``covered``; each flip is judged over the covered pixels
+    whose mirror pixel is covered too, so that both RMSEs are over the same pixels."""
+    ratios: dict[str, float] = {}
+    rmses: dict[str, tuple[float, float]] = {}
+    for name, flip in (("flipud", np.flipud), ("fliplr", np.fliplr)):
+        both = covered & flip(covered)
+        if not both.any():
+            ratios[name] = math.nan
+            continue
+        r = ref[both]
+        given = math.sqrt(float(np.mean((occ[both] - r) ** 2)))
+        flipped = math.sqrt(float(np.mean((flip(occ)[both] - r) ** 2)))
+        rmses[name] = (flipped, given)
+        ratios[name] = flipped / given if given > 0 else math.nan
+    fits = [n for n in ("flipud", "fliplr") if ratios[n] < FLIP_RATIO]  # NaN compares False
+    if not fits:
+        return "given", ratios
+    best = min(fits, key=ratios.__getitem__)
+    flipped, given = rmses[best]
+    how, fix = (("upside down", "is row 0 at the bottom (an OpenGL read-back)? flip it with "
+                 "np.flipud or --flip-y") if best == "flipud" else
+                ("mirrored left-right", "flip it with np.fliplr"))
+    warnings.warn(
+        f"candidate fits the {what} clearly better {how} (RMSE {flipped:.4g} flipped, "
+        f"{given:.4g} as given): {fix}",
+        CandidateWarning, stacklevel=stacklevel,
+    )
+    return best, ratios
+
+
 def compare(
     candidate,
     reference,
@@ -346,7 +519,8 @@ def compare(
     Comparison
         ``rmse``, ``mae``, ``bias`` (signed: > 0 is over-occlusion), ``max_abs``, ``psnr``
         (peak 1), ``beyond_3se`` and ``bands`` (:data:`BANDS`), all of occlusion over the
-        covered pixels.
+        covered pixels; and the candidate's slips: ``below_0``, ``above_1``,
+        ``out_of_range``, ``out_of_range_fraction``, ``orientation``, ``flip_rmse_ratio``.
 
     Raises
     ------
@@ -354,10 +528,22 @@ def compare(
         For shapes that differ from the reference's, a bad ``candidate_is``, NaN or inf in the
         candidate on a covered pixel, and non-finite reference values on a covered pixel.
 
+    Warns
+    -----
+    CandidateWarning
+        When covered candidate values lie outside ``[0, 1]`` (beyond
+        :data:`RANGE_TOLERANCE`), and when the candidate fits the reference clearly better
+        flipped upside down or left-right (:data:`FLIP_RATIO`); one line each, naming the fix.
+
     Notes
     -----
     ``err = occ_candidate - reference`` per covered pixel; ``rmse = sqrt(mean(err^2))``,
     ``psnr = -10 log10(mean(err^2))``. See the module docstring for the bands.
+
+    The orientation test compares ``rmse(flip(occ) - reference)`` with
+    ``rmse(occ - reference)`` over the covered pixels whose mirror pixel is covered too, for
+    ``flip`` = :func:`numpy.flipud` and :func:`numpy.fliplr`; the smaller ratio below
+    :data:`FLIP_RATIO` names the orientation (its justification is at the constant).
 
     Examples
     --------
@@ -369,12 +555,12 @@ def compare(
     >>> c.bands["border"].pixels + c.bands["interior"].pixels
     256
     """
-    check_choice(candidate_is, "candidate_is", _CANDIDATE_IS)
-    ref = _image(reference, "reference").astype(np.float64)
+    check_choice(candidate_is, "candidate_is", CANDIDATE_IS)
+    ref = as_image(reference, "reference").astype(np.float64)
     if ref.ndim != 2:
         raise ValueError(f"reference must be an (H, W) image, got shape {ref.shape}")
     shape = ref.shape
-    cand = _image(candidate, "candidate")
+    cand = as_image(candidate, "candidate")
     if cand.shape != shape:
         raise ValueError(f"candidate has shape {cand.shape}, the reference {shape}")
     cand = cand.astype(np.float64)
@@ -382,7 +568,7 @@ def compare(
         d = _layer0(depth, "depth", shape, vector=False).astype(np.float64)
         if np.isnan(d).any():
             count, first = count_and_first(np.isnan(d))
-            raise ValueError(f"depth has {count} NaN value(s); the first at {_where(first)}")
+            raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
         covered = np.isfinite(d)
     else:
         d = None
@@ -395,28 +581,22 @@ def compare(
         view = -camera.pixel_directions_eye(np.float64, writeable=False)
     elif position is not None:
         view = -_layer0(position, "position", shape, vector=True).astype(np.float64)
-    bad = covered & ~np.isfinite(cand)
-    if bad.any():
-        count, first = count_and_first(bad)
-        kind = "NaN" if np.isnan(cand[first]) else "infinite"
-        raise ValueError(
-            f"candidate has {count} non-finite value(s) on covered pixels (NaN: "
-            f"{int(np.isnan(cand[bad]).sum())}); the first is {kind} at {_where(first)} "
-            "(row 0 at the top)"
-        )
+    check_candidate_finite(cand, covered)
     bad = covered & ~np.isfinite(ref)
     if bad.any():
         count, first = count_and_first(bad)
-        raise ValueError(f"reference has {count} non-finite value(s) on covered pixels; the first at {_where(first)}")
+        raise ValueError(f"reference has {count} non-finite value(s) on covered pixels; the first at {pixel_text(first)}")
     se = None
     if reference_stderr is not None:
-        se = _image(reference_stderr, "reference_stderr").astype(np.float64)
+        se = as_image(reference_stderr, "reference_stderr").astype(np.float64)
         if se.shape != shape:
             raise ValueError(f"reference_stderr has shape {se.shape}, the reference {shape}")
         if not (se[covered] >= 0).all():
             count, first = count_and_first(covered & ~(se >= 0))
-            raise ValueError(f"reference_stderr must be >= 0; {count} value(s) are not, the first at {_where(first)}")
+            raise ValueError(f"reference_stderr must be >= 0; {count} value(s) are not, the first at {pixel_text(first)}")
+    below_0, above_1 = range_slips(cand, covered, candidate_is, stacklevel=3)
     occ = 1.0 - cand if candidate_is == "visibility" else cand
+    orientation, flip_ratio = orientation_check(occ, ref, covered, "reference", stacklevel=3)
     err_img = occ - ref
     beyond_img = None if se is None else np.abs(err_img) > 3.0 * se
     masks = band_masks(covered, depth=d, normal=n, view=view)
@@ -429,6 +609,12 @@ def compare(
         **{f.name: getattr(overall, f.name) for f in fields(Figures)},
         bands={name: figs(m) for name, m in masks.items()},
         candidate_is=candidate_is,
+        below_0=below_0,
+        above_1=above_1,
+        out_of_range=below_0 + above_1,
+        out_of_range_fraction=(below_0 + above_1) / overall.pixels if overall.pixels else 0.0,
+        orientation=orientation,
+        flip_rmse_ratio=flip_ratio,
     )
 
 

@@ -1,0 +1,893 @@
+"""Is a candidate HBAO, and what does HBAO converge to: the same-method verdict and the limit.
+
+A comparison with the ray-traced truth (:func:`~ssao_ref.oracle.metrics.compare`) mixes three
+things: the method is coarse, the depth buffer lacks the geometry, the implementation is
+wrong. Two HBAO answers separate them (DESIGN.md, "The reference estimands"):
+
+- :func:`hbao_limit`: the method's own converged limit, the same settings with directions and
+  steps doubled together until the image stops changing, the last change its error bar;
+- :func:`hbao_spread`: what a correct implementation of the same settings may differ by, the
+  images of several random patterns (seeds), and :func:`same_method_verdict`: whether a
+  candidate AO image is one more such draw, per band and overall.
+
+The verdict is its own function rather than ``compare(..., spread=...)``: ``compare`` judges
+against one reference image with an optional per-pixel standard error, and returns error
+figures; the verdict judges against a distribution of images whose pixels are correlated (the
+4x4 rotation tile repeats over the image), needs the seeds themselves for the bias error bar,
+and returns a decision with its thresholds. It shares ``compare``'s bands, validation and
+candidate slips (:class:`~ssao_ref.oracle.metrics.CandidateWarning`).
+
+Examples
+--------
+>>> from ssao_ref import builtin_scene, hbao, rasterize
+>>> sc = builtin_scene("corner")
+>>> gb = rasterize(sc.mesh, sc.camera.resized(48, 36))
+>>> spread = hbao_spread(gb, radius=0.3)
+>>> v = same_method_verdict(hbao(gb, radius=0.3, seed=100), spread, candidate_is="occlusion")
+>>> v.consistent
+True
+>>> same_method_verdict(hbao(gb, radius=0.15, seed=100), spread,
+...                     candidate_is="occlusion").consistent
+False
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from .._validation import check_choice, check_int, check_real, count_and_first
+from ..methods.hbao import HBAOParams, hbao
+from ..raster.gbuffer import GBuffer
+from .metrics import (
+    CANDIDATE_IS,
+    RANGE_TOLERANCE,
+    as_image,
+    band_masks,
+    check_candidate_finite,
+    json_number,
+    orientation_check,
+    pixel_text,
+    range_slips,
+)
+
+__all__ = [
+    "FALSE_ALARM",
+    "LIMIT_MAX_COUNT",
+    "FLOAT32_ALLOWANCE",
+    "LIMIT_TOLERANCE",
+    "MIN_BIAS_PIXELS",
+    "SIGMAS",
+    "BandVerdict",
+    "HBAOLimit",
+    "HBAOSpread",
+    "Verdict",
+    "hbao_limit",
+    "hbao_spread",
+    "same_method_verdict",
+]
+
+#: Default RMSE change (occlusion, over covered pixels) between two successive doublings of
+#: directions and steps below which :func:`hbao_limit` calls HBAO converged: a quarter to a
+#: half of what separates HBAO 8x8 from 64x64 (RMSE 0.010-0.040 on the eight built-in scenes
+#: at 160x120, hbao defaults). There the change falls by 0.4-0.77 per doubling; five scenes
+#: reach 0.005 at 32x32 or 64x64, and cornell-box (0.0089), stairs (0.0054) and
+#: grazing-floor (0.0053) are still above it at 64x64 (``converged=False``).
+LIMIT_TOLERANCE = 0.005
+
+#: Default largest count of directions (and of steps) :func:`hbao_limit` raises them to:
+#: 64 x 64 costs about 40x an 8 x 8 call (0.56 s at 160x120).
+LIMIT_MAX_COUNT = 64
+
+#: The per-pixel test of the verdict: a pixel is *beyond* when ``|candidate - mean|`` exceeds
+#: this many effective spreads, plus the rounding allowance (:data:`FLOAT32_ALLOWANCE`). For
+#: a candidate that is one more draw, ``(candidate - mean) / (spread sqrt(1 + 1/N))`` is
+#: Student-t distributed with ``N - 1`` degrees of freedom (normal per-pixel values), so a
+#: pixel is beyond with probability ``P(|t_{N-1}| > 3)``: 2.0 % for 8 seeds, 0.53 % for 32.
+SIGMAS = 3.0
+
+#: Deviation from the spread's mean, in occlusion, that any float32 candidate may have on top
+#: of the statistical one: a float32 shader's ``sin``/``cos`` may be off by ``2^-11``
+#: (Vulkan's required absolute precision), and AO per direction is a difference of two sines
+#: (the attenuated sum telescopes with weights in [0, 1]), so at most ``2^-10``, which the mean
+#: over directions keeps (plain float32 arithmetic adds ~1e-6). Rounding adds to the random
+#: deviation (``|d| <= |random| + |rounding|``), so it is added to the threshold rather than
+#: combined in quadrature. Without it a pixel where every seed agrees (an open plane: spread
+#: 0) would flag a candidate that differs by rounding. (The same bound as
+#: :data:`~ssao_ref.oracle.metrics.RANGE_TOLERANCE`, below which values outside [0, 1] are
+#: rounding.)
+FLOAT32_ALLOWANCE = RANGE_TOLERANCE
+
+#: Quantisation steps of UNORM candidates, by bits: ``1 / (2^bits - 1)``. A candidate whose
+#: covered values are all whole multiples of one of them (to float32 precision) was stored in
+#: that many bits, and may be off by half a step more: 0.5 / 255 for 8 bits.
+_UNORM_BITS = (8, 16)
+
+#: Probability that the verdict calls a correct candidate inconsistent, split equally
+#: (Bonferroni) over its tests: a fraction test for each non-empty group (all pixels and each
+#: band) and a bias test for each group of at least :data:`MIN_BIAS_PIXELS`. With 8 seeds and
+#: 10 tests (level 0.001 each) the bias passes within ``|t_7| < 5.41`` error bars and the
+#: seeds' bound of the fraction beyond is 4.79 of their standard deviations. 1 %: an oracle
+#: that flags one correct shader in a hundred is trusted when it does flag.
+FALSE_ALARM = 0.01
+
+#: Smallest group (band) whose bias is tested. The t-test of a bias needs the seeds' means
+#: over the group to be about normal, which holds for an average over many pixels of every
+#: entry of the 4x4 rotation tile; a group of a few pixels is as spiky as one pixel (at a
+#: pixel near an occluder's edge most rotations miss it and a few catch it), and a mean over
+#: one pixel of the grazing band of ``default`` at 96x72 (bias 0) came out 14 error bars from
+#: the seeds' for a correct candidate. 256 pixels: 16 per tile entry. Smaller groups still
+#: report their bias, and their fraction beyond is still tested.
+MIN_BIAS_PIXELS = 256
+
+# ---------------------------------------------------------------------------- parameters
+def _hbao_params(hbao_params: dict[str, Any], where: str) -> HBAOParams:
+    """The keyword arguments of :func:`hbao` (without ``pixels``) as :class:`HBAOParams`;
+    unknown names are refused with the known ones, bad values by HBAOParams' own checks."""
+    names = [f.name for f in fields(HBAOParams)]
+    unknown = [k for k in hbao_params if k not in names]
+    if unknown:
+        raise ValueError(f"{where}: unknown HBAO parameter(s) {', '.join(map(repr, unknown))}; "
+                         f"the parameters are {', '.join(names)}")
+    return HBAOParams(**hbao_params)
+
+
+def _run(gbuffer: GBuffer, params: HBAOParams) -> np.ndarray:
+    return hbao(gbuffer, **asdict(params))
+
+
+def _covered(gbuffer: GBuffer, layer: int) -> np.ndarray:
+    return np.isfinite(gbuffer.depth[layer])
+
+
+# ---------------------------------------------------------------------------- the limit
+@dataclass(frozen=True, eq=False)
+class HBAOLimit:
+    """What :func:`hbao_limit` returns: HBAO's converged limit at some settings.
+
+    Attributes
+    ----------
+    occlusion : (H, W) float32 or float64 (the G-buffer's dtype)
+        HBAO at the last level (``directions`` x ``steps``); 0 on empty pixels.
+    error : (H, W) float, same dtype
+        Its per-pixel error bar: ``|last - previous|``, the change at the last doubling.
+    rmse_change : float
+        RMSE of that change over the covered pixels of the evaluated layer (0 when none is
+        covered).
+    directions, steps : int
+        The counts of the last level.
+    converged : bool
+        ``rmse_change < tolerance``; False when ``max_count`` was reached first (the figures
+        are then of the last level reached, and its change is larger than asked for).
+    params : HBAOParams
+        The settings of the last level (the given ones with its ``directions`` and ``steps``).
+    tolerance : float
+        The tolerance asked for.
+    history : tuple of (int, int, float)
+        ``(directions, steps, rmse_change)`` of every doubling, in order: how fast the change
+        fell.
+    """
+
+    occlusion: np.ndarray
+    error: np.ndarray
+    rmse_change: float
+    directions: int
+    steps: int
+    converged: bool
+    params: HBAOParams
+    tolerance: float
+    history: tuple[tuple[int, int, float], ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready scalars: the counts, ``rmse_change``, ``max_error`` (the largest
+        per-pixel change), ``converged``, ``tolerance``, ``history`` and ``params``."""
+        return {
+            "directions": self.directions,
+            "steps": self.steps,
+            "rmse_change": json_number(self.rmse_change),
+            "max_error": json_number(float(np.max(self.error))) if self.error.size else 0.0,
+            "converged": self.converged,
+            "tolerance": self.tolerance,
+            "history": [{"directions": d, "steps": s, "rmse_change": json_number(r)}
+                        for d, s, r in self.history],
+            "params": asdict(self.params),
+        }
+
+    def summary(self) -> str:
+        """One line: the level reached, its change, and whether that is below the tolerance."""
+        state = "converged" if self.converged else "NOT converged (max_count reached)"
+        steps = ", ".join(f"{d}x{s}: {r:.4g}" for d, s, r in self.history)
+        return (f"HBAO limit {state} at {self.directions} directions x {self.steps} steps: RMSE "
+                f"change {self.rmse_change:.4g} (tolerance {self.tolerance:g}); changes {steps}")
+
+
+def hbao_limit(gbuffer: GBuffer, *, tolerance=LIMIT_TOLERANCE, max_count=LIMIT_MAX_COUNT,
+               **hbao_params) -> HBAOLimit:
+    """HBAO's own converged limit: directions and steps doubled together until it stops changing.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.hbao`.
+    tolerance : float
+        RMSE change (occlusion, over the covered pixels of the evaluated layer) between two
+        successive levels below which the limit is reached, > 0.
+    max_count : int
+        Largest number of directions and of steps; at least twice the starting counts (one
+        doubling).
+    **hbao_params
+        The settings of :func:`~ssao_ref.hbao` (``radius``, ``angle_bias_deg``,
+        ``attenuation``, ``jitter``, ``seed``, ``max_radius_px``, ``layer``, ``sampling``,
+        ``sample_layers``), kept as given; ``directions`` and ``steps`` (default
+        :class:`~ssao_ref.HBAOParams`'s, 8 and 8) are where the doubling starts.
+
+    Returns
+    -------
+    HBAOLimit
+        The last level's occlusion, its per-pixel change ``error``, ``rmse_change``, the counts,
+        ``converged`` and the ``history`` of changes.
+
+    Raises
+    ------
+    ValueError
+        For a bad tolerance or max_count, an unknown or bad HBAO parameter, and what
+        :func:`~ssao_ref.hbao` refuses.
+
+    Notes
+    -----
+    Levels ``(d 2^k, s 2^k)``, ``k = 0, 1, ...`` from the given ``(d, s)``, while both stay
+    ``<= max_count``; after each doubling the change ``c_k = o_k - o_{k-1}`` is measured as
+    ``rmse(c_k)`` over covered pixels, and the first level with ``rmse(c_k) < tolerance`` is
+    the limit. Not reaching it is reported (``converged=False``), not raised.
+
+    The error bar is the last change. If the change falls by a ratio ``q`` per doubling
+    (``history`` shows it), the error left after level ``k`` is ``c_k q / (1 - q)``: ``c_k``
+    itself for first-order convergence (``q = 1/2``, about what ``default`` shows), 3 ``c_k``
+    for ``q = 3/4`` (the slowest measured, :data:`LIMIT_TOLERANCE`). It is an estimate, not a
+    bound: a pixel whose change happens to be small at the last doubling gets a small error
+    bar.
+
+    Jitter is kept as given: the limit does not depend on a pattern to first order, as at 64
+    directions the per-pixel rotation spans 1/64 of a turn and the first-step jitter 1/64 of
+    the radius; turning it off instead would put every sample of a pixel at the middle of its
+    step, another sampling than the settings'. The answer is HBAO's own computation at each
+    level: nothing depends on the image size (the RMSE is a mean), a subset of pixels or a
+    speed heuristic.
+
+    Examples
+    --------
+    >>> from ssao_ref import builtin_scene, rasterize
+    >>> sc = builtin_scene("corner")
+    >>> lim = hbao_limit(rasterize(sc.mesh, sc.camera.resized(48, 36)), radius=0.3)
+    >>> lim.converged, lim.rmse_change < 0.005
+    (True, True)
+    """
+    tolerance = check_real(tolerance, "tolerance", positive=True)
+    max_count = check_int(max_count, "max_count", minimum=1)
+    params = _hbao_params(hbao_params, "hbao_limit")
+    d, s = params.directions, params.steps
+    if 2 * max(d, s) > max_count:
+        raise ValueError(f"max_count must be >= {2 * max(d, s)} (one doubling of directions={d}, "
+                         f"steps={s}), got {max_count}")
+    previous = _run(gbuffer, params)  # validates the G-buffer and the layer
+    covered = _covered(gbuffer, params.layer)
+    history = []
+    converged = False
+    while 2 * max(d, s) <= max_count:
+        d, s = 2 * d, 2 * s
+        params = replace(params, directions=d, steps=s)
+        current = _run(gbuffer, params)
+        change = np.abs(current.astype(np.float64) - previous)
+        rmse = math.sqrt(float(np.mean(change[covered] ** 2))) if covered.any() else 0.0
+        history.append((d, s, rmse))
+        if rmse < tolerance:
+            converged = True
+            break
+        previous = current
+    return HBAOLimit(occlusion=current, error=change.astype(current.dtype), rmse_change=rmse,
+                     directions=d, steps=s, converged=converged, params=params,
+                     tolerance=tolerance, history=tuple(history))
+
+
+# ---------------------------------------------------------------------------- the spread
+@dataclass(frozen=True, eq=False)
+class HBAOSpread:
+    """What :func:`hbao_spread` returns: HBAO at one setting over several random patterns.
+
+    Attributes
+    ----------
+    mean : (H, W) float32 or float64 (the G-buffer's dtype)
+        Per-pixel mean occlusion over the seeds.
+    spread : (H, W) float, same dtype
+        Per-pixel sample standard deviation over the seeds (``ddof=1``); 0 where every seed
+        agrees (and everywhere with ``jitter=False``, where the seed changes nothing).
+    seeds : int
+        Number of seeds, >= 2: ``params.seed, params.seed + 1, ..., params.seed + seeds - 1``.
+    params : HBAOParams
+        The settings, ``seed`` the first seed.
+    samples : (seeds, H, W) float, same dtype
+        Each seed's image: the verdict's bias error bar comes from the seeds' means over a
+        band (:meth:`seed_means`), because the pixels of one image are correlated.
+    gbuffer : GBuffer
+        The input: the verdict takes the covered pixels, depth, normals and camera of layer
+        ``params.layer`` from it unless given others.
+    """
+
+    mean: np.ndarray
+    spread: np.ndarray
+    seeds: int
+    params: HBAOParams
+    samples: np.ndarray
+    gbuffer: GBuffer
+
+    @property
+    def covered(self) -> np.ndarray:
+        """``(H, W)`` bool: the pixels covered in the evaluated layer."""
+        return _covered(self.gbuffer, self.params.layer)
+
+    def seed_means(self, mask) -> np.ndarray:
+        """``(seeds,)`` float64: each seed's mean occlusion over ``mask`` (an ``(H, W)`` bool
+        mask on the spread's frame); NaN for an empty mask.
+
+        The sample standard deviation of these (``ddof=1``) is the spread of a band's mean
+        over patterns. A per-pixel ``rms(spread) / sqrt(pixels)`` is not: the pixels of a
+        4x4 tile entry share their rotation and jitter, and neighbours see the same
+        occluders (measured 0.7-3 times apart, :func:`same_method_verdict`). Equivalently,
+        each seed's deviation from the mean of the others is ``N / (N - 1)`` times its
+        deviation from the mean of all.
+        """
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != self.mean.shape:
+            raise ValueError(f"mask must have shape {self.mean.shape}, got {mask.shape}")
+        if not mask.any():
+            return np.full(self.seeds, np.nan)
+        return self.samples[:, mask].astype(np.float64).mean(axis=1)
+
+
+def hbao_spread(gbuffer: GBuffer, *, seeds=8, **hbao_params) -> HBAOSpread:
+    """HBAO at one setting over several seeds of its random pattern: what a correct
+    implementation may differ by.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.hbao`.
+    seeds : int
+        Number of seeds (random rotation/jitter tiles), >= 2: a standard deviation needs two
+        draws, and the verdict's tests are Student-t with ``seeds - 1`` degrees of freedom
+        (8: a pixel beyond 3 spreads has probability 2.0 %; 32: 0.53 %, and the bias test's
+        critical value falls from 5.4 to 3.6 error bars, for 10 tests).
+    **hbao_params
+        The settings of :func:`~ssao_ref.hbao`, kept as given; ``seed`` (default 0) is the
+        first of the seeds ``seed .. seed + seeds - 1``.
+
+    Returns
+    -------
+    HBAOSpread
+        ``mean``, ``spread`` (``ddof=1``), ``seeds``, ``params`` and every seed's image.
+
+    Raises
+    ------
+    ValueError
+        For ``seeds`` < 2 or not an integer, an unknown or bad HBAO parameter, and what
+        :func:`~ssao_ref.hbao` refuses.
+
+    Notes
+    -----
+    The seeds include the user's own default seed 0: a candidate that is ssao-ref's
+    :func:`~ssao_ref.hbao` at one of the spread's seeds is part of the mean, so it lies
+    closer to it than an independent draw would, and the verdict is conservative for it (it
+    can only pass more easily). A GPU shader has its own pattern and is independent of every
+    seed; to judge ssao-ref itself as an independent candidate, use a seed outside
+    ``seed .. seed + seeds - 1`` for it.
+
+    Every pixel's rotation and jitter are uniform over the seeds (the tile's entries are
+    stratified within a tile, not across seeds), so at a pixel the seeds' values are
+    independent draws of what HBAO gives there under a random pattern. The mean and spread
+    are computed in float64 and stored in the G-buffer's dtype.
+    """
+    if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)):
+        raise ValueError(f"seeds must be an integer >= 2, got {seeds!r}")
+    if seeds < 2:
+        raise ValueError(f"seeds must be >= 2 (a sample standard deviation needs two draws), "
+                         f"got {seeds}")
+    seeds = int(seeds)
+    params = _hbao_params(hbao_params, "hbao_spread")
+    first = _run(gbuffer, params)
+    samples = np.empty((seeds,) + first.shape, first.dtype)
+    samples[0] = first
+    for i in range(1, seeds):
+        samples[i] = _run(gbuffer, replace(params, seed=params.seed + i))
+    wide = samples.astype(np.float64)
+    return HBAOSpread(mean=wide.mean(axis=0).astype(first.dtype),
+                      spread=wide.std(axis=0, ddof=1).astype(first.dtype),
+                      seeds=seeds, params=params, samples=samples, gbuffer=gbuffer)
+
+
+# ---------------------------------------------------------------------------- the verdict
+@dataclass(frozen=True)
+class BandVerdict:
+    """The verdict's figures over one group of pixels (all covered pixels, or one band).
+
+    Attributes
+    ----------
+    pixels : int
+        Number of pixels (0: NaN figures, and the group passes: nothing to test).
+    beyond : int
+        Pixels with ``|candidate - mean| > SIGMAS * sqrt(1 + 1/N) * spread + allowance``.
+    beyond_fraction : float
+        ``beyond / pixels``.
+    allowed_fraction : float
+        The largest fraction that passes: the larger of the binomial bound (the ``1 - alpha``
+        quantile of ``Binomial(pixels, Verdict.pixel_probability)``, over ``pixels``) and
+        the seeds' bound (``seed_fraction + Verdict.fraction_critical * seed_fraction_spread
+        * sqrt(1 + 1/N)``); see :func:`same_method_verdict`.
+    seed_fraction, seed_fraction_spread : float
+        Mean and sample standard deviation over the seeds of each seed's fraction beyond,
+        judged against the other seeds (leave-one-out); NaN for fewer than 3 seeds.
+    bias : float
+        Mean of ``candidate - mean`` (occlusion): > 0 over-occludes.
+    bias_error : float
+        Its standard error from the seeds: the sample standard deviation of the seeds' means
+        over the group, times ``sqrt(1 + 1/N)``.
+    bias_limit : float
+        The largest ``|bias|`` that passes: ``Verdict.bias_critical * bias_error + allowance``.
+    bias_tested : bool
+        Whether the bias was tested: groups under :data:`MIN_BIAS_PIXELS` pixels report it
+        but do not test it.
+    rmse : float
+        RMS of ``candidate - mean`` (for information).
+    spread_rms : float
+        RMS of the per-pixel spread (for information: the typical per-pixel deviation of a
+        correct candidate is ``sqrt(1 + 1/N)`` times it).
+    beyond_ok, bias_ok : bool
+        ``beyond_fraction <= allowed_fraction``; ``|bias| <= bias_limit`` (True when not
+        tested).
+    consistent : bool
+        Both.
+    """
+
+    pixels: int
+    beyond: int
+    beyond_fraction: float
+    allowed_fraction: float
+    seed_fraction: float
+    seed_fraction_spread: float
+    bias: float
+    bias_error: float
+    bias_limit: float
+    bias_tested: bool
+    rmse: float
+    spread_rms: float
+    beyond_ok: bool
+    bias_ok: bool
+    consistent: bool
+
+    @property
+    def bias_sigmas(self) -> float:
+        """``bias / bias_error`` (inf for a bias with error 0, NaN for 0 / 0)."""
+        if self.bias_error > 0:
+            return self.bias / self.bias_error
+        return math.nan if self.bias == 0 or math.isnan(self.bias) else math.copysign(math.inf, self.bias)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (NaN -> None, inf -> "inf"), with ``bias_sigmas``."""
+        d = {f.name: json_number(getattr(self, f.name)) for f in fields(BandVerdict)}
+        d["bias_sigmas"] = json_number(self.bias_sigmas)
+        return d
+
+
+@dataclass(frozen=True, eq=False)
+class Verdict:
+    """What :func:`same_method_verdict` returns: is the candidate HBAO at these settings.
+
+    Attributes
+    ----------
+    consistent : bool
+        True when every non-empty group (all pixels, each band) passes both tests.
+    overall : BandVerdict
+        The figures over every covered pixel.
+    bands : dict of str to BandVerdict
+        The figures per band of :data:`~ssao_ref.oracle.metrics.BANDS`.
+    seeds : int
+        The spread's number of seeds ``N``.
+    params : HBAOParams
+        The spread's settings.
+    candidate_is : str
+        How the candidate was read.
+    allowance : float
+        The rounding allowance used: unless given, :data:`FLOAT32_ALLOWANCE` plus half the
+        candidate's quantisation step.
+    quantisation_step : float
+        The candidate's detected UNORM step (``1/255``, ``1/65535``), or 0 for a float
+        candidate (and for a given ``allowance``, where it is not looked for).
+    false_alarm : float
+        The probability budget of calling a correct candidate inconsistent
+        (:data:`FALSE_ALARM` unless given).
+    test_level : float
+        Each test's share of it: ``false_alarm`` over the number of tests (a fraction test
+        per non-empty group, a bias test per group of :data:`MIN_BIAS_PIXELS` or more).
+    pixel_probability : float
+        ``P(|t_{N-1}| > SIGMAS)``: the probability that a pixel of a correct candidate is
+        beyond (for normal per-pixel values; the allowance only lowers it).
+    fraction_critical : float
+        The ``1 - test_level`` quantile of ``t_{N-1}``: the seeds' bound of the fraction
+        beyond, in standard deviations of the seeds' fractions.
+    bias_critical : float
+        The ``1 - test_level / 2`` quantile of ``t_{N-1}``: the bias limit in error bars.
+    below_0, above_1, out_of_range : int
+        Covered candidate values outside ``[0, 1]`` (as :class:`~ssao_ref.Comparison`).
+    out_of_range_fraction : float
+        ``out_of_range / overall.pixels``.
+    orientation : {"given", "flipud", "fliplr"}
+        As :class:`~ssao_ref.Comparison`, against the spread's mean.
+    flip_rmse_ratio : dict of str to float
+        As :class:`~ssao_ref.Comparison`.
+    beyond_mask : (H, W) bool
+        The pixels beyond (for a picture of where the candidate departs; not in
+        :meth:`to_dict`).
+    """
+
+    consistent: bool
+    overall: BandVerdict
+    bands: dict[str, BandVerdict]
+    seeds: int
+    params: HBAOParams
+    candidate_is: str
+    allowance: float
+    quantisation_step: float
+    false_alarm: float
+    test_level: float
+    pixel_probability: float
+    fraction_critical: float
+    bias_critical: float
+    below_0: int
+    above_1: int
+    out_of_range: int
+    out_of_range_fraction: float
+    orientation: str
+    flip_rmse_ratio: dict[str, float] = field(default_factory=dict)
+    beyond_mask: np.ndarray | None = None
+
+    def groups(self) -> dict[str, BandVerdict]:
+        """``{"all": overall, **bands}``."""
+        return {"all": self.overall, **self.bands}
+
+    def failures(self) -> list[str]:
+        """One short phrase per failed test, ``"halo: 12.5% beyond (allowed 3.3%)"``."""
+        out = []
+        for name, g in self.groups().items():
+            if g.pixels and not g.beyond_ok:
+                out.append(f"{name}: {g.beyond_fraction:.2%} of {g.pixels} pixels beyond "
+                           f"{SIGMAS:g} spreads (allowed {g.allowed_fraction:.2%})")
+            if g.pixels and not g.bias_ok:  # only a tested bias fails
+                out.append(f"{name}: bias {g.bias:+.3g} (allowed +-{g.bias_limit:.3g}, "
+                           f"{_sigmas(g.bias_sigmas)} error bars)")
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``consistent``, ``overall`` and ``bands`` (figures), the statistics
+        (``seeds``, ``allowance``, ``quantisation_step``, ``false_alarm``, ``test_level``,
+        ``pixel_probability``, ``fraction_critical``, ``bias_critical``, ``sigmas``), the
+        slips, ``failures`` and ``params``."""
+        d: dict[str, Any] = {"consistent": self.consistent, "overall": self.overall.to_dict(),
+                             "bands": {k: b.to_dict() for k, b in self.bands.items()}}
+        for name in ("seeds", "candidate_is", "allowance", "quantisation_step", "false_alarm",
+                     "test_level", "pixel_probability", "fraction_critical", "bias_critical",
+                     "below_0", "above_1", "out_of_range", "out_of_range_fraction",
+                     "orientation"):
+            d[name] = json_number(getattr(self, name))
+        d["sigmas"] = SIGMAS
+        d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
+        d["failures"] = self.failures()
+        d["params"] = asdict(self.params)
+        return d
+
+    def summary(self) -> str:
+        """One line: the decision, the overall figures, and each failed test."""
+        o = self.overall
+        head = ("consistent with" if self.consistent else "NOT consistent with")
+        line = (f"{head} HBAO at these settings ({self.seeds} seeds): "
+                f"{o.beyond_fraction:.2%} of {o.pixels} pixels beyond {SIGMAS:g} spreads "
+                f"(allowed {o.allowed_fraction:.2%}), bias {o.bias:+.3g} "
+                + (f"(allowed +-{o.bias_limit:.3g})" if o.bias_tested else "(untested)"))
+        if o.pixels == 0:
+            line = f"{head} HBAO at these settings ({self.seeds} seeds): no covered pixel"
+        notes = self.failures()
+        if self.orientation != "given":
+            notes.append(f"it fits better {self.orientation}")
+        if self.out_of_range:
+            notes.append(f"{self.out_of_range} value(s) outside [0, 1]")
+        return line + ("; " + "; ".join(notes) if notes else "")
+
+    def table(self) -> str:
+        """A short text table: one row for all covered pixels and one per band: the fraction
+        beyond and its allowed value, the bias, its error bar and limit, the bias in error bars
+        (``t``), and whether the group passes."""
+        head = (f"{'pixels':<10}{'count':>8}{'beyond':>9}{'allowed':>9}{'bias':>11}"
+                f"{'error':>10}{'limit':>10}{'t':>8}  ok")
+        rows = [head]
+        for name, g in self.groups().items():
+            if g.pixels == 0:
+                rows.append(f"{name:<10}{0:>8d}" + "".join(f"{'-':>{w}}" for w in (9, 9, 11, 10, 10, 8)))
+                continue
+            ok = "yes" if g.consistent else "NO"
+            limit = f"{g.bias_limit:.2e}" if g.bias_tested else "untested"
+            rows.append(f"{name:<10}{g.pixels:>8d}{g.beyond_fraction:>9.2%}{g.allowed_fraction:>9.2%}"
+                        f"{g.bias:>+11.3e}{g.bias_error:>10.2e}{limit:>10}"
+                        f"{_sigmas(g.bias_sigmas):>8}  {ok}")
+        return "\n".join(rows)
+
+
+def _sigmas(v: float) -> str:
+    return "nan" if math.isnan(v) else ("inf" if math.isinf(v) else f"{v:+.2f}")
+
+
+def _seed_beyond_counts(wide, mean, sd, covered, masks, allowance) -> np.ndarray | None:
+    """``(N, groups)`` int: each seed's count of pixels beyond, per group, judged as a
+    candidate against the other ``N - 1`` seeds (leave-one-out); None for ``N < 3`` (the
+    others' standard deviation needs two of them).
+
+    With ``d_i = x_i - mean``, ``x_i`` lies ``N / (N - 1) d_i`` from the others' mean, and
+    their sum of squares is ``(N - 1) sd^2 - N / (N - 1) d_i^2`` (clipped at 0 against
+    rounding)."""
+    N = wide.shape[0]
+    if N < 3:
+        return None
+    ss = (N - 1) * sd * sd
+    k = SIGMAS * math.sqrt(1.0 + 1.0 / (N - 1))
+    counts = np.zeros((N, len(masks)), np.int64)
+    for i in range(N):
+        d = wide[i] - mean
+        others_sd = np.sqrt(np.maximum(ss - d * d * (N / (N - 1)), 0.0) / (N - 2))
+        b = covered & (np.abs(d) * (N / (N - 1)) > k * others_sd + allowance)
+        counts[i] = [np.count_nonzero(b & m) for m in masks]
+    return counts
+
+
+def _quantisation_step(values: np.ndarray) -> float:
+    """The UNORM step ``1 / (2^bits - 1)`` of :data:`_UNORM_BITS` of which every value is a
+    whole multiple, the smallest such bits first; 0 when none (a float image).
+
+    ``v / (2^b - 1)`` stored in float32 is off by at most half an ulp below 1, ``2^-25``:
+    ``2^(b - 25)`` in units of the step; the test allows 8 times that. A float image passes
+    by chance only if every non-trivial value falls that close to a multiple (per value: 1e-4
+    for 8 bits, 3 % for 16), so only an image with almost no non-trivial pixel can be taken
+    for a UNORM one, and that only widens the allowance by half a step."""
+    for bits in _UNORM_BITS:
+        levels = 2.0**bits - 1.0
+        q = values * levels
+        if np.all(np.abs(q - np.rint(q)) <= 2.0 ** (bits - 22)):
+            return 1.0 / levels
+    return 0.0
+
+
+def _layer_image(value, name: str, shape: tuple[int, int], layer: int, vector: bool) -> np.ndarray:
+    """``(H, W)`` (``(H, W, 3)``) from an image, or layer ``layer`` of an ``(L, H, W[, 3])`` stack."""
+    a = as_image(value, name)
+    want = shape + ((3,) if vector else ())
+    if a.shape == want:
+        return a
+    if a.ndim == len(want) + 1 and a.shape[1:] == want and a.shape[0] > layer:
+        return a[layer]
+    raise ValueError(f"{name} must have shape {want} (or (L,) + {want} with L > {layer}, of which "
+                     f"layer {layer} is used) like the spread, got {a.shape}")
+
+
+def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=None, camera=None,
+                        candidate_is="visibility", allowance=None,
+                        false_alarm=FALSE_ALARM) -> Verdict:
+    """Whether a candidate AO image is consistent with HBAO at the spread's settings.
+
+    Parameters
+    ----------
+    candidate : (H, W) float array
+        The implementation's AO image; visibility (``1 - occlusion``) unless
+        ``candidate_is="occlusion"``. On the spread's frame, or, for a G-buffer with a guard
+        band, on its view (the spread is then cropped to the view). NaN or inf on a covered
+        pixel is refused (how many and where).
+    spread : HBAOSpread
+        :func:`hbao_spread` at the settings the candidate claims.
+    depth : (H, W) or (L, H, W) float array, optional
+        Positive linear depth (``inf`` where empty; layer ``spread.params.layer`` of a
+        stack): the covered pixels and the halo band. Default: the spread's G-buffer's.
+    normal : (H, W, 3) or (L, H, W, 3) float array, optional
+        Unit eye-space normals: the grazing band. Default: the spread's G-buffer's.
+    camera : Camera, optional
+        The view vectors of the grazing test. Default: the spread's G-buffer's camera.
+    candidate_is : {"visibility", "occlusion"}
+        What ``candidate`` holds.
+    allowance : float, optional
+        Deviation (occlusion) allowed on top of the statistical one, per pixel and on the
+        bias, >= 0. Default: :data:`FLOAT32_ALLOWANCE` (float32 trigonometry) plus half the
+        candidate's quantisation step when its covered values are all multiples of
+        ``1/255`` or ``1/65535`` (an 8- or 16-bit UNORM image: ``0.5/255`` more). Pass 0 to
+        judge a float64 port of this code exactly.
+    false_alarm : float
+        Probability of calling a correct candidate inconsistent, in (0, 1)
+        (:data:`FALSE_ALARM`).
+
+    Returns
+    -------
+    Verdict
+        ``consistent``, the figures overall and per band, the statistics used and the slips.
+
+    Raises
+    ------
+    ValueError
+        For a spread that is not an :class:`HBAOSpread`, shapes that differ from the spread's,
+        a bad ``candidate_is``, ``allowance`` or ``false_alarm``, NaN in ``depth``, and NaN or
+        inf in the candidate on a covered pixel.
+
+    Warns
+    -----
+    CandidateWarning
+        For candidate values outside ``[0, 1]``, and for a candidate that fits the spread's
+        mean clearly better flipped (as :func:`~ssao_ref.oracle.metrics.compare`).
+
+    Notes
+    -----
+    ``N`` seeds give per pixel the mean ``m`` and the sample standard deviation ``s`` (``N -
+    1`` degrees of freedom). A correct candidate ``c`` is one more draw, independent of them:
+    ``c - m`` has the variance ``sigma^2 (1 + 1/N)``, so the effective spread is
+    ``s sqrt(1 + 1/N)`` and, for normal per-pixel values, ``(c - m) / (s sqrt(1 + 1/N))`` is
+    ``t_{N-1}``. The groups are all covered pixels and each band; each test has the level
+    ``alpha = false_alarm / tests`` (:data:`FALSE_ALARM`).
+
+    (a) *Pixels beyond.* A pixel is beyond when ``|c - m| > 3 s sqrt(1 + 1/N) + allowance``:
+        for a correct candidate and normal values with probability ``p = P(|t_{N-1}| > 3)``
+        (2.0 % for 8 seeds). The fraction beyond passes up to the larger of two bounds:
+
+        - *binomial*: the ``1 - alpha`` quantile of ``Binomial(n, p)`` over ``n``: about ``p``
+          for a large group, more for a small one (4 of a band of 25 pixels);
+        - *the seeds'*: each seed judged as a candidate against the other ``N - 1``
+          (leave-one-out) is beyond on a fraction ``f_i`` of the group; a correct candidate's
+          fraction is one more such draw, so it passes up to
+          ``mean(f) + t_{N-1}(1 - alpha) std(f) sqrt(1 + 1/N)``.
+
+        Both are needed. The pixels of one image are correlated (the 4x4 tile repeats:
+        every pixel of an entry shares its rotation and jitter), so the fraction of a
+        candidate varies far more than a binomial count, and it does not average out with
+        the image size: on ``cornell-box`` (bias 10 deg, radius 1) ten candidates against one
+        spread were beyond on 1.4 % on average and up to 3.7 %, at 128x96 and at 256x192
+        alike, while the binomial bound at 256x192 is 2.2 %. The seeds' fractions carry that
+        variation (and the real tails of per-pixel values, which need not be normal);
+        against ``N - 1`` seeds they are a little larger than against ``N``, which keeps the
+        bound on the safe side. The binomial bound covers a group where the seeds happen to
+        agree (every ``f_i = 0``). Passing below the larger bound is at most as likely as
+        below either, so the level holds if either model does.
+    (b) *Bias.* ``B = mean(c - m)`` over the group. Its error bar is not ``s / sqrt(n)``
+        (pixels are correlated: the seeds' spread of a band's mean is 0.7-3 times the
+        per-pixel ``rms(s) / sqrt(n)``, measured with 32 seeds at 160x120 on ``default``,
+        ``cornell-box`` and ``thin-rods``) but the seeds' own: their means over the group
+        ``b_i`` give ``s_B = std(b_i, ddof=1)`` and the error bar ``s_B sqrt(1 + 1/N)``
+        (the candidate's mean and the mean of ``N``). ``B / (s_B sqrt(1 + 1/N))`` is
+        ``t_{N-1}`` for a candidate whose pattern is like a seed's (independent per-pixel
+        draws average out more: the test is then on the safe side), and the bias passes when
+        ``|B| <= t_{N-1}(1 - alpha / 2) s_B sqrt(1 + 1/N) + allowance`` (5.41 error bars for 8
+        seeds and 10 tests); the allowance bounds the mean rounding error as it bounds each
+        pixel's. Groups under :data:`MIN_BIAS_PIXELS` pixels are not bias-tested (the
+        seeds' means of a few pixels are far from normal).
+
+    Measured false alarms: 0 of 384 verdicts (8 scenes at 96x72, 8 spreads each of 8 seeds,
+    3 ssao-ref candidates with other seeds and 3 per-pixel random patterns per spread) with
+    the default settings, with ``angle_bias_deg=0`` and with ``angle_bias_deg=10, radius=1``
+    at 128x96.
+
+    With ``jitter=False`` every seed gives the same image: the spread is 0 and the verdict
+    is an exact comparison within the allowance.
+
+    Cost: the seeds' images in float64 (``8 N H W`` bytes: 130 MB for 8 seeds at 1920x1080)
+    and ``O(N H W)`` arithmetic; nothing depends on the image size but the bands' sizes.
+
+    Examples
+    --------
+    See the module docstring.
+    """
+    if not isinstance(spread, HBAOSpread):
+        raise ValueError(f"spread must be an HBAOSpread (from hbao_spread), got {type(spread).__name__}")
+    check_choice(candidate_is, "candidate_is", CANDIDATE_IS)
+    if allowance is not None:
+        allowance = check_real(allowance, "allowance", nonnegative=True)
+    false_alarm = check_real(false_alarm, "false_alarm")
+    if not 0.0 < false_alarm < 1.0:
+        raise ValueError(f"false_alarm must be in (0, 1), got {false_alarm}")
+    layer = spread.params.layer
+    gb = spread.gbuffer
+    cand = as_image(candidate, "candidate")
+    frame = spread.mean.shape
+    crop = (slice(None), slice(None))
+    view_cam = gb.camera
+    if cand.shape != frame:
+        g = gb.camera.guard_band
+        inner = (frame[0] - 2 * g, frame[1] - 2 * g)
+        if g and cand.shape == inner:
+            crop, view_cam = gb.camera.inner, gb.camera.without_guard_band()
+        else:
+            also = f" (or {inner}, its view without the guard band)" if g else ""
+            raise ValueError(f"candidate has shape {cand.shape}, the spread {frame}{also}")
+    shape = cand.shape
+    cand = cand.astype(np.float64)
+    if depth is None:
+        d = gb.depth[layer][crop].astype(np.float64)
+    else:
+        d = _layer_image(depth, "depth", shape, layer, vector=False).astype(np.float64)
+        if np.isnan(d).any():
+            count, first = count_and_first(np.isnan(d))
+            raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
+    n = gb.normal[layer][crop] if normal is None else _layer_image(normal, "normal", shape, layer,
+                                                                   vector=True)
+    cam = view_cam if camera is None else camera
+    if tuple(cam.shape) != shape:
+        raise ValueError(f"camera is {cam.width}x{cam.height}, the candidate {shape[1]}x{shape[0]}")
+    view = -cam.pixel_directions_eye(np.float64, writeable=False)
+    covered = np.isfinite(d)
+    check_candidate_finite(cand, covered)
+    below_0, above_1 = range_slips(cand, covered, candidate_is, stacklevel=3)
+    step = 0.0
+    if allowance is None:
+        step = _quantisation_step(cand[covered])
+        allowance = FLOAT32_ALLOWANCE + 0.5 * step
+    occ = 1.0 - cand if candidate_is == "visibility" else cand
+
+    N = spread.seeds
+    wide = spread.samples[(slice(None),) + crop].astype(np.float64)  # (N, H, W)
+    mean = wide.mean(axis=0)
+    sd = wide.std(axis=0, ddof=1)
+    orientation, flip_ratio = orientation_check(occ, mean, covered, "HBAO mean", stacklevel=3)
+    dev = np.where(covered, occ - mean, 0.0)
+    beyond = covered & (np.abs(dev) > SIGMAS * math.sqrt(1.0 + 1.0 / N) * sd + allowance)
+    masks = {"all": covered, **band_masks(covered, depth=d, normal=n, view=view)}
+    sizes = {name: int(m.sum()) for name, m in masks.items()}
+    tests = sum(1 for c in sizes.values() if c) + sum(1 for c in sizes.values() if c >= MIN_BIAS_PIXELS)
+    level = false_alarm / max(tests, 1)
+    p = float(2.0 * stats.t.sf(SIGMAS, N - 1))
+    t_one = float(stats.t.ppf(1.0 - level, N - 1))  # the fraction test is one-sided
+    t_two = float(stats.t.ppf(1.0 - level / 2.0, N - 1))  # the bias test two-sided
+    seed_counts = _seed_beyond_counts(wide, mean, sd, covered, list(masks.values()), allowance)
+    inflate = math.sqrt(1.0 + 1.0 / N)
+
+    def judge(g: int, mask: np.ndarray) -> BandVerdict:
+        count = int(mask.sum())
+        if count == 0:
+            nan = math.nan
+            return BandVerdict(0, 0, nan, nan, nan, nan, nan, nan, nan, False, nan, nan,
+                               True, True, True)
+        k = int(beyond[mask].sum())
+        allowed = float(stats.binom.ppf(1.0 - level, count, p)) / count
+        seed_fraction = seed_fraction_spread = math.nan
+        if seed_counts is not None:
+            f = seed_counts[:, g] / count
+            seed_fraction, seed_fraction_spread = float(f.mean()), float(f.std(ddof=1))
+            allowed = max(allowed, seed_fraction + t_one * seed_fraction_spread * inflate)
+        bias = float(dev[mask].mean())
+        seed_means = wide[:, mask].mean(axis=1)
+        bias_error = float(seed_means.std(ddof=1)) * inflate
+        bias_limit = t_two * bias_error + allowance
+        bias_tested = count >= MIN_BIAS_PIXELS
+        beyond_ok = k / count <= allowed
+        bias_ok = abs(bias) <= bias_limit or not bias_tested
+        return BandVerdict(
+            pixels=count, beyond=k, beyond_fraction=k / count, allowed_fraction=allowed,
+            seed_fraction=seed_fraction, seed_fraction_spread=seed_fraction_spread,
+            bias=bias, bias_error=bias_error, bias_limit=bias_limit, bias_tested=bias_tested,
+            rmse=math.sqrt(float(np.mean(dev[mask] ** 2))),
+            spread_rms=math.sqrt(float(np.mean(sd[mask] ** 2))),
+            beyond_ok=beyond_ok, bias_ok=bias_ok, consistent=beyond_ok and bias_ok,
+        )
+
+    judged = {name: judge(g, m) for g, (name, m) in enumerate(masks.items())}
+    overall = judged.pop("all")
+    out = below_0 + above_1
+    return Verdict(
+        consistent=overall.consistent and all(b.consistent for b in judged.values()),
+        overall=overall, bands=judged, seeds=N, params=spread.params, candidate_is=candidate_is,
+        allowance=allowance, quantisation_step=step, false_alarm=false_alarm, test_level=level,
+        pixel_probability=p, fraction_critical=t_one, bias_critical=t_two, below_0=below_0, above_1=above_1, out_of_range=out,
+        out_of_range_fraction=out / overall.pixels if overall.pixels else 0.0,
+        orientation=orientation, flip_rmse_ratio=flip_ratio, beyond_mask=beyond,
+    )
