@@ -25,7 +25,7 @@ EXIT_BAD_INPUT = 2
 
 #: The effects ``ssao-ref reference`` runs on a depth buffer from a file (one layer, no
 #: rasterizer): the others need a mesh rasterized at several layers or resolutions.
-REFERENCE_EFFECTS = ("reference", "hbao", "blur", "compare")
+REFERENCE_EFFECTS = ("reference", "hbao", "blur", "hbao_limit", "hbao_spread", "compare")
 
 
 def _one_line(message: str) -> str:
@@ -107,7 +107,10 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     c.add_argument("candidate", help="the AO image to judge (.npy, .npz, .exr, .pfm, .tiff, .png)")
     c.add_argument("--reference", required=True, help="DIR/result.npz (or DIR) of render or reference")
-    c.add_argument("--key", default="reference_occlusion", help="the reference array (default: reference_occlusion)")
+    c.add_argument("--key", default="reference_occlusion",
+                   help="the reference array (default: reference_occlusion); hbao_spread: the "
+                   "same-method check, is the candidate HBAO at the hbao_spread effect's settings "
+                   "(exit 1 when not)")
     c.add_argument("--candidate-key", help="array (.npz) or channel (.exr) of the candidate")
     c.add_argument("--candidate-is", default="visibility", help="visibility (1 - occlusion, default) | occlusion")
     c.add_argument("--flip-y", action="store_true", help="the candidate has OpenGL's bottom-left origin")
@@ -154,7 +157,8 @@ def _render(args) -> int:
     result = ssao_ref.render(scene, effects=effects, progress=progress)
     from .oracle.output import save_result
 
-    written = save_result(result, args.out, exr=args.exr)
+    written = save_result(result, args.out, exr=args.exr,
+                          extra_report={"camera": _camera_dict(scene.camera)})
     if not args.quiet:
         print(f"scene {scene.name or args.scene!r}: {scene.camera.width}x{scene.camera.height}, "
               f"{len(scene.mesh.faces)} triangles")
@@ -242,7 +246,9 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     -----
     Without an ``[effects.reference]`` table the reference is :func:`ssao_ref.matching_reference`
     of the HBAO parameters (uniform weighting, the same radius, quadratic falloff with
-    attenuation), so that HBAO's figures are against the estimand it converges to.
+    attenuation): the estimand HBAO's formula integrates. What HBAO converges to is its own
+    limit (the ``hbao_limit`` effect); ``hbao_limit`` and ``hbao_spread`` take the
+    ``[effects.hbao]`` table's settings unless they have tables of their own.
 
     Examples
     --------
@@ -259,7 +265,9 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     from .methods.bilateral import BlurParams, cross_bilateral
     from .methods.hbao import HBAOParams, hbao
     from .oracle.metrics import compare_result, matching_reference
+    from .oracle.verdict import hbao_limit, hbao_spread
     from .pipeline.graph import Result, StageRun, make_params, params_dict
+    from .pipeline.stages import HBAOLimitParams, HBAOSpreadParams, LimitOut, SpreadOut
     from .reference.estimator import ReferenceParams, reference_ao
 
     tables = dict(tables or {})
@@ -275,8 +283,9 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     if "compare" in wanted:
         if "reference" not in wanted:
             wanted.insert(0, "reference")
-        if "hbao" not in wanted:
-            raise ValueError("effect 'compare' needs an occlusion to compare: add hbao (or blur)")
+        if "hbao" not in wanted and "hbao_limit" not in wanted:
+            raise ValueError("effect 'compare' needs an occlusion to compare: add hbao (or blur, "
+                             "or hbao_limit)")
     hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
     if hp.layer != 0:
         raise ValueError(f"effects.hbao.layer must be 0 (a depth buffer from a file has one layer), got {hp.layer}")
@@ -328,6 +337,28 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
                 values["hbao"].occlusion, gbuffer.depth[0], **bp.filter_kwargs()), ("blurred_occlusion",))
             arrays["blurred_occlusion"] = blurred
             values["blur"] = SimpleNamespace(occlusion=blurred, layer=0)
+    # the method's own limit and spread: the [effects.hbao] settings unless their own table
+    # says otherwise (a user checks the settings of their shader once)
+    for name, cls in (("hbao_limit", HBAOLimitParams), ("hbao_spread", HBAOSpreadParams)):
+        if name not in wanted:
+            continue
+        params = make_params(cls, {**params_dict(hp), **dict(tables.get(name) or {})},
+                             f"effects.{name}")
+        if params.layer != 0:
+            raise ValueError(f"effects.{name}.layer must be 0 (one layer), got {params.layer}")
+        t0 = time.perf_counter()
+        if name == "hbao_limit":
+            value = LimitOut(hbao_limit(gbuffer, tolerance=params.tolerance,
+                                        max_count=params.max_count, **params.hbao_kwargs()), 0)
+            out = {"hbao_limit_occlusion": value.limit.occlusion, "hbao_limit_error": value.limit.error}
+        else:
+            value = SpreadOut(hbao_spread(gbuffer, seeds=params.seeds, **params.hbao_kwargs()))
+            out = {"hbao_spread_mean": value.spread.mean, "hbao_spread_spread": value.spread.spread,
+                   "hbao_spread_samples": value.spread.samples}
+        runs.append(StageRun(name, params_dict(params), time.perf_counter() - t0, tuple(out),
+                             value.report))
+        arrays.update(out)
+        values[name] = value  # the limit has an occlusion: compare judges it too
     if "compare" in wanted:
         t0 = time.perf_counter()
         comparisons = compare_result(values)
@@ -395,10 +426,10 @@ def _reference(args) -> int:
             "empty": args.empty,
             "flip_y": bool(args.flip_y),
             "normals": str(args.normals) if args.normals else "from depth derivatives",
-            "camera": {"width": camera.width, "height": camera.height, "fov_y_deg": camera.fov_y_deg,
-                       "near": camera.near, "far": camera.far if np.isfinite(camera.far) else "inf"},
+            "camera": _camera_dict(camera),
             "mesh": str(args.mesh) if args.mesh else None,
         },
+        "camera": _camera_dict(camera),
         "reference_target": target,
     }
     if "reference_mismatch" in result.arrays:
@@ -419,6 +450,91 @@ def _reference(args) -> int:
         for run in result.report[1:]:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
         print(f"wrote {len(written)} files to {args.out}")
+    return 0
+
+
+def _camera_dict(camera) -> dict:
+    """What a verdict needs of a camera (its view vectors), for report.json."""
+    return {"width": camera.width, "height": camera.height, "fov_y_deg": camera.fov_y_deg,
+            "near": camera.near, "far": camera.far if np.isfinite(camera.far) else "inf"}
+
+
+def _spread_from_result(arrays, ref_path):
+    """The HBAOSpread saved by the ``hbao_spread`` effect, rebuilt from result.npz and the
+    report.json beside it (its parameters, the camera)."""
+    import json
+
+    from .methods.hbao import HBAOParams
+    from .oracle.verdict import HBAOSpread
+    from .pipeline.graph import make_params
+    from .raster.gbuffer import GBuffer
+    from .scene.camera import Camera
+
+    need = ("hbao_spread_mean", "hbao_spread_spread", "hbao_spread_samples", "depth", "normal",
+            "position")
+    missing = [k for k in need if k not in arrays]
+    if missing:
+        raise ValueError(f"--reference {str(ref_path)!r} has no {', '.join(missing)}: run "
+                         "reference (or render) with the hbao_spread effect for --key hbao_spread")
+    report_path = ref_path.parent / "report.json"
+    try:
+        report = json.loads(report_path.read_text())
+        run = next(r for r in report["stages"] if r["name"] == "hbao_spread")
+        cam = report["camera"]
+    except (OSError, ValueError, KeyError, StopIteration):
+        raise ValueError(f"--key hbao_spread needs the report.json beside {str(ref_path)!r} "
+                         "(with the hbao_spread stage and the camera)") from None
+    fields = {f for f in HBAOParams.__dataclass_fields__}
+    params = make_params(HBAOParams, {k: v for k, v in run["params"].items() if k in fields},
+                         "hbao_spread")
+    far = float("inf") if cam["far"] == "inf" else cam["far"]
+    camera = Camera(cam["width"], cam["height"], fov_y_deg=cam["fov_y_deg"], near=cam["near"],
+                    far=far)
+    face = arrays.get("face")
+    depth = arrays["depth"]
+    gbuffer = GBuffer(depth=depth, position=arrays["position"], normal=arrays["normal"],
+                      face=np.full(depth.shape, -1, np.int32) if face is None else face,
+                      camera=camera)
+    samples = arrays["hbao_spread_samples"]
+    return HBAOSpread(mean=arrays["hbao_spread_mean"], spread=arrays["hbao_spread_spread"],
+                      seeds=len(samples), params=params, samples=samples, gbuffer=gbuffer)
+
+
+def _same_method(args, arrays, ref_path, candidate, tol) -> int:
+    """``compare --key hbao_spread``: the same-method verdict, on the terminal, in
+    verdict.json and in the exit status."""
+    import json
+
+    from .oracle.buffers import write_atomic
+    from .oracle.verdict import same_method_verdict
+
+    if tol is not None:
+        raise ValueError("--tolerance does not apply to --key hbao_spread (the verdict has its "
+                         "own, calibrated tests)")
+    spread = _spread_from_result(arrays, ref_path)
+    try:
+        verdict = same_method_verdict(candidate, spread, candidate_is=args.candidate_is)
+    except ValueError as exc:
+        raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[hbao_spread]: {exc}") from None
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        data = {"candidate": str(args.candidate), "reference": str(ref_path), "key": args.key,
+                **verdict.to_dict()}
+        write_atomic(out / "verdict.json", json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
+    if not args.quiet:
+        print(f"{args.candidate} ({args.candidate_is}) against HBAO over {spread.seeds} seeds "
+              f"({ref_path}[hbao_spread]):")
+        print(verdict.table())
+        print(verdict.summary())
+        if args.out:
+            print(f"wrote verdict.json to {args.out}")
+    if not verdict.consistent:
+        failed = verdict.failures()
+        print(f"ssao-ref: NOT consistent with HBAO at these settings: {failed[0]}"
+              + (f" (and {len(failed) - 1} more failed test(s))" if len(failed) > 1 else ""),
+              file=sys.stderr)
+        return EXIT_TOLERANCE
     return 0
 
 
@@ -452,6 +568,9 @@ def _compare(args) -> int:
             arrays = {k: npz[k] for k in npz.files}
     except Exception as exc:  # not a zip, truncated, pickled objects
         raise ValueError(f"--reference {str(ref_path)!r} is not a result.npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if args.key in ("hbao_spread", "hbao_spread_mean"):
+        candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
+        return _same_method(args, arrays, ref_path, candidate, tol)
     if args.key not in arrays:
         raise ValueError(f"--reference {str(ref_path)!r} has no array {args.key!r}; it has: {', '.join(sorted(arrays))}")
     reference = arrays[args.key]
@@ -459,8 +578,16 @@ def _compare(args) -> int:
         reference = reference[0]
     stderr = arrays.get("reference_stderr") if args.key == "reference_occlusion" else None
     candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
+    depth = arrays.get("depth")
+    left_out = 0
+    if args.key.startswith("reference") and "reference_mismatch" in arrays and depth is not None:
+        # pixels whose depth matches no mesh surface have no reference value to hold to
+        mismatch = arrays["reference_mismatch"].astype(bool)
+        left_out = int(mismatch.sum())
+        depth = np.array(depth, dtype=np.float64)
+        (depth[0] if depth.ndim == 3 else depth)[mismatch] = np.inf
     try:
-        result = compare(candidate, reference, reference_stderr=stderr, depth=arrays.get("depth"),
+        result = compare(candidate, reference, reference_stderr=stderr, depth=depth,
                          normal=arrays.get("normal"), position=arrays.get("position"),
                          candidate_is=args.candidate_is)
     except ValueError as exc:
@@ -469,7 +596,6 @@ def _compare(args) -> int:
         raise ValueError(f"--reference {str(ref_path)!r} has no covered pixel to compare")
     passed = tol is None or result.rmse <= tol
     if args.out:
-        depth = arrays.get("depth")
         if depth is None:
             covered = np.ones(reference.shape, bool)
         else:
@@ -482,6 +608,9 @@ def _compare(args) -> int:
     if not args.quiet:
         print(f"{args.candidate} ({args.candidate_is}) against {ref_path}[{args.key}]:")
         print(result.table())
+        if left_out:
+            print(f"left out {left_out} pixel(s) whose depth matches no mesh surface "
+                  "(reference_mismatch)")
         if args.out:
             print(f"wrote comparison.json, error_map.png, side_by_side.png to {args.out}")
     if not passed:

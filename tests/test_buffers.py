@@ -303,3 +303,15 @@ def test_flip_y_of_a_layer_stack_flips_rows_not_layers(tmp_path):
     np.save(tmp_path / "s.npy", stack)
     assert np.array_equal(read_image(tmp_path / "s.npy", flip_y=True), stack[:, ::-1])
     assert np.array_equal(read_depth(tmp_path / "s.npy", flip_y=True), stack[0, ::-1])
+
+
+def test_written_files_are_readable_like_open_makes_them(tmp_path):
+    """write_atomic's temporary file is 0600 (mkstemp); the file in place gets open's mode."""
+    import os
+
+    from ssao_ref.oracle.buffers import write_atomic
+
+    write_atomic(tmp_path / "a.bin", b"x")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "a.bin").stat().st_mode & 0o777 == 0o666 & ~mask

@@ -34,6 +34,8 @@ def test_compare_equal_candidate_gives_zero_error(dtype):
     assert c.rmse == 0.0 and c.psnr == math.inf
 
 
+# its synthetic candidates step outside [0, 1] on purpose (counted and warned: test_verdict)
+@pytest.mark.filterwarnings("ignore::ssao_ref.oracle.metrics.CandidateWarning")
 def test_compare_noise_of_sigma_gives_rmse_within_5_percent():
     # N = 256 * 256 pixels: the RMSE of N normal errors has a relative standard deviation of
     # about 1 / sqrt(2 N) = 0.28 %, so 5 % is ~18 standard deviations (never a flaky failure)
@@ -49,6 +51,8 @@ def test_compare_noise_of_sigma_gives_rmse_within_5_percent():
     assert c.psnr == pytest.approx(-20 * math.log10(c.rmse))
 
 
+# its synthetic candidates step outside [0, 1] on purpose (counted and warned: test_verdict)
+@pytest.mark.filterwarnings("ignore::ssao_ref.oracle.metrics.CandidateWarning")
 def test_compare_visibility_against_occlusion_and_the_sign_of_bias():
     ref = _reference()
     # a visibility image 0.1 too bright: too little occlusion, bias -0.1
@@ -74,6 +78,8 @@ def test_compare_beyond_3se_counts_pixels_beyond_three_standard_errors():
     assert compare(cand, ref, candidate_is="occlusion").beyond_3se is None
 
 
+# its synthetic candidates step outside [0, 1] on purpose (counted and warned: test_verdict)
+@pytest.mark.filterwarnings("ignore::ssao_ref.oracle.metrics.CandidateWarning")
 def test_compare_leaves_empty_pixels_out():
     ref = _reference((40, 40))
     depth = np.full(ref.shape, 3.0)

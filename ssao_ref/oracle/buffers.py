@@ -53,6 +53,16 @@ __all__ = [
 ]
 
 
+def _file_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+#: The mode of written files: what ``open`` would give (0666 less the umask, read at import).
+_FILE_MODE = _file_mode()
+
+
 class FlipWarning(UserWarning):
     """A flip that is probably one too many (``flip_y`` on a format that is bottom-up already)."""
 
@@ -68,6 +78,7 @@ def write_atomic(path: Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
+            os.fchmod(f.fileno(), _FILE_MODE)  # mkstemp's 0600 would hide it from others
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:

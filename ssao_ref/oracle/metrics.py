@@ -2,9 +2,10 @@
 
 :func:`compare` is what a graphics engineer calls to judge a shader's AO buffer against the
 ray-traced reference, and what this project's tests, benchmarks and notebooks call instead of
-recomputing RMSEs by hand. :func:`matching_reference` gives the reference estimand an HBAO
-setting converges to. :func:`compare_result` compares every occlusion output of a render with
-its reference (the ``compare`` render stage).
+recomputing RMSEs by hand. :func:`matching_reference` gives the ray-traced estimand whose
+integrand an HBAO setting's formula discretizes (what HBAO converges to is its own limit,
+:func:`ssao_ref.hbao_limit`). :func:`compare_result` compares every occlusion output of a
+render with its reference (the ``compare`` render stage).
 
 Conventions (DESIGN.md): every figure is of *occlusion* (0 open, 1 blocked); a candidate that
 holds visibility (``1 - occlusion``, what a picture shows) is turned into occlusion first.
@@ -620,7 +621,7 @@ def compare(
 
 # ------------------------------------------------------------------------------ estimands
 def matching_reference(hbao_params=None, **overrides):
-    """The reference estimand and parameters that HBAO with these settings converges to.
+    """The ray-traced estimand whose integrand HBAO's formula, at these settings, discretizes.
 
     Parameters
     ----------
@@ -637,14 +638,18 @@ def matching_reference(hbao_params=None, **overrides):
         angle, not Lambert's cosine), ``radius`` = the kernel's ``R``, ``falloff="quadratic"``
         when ``attenuation`` is on (the lecture's ``W(r) = 1 - r^2``) and ``"none"`` otherwise,
         and ``target="heightfield"`` (the depth buffer closed into a height field: what a
-        screen-space kernel reaches with unlimited directions and steps) for layer 0; for a
+        screen-space method with an infinitely thick depth buffer could see) for layer 0; for a
         deeper layer ``target="mesh"`` on that layer.
 
     Notes
     -----
-    Convergence also needs ``angle_bias_deg = 0`` (a bias removes occlusion the reference
-    counts) and no ``max_radius_px`` clamp that cuts the projected radius; neither has a
-    reference counterpart, so they are not reflected here.
+    This is the estimand of the *integral* HBAO's ``sin(theta_H) - sin(theta_T)`` samples,
+    not HBAO's limit: HBAO ignores samples beyond ``R`` and reads one depth per sample, so
+    with unlimited directions and steps it converges to :func:`ssao_ref.hbao_limit`, which
+    stays away from the height-field reference (the horizon model: 0.010-0.209 RMSE on the
+    built-in scenes at 160x120, ``docs/study``) because the closed height field is solid
+    behind every silhouette. An ``angle_bias_deg`` (it removes occlusion the reference counts)
+    and a ``max_radius_px`` clamp have no reference counterpart and are not reflected here.
 
     Examples
     --------

@@ -39,6 +39,14 @@ from ..methods.dual_resolution import DualResolution, DualResolutionParams, dual
 from ..methods.hbao import HBAOParams, hbao
 from ..methods.hbao_fields import with_hbao_fields
 from ..oracle.metrics import compare_result
+from ..oracle.verdict import (
+    LIMIT_MAX_COUNT,
+    LIMIT_TOLERANCE,
+    HBAOLimit,
+    HBAOSpread,
+    hbao_limit,
+    hbao_spread,
+)
 from ..raster.gbuffer import GBuffer
 from ..raster.rasterizer import EyeSpaceMesh, GBufferParams, eye_space_mesh, rasterize
 from ..reference.estimator import ReferenceAO, ReferenceParams, reference_ao
@@ -47,6 +55,10 @@ from .graph import Output, Pipeline, Result, Stage, StageContext
 __all__ = [
     "PIPELINE",
     "render",
+    "HBAOLimitParams",
+    "HBAOSpreadParams",
+    "LimitOut",
+    "SpreadOut",
     "MultilayerParams",
     "GBufferOut",
     "OcclusionOut",
@@ -242,6 +254,90 @@ def _layers_for(layer: int) -> dict:
     return {"gbuffer": {"layers": layer + 1}}  # layer k needs k + 1 peeled layers
 
 
+# ------------------------------------------------------------------------------ the method's limit and spread
+def _check_limit(own: dict, hbao_values: dict) -> None:
+    check_int(own["max_count"], "max_count", minimum=2)
+    HBAOParams(**hbao_values)
+    if not own["tolerance"] > 0:
+        raise ValueError(f"tolerance must be > 0, got {own['tolerance']!r}")
+
+
+HBAOLimitParams = with_hbao_fields(
+    "HBAOLimitParams",
+    [("tolerance", float, LIMIT_TOLERANCE), ("max_count", int, LIMIT_MAX_COUNT)],
+    exclude=(),
+    check=_check_limit,
+    module=__name__,
+    doc="""Parameters of the ``hbao_limit`` effect (``[effects.hbao_limit]``): HBAO's own
+    converged limit (:func:`ssao_ref.hbao_limit`), directions and steps doubled from the given
+    ones until the RMSE change falls below ``tolerance`` (at most ``max_count`` each). The other
+    fields are HBAO's, with its defaults: set them as in ``[effects.hbao]``.""",
+)
+
+
+def _check_spread(own: dict, hbao_values: dict) -> None:
+    check_int(own["seeds"], "seeds", minimum=2)
+    HBAOParams(**hbao_values)
+
+
+HBAOSpreadParams = with_hbao_fields(
+    "HBAOSpreadParams",
+    [("seeds", int, 8)],
+    exclude=(),
+    check=_check_spread,
+    module=__name__,
+    doc="""Parameters of the ``hbao_spread`` effect (``[effects.hbao_spread]``): HBAO over
+    ``seeds`` random patterns (:func:`ssao_ref.hbao_spread`), what a correct implementation of
+    the same settings may differ by; ``ssao-ref compare --key hbao_spread`` judges a candidate
+    against it. The other fields are HBAO's, with its defaults: set them as in
+    ``[effects.hbao]``.""",
+)
+
+
+@dataclass(frozen=True)
+class LimitOut:
+    """Output of the ``hbao_limit`` stage, on the G-buffer's frame (``compare`` judges it)."""
+
+    limit: HBAOLimit
+    layer: int
+
+    @property
+    def occlusion(self) -> np.ndarray:
+        return self.limit.occlusion
+
+    @property
+    def report(self) -> dict:
+        """The counts reached, the last change and whether it converged (``details``)."""
+        return self.limit.to_dict()
+
+
+@dataclass(frozen=True)
+class SpreadOut:
+    """Output of the ``hbao_spread`` stage, on the G-buffer's frame."""
+
+    spread: HBAOSpread
+
+    @property
+    def report(self) -> dict:
+        return {"seeds": self.spread.seeds, "params": dataclasses.asdict(self.spread.params)}
+
+
+def _hbao_layers(p) -> dict:
+    return {"gbuffer": {"layers": p.layer + (p.sample_layers or 1)}}
+
+
+def _run_limit(ctx: StageContext) -> LimitOut:
+    p = ctx.params
+    lim = hbao_limit(ctx.inputs["gbuffer"].gbuffer, tolerance=p.tolerance,
+                     max_count=p.max_count, **p.hbao_kwargs())
+    return LimitOut(lim, layer=p.layer)
+
+
+def _run_spread(ctx: StageContext) -> SpreadOut:
+    p = ctx.params
+    return SpreadOut(hbao_spread(ctx.inputs["gbuffer"].gbuffer, seeds=p.seeds, **p.hbao_kwargs()))
+
+
 # ------------------------------------------------------------------------------ compare
 def _run_compare(ctx: StageContext) -> CompareOut:
     # ctx.inputs holds every output computed before it (sees_all)
@@ -281,9 +377,30 @@ PIPELINE = Pipeline(
             params=HBAOParams,
             run=_run_hbao,
             # layer k sampling K layers reads layers k .. k + K - 1
-            needs=lambda p: {"gbuffer": {"layers": p.layer + (p.sample_layers or 1)}},
+            needs=_hbao_layers,
             outputs=(Output("hbao_occlusion", lambda o: o.occlusion),),
             doc="Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
+        ),
+        Stage(
+            name="hbao_limit",
+            params=HBAOLimitParams,
+            run=_run_limit,
+            needs=_hbao_layers,
+            outputs=(Output("hbao_limit_occlusion", lambda o: o.limit.occlusion),
+                     Output("hbao_limit_error", lambda o: o.limit.error)),
+            doc="HBAO's own converged limit at these settings (directions and steps doubled "
+            "until it stops changing), with the last change as its error bar.",
+        ),
+        Stage(
+            name="hbao_spread",
+            params=HBAOSpreadParams,
+            run=_run_spread,
+            needs=_hbao_layers,
+            outputs=(Output("hbao_spread_mean", lambda o: o.spread.mean),
+                     Output("hbao_spread_spread", lambda o: o.spread.spread),
+                     Output("hbao_spread_samples", lambda o: o.spread.samples)),
+            doc="HBAO over several random patterns (seeds): what a correct implementation of "
+            "the same settings may differ by (compare --key hbao_spread).",
         ),
         Stage(
             name="blur",

@@ -42,9 +42,11 @@ _FAR_MAJORITY = 0.5
 _REL_SLACK = 1e-6
 
 
-#: A linear buffer whose covered values all lie in [0.5, 1) for a camera reaching at least 4
-#: units looks like window depth (which is above 0.5 beyond twice the near distance).
-_WINDOW_LIKE = (0.5, 4.0)
+#: A linear buffer whose covered values all lie in [0.5, 1), not all equal (a plane), with a
+#: median of at least 0.9, for a camera reaching at least 4 units, looks like window depth:
+#: that is above 0.5 beyond twice the near distance and above 0.9 beyond ten times it, where
+#: most of a scene lies.
+_WINDOW_LIKE = (0.5, 0.9, 4.0)
 
 
 class DepthKindWarning(UserWarning):
@@ -125,7 +127,8 @@ def _linear_checks(z, d, camera, kind, empty):
             f"(near={n:g}), the first is {d[first]!r} at index {first}{hint}"
         )
     zc = z[finite]
-    if zc.size and zc.min() >= _WINDOW_LIKE[0] and zc.max() < 1.0 and f >= _WINDOW_LIKE[1]:
+    if (zc.size and zc.min() >= _WINDOW_LIKE[0] and zc.max() < 1.0 and zc.max() > zc.min()
+            and np.median(zc) >= _WINDOW_LIKE[1] and f >= _WINDOW_LIKE[2]):
         warnings.warn(
             f"depth of kind {kind!r}: every covered pixel lies in [{zc.min():.3g}, "
             f"{zc.max():.3g}] while the camera reaches {f:g}: is it window depth? pass "
