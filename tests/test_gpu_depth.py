@@ -18,7 +18,7 @@ import ssao_ref
 from ssao_ref import builtin_scene, gbuffer_from_depth, rasterize, reference_ao
 from ssao_ref.cli import main
 from ssao_ref.raster.depth import (
-    FORMAT_ULPS,
+    ARITH_ULPS,
     DepthKindWarning,
     FarDepthWarning,
     depth_error_bound,
@@ -151,16 +151,19 @@ def test_depth_error_bound_closed_forms():
     z = np.full(cam.shape, 2.5)
     n, f = cam.near, cam.far
     dz_dd = z * z * (f - n) / (f * n)
-    unorm24 = depth_error_bound(z, cam, kind="window", depth_bits=24, storage=np.float64)
-    np.testing.assert_allclose(unorm24, FORMAT_ULPS / (2**24 - 1) * dz_dd, rtol=1e-12)
-    unorm16 = depth_error_bound(z, cam, kind="window", depth_bits=16, storage=np.float64)
-    np.testing.assert_allclose(unorm16, FORMAT_ULPS / (2**16 - 1) * dz_dd, rtol=1e-12)
-    # float32 window depth near 1 has the 24-bit spacing (ulp of [0.5, 1) is 2^-24)
     d = window_depth(z, cam)[0, 0]
+    ulp32 = float(np.spacing(np.float32(d)))  # the GPU's float32 arithmetic on d
+    unorm24 = depth_error_bound(z, cam, kind="window", depth_bits=24, storage=np.float64)
+    np.testing.assert_allclose(unorm24, (1.0 / (2**24 - 1) + ARITH_ULPS * ulp32) * dz_dd, rtol=1e-12)
+    unorm16 = depth_error_bound(z, cam, kind="window", depth_bits=16, storage=np.float64)
+    np.testing.assert_allclose(unorm16, (1.0 / (2**16 - 1) + ARITH_ULPS * ulp32) * dz_dd, rtol=1e-12)
+    # float32 window depth near 1: its own spacing (2^-24 in [0.5, 1)) is the step (a whole
+    # step: GL lets conversions truncate)
     f32 = depth_error_bound(z, cam, kind="window", storage=np.float32)
-    np.testing.assert_allclose(f32, FORMAT_ULPS * np.spacing(np.float32(d)) * dz_dd, rtol=1e-6)
+    np.testing.assert_allclose(f32, (1.0 + ARITH_ULPS) * ulp32 * dz_dd, rtol=1e-12)
     lin16 = depth_error_bound(z, cam, kind="linear", storage=np.float16)
-    np.testing.assert_allclose(lin16, FORMAT_ULPS * 2.0**-9, rtol=0)  # ulp(2.5) in float16
+    # ulp(2.5) is 2^-9 in float16 and 2^-22 in float32
+    np.testing.assert_allclose(lin16, 2.0**-9 + ARITH_ULPS * 2.0**-22, rtol=0)
     z[0, 0] = np.inf
     assert depth_error_bound(z, cam, kind="window", depth_bits=24)[0, 0] == 0.0
     with pytest.raises(ValueError, match="depth_bits must be 16, 24 or 32"):
@@ -243,6 +246,15 @@ def test_cli_reference_of_a_gpu_depth_with_the_mesh_reports_mismatches(tmp_path,
     err = capsys.readouterr().err
     assert "match no mesh surface" in err and "(strict)" in err
     assert not strict_out.exists()
+    # without --strict: flagged at that pixel (rows read bottom-up, turned over), warned once,
+    # shown in reference_mismatch.png
+    flagged = tmp_path / "flagged"
+    assert main(args[:-1] + [str(flagged)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("ssao-ref: warning:") == 1 and "match no mesh surface" in err
+    with np.load(flagged / "result.npz") as npz:
+        assert npz["reference_mismatch"][H - 1 - y, x]
+    assert (flagged / "reference_mismatch.png").is_file()
 
 
 def test_flip_y_on_a_pfm_warns_and_a_flat_array_names_the_reshape(tmp_path):

@@ -18,6 +18,7 @@ from .buffers import write_atomic, write_exr
 __all__ = [
     "save_result",
     "depth_preview",
+    "mismatch_preview",
     "normal_preview",
     "visibility_preview",
     "error_heatmap",
@@ -142,7 +143,26 @@ def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None
             cov = covered if covered is not None and covered.shape == arr.shape else None
             write_atomic(p, _png(visibility_preview(arr, cov)))
             written.append(p)
+    mismatch = result.arrays.get("reference_mismatch")
+    if mismatch is not None and mismatch.any():
+        p = out / "reference_mismatch.png"
+        write_atomic(p, _png(mismatch_preview(mismatch, result.arrays.get("depth"))))
+        written.append(p)
     return written
+
+
+def mismatch_preview(mismatch: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+    """RGB uint8 ``(H, W, 3)``: where a depth buffer matches no mesh surface (red, dilated by
+    a pixel so that single pixels show), over the depth preview in grey."""
+    from scipy import ndimage
+
+    h, w = mismatch.shape
+    base = (np.full((h, w), 96, np.uint8) if depth is None
+            else depth_preview(depth[0] if depth.ndim == 3 else depth))
+    img = np.repeat((base.astype(np.float64) * 0.6).astype(np.uint8)[..., None], 3, axis=2)
+    mark = ndimage.binary_dilation(mismatch.astype(bool), structure=np.ones((3, 3), bool))
+    img[mark] = (255, 32, 32)
+    return img
 
 
 # ----------------------------------------------------------------------------- comparisons

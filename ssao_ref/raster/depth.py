@@ -15,7 +15,7 @@ __all__ = [
     "gbuffer_from_depth",
     "DEPTH_KINDS",
     "EMPTY_MARKERS",
-    "FORMAT_ULPS",
+    "ARITH_ULPS",
     "FarDepthWarning",
     "DepthKindWarning",
     "linear_depth",
@@ -29,10 +29,12 @@ DEPTH_KINDS = ("linear", "eye_z", "window", "window_reversed")
 #: camera's far distance (a cleared linear buffer often holds ``far``).
 EMPTY_MARKERS = ("inf", "far")
 
-#: Units in the last place of the stored depth that bound its error: half an ulp is the
-#: storage's rounding, and the GPU computes the value (a projection, a division by w, an
-#: interpolation across the triangle) in float32 before storing it, a few ulps more.
-FORMAT_ULPS = 4.0
+#: The GPU's own arithmetic on a depth value before it is stored (the division by w, the
+#: interpolation across the triangle, the shader's own float32 work), in float32 ulps of the
+#: value. The storage adds a whole step of its own (GL allows a conversion to a fixed-point or
+#: smaller float format to truncate rather than round). The vertex transform's error depends on
+#: the mesh, so :func:`ssao_ref.reference.surface.mesh_surface` adds it.
+ARITH_ULPS = 4.0
 
 #: A linear buffer whose covered pixels sit at ``far`` for more than this fraction is taken to
 #: mark empty pixels with ``far`` (a warning says so and how to declare it).
@@ -175,18 +177,18 @@ def depth_error_bound(depth, camera: Camera, *, kind: str = "linear", depth_bits
     Returns
     -------
     (H, W) float64
-        ``FORMAT_ULPS`` units of the stored value's last place, in eye depth: for linear kinds
-        ``FORMAT_ULPS ulp(z)``; for window kinds ``FORMAT_ULPS delta_d |dz/dd|`` with
-        ``delta_d`` the spacing of stored values at ``d`` (``ulp(d)`` of the float type, at
-        least ``1 / (2**bits - 1)`` for UNORM) and ``|dz/dd| = z^2 (f - n) / (f n)``
-        (``z^2 / n`` for ``far = inf``), the same for reversed-Z. 0 where empty.
+        In eye depth: the storage's step plus :data:`ARITH_ULPS` float32 ulps of the value
+        the GPU computed. For linear kinds ``step(z) + ARITH_ULPS ulp32(z)``; for window kinds
+        ``(step(d) + ARITH_ULPS ulp32(d)) |dz/dd|`` with ``step(d)`` the
+        spacing of stored values at ``d`` (``ulp(d)`` of the float type; ``1 / (2**bits - 1)``
+        for UNORM), ``d`` the stored value (``1 - d`` for reversed-Z) and
+        ``|dz/dd| = z^2 (f - n) / (f n)`` (``z^2 / n`` for ``far = inf``). 0 where empty.
 
     Notes
     -----
-    This is the storage's part only. A GPU also snaps vertices to a sub-pixel grid, which
-    moves each triangle's depth plane by up to half a snap step times its depth gradient;
-    that part depends on the surface, so :func:`ssao_ref.reference.surface.mesh_surface` adds
-    it from the mesh.
+    This is the storage's part only. A GPU also transforms vertices in float32 and snaps them to
+    a sub-pixel grid, which moves each triangle's depth plane; those parts depend on the
+    surface, so :func:`ssao_ref.reference.surface.mesh_surface` adds them from the mesh.
     """
     check_choice(kind, "kind", DEPTH_KINDS)
     if depth_bits is not None and depth_bits not in (16, 24, 32):
@@ -201,7 +203,8 @@ def depth_error_bound(depth, camera: Camera, *, kind: str = "linear", depth_bits
     zc = np.where(covered, z, 1.0)
     n, f = camera.near, camera.far
     if kind in ("linear", "eye_z"):
-        err = FORMAT_ULPS * np.spacing(zc.astype(storage)).astype(np.float64)
+        step = np.spacing(zc.astype(storage)).astype(np.float64)
+        err = step + ARITH_ULPS * np.spacing(zc.astype(np.float32)).astype(np.float64)
     else:
         if math.isinf(f):
             d = 1.0 - n / zc
@@ -209,11 +212,13 @@ def depth_error_bound(depth, camera: Camera, *, kind: str = "linear", depth_bits
         else:
             d = f * (zc - n) / (zc * (f - n))
             dz_dd = zc * zc * (f - n) / (f * n)
-        stored = d if kind == "window" else 1.0 - d
-        step = np.abs(np.spacing(np.abs(stored).astype(storage))).astype(np.float64)
-        if depth_bits is not None:
-            step = np.maximum(step, 1.0 / (2.0**depth_bits - 1.0))
-        err = FORMAT_ULPS * step * dz_dd
+        stored = np.abs(d if kind == "window" else 1.0 - d)
+        if depth_bits is None:
+            step = np.spacing(stored.astype(storage)).astype(np.float64)
+        else:
+            step = np.full(stored.shape, 1.0 / (2.0**depth_bits - 1.0))
+        arith = ARITH_ULPS * np.spacing(stored.astype(np.float32)).astype(np.float64)
+        err = (step + arith) * dz_dd
     return np.where(covered, err, 0.0)
 
 

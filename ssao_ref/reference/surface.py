@@ -11,8 +11,11 @@ So when the reference has the mesh, each pixel's surface comes from the mesh
 intersected with the mesh, hit after hit front to back, and the first hit whose depth matches
 the buffer's within the bound
 
-``tolerance = depth_error + SNAP_PX * (|dz/dx| + |dz/dy|)`` (:data:`SNAP_PX`: two steps of the
-1/256 px grid)
+``tolerance = depth_error + SNAP_PX g + e_v (1 + f g / z)``, ``g = |dz/dx| + |dz/dy|``
+
+(:data:`SNAP_PX`: two steps of the 1/256 px grid; ``e_v = VERTEX_ULPS 2^-24 S``, the float32
+vertex transform's error for the hit face's largest world coordinate ``S``, or the eye's, moving
+the vertices in depth and by ``e_v f / z`` pixels on screen)
 
 is the pixel's point, with that face's normal. ``depth_error`` is the storage's part
 (:func:`ssao_ref.raster.depth.depth_error_bound`, carried by the G-buffer); ``dz/dx``,
@@ -36,7 +39,7 @@ import numpy as np
 from ..raster.gbuffer import GBuffer
 from . import raytrace
 
-__all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "MAX_HITS"]
+__all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "VERTEX_ULPS", "MAX_HITS"]
 
 #: The bound's factor on the depth gradient, in pixels. Rounding a vertex to a 1/256 px grid
 #: moves it by at most 1/512 px per axis, which moves the depth plane at a pixel centre by at
@@ -45,6 +48,12 @@ __all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "MAX_HITS"]
 #: 160x120 (0.98 at 333x250; under 0.3 on the other built-in scenes; measured over every
 #: built-in scene and GL format by tests/test_gl_depth.py's matching). The bound is two steps.
 SNAP_PX = 2.0 / 256.0
+
+#: The GPU's float32 vertex transform (world to clip, a sum of products of coordinates up to
+#: the face's largest ``S``) moves each vertex by up to a few ulps of ``S``: this many, times
+#: ``2^-24 S``. Mesa's llvmpipe needs up to 2.2 on grazing-floor's 200-unit floor (window depth,
+#: 160x120 to 640x480, every built-in scene and GL format measured); the bound is 8.
+VERTEX_ULPS = 8.0
 
 #: Hits along one primary ray that are looked at, front to back, before a pixel is called a
 #: mismatch: a depth complexity no built-in scene reaches (the colonnade's is under 8).
@@ -155,7 +164,8 @@ def mesh_surface(vertices, faces, gbuffer: GBuffer, *, layer: int = 0,
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces, dtype=np.int64)
     scene = raytrace.cached_scene(v, f)
-    s = cam.pixel_size
+    s = cam.pixel_size  # eye units per pixel at depth 1: f = 1 / s
+    eye_scale = float(np.abs(eye).max())
 
     points = np.repeat(eye[None], n, axis=0)
     normals = -u_world.copy()
@@ -193,7 +203,9 @@ def mesh_surface(vertices, faces, gbuffer: GBuffer, *, layer: int = 0,
             grad = z_hit * s * (np.abs(n_eye[:, 0]) + np.abs(n_eye[:, 1])) / np.abs(
                 np.einsum("ij,ij->i", n_eye, d_eye[active]))
         grad = np.where(np.isfinite(grad), grad, np.inf)
-        tol = err[active] + snap_px * grad + _F32_REL * z_hit
+        scale = np.maximum(np.abs(np.stack([a, b, c], axis=1)).max(axis=(1, 2)), eye_scale)
+        e_v = VERTEX_ULPS * 2.0**-24 * scale
+        tol = err[active] + snap_px * grad + e_v * (1.0 + grad / (z_hit * s)) + _F32_REL * z_hit
         diff = z_buf[active] - z_hit
         ok = np.abs(diff) <= tol
         better = ~matched[active] & (np.abs(diff) < best[active])
