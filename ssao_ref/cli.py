@@ -265,9 +265,8 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     from .methods.bilateral import BlurParams, cross_bilateral
     from .methods.hbao import HBAOParams, hbao
     from .oracle.metrics import compare_result, matching_reference
-    from .oracle.verdict import hbao_limit, hbao_spread
-    from .pipeline.graph import Result, StageRun, make_params, params_dict
-    from .pipeline.stages import HBAOLimitParams, HBAOSpreadParams, LimitOut, SpreadOut
+    from .pipeline.graph import Result, StageContext, StageRun, make_params, params_dict
+    from .pipeline.stages import PIPELINE, HBAOLimitParams, HBAOSpreadParams
     from .reference.estimator import ReferenceParams, reference_ao
 
     tables = dict(tables or {})
@@ -346,15 +345,12 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
                              f"effects.{name}")
         if params.layer != 0:
             raise ValueError(f"effects.{name}.layer must be 0 (one layer), got {params.layer}")
+        # the stage's own run and outputs, on this G-buffer (no guard band: nothing to crop)
+        stage = PIPELINE.get(name)
         t0 = time.perf_counter()
-        if name == "hbao_limit":
-            value = LimitOut(hbao_limit(gbuffer, tolerance=params.tolerance,
-                                        max_count=params.max_count, **params.hbao_kwargs()), 0)
-            out = {"hbao_limit_occlusion": value.limit.occlusion, "hbao_limit_error": value.limit.error}
-        else:
-            value = SpreadOut(hbao_spread(gbuffer, seeds=params.seeds, **params.hbao_kwargs()))
-            out = {"hbao_spread_mean": value.spread.mean, "hbao_spread_spread": value.spread.spread,
-                   "hbao_spread_samples": value.spread.samples}
+        value = stage.run(StageContext(scene=None, params=params,
+                                       inputs={"gbuffer": SimpleNamespace(gbuffer=gbuffer)}))
+        out = {o.name: o.get(value) for o in stage.outputs}
         runs.append(StageRun(name, params_dict(params), time.perf_counter() - t0, tuple(out),
                              value.report))
         arrays.update(out)

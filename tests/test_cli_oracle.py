@@ -307,3 +307,35 @@ def test_reference_bad_depth_file_exits_2_with_one_line(tmp_path, capsys, name, 
                  "--out", str(tmp_path / "o")]) == 2
     _one_error_line(capsys, match)
     assert not (tmp_path / "o").exists()
+
+
+def test_compare_key_hbao_spread_needs_the_spread_and_refuses_a_tolerance(reference_dir, tmp_path, capsys):
+    cand = tmp_path / "c.npy"
+    with np.load(reference_dir / "result.npz") as npz:
+        np.save(cand, 1.0 - npz["hbao_occlusion"])
+    assert main(["compare", str(cand), "--reference", str(reference_dir), "--key", "hbao_spread"]) == 2
+    _one_error_line(capsys, "run reference (or render) with the hbao_spread effect")
+    assert main(["compare", str(cand), "--reference", str(reference_dir), "--key", "hbao_spread",
+                 "--tolerance", "0.1"]) == 2
+    _one_error_line(capsys, "--tolerance does not apply to --key hbao_spread")
+
+
+def test_render_and_compare_key_hbao_spread_end_to_end(tmp_path, capsys):
+    """The spread saved by render judges ssao-ref's own HBAO with another seed (consistent,
+    exit 0, verdict.json) and with half the radius (not, exit 1, one line on stderr)."""
+    out = tmp_path / "r"
+    assert main(["render", "corner", "--size", f"{W}x{H}", "--effects", "hbao_spread",
+                 "--out", str(out), "--quiet"]) == 0
+    gb = ssao_ref.rasterize(ssao_ref.builtin_scene("corner").mesh,
+                            ssao_ref.builtin_scene("corner").camera.resized(W, H))
+    np.save(tmp_path / "good.npy", ssao_ref.hbao(gb, seed=100))
+    np.save(tmp_path / "bad.npy", ssao_ref.hbao(gb, seed=100, radius=0.25))
+    capsys.readouterr()
+    args = ["--reference", str(out), "--key", "hbao_spread", "--candidate-is", "occlusion"]
+    assert main(["compare", str(tmp_path / "good.npy"), *args, "--out", str(tmp_path / "v")]) == 0
+    assert "consistent with HBAO" in capsys.readouterr().out
+    verdict = json.loads((tmp_path / "v" / "verdict.json").read_text())
+    assert verdict["consistent"] is True and verdict["seeds"] == 8
+    assert main(["compare", str(tmp_path / "bad.npy"), *args]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("ssao-ref: NOT consistent with HBAO")
