@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ssao_ref.study import run as study
-from ssao_ref.study.run import PARTS, _errors, _split, main, pareto_front
+from ssao_ref.study.run import PARTS, error_figures, error_split, main, pareto_front
 
 # ------------------------------------------------------------------------------ metrics
 
@@ -19,7 +19,7 @@ def test_errors_known_values_and_covered_mask():
     cand = np.array([[0.5, 0.2], [0.9, 0.0]])
     ref = np.array([[0.4, 0.4], [0.0, 0.0]])
     covered = np.array([[True, True], [False, True]])  # the 0.9 pixel is empty: left out
-    e = _errors(cand, ref, covered)
+    e = error_figures(cand, ref, covered)
     diff = np.array([0.1, -0.2, 0.0])
     assert e["rmse"] == pytest.approx(math.sqrt(np.mean(diff**2)))
     assert e["bias"] == pytest.approx(diff.mean())
@@ -28,19 +28,19 @@ def test_errors_known_values_and_covered_mask():
 
 def test_errors_empty_view_is_zero():
     z = np.zeros((3, 4))
-    assert _errors(z + 1, z, np.zeros((3, 4), bool)) == {"rmse": 0.0, "bias": 0.0, "p95": 0.0}
+    assert error_figures(z + 1, z, np.zeros((3, 4), bool)) == {"rmse": 0.0, "bias": 0.0, "p95": 0.0}
 
 
 def test_split_means_add_up_to_the_bias():
     rng = np.random.default_rng(3)
     kernel, limit, hf, mesh = rng.random((4, 20, 30))
     covered = rng.random((20, 30)) > 0.2
-    parts = _split(kernel, limit, hf, mesh, covered)
+    parts = error_split(kernel, limit, hf, mesh, covered)
     assert list(parts) == list(PARTS)
     total = sum(p["mean"] for p in parts.values())
-    assert total == pytest.approx(_errors(kernel, mesh, covered)["bias"], abs=1e-12)
+    assert total == pytest.approx(error_figures(kernel, mesh, covered)["bias"], abs=1e-12)
     # RMSEs do not add in general (and this example shows it)
-    assert sum(p["rmse"] for p in parts.values()) > _errors(kernel, mesh, covered)["rmse"]
+    assert sum(p["rmse"] for p in parts.values()) > error_figures(kernel, mesh, covered)["rmse"]
 
 
 def test_pareto_front_is_the_set_of_undominated_points():

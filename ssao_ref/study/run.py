@@ -111,6 +111,8 @@ __all__ = [
     "knob_effects",
     "main",
     "PARTS",
+    "error_figures",
+    "error_split",
 ]
 
 #: Eye-space AO radius of every configuration and reference, in world units (the built-in
@@ -264,7 +266,7 @@ def samplings() -> tuple:
 
 
 # ================================================================================ metrics
-def _errors(candidate, reference, covered) -> dict:
+def error_figures(candidate, reference, covered) -> dict:
     """Error of an occlusion image against a reference over the covered pixels, by
     :func:`ssao_ref.compare` (the oracle's metrics: every error figure of the study comes
     from it).
@@ -285,7 +287,7 @@ def _errors(candidate, reference, covered) -> dict:
     Examples
     --------
     >>> import numpy as np
-    >>> e = _errors(np.full((2, 2), 0.3), np.full((2, 2), 0.1), np.ones((2, 2), bool))
+    >>> e = error_figures(np.full((2, 2), 0.3), np.full((2, 2), 0.1), np.ones((2, 2), bool))
     >>> round(e["rmse"], 12), round(e["bias"], 12), round(e["p95"], 12)
     (0.2, 0.2, 0.2)
     """
@@ -297,11 +299,14 @@ def _errors(candidate, reference, covered) -> dict:
     return {"rmse": c.rmse, "bias": c.bias, "p95": c.p95_abs}
 
 
-def _split(candidate, limit, hf, mesh, covered) -> dict:
-    """Mean and RMSE of the three parts of ``candidate - mesh`` (module docstring)."""
+def error_split(candidate, limit, hf, mesh, covered) -> dict:
+    """Mean and RMSE of the three parts of ``candidate - mesh`` (module docstring, "split"):
+    discretization ``candidate - limit``, horizon model ``limit - hf``, missing information
+    ``hf - mesh``; a dict of :data:`PARTS` to ``{"mean", "rmse"}``. The means add up to the
+    bias against the mesh; the RMSEs do not add."""
     out = {}
     for name, (a, b) in zip(PARTS, ((candidate, limit), (limit, hf), (hf, mesh))):
-        e = _errors(a, b, covered)
+        e = error_figures(a, b, covered)
         out[name] = {"mean": e["bias"], "rmse": e["rmse"]}
     return out
 
@@ -476,7 +481,7 @@ def _limit(key, inputs) -> tuple[np.ndarray, float]:
         kw["sample_layers"] = layers
     hi = hbao(gb, directions=level, steps=level, **kw)[rows, cols]
     lo = hbao(gb, directions=check, steps=check, **kw)[rows, cols]
-    change = _errors(lo, hi, inputs["covered"])["rmse"]
+    change = error_figures(lo, hi, inputs["covered"])["rmse"]
     return hi.astype(np.float64), change
 
 
@@ -575,11 +580,11 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
             row["seconds_raster_extra"] = extra
             seconds += extra
         row["seconds"] = seconds
-        row.update(_errors(occ, mesh_ref, covered))
-        row["against_heightfield"] = _errors(occ, hf_ref, covered)
-        row["parts"] = _split(occ, limits[c.limit_key], hf_ref, mesh_ref, covered)
+        row.update(error_figures(occ, mesh_ref, covered))
+        row["against_heightfield"] = error_figures(occ, hf_ref, covered)
+        row["parts"] = error_split(occ, limits[c.limit_key], hf_ref, mesh_ref, covered)
         # what no number of directions x steps removes: the converged kernel against the mesh
-        row["floor"] = _errors(limits[c.limit_key], mesh_ref, covered)
+        row["floor"] = error_figures(limits[c.limit_key], mesh_ref, covered)
         rows.append(row)
 
     # -- the reference itself, against the converged reference (another seed)
@@ -600,7 +605,7 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
             "estimand": f"uniform, radius {RADIUS:g}, falloff {_FALLOFF[att_ref]}, mesh",
             "seconds_kernel": s, "seconds_runs": [float(t) for t in rtimes[key]], "seconds": s,
         }
-        row.update(_errors(routs[key], refs[(att_ref, "mesh")], covered))
+        row.update(error_figures(routs[key], refs[(att_ref, "mesh")], covered))
         row["against_heightfield"] = None
         row["parts"] = None
         row["floor"] = None
