@@ -18,6 +18,7 @@ from .oracle.buffers import (
     write_exr,
     write_image,
 )
+from .oracle.explain import Explanation, explain
 from .oracle.metrics import (
     CandidateWarning,
     Comparison,
@@ -101,5 +102,8 @@ __all__ = [
     "hbao_limit",
     "hbao_spread",
     "same_method_verdict",
+    # one pixel through the specifications
+    "Explanation",
+    "explain",
 ]
 __version__ = "0.1.0"

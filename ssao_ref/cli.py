@@ -117,6 +117,33 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("--tolerance", help="exit 1 when the RMSE is above this")
     c.add_argument("--out", help="write comparison.json, error_map.png, side_by_side.png here")
     c.add_argument("--quiet", action="store_true", help="no table")
+    e = sub.add_parser(
+        "explain",
+        help="trace one pixel through the specifications (where your shader and the oracle part)",
+        description="Trace one pixel through the plain specifications of HBAO and the "
+        "reference: per direction the samples, the depths read and moved, the angles, r, W(r), "
+        "AO and the running WAO; the rays and their hits. Prints the trace; with --out writes "
+        "trace.json and explain.png (each direction as a side view of the height field). The "
+        "G-buffer is a scene rasterized (default: the built-in default) or your depth buffer "
+        "(--depth --camera ..., as for reference).",
+    )
+    e.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
+    e.add_argument("--pixel", required=True, help="X,Y: column and row, row 0 at the top (as ssao-ref's pictures)")
+    e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, reference (default: hbao)")
+    e.add_argument("--size", help="override the scene camera's resolution, WIDTHxHEIGHT")
+    e.add_argument("--params", help="TOML/JSON file with [effects.hbao] / [effects.reference] tables")
+    e.add_argument("--depth", help="your depth buffer instead of a scene (with --camera, as for reference)")
+    e.add_argument("--depth-key", help="array (.npz) or channel (.exr) of the depth")
+    e.add_argument("--camera", help="camera file of --depth")
+    e.add_argument("--normals", help="eye-space normals (H, W, 3) of --depth")
+    e.add_argument("--kind", default="linear", help="depth kind of --depth (default: linear)")
+    e.add_argument("--depth-bits", type=int, choices=(16, 24, 32), help="UNORM bits of --depth")
+    e.add_argument("--empty", default="inf", choices=("inf", "far"), help="empty marker of a linear --depth")
+    e.add_argument("--flip-y", action="store_true", help="--depth and --normals have OpenGL's bottom-left origin")
+    e.add_argument("--mesh", help="the mesh of --depth (with --view), for the reference")
+    e.add_argument("--view", help="the pose of --depth's camera (world_from_eye or eye, target, up)")
+    e.add_argument("--out", help="write trace.json and explain.png here")
+    e.add_argument("--quiet", action="store_true", help="no table")
     sub.add_parser("scenes", help="list the built-in scenes")
     sub.add_parser("effects", help="list the effects (render stages)")
     st = sub.add_parser(
@@ -363,18 +390,20 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     return Result(arrays=arrays, report=tuple(runs), values=values)
 
 
-def _reference(args) -> int:
+def _depth_inputs(args):
+    """The G-buffer, the effect tables and the mesh (or None) of ``--depth --camera ...``,
+    checked: what ``reference`` and ``explain`` read from someone else's buffers."""
     import trimesh
 
     from .oracle.buffers import read_camera, read_depth, read_normals
-    from .oracle.output import save_result
     from .raster.depth import DEPTH_KINDS, gbuffer_from_depth
 
+    if args.camera is None:
+        raise ValueError("--depth needs --camera (the camera file it was rendered with)")
     if args.kind not in DEPTH_KINDS:
         raise ValueError(f"--kind must be one of {', '.join(DEPTH_KINDS)}; got {args.kind!r}")
     if (args.mesh is None) != (args.view is None):
         raise ValueError("--mesh and --view go together (the mesh is traced from the camera's pose)")
-    effects = _effect_list(args.effects, "--effects")
     camera = read_camera(args.camera, view=args.view)
     tables = _effect_tables(args.camera, only_effects=False)  # beside the camera, as in a scene
     if args.params:
@@ -409,6 +438,88 @@ def _reference(args) -> int:
             raise ValueError(f"--mesh: cannot load {args.mesh!r}: {exc}") from None
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
             raise ValueError(f"--mesh: {args.mesh!r} holds no triangles")
+    return gbuffer, tables, mesh, camera
+
+
+def _parse_pixel(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*,\s*(\d+)\s*", text or "")
+    if not m:
+        raise ValueError(f"--pixel must look like X,Y (column, row; e.g. 120,80), got {text!r}")
+    return int(m.group(1)), int(m.group(2))
+
+
+def _explain(args) -> int:
+    import json
+
+    from .methods.hbao import HBAOParams
+    from .oracle.buffers import write_atomic
+    from .oracle.explain import EXPLAINED, explain
+    from .oracle.metrics import matching_reference
+    from .pipeline.graph import make_params, params_dict
+    from .raster.rasterizer import rasterize
+
+    x, y = _parse_pixel(args.pixel)
+    effects = _effect_list(args.effects, "--effects")
+    unknown = [e for e in effects if e not in EXPLAINED]
+    if unknown:
+        raise ValueError(f"--effects: explain traces {', '.join(EXPLAINED)}; got {unknown[0]!r}")
+    if args.depth:
+        gbuffer, tables, mesh, _ = _depth_inputs(args)
+        where = f"depth buffer {args.depth!r}"
+    else:
+        scene = _load(args.scene)
+        if args.size:
+            scene = scene.with_size(*_parse_size(args.size))
+        gbuffer = rasterize(scene.mesh, scene.camera)
+        mesh = scene.mesh
+        tables = {k: dict(v) for k, v in scene.effects.items()}
+        if args.params:
+            tables.update(_effect_tables(args.params))
+        where = f"scene {scene.name or args.scene!r}"
+    h, w = gbuffer.shape
+    if not (0 <= x < w and 0 <= y < h):
+        raise ValueError(f"--pixel {x},{y} is outside the {w}x{h} image (X in [0, {w - 1}], "
+                         f"Y in [0, {h - 1}])")
+    hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
+    if "reference" in tables:
+        rp = dict(tables["reference"])
+    else:  # the estimand of the HBAO settings, on the mesh
+        rp = params_dict(matching_reference(hp, target="mesh"))
+    for key in ("target", "layer", "target_stderr"):
+        rp.pop(key, None)
+    if "reference" in effects and mesh is None:
+        raise ValueError("--effects reference needs the mesh: give --mesh and --view with --depth")
+    e = explain(gbuffer, x=x, y=y, effects=effects, mesh=mesh, hbao_params=hp,
+                reference_params=rp)
+    if not args.quiet:
+        print(f"{where}, {w}x{h}:")
+        print(e.table())
+    if args.out:
+        out = Path(args.out)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ValueError(f"cannot create output folder {str(out)!r}: {exc}") from None
+        write_atomic(out / "trace.json", (json.dumps(e.to_dict(), indent=2, allow_nan=False)
+                                          + "\n").encode())
+        written = ["trace.json"]
+        if "hbao" in effects:
+            import io
+
+            buf = io.BytesIO()
+            e.figure().savefig(buf, format="png", dpi=110)
+            write_atomic(out / "explain.png", buf.getvalue())
+            written.append("explain.png")
+        if not args.quiet:
+            print(f"wrote {', '.join(written)} to {args.out}")
+    return 0
+
+
+def _reference(args) -> int:
+    from .oracle.output import save_result
+
+    effects = _effect_list(args.effects, "--effects")
+    gbuffer, tables, mesh, camera = _depth_inputs(args)
     progress = not args.quiet and sys.stderr.isatty()
     result = run_on_gbuffer(gbuffer, effects, tables, mesh=mesh, progress=progress,
                             strict=args.strict)
@@ -649,6 +760,8 @@ def _run(args) -> int:
             return 0
         if args.command == "reference":
             return _reference(args)
+        if args.command == "explain":
+            return _explain(args)
         if args.command == "compare":
             return _compare(args)
         return _render(args)

@@ -45,6 +45,7 @@ def test_notebook_runs_in_a_kernel(path, monkeypatch, tmp_path):
     from nbclient import NotebookClient
 
     monkeypatch.setenv("MPLBACKEND", "Agg")  # the kernel inherits it: no display needed
+    monkeypatch.setenv("SSAO_REF_NOTEBOOK_SIZE", "small")  # notebooks that have a size switch
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb, timeout=CELL_TIMEOUT, kernel_name="python3",

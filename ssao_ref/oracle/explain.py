@@ -1,0 +1,366 @@
+"""One pixel explained: the specifications' trace, where a shader and the oracle part.
+
+:func:`explain` runs the plain specification of each asked-for kernel (:mod:`ssao_ref.spec`)
+at one pixel of a G-buffer and returns its trace next to the fast kernel's value there (they
+are equal to the equality tests' tolerance; the explanation says by how much they differ):
+
+- ``"hbao"`` (:func:`ssao_ref.spec.hbao.hbao_pixel`): per direction the screen points, the
+  pixels read, the depth read and moved to the sample point, ``H``, ``sin(theta_H)``,
+  ``sin(theta_T + bias)``, ``r``, ``W(r)``, ``AO``, whether the horizon rose, the rise and the
+  running ``WAO``;
+- ``"reference"`` (:func:`ssao_ref.spec.reference.reference_pixel_spec`, the mesh target): the
+  rays, their hits and weights, the estimate and its standard error.
+
+:meth:`Explanation.table` prints it, :meth:`Explanation.to_dict` gives JSON, and
+:meth:`Explanation.figure` draws the lecture's own picture: each direction as a side view of
+the height field, with the tangent line, the samples and the rising horizon.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from .._validation import check_int
+from ..methods.hbao import HBAOParams, hbao
+from ..raster.gbuffer import GBuffer
+from ..spec.hbao import hbao_pixel
+
+__all__ = ["EXPLAINED", "Explanation", "ReferenceExplanation", "explain"]
+
+#: The kernels :func:`explain` can trace.
+EXPLAINED = ("hbao", "reference")
+
+#: Directions drawn by :meth:`Explanation.figure` (the others are in the table and the JSON).
+_FIGURE_DIRECTIONS = 8
+
+
+#: Rays listed by :meth:`Explanation.table` (all of them are in the JSON).
+_TABLE_RAYS = 12
+
+
+@dataclass(frozen=True)
+class ReferenceExplanation:
+    """The reference specification at one pixel: its estimate, standard error and rays
+    (:class:`ssao_ref.spec.reference.RayTrace`; None where nothing was traced: an empty pixel,
+    or one whose primary ray misses the mesh)."""
+
+    estimate: float
+    stderr: float
+    rays: Any
+
+    def to_dict(self) -> dict:
+        out: dict[str, Any] = {"estimate": _num(self.estimate), "stderr": _num(self.stderr)}
+        r = self.rays
+        if r is None:
+            out["rays"] = []
+            return out
+        out.update(point=r.point.tolist(), normal=r.normal.tolist(), towards=r.towards.tolist(),
+                   bound=float(r.bound), replicate_means=r.replicate_means.tolist())
+        out["rays"] = [
+            {"origin": r.origin[k].tolist(), "direction": r.direction[k].tolist(),
+             "replicate": int(r.replicate[k]), "t": _num(r.t[k]), "face": int(r.face[k]),
+             "weight": float(r.weight[k])}
+            for k in range(len(r.t))
+        ]
+        return out
+
+
+@dataclass(frozen=True)
+class Explanation:
+    """What :func:`explain` returns for one pixel.
+
+    Attributes
+    ----------
+    x, y : int
+        The pixel (column, row; row 0 at the top).
+    hbao : ssao_ref.spec.hbao.PixelTrace or None
+        The HBAO specification's trace, when asked for.
+    hbao_fast : float or None
+        The fast :func:`ssao_ref.hbao`'s occlusion at the pixel, same settings.
+    reference : object or None
+        The reference specification's trace (:mod:`ssao_ref.spec.reference`), when asked for.
+    reference_fast : tuple of (float, float) or None
+        The fast :func:`ssao_ref.reference_ao`'s estimate and standard error at the pixel.
+    """
+
+    x: int
+    y: int
+    hbao: Any = None
+    hbao_fast: float | None = None
+    reference: Any = None
+    reference_fast: tuple[float, float] | None = None
+    params: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able data (``None`` for NaN and infinities)."""
+        out: dict[str, Any] = {"x": self.x, "y": self.y, "params": self.params}
+        if self.hbao is not None:
+            out["hbao"] = {"spec": self.hbao.to_dict(), "fast": _num(self.hbao_fast),
+                           "difference": _num(self.hbao.value - self.hbao_fast)}
+        if self.reference is not None:
+            est, se = self.reference_fast
+            out["reference"] = {"spec": self.reference.to_dict(), "fast": _num(est),
+                                "fast_stderr": _num(se)}
+        return out
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False)
+
+    def table(self) -> str:
+        """The trace as text: a header per kernel, then one row per sample (HBAO) or a
+        summary of the rays (reference)."""
+        lines = [f"pixel x={self.x}, y={self.y}"]
+        if self.hbao is not None:
+            lines += _hbao_table(self.hbao, self.hbao_fast)
+        if self.reference is not None:
+            lines += _reference_table(self.reference, self.reference_fast)
+        return "\n".join(lines)
+
+    def figure(self):
+        """A matplotlib Figure (no pyplot): each HBAO direction as a side view of the height
+        field along its slice, in eye units from ``P``: the samples ``S`` (``|H_xy|`` across,
+        ``H_z`` up, towards the eye), the tangent and the biased tangent, and the horizon
+        after each rise; ignored samples hollow. Needs the ``plot`` extra."""
+        from matplotlib.figure import Figure
+
+        if self.hbao is None or not self.hbao.directions:
+            fig = Figure(figsize=(6, 2))
+            ax = fig.add_subplot()
+            why = "no HBAO trace" if self.hbao is None else f"not sampled ({self.hbao.skipped})"
+            ax.text(0.5, 0.5, f"pixel x={self.x}, y={self.y}: {why}", ha="center", va="center")
+            ax.set_axis_off()
+            return fig
+        dirs = self.hbao.directions[:_FIGURE_DIRECTIONS]
+        ncols = min(4, len(dirs))
+        nrows = math.ceil(len(dirs) / ncols)
+        fig = Figure(figsize=(3.6 * ncols, 3.0 * nrows + 0.6), layout="constrained")
+        axes = fig.subplots(nrows, ncols, squeeze=False)
+        radius = self.hbao.params["radius"]
+        for ax, dt in zip(axes.flat, dirs):
+            _draw_direction(ax, dt, radius)
+        for ax in list(axes.flat)[len(dirs):]:
+            ax.set_axis_off()
+        more = "" if len(self.hbao.directions) <= _FIGURE_DIRECTIONS else \
+            f" (first {_FIGURE_DIRECTIONS} of {len(self.hbao.directions)} directions)"
+        fig.suptitle(f"HBAO at pixel x={self.x}, y={self.y}: occlusion {self.hbao.value:.4f} "
+                     f"(fast kernel {self.hbao_fast:.4f}){more}")
+        return fig
+
+
+def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
+            hbao_params=None, reference_params=None) -> Explanation:
+    """Trace one pixel through the specifications of the asked-for kernels.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input (its camera maps the pixel to eye space).
+    x, y : int
+        The pixel: column and row (row 0 at the top), inside the G-buffer.
+    effects : sequence of {"hbao", "reference"}
+        What to trace.
+    mesh : trimesh.Trimesh, optional
+        The world-space mesh, for ``"reference"`` (the mesh target).
+    hbao_params : HBAOParams or mapping, optional
+        HBAO's settings (:func:`ssao_ref.hbao`'s keywords; ``sample_layers`` must be 1).
+    reference_params : mapping, optional
+        The reference's settings (``radius``, ``samples``, ``weighting``, ``falloff``,
+        ``seed``: :func:`ssao_ref.reference_ao`'s keywords).
+
+    Returns
+    -------
+    Explanation
+        The traces and the fast kernels' values at the pixel.
+
+    Raises
+    ------
+    ValueError
+        For a pixel outside the G-buffer, an unknown effect, ``"reference"`` without a mesh.
+
+    Examples
+    --------
+    >>> from ssao_ref import builtin_scene, rasterize
+    >>> sc = builtin_scene("corner")
+    >>> gb = rasterize(sc.mesh, sc.camera.resized(32, 24))
+    >>> e = explain(gb, x=16, y=20, hbao_params={"radius": 0.3})
+    >>> abs(e.hbao.value - e.hbao_fast) < 1e-5
+    True
+    """
+    if not isinstance(gbuffer, GBuffer):
+        raise ValueError(f"gbuffer must be a GBuffer, got {type(gbuffer).__name__}")
+    h, w = gbuffer.shape
+    x = check_int(x, "x", minimum=0, maximum=w - 1)
+    y = check_int(y, "y", minimum=0, maximum=h - 1)
+    if isinstance(effects, str):
+        effects = [e.strip() for e in effects.split(",") if e.strip()]
+    unknown = [e for e in effects if e not in EXPLAINED]
+    if unknown or not effects:
+        raise ValueError(f"effects must name some of {', '.join(EXPLAINED)}; got {list(effects)!r}")
+    out: dict[str, Any] = {"x": x, "y": y, "params": {}}
+    if "hbao" in effects:
+        hp = _hbao_params(hbao_params)
+        kwargs = {f.name: getattr(hp, f.name) for f in fields(hp)}
+        out["hbao"] = hbao_pixel(gbuffer, y, x, trace=True, **kwargs)
+        mask = np.zeros(gbuffer.shape, bool)
+        mask[y, x] = True
+        out["hbao_fast"] = float(hbao(gbuffer, pixels=mask, **kwargs)[y, x])
+        out["params"]["hbao"] = kwargs
+    if "reference" in effects:
+        if mesh is None:
+            raise ValueError("effect 'reference' needs the mesh (mesh=..., --mesh and --view)")
+        from ..reference.estimator import reference_ao
+        from ..spec.reference import reference_pixel_spec
+
+        rp = dict(reference_params or {})
+        rp.pop("target", None)
+        est, se, rays = reference_pixel_spec(mesh, gbuffer, y, x, **rp)
+        out["reference"] = ReferenceExplanation(float(est), float(se), rays)
+        # the fast reference at that pixel alone: a point's estimate does not depend on which
+        # other points are traced with it (its pattern is seeded by its own index y W + x)
+        single = _only_pixel(gbuffer, y, x)
+        fast = reference_ao(mesh, single, **rp)
+        out["reference_fast"] = (float(fast.occlusion[y, x]), float(fast.stderr[y, x]))
+        out["params"]["reference"] = rp
+    return Explanation(**out)
+
+
+# ---------------------------------------------------------------------------- helpers
+def _hbao_params(params) -> HBAOParams:
+    if params is None:
+        hp = HBAOParams()
+    elif isinstance(params, HBAOParams):
+        hp = params
+    else:
+        names = {f.name for f in fields(HBAOParams)}
+        unknown = sorted(set(params) - names)
+        if unknown:
+            raise ValueError(f"hbao_params: unknown parameter(s) {', '.join(unknown)}; known: "
+                             f"{', '.join(sorted(names))}")
+        hp = HBAOParams(**params)
+    if hp.sample_layers != 1:
+        raise ValueError(f"explain traces one sampled layer; sample_layers={hp.sample_layers!r} "
+                         "(the multi-layer choice is specified in ssao_ref.spec.multilayer)")
+    return hp
+
+
+def _only_pixel(gbuffer: GBuffer, y: int, x: int) -> GBuffer:
+    """The G-buffer with every other pixel of layer 0 empty (its depth error kept)."""
+    import dataclasses
+
+    depth = np.full_like(gbuffer.depth, np.inf)
+    depth[:, y, x] = gbuffer.depth[:, y, x]
+    return dataclasses.replace(gbuffer, depth=depth)
+
+
+def _num(v):
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _f(v, fmt="{:.4f}") -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+    return fmt.format(v)
+
+
+def _hbao_table(t, fast) -> list[str]:
+    p = t.params
+    lines = [f"HBAO (spec) {t.value:.6f}, fast kernel {fast:.6f}, difference "
+             f"{t.value - fast:+.2e}; R={p['radius']:g} directions={p['directions']} "
+             f"steps={p['steps']} bias={p['angle_bias_deg']:g} deg attenuation="
+             f"{p['attenuation']}"]
+    if t.skipped:
+        lines.append(f"  not sampled: {t.skipped} (z_P={_f(t.z_P)}, R_px={_f(t.R_px)})")
+        return lines
+    lines.append(f"  z_P={t.z_P:.5f}  P={_vec(t.P)}  N={_vec(t.N)}  R_px={t.R_px:.3f}  "
+                 f"step={t.step_px:.3f} px  rotation={math.degrees(t.rotation_rad):.2f} deg  "
+                 f"jitter={t.jitter:.4f}")
+    head = (f"  {'k':>3} {'t px':>7} {'read (y,x)':>11} {'z read':>9} {'z_S':>9} "
+            f"{'sinH':>8} {'sinT+b':>8} {'r':>7} {'W':>7} {'AO':>8} {'rise':>8} {'WAO':>8}  note")
+    for dt in t.directions:
+        lines.append(f"  direction {dt.i}: phi={math.degrees(dt.phi_rad):.2f} deg  "
+                     f"sin(theta_T)={dt.sin_theta_T:+.4f}  sin(theta_T+bias)="
+                     f"{dt.sin_theta_T_bias:+.4f}  WAO={dt.WAO:.5f}")
+        lines.append(head)
+        for s in dt.samples:
+            read = "-" if s.pixel is None else f"({s.pixel[0]},{s.pixel[1]})"
+            note = s.ignored or ("rose" if s.horizon_rose else "")
+            lines.append(
+                f"  {s.k:>3} {s.t_px:>7.3f} {read:>11} {_f(s.depth_read):>9} {_f(s.depth):>9} "
+                f"{_f(s.sin_theta_H, '{:+.4f}'):>8} {s.sin_theta_T_bias:>+8.4f} "
+                f"{_f(s.r, '{:.3f}'):>7} {_f(s.W, '{:.3f}'):>7} {_f(s.AO, '{:+.4f}'):>8} "
+                f"{s.rise:>8.4f} {s.WAO:>8.4f}  {note}")
+    lines.append(f"  mean WAO {t.mean_WAO:.6f} -> occlusion {t.value:.6f} (clipped to [0, 1])")
+    return lines
+
+
+def _reference_table(t, fast) -> list[str]:
+    est, se = fast
+    lines = [f"reference (spec, trimesh's NumPy intersector) {t.estimate:.5f} +- {t.stderr:.5f}; "
+             f"fast (Embree) {est:.5f} +- {se:.5f}; difference {t.estimate - est:+.2e}"]
+    r = t.rays
+    if r is None:
+        lines.append("  nothing traced (an empty pixel, or its primary ray misses the mesh)")
+        return lines
+    lines.append(f"  point {_vec(r.point)}  normal {_vec(r.normal)}  towards {_vec(r.towards)}  "
+                 f"origin offset bound {r.bound:.2e}")
+    lines.append(f"  {len(r.t)} rays, {int(r.occluded.sum())} blocked; replicate means "
+                 + " ".join(f"{m:.3f}" for m in r.replicate_means))
+    lines.append(f"  {'ray':>4} {'rep':>4} {'direction':>28} {'t':>9} {'face':>7} {'weight':>7}")
+    for k in range(min(_TABLE_RAYS, len(r.t))):
+        lines.append(f"  {k:>4} {int(r.replicate[k]):>4} {_vec(r.direction[k]):>28} "
+                     f"{_f(float(r.t[k]), '{:.4f}'):>9} {int(r.face[k]):>7} {float(r.weight[k]):>7.3f}")
+    if len(r.t) > _TABLE_RAYS:
+        lines.append(f"  ... {len(r.t) - _TABLE_RAYS} more rays in the JSON")
+    return lines
+
+
+def _vec(v) -> str:
+    return "-" if v is None else "(" + ", ".join(f"{c:+.4f}" for c in v) + ")"
+
+
+def _draw_direction(ax, dt, radius):
+    """One direction's side view: across |H_xy| (eye units along the slice), up H_z."""
+    ax.axhline(0.0, color="0.85", lw=0.8)
+    ax.axvline(0.0, color="0.85", lw=0.8)
+    reach = radius
+    # the tangent and the biased tangent, as lines of slope tan(theta) from P
+    for sin_t, style, label in ((dt.sin_theta_T, "-", "tangent"),
+                                (dt.sin_theta_T_bias, "--", "tangent + bias")):
+        cos_t = math.sqrt(max(0.0, 1.0 - sin_t * sin_t))
+        ax.plot([0.0, reach * cos_t], [0.0, reach * sin_t], style, color="tab:blue", lw=1,
+                label=label)
+    xs, zs, used = [], [], []
+    for s in dt.samples:
+        if s.H is None:
+            continue
+        across = math.hypot(s.H[0], s.H[1])
+        xs.append(across)
+        zs.append(s.H[2])
+        used.append(s.ignored is None)
+        if s.horizon_rose:  # the horizon after this rise: the line from P through S
+            ax.plot([0.0, across], [0.0, s.H[2]], color="tab:red", lw=0.8, alpha=0.7)
+    xs, zs, used = np.array(xs), np.array(zs), np.array(used, bool)
+    if xs.size:
+        ax.plot(xs[used], zs[used], "o", color="k", ms=4, label="samples S")
+        ax.plot(xs[~used], zs[~used], "o", mfc="none", color="0.5", ms=4, label="ignored")
+        ax.plot(xs, zs, color="0.6", lw=0.6)  # the height field along the slice
+    circle = np.linspace(-math.pi / 2, math.pi / 2, 100)  # the sphere of radius R, seen side on
+    ax.plot(radius * np.cos(circle), radius * np.sin(circle), ":", color="0.7", lw=0.8)
+    ax.set_title(f"direction {dt.i}: phi {math.degrees(dt.phi_rad):.0f} deg, WAO {dt.WAO:.3f}",
+                 fontsize=9)
+    ax.set_xlabel("|H_xy| (eye units)", fontsize=8)
+    ax.set_ylabel("H_z (towards the eye)", fontsize=8)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.tick_params(labelsize=7)
+    if dt.i == 0:
+        ax.legend(fontsize=6, loc="upper right")

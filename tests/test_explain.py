@@ -1,0 +1,118 @@
+"""``ssao_ref.explain`` and ``ssao-ref explain``: one pixel through the specifications.
+
+That the specifications equal the fast kernels at every pixel is proven in ``tests/spec``;
+here: the explanation carries the specification's own value and the fast kernel's value at
+that pixel as the full image has it, and its table, JSON, figure and command line.
+"""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ssao_ref
+from ssao_ref import builtin_scene, explain, hbao, rasterize, reference_ao
+from ssao_ref.cli import main
+from ssao_ref.spec.hbao import hbao_pixel
+
+W, H = 48, 36
+
+
+@pytest.fixture(scope="module")
+def scene():
+    sc = builtin_scene("default")
+    cam = sc.camera.resized(W, H)
+    return sc, rasterize(sc.mesh, cam)
+
+
+def test_explain_carries_the_spec_and_the_fast_kernel_at_the_pixel(scene):
+    sc, gb = scene
+    params = {"radius": 0.5, "angle_bias_deg": 10.0}
+    full = hbao(gb, **params)
+    for x, y in ((10, 30), (24, 20), (40, 8)):
+        e = explain(gb, x=x, y=y, hbao_params=params)
+        assert e.hbao.value == hbao_pixel(gb, y, x, **params)
+        assert e.hbao_fast == float(full[y, x])  # one pixel computed alone is the full image's
+        # the equality tests' tolerance is per pixel and derived (tests/spec); at these
+        # pixels the two are within float32 rounding of a few operations
+        assert abs(e.hbao.value - e.hbao_fast) < 1e-5
+
+
+def test_explain_reference_is_the_spec_and_embree_at_the_pixel(scene):
+    sc, gb = scene
+    rp = {"samples": 32, "radius": 0.5, "weighting": "uniform", "falloff": "quadratic"}
+    e = explain(gb, x=24, y=30, effects=("reference",), mesh=sc.mesh, reference_params=rp)
+    ref = reference_ao(sc.mesh, gb, **rp)
+    est, se = e.reference_fast
+    assert est == float(ref.occlusion[30, 24]) and se == float(ref.stderr[30, 24])
+    # tests/spec/test_reference_spec.py: Embree and trimesh agree ray by ray here
+    assert e.reference.estimate == pytest.approx(est, abs=1e-6)
+    d = e.reference.to_dict()
+    assert len(d["rays"]) == 32
+    assert sum(r["weight"] for r in d["rays"]) / 32 == pytest.approx(e.reference.estimate, abs=1e-12)
+
+
+def test_table_json_and_figure(scene):
+    pytest.importorskip("matplotlib")
+    sc, gb = scene
+    e = explain(gb, x=24, y=20)
+    text = e.table()
+    assert text.startswith("pixel x=24, y=20")
+    assert text.count("direction ") == 8 and "WAO" in text
+    d = json.loads(json.dumps(e.to_dict(), allow_nan=False))
+    spec = d["hbao"]["spec"]
+    assert len(spec["directions"]) == 8 and len(spec["directions"][0]["samples"]) == 8
+    assert spec["value"] == e.hbao.value
+    fig = e.figure()
+    assert len([ax for ax in fig.axes if ax.get_visible() and ax.has_data()]) == 8
+
+
+def test_explain_refuses_bad_input(scene):
+    sc, gb = scene
+    with pytest.raises(ValueError, match="x must be"):
+        explain(gb, x=W, y=0)
+    with pytest.raises(ValueError, match="effects must name"):
+        explain(gb, x=0, y=0, effects=("gtao",))
+    with pytest.raises(ValueError, match="needs the mesh"):
+        explain(gb, x=0, y=0, effects=("reference",))
+    with pytest.raises(ValueError, match="sample_layers"):
+        explain(gb, x=0, y=0, hbao_params={"sample_layers": 2})
+
+
+def test_an_empty_pixel_is_explained_as_not_sampled():
+    sc = builtin_scene("grazing-floor")
+    gb = rasterize(sc.mesh, sc.camera.resized(W, H))
+    y, x = np.argwhere(~np.isfinite(gb.depth[0]))[0]
+    e = explain(gb, x=int(x), y=int(y))
+    assert e.hbao.skipped == "empty" and e.hbao.value == 0.0 == e.hbao_fast
+    assert "not sampled: empty" in e.table()
+
+
+def test_cli_explain_prints_and_writes_the_trace(tmp_path, capsys):
+    out = tmp_path / "e"
+    assert main(["explain", "default", "--size", f"{W}x{H}", "--pixel", "24,20",
+                 "--effects", "hbao,reference", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "HBAO (spec)" in text and "reference (spec" in text
+    trace = json.loads((out / "trace.json").read_text())
+    assert trace["x"] == 24 and trace["y"] == 20 and "reference" in trace
+    assert (out / "explain.png").is_file()
+    # the same pixel from the scene file's settings through the Python API
+    sc = builtin_scene("default").with_size(W, H)
+    hp = dict(sc.effects.get("hbao") or {})
+    e = ssao_ref.explain(rasterize(sc.mesh, sc.camera), x=24, y=20, hbao_params=hp)
+    assert trace["hbao"]["spec"]["value"] == e.hbao.value
+
+
+def test_cli_explain_on_a_depth_buffer_and_its_errors(tmp_path, capsys):
+    ex = Path(__file__).resolve().parents[1] / "data" / "examples" / "gl-default"
+    args = ["explain", "--depth", f"{ex}/depth.pfm", "--kind", "window", "--camera",
+            f"{ex}/camera.toml", "--normals", f"{ex}/normals.pfm", "--params", f"{ex}/params.toml"]
+    assert main(args + ["--pixel", "160,200", "--quiet"]) == 0
+    assert main(args + ["--pixel", "320,10"]) == 2
+    assert "outside the 320x240 image" in capsys.readouterr().err
+    assert main(args + ["--pixel", "1;2"]) == 2
+    assert "--pixel must look like X,Y" in capsys.readouterr().err
+    assert main(args + ["--pixel", "10,10", "--effects", "reference"]) == 2
+    assert "needs the mesh" in capsys.readouterr().err
