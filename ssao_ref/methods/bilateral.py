@@ -735,8 +735,13 @@ def joint_bilateral_upsample(
         s = check_real(scale, "scale", positive=True)
         uy = (np.arange(H, dtype=np.float64) + 0.5 - H / 2.0) * s + (h / 2.0 - 0.5)
         ux = (np.arange(W, dtype=np.float64) + 0.5 - W / 2.0) * s + (w / 2.0 - 0.5)
-    cy = np.clip(np.floor(uy + 0.5).astype(np.intp), 0, h - 1)
-    cx = np.clip(np.floor(ux + 0.5).astype(np.intp), 0, w - 1)
+    if scale is None:  # round(p_low), ties up, in integers: (y + 0.5) h / H - 0.5 + 0.5 floored
+        # (the float64 product can fall an ulp below an exact tie: 14.5 came out 14.4999...)
+        cy = (2 * np.arange(H, dtype=np.intp) + 1) * h // (2 * H)
+        cx = (2 * np.arange(W, dtype=np.intp) + 1) * w // (2 * W)
+    else:
+        cy = np.clip(np.floor(uy + 0.5).astype(np.intp), 0, h - 1)
+        cx = np.clip(np.floor(ux + 0.5).astype(np.intp), 0, w - 1)
     r = radius
     lo_pad = np.pad(lo, r, mode=border)
     g_lo_k, spec = _prepare_guide(g_lo, kind, value, relative)
