@@ -11,9 +11,13 @@ The lecture (VGP353 week 9, "Horizon-Based AO" slides) and Bavoil, Sainz & Dimit
 4. Per-sample attenuation ``W(r) = 1 - r^2``, ``r = |S - P| / R``, with the incremental update
    ``WAO += W(S) (AO - AO_prev)`` whenever the horizon rises.
 
-The module is the parameters (:class:`HBAOParams`), their validation, the one kernel
-(``_exact_kernel``: every line cites the slide it implements; the Notes of :func:`hbao` list
-each deviation) and the render stage.
+The definition is the specification :func:`ssao_ref.spec.hbao.hbao_pixel`: one pixel in the
+slides' names, each deviation a named function, read against the slides line by line. This
+module is its schedule, for speed (chunks of pixels, work arrays that hand their memory on),
+proven equal to it at every pixel of the built-in scenes and of generated G-buffers to a
+per-pixel rounding bound (``tests/spec/test_hbao_spec.py``): the parameters
+(:class:`HBAOParams`), their validation, the one kernel (``_exact_kernel``; the Notes of
+:func:`hbao` state what it computes and each deviation) and the render stage.
 """
 
 from __future__ import annotations
