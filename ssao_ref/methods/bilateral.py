@@ -786,7 +786,7 @@ def joint_bilateral_upsample(
         out[y0:y1] = np.where(ok, num, nearest)
 
     if lattice_x is not None:
-        _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, (cy, cx), (fy, fx),
+        upsample_on_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, (cy, cx), (fy, fx),
                           (lattice_y, lattice_x), offsets, r, tuning)
     else:
         _run_tiles(tile, 0, H, H * W, tuning)
@@ -829,7 +829,7 @@ def _lattice(c: np.ndarray, f: dict, offsets) -> int | None:
     return period
 
 
-def _upsample_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, periods,
+def upsample_on_lattice(out, lo, lo_pad, glo_pad, g_hi_k, spec, centres, weights, periods,
                       offsets, r, tuning: BilateralTuning) -> None:
     """:func:`joint_bilateral_upsample`'s sums on a lattice (:func:`_lattice`), into ``out``.
 

@@ -272,8 +272,8 @@ def test_the_lattice_path_is_the_one_tested():
     # gathers tuning does not: both are compared with the spec above
     low, g_lo, g_hi = np.zeros((10, 13)), np.ones((10, 13)), np.ones((19, 25))
     for tuning, calls in ((TUNINGS["default"], 1), (TUNINGS["gathers"], 0)):
-        with mock.patch.object(fast_module, "_upsample_lattice",
-                               wraps=fast_module._upsample_lattice) as lattice:
+        with mock.patch.object(fast_module, "upsample_on_lattice",
+                               wraps=fast_module.upsample_on_lattice) as lattice:
             joint_bilateral_upsample(low, g_lo, g_hi, **UPSAMPLE_CASES[0], tuning=tuning)
         assert lattice.call_count == calls
 
