@@ -67,6 +67,11 @@ _GATHERED_STEPS = 8
 _GATHERED_GROUPS = 8
 assert _BLOCK[0] % TILE == 0 and _BLOCK[1] % TILE == 0  # every whole block has one pattern
 
+#: ``g_P = R / z_P`` from which a chunk clamps its samples' ``g_S`` at 0 (a sample behind the eye
+#: is ignored): a sample can only be behind the eye and inside the sphere when ``R > z_P``
+#: (``g_P > 1``); half of that leaves room for float32 rounding.
+_EYE_IN_SPHERE_G = 0.5
+
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
 #: to ``|dir|``) so that the tangent plane stays defined; the rasterizer turns normals toward
 #: the camera, so only exactly edge-on triangles reach it.
@@ -655,6 +660,10 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     # memory traffic)
     g_p = ws.array("g_p", 1, n)
     np.take(field.g, base, out=g_p[0])
+    # a sample can fall behind the eye (below) only inside a sphere that holds the eye: |H| < R
+    # with |H| > z_P, so R > z_P, g_P > 1; checked with half of that for float32's rounding
+    # (a chunk without such a pixel skips the clamp: the answer is the same)
+    eye_in_sphere = bool(np.any(g_p >= _EYE_IN_SPHERE_G))
     G_g = ws.array("G_g", 2, n)  # g_P G: the screen gradient of g on P's tangent plane
     np.multiply(G, g_p, out=G_g)
     m_s = ws.array("m_s", 1, n)
@@ -749,6 +758,11 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
             np.subtract(sigma_pm[1], correction_g, out=sigma_pm[1])
         # the moved sample's g_S; only now, as the correction may be in g_S's memory
         np.add(sigma, g_p, out=g_s)
+        # a sample moved behind the eye (g_S <= 0: its inverse depth turned negative along a
+        # steep tangent plane) lies on no height field and is ignored like an empty one:
+        # g_S = 0 gives r = inf below, so W = 0 (NaN, empty, stays NaN)
+        if eye_in_sphere:
+            np.maximum(g_s, 0.0, out=g_s)
         # sigma = (g_S - g_P) / g_P = z_P / z_S - 1
         np.divide(sigma, g_p, out=sigma)
         # e = sigma - t eps / m (rows -: + t eps / m)
