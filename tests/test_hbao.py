@@ -653,7 +653,7 @@ def test_hbao_whole_blocks_read_by_slicing_equal_the_same_pixels_read_by_gathers
     if gathered_steps is not None:
         monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", gathered_steps)
         monkeypatch.setattr(hbao_module, "_GATHERED_GROUPS", gathered_steps)
-    rows, cols = hbao_module._BLOCK
+    rows, cols = hbao_module.BLOCK
     scene = builtin_scene("default")
     gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=cols, height=cols))
     kw = dict(directions=8, steps=3)

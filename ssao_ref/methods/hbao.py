@@ -54,7 +54,7 @@ SAMPLINGS = ("exact",)
 #: elements (4 directions x 16k pixels), and compact, so that its samples read a small part
 #: of the height field; measured fastest of (16, 1024) to (128, 128) on ``bench_hbao.py``'s
 #: default scene. Every pixel is computed on its own, so results do not depend on it.
-_BLOCK = (32, 512)
+BLOCK = (32, 512)
 
 #: Steps up to which a chunk's step multipliers ``a``, ``a^2`` are gathered once for all its
 #: groups of directions (3% faster at 8 x 8 on `default`, median of 21 alternated rounds;
@@ -65,7 +65,7 @@ _GATHERED_STEPS = 8
 #: directions (made once per call; memory: ``4 x`` this many rows); beyond, they are gathered
 #: per group and chunk.
 _GATHERED_GROUPS = 8
-assert _BLOCK[0] % TILE == 0 and _BLOCK[1] % TILE == 0  # every whole block has one pattern
+assert BLOCK[0] % TILE == 0 and BLOCK[1] % TILE == 0  # every whole block has one pattern
 
 #: ``g_P = R / z_P`` from which a chunk clamps its samples' ``g_S`` at 0 (a sample behind the eye
 #: is ignored): a sample can only be behind the eye and inside the sphere when ``R > z_P``
@@ -75,7 +75,7 @@ _EYE_IN_SPHERE_G = 0.5
 #: ``N . dir`` of a normal that is exactly edge-on to its view ray is clamped to this (relative
 #: to ``|dir|``) so that the tangent plane stays defined; the rasterizer turns normals toward
 #: the camera, so only exactly edge-on triangles reach it.
-_EDGE_ON = 1e-6
+EDGE_ON = 1e-6
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -331,7 +331,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     was removed. ``sampling`` stays the place where a faster, documented variant would be
     selected.
 
-    **Implementation.** The pixels are processed in contiguous blocks of :data:`_BLOCK`
+    **Implementation.** The pixels are processed in contiguous blocks of :data:`BLOCK`
     pixels, each with its entry of the 4x4 rotation tile. A whole block is read and written
     by slicing, with one tile pattern for all whole blocks; the pixels of other blocks (image
     edges, empty pixels, a sparse ``pixels`` mask) are gathered in image order into chunks of
@@ -468,7 +468,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     entry_of_x = (np.arange(w) - g) % TILE
     # flat views of the per-pixel inputs, read by flat index
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
-    rows, cols = _BLOCK
+    rows, cols = BLOCK
     capacity = rows * cols
     workspace = _Workspace(capacity, dtype)
     # P's flat index in the height field, in the kernel's index type
@@ -495,7 +495,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         return pattern(entry_of_y.take(whole_i) + entry_of_x.take(whole_j), keep=True)
 
     def compute_block(y0, x0):
-        """The whole block of ``_BLOCK`` pixels at ``(y0, x0)``."""
+        """The whole block of ``BLOCK`` pixels at ``(y0, x0)``."""
         block = (slice(y0, y0 + rows), slice(x0, x0 + cols))
         out[block] = _exact_kernel(
             field, whole_base + ((y0 + pad) * wp + (x0 + pad)), np.tile(u_of_x[x0:x0 + cols], rows),
@@ -649,7 +649,7 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     # (..., 3) rows -> three contiguous float64 rows
     np.copyto(normal64.reshape(3, *normal.shape[:-1]), np.moveaxis(normal, -1, 0))
     n_x, n_y, n_z = normal64
-    n_dot_dir = np.minimum(n_x * u + n_y * v - n_z, -_EDGE_ON * np.sqrt(m))  # < 0: faces us
+    n_dot_dir = np.minimum(n_x * u + n_y * v - n_z, -EDGE_ON * np.sqrt(m))  # < 0: faces us
     G = ws.array("G", 2, n)  # the screen gradient of g / g_P on P's tangent plane
     np.divide(n_x * s, n_dot_dir, out=G[0], casting="same_kind")
     np.divide(n_y * -s, n_dot_dir, out=G[1], casting="same_kind")

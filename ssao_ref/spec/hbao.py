@@ -105,7 +105,7 @@ SKIPPED = ("empty", "radius_under_1px")
 
 #: ``N . dir_P`` of a normal that is (within this, relative to ``|dir_P|``) edge-on to its view
 #: ray is clamped to ``-EDGE_ON |dir_P|`` (:func:`edge_on_clamp`); the value of the fast
-#: kernel's ``_EDGE_ON`` (a test checks they are equal).
+#: kernel's ``EDGE_ON`` (a test checks they are equal).
 EDGE_ON = 1e-6
 
 _P = HBAOParams  # the defaults are HBAOParams' fields, written once there
@@ -517,7 +517,7 @@ def tangent_in_slice(N: Vec3, dir_P: Vec3, D: Vec3) -> Vec3:
 
 
 def edge_on_clamp(N: Vec3, dir_P: Vec3) -> Vec3:
-    """*Deviation* (the fast kernel's ``_EDGE_ON`` clamp, a detail the Notes leave open): the
+    """*Deviation* (the fast kernel's ``EDGE_ON`` clamp, a detail the Notes leave open): the
     normal of P's tangent plane. A normal faces the eye, ``N . dir_P < 0``; one that is edge-on
     to its view ray (``N . dir_P > -EDGE_ON |dir_P|``; the rasterizer turns normals toward the
     camera, so only exactly edge-on triangles get there) has no tangent plane that the samples

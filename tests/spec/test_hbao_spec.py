@@ -482,10 +482,10 @@ def test_hbao_equals_spec_on_a_sampled_layer_1():
 
 
 def test_hbao_equals_spec_in_whole_blocks():
-    # the kernel's whole-block path (a fully active block of _BLOCK pixels, read by slicing,
+    # the kernel's whole-block path (a fully active block of BLOCK pixels, read by slicing,
     # with one pattern for all of them) only runs on images of at least 32 x 512 covered
     # pixels: the spec at a sample of its pixels (a pixel's value does not depend on others)
-    rows, cols = fast_module._BLOCK
+    rows, cols = fast_module.BLOCK
     cam = ssao_ref.Camera(cols, rows, fov_y_deg=5.0)
     d = cam.pixel_directions_eye()
     depth = 3.0 / (d @ np.array([0.05, 0.4, 1.0]) / -np.linalg.norm([0.05, 0.4, 1.0]))
@@ -714,7 +714,7 @@ def test_hbao_spec_pixels_mask_computes_just_those():
 
 
 def test_edge_on_clamp_is_the_kernels():
-    assert spec.EDGE_ON == fast_module._EDGE_ON
+    assert spec.EDGE_ON == fast_module.EDGE_ON
     dir_P = np.array([0.3, -0.2, -1.0])
     edge_on = np.cross(dir_P, [0.0, 1.0, 0.0])  # N . dir_P = 0
     N_plane = spec.edge_on_clamp(edge_on, dir_P)
