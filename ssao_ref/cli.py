@@ -129,7 +129,8 @@ def _build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
     e.add_argument("--pixel", required=True, help="X,Y: column and row, row 0 at the top (as ssao-ref's pictures)")
-    e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, reference (default: hbao)")
+    e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, multilayer (brute force: "
+                   "give small steps), reference (default: hbao)")
     e.add_argument("--size", help="override the scene camera's resolution, WIDTHxHEIGHT")
     e.add_argument("--params", help="TOML/JSON file with [effects.hbao] / [effects.reference] tables")
     e.add_argument("--depth", help="your depth buffer instead of a scene (with --camera, as for reference)")
@@ -449,6 +450,7 @@ def _parse_pixel(text: str) -> tuple[int, int]:
 
 
 def _explain(args) -> int:
+    import dataclasses
     import json
 
     from .methods.hbao import HBAOParams
@@ -470,17 +472,20 @@ def _explain(args) -> int:
         scene = _load(args.scene)
         if args.size:
             scene = scene.with_size(*_parse_size(args.size))
-        gbuffer = rasterize(scene.mesh, scene.camera)
-        mesh = scene.mesh
         tables = {k: dict(v) for k, v in scene.effects.items()}
         if args.params:
             tables.update(_effect_tables(args.params))
+        layers = int(tables.get("multilayer", {}).get("layers", 3)) if "multilayer" in effects else 1
+        gbuffer = rasterize(scene.mesh, scene.camera, layers=layers)
+        mesh = scene.mesh
         where = f"scene {scene.name or args.scene!r}"
     h, w = gbuffer.shape
     if not (0 <= x < w and 0 <= y < h):
         raise ValueError(f"--pixel {x},{y} is outside the {w}x{h} image (X in [0, {w - 1}], "
                          f"Y in [0, {h - 1}])")
     hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
+    if "multilayer" in effects:  # the multilayer effect's layers, sampled by the brute force
+        hp = dataclasses.replace(hp, sample_layers=gbuffer.layers - hp.layer)
     if "reference" in tables:
         rp = dict(tables["reference"])
     else:  # the estimand of the HBAO settings, on the mesh

@@ -76,8 +76,23 @@ def test_explain_refuses_bad_input(scene):
         explain(gb, x=0, y=0, effects=("gtao",))
     with pytest.raises(ValueError, match="needs the mesh"):
         explain(gb, x=0, y=0, effects=("reference",))
-    with pytest.raises(ValueError, match="sample_layers"):
-        explain(gb, x=0, y=0, hbao_params={"sample_layers": 2})
+    with pytest.raises(ValueError, match="the G-buffer has 1"):
+        explain(gb, x=0, y=0, effects=("multilayer",), hbao_params={"sample_layers": 2})
+
+
+def test_explain_multilayer_is_the_brute_force_and_the_fast_kernel_at_the_pixel():
+    sc = builtin_scene("sphere-on-plane")
+    gb = rasterize(sc.mesh, sc.camera.resized(W, H), layers=3)
+    params = {"steps": 4, "directions": 4, "sample_layers": 3}
+    full = hbao(gb, **params)
+    e = explain(gb, x=24, y=24, effects=("multilayer", "hbao"), hbao_params=params)
+    assert e.multilayer_fast == float(full[24, 24])
+    # tests/spec/test_multilayer_spec.py: within float32 rounding of a few operations here
+    assert abs(e.multilayer.occlusion - e.multilayer_fast) < 1e-5
+    assert e.hbao.params["sample_layers"] == 1  # "hbao" is the one-layer kernel
+    assert all(len(d.best_layers) == 4 for d in e.multilayer.directions)
+    assert "best layers per step" in e.table()
+    json.dumps(e.to_dict(), allow_nan=False)
 
 
 def test_an_empty_pixel_is_explained_as_not_sampled():
@@ -116,3 +131,11 @@ def test_cli_explain_on_a_depth_buffer_and_its_errors(tmp_path, capsys):
     assert "--pixel must look like X,Y" in capsys.readouterr().err
     assert main(args + ["--pixel", "10,10", "--effects", "reference"]) == 2
     assert "needs the mesh" in capsys.readouterr().err
+
+
+def test_cli_explain_multilayer_on_a_scene(tmp_path, capsys):
+    (tmp_path / "p.toml").write_text("[effects.hbao]\nsteps = 4\ndirections = 4\n")
+    assert main(["explain", "sphere-on-plane", "--size", f"{W}x{H}", "--pixel", "24,24",
+                 "--effects", "multilayer", "--params", str(tmp_path / "p.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "multi-layer HBAO (spec, brute force" in out and "sample_layers=3" in out

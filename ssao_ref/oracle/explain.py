@@ -8,6 +8,9 @@ are equal to the equality tests' tolerance; the explanation says by how much the
   pixels read, the depth read and moved to the sample point, ``H``, ``sin(theta_H)``,
   ``sin(theta_T + bias)``, ``r``, ``W(r)``, ``AO``, whether the horizon rose, the rise and the
   running ``WAO``;
+- ``"multilayer"`` (:func:`ssao_ref.spec.multilayer.multilayer_trace`, HBAO with
+  ``sample_layers > 1``): per direction every layer's sample at each location and the best
+  choice of layers, found by brute force (small step counts);
 - ``"reference"`` (:func:`ssao_ref.spec.reference.reference_pixel_spec`, the mesh target): the
   rays, their hits and weights, the estimate and its standard error.
 
@@ -18,6 +21,7 @@ the height field, with the tangent line, the samples and the rising horizon.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field, fields
@@ -33,7 +37,7 @@ from ..spec.hbao import hbao_pixel
 __all__ = ["EXPLAINED", "Explanation", "ReferenceExplanation", "explain"]
 
 #: The kernels :func:`explain` can trace.
-EXPLAINED = ("hbao", "reference")
+EXPLAINED = ("hbao", "multilayer", "reference")
 
 #: Directions drawn by :meth:`Explanation.figure` (the others are in the table and the JSON).
 _FIGURE_DIRECTIONS = 8
@@ -86,12 +90,18 @@ class Explanation:
         The reference specification's trace (:mod:`ssao_ref.spec.reference`), when asked for.
     reference_fast : tuple of (float, float) or None
         The fast :func:`ssao_ref.reference_ao`'s estimate and standard error at the pixel.
+    multilayer : ssao_ref.spec.multilayer.PixelTrace or None
+        The multi-layer choice's brute-force trace, when asked for.
+    multilayer_fast : float or None
+        The fast :func:`ssao_ref.hbao` with ``sample_layers`` at the pixel.
     """
 
     x: int
     y: int
     hbao: Any = None
     hbao_fast: float | None = None
+    multilayer: Any = None
+    multilayer_fast: float | None = None
     reference: Any = None
     reference_fast: tuple[float, float] | None = None
     params: dict = field(default_factory=dict)
@@ -102,6 +112,19 @@ class Explanation:
         if self.hbao is not None:
             out["hbao"] = {"spec": self.hbao.to_dict(), "fast": _num(self.hbao_fast),
                            "difference": _num(self.hbao.value - self.hbao_fast)}
+        if self.multilayer is not None:
+            m = self.multilayer
+            out["multilayer"] = {
+                "spec": {"value": _num(m.occlusion), "R_px": _num(m.r_px), "directions": [
+                    {"phi_rad": d.phi_rad, "sin_theta_T_bias": d.sin_tangent, "WAO": d.wao,
+                     "best_layers": list(d.best_layers),
+                     "locations": [{"t_px": loc.t_px, "pixel": list(loc.pixel), "samples": [
+                         {"layer": smp.layer, "depth_read": _num(smp.depth_read),
+                          "depth": _num(smp.depth), "r": _num(smp.r), "AO": _num(smp.ao)}
+                         for smp in loc.samples]} for loc in d.locations]}
+                    for d in m.directions]},
+                "fast": _num(self.multilayer_fast),
+                "difference": _num(m.occlusion - self.multilayer_fast)}
         if self.reference is not None:
             est, se = self.reference_fast
             out["reference"] = {"spec": self.reference.to_dict(), "fast": _num(est),
@@ -117,6 +140,9 @@ class Explanation:
         lines = [f"pixel x={self.x}, y={self.y}"]
         if self.hbao is not None:
             lines += _hbao_table(self.hbao, self.hbao_fast)
+        if self.multilayer is not None:
+            lines += _multilayer_table(self.multilayer, self.multilayer_fast,
+                                       self.params.get("multilayer", {}))
         if self.reference is not None:
             lines += _reference_table(self.reference, self.reference_fast)
         return "\n".join(lines)
@@ -162,12 +188,15 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
         The input (its camera maps the pixel to eye space).
     x, y : int
         The pixel: column and row (row 0 at the top), inside the G-buffer.
-    effects : sequence of {"hbao", "reference"}
-        What to trace.
+    effects : sequence of {"hbao", "multilayer", "reference"}
+        What to trace. ``"multilayer"`` is HBAO with ``hbao_params``' ``sample_layers`` (2 if
+        it is 1), by brute force: ``sample_layers ** steps`` at most
+        :data:`ssao_ref.spec.multilayer.MAX_CHOICES`.
     mesh : trimesh.Trimesh, optional
         The world-space mesh, for ``"reference"`` (the mesh target).
     hbao_params : HBAOParams or mapping, optional
-        HBAO's settings (:func:`ssao_ref.hbao`'s keywords; ``sample_layers`` must be 1).
+        HBAO's settings (:func:`ssao_ref.hbao`'s keywords); ``"hbao"`` samples one layer,
+        ``"multilayer"`` ``sample_layers`` of them.
     reference_params : mapping, optional
         The reference's settings (``radius``, ``samples``, ``weighting``, ``falloff``,
         ``seed``: :func:`ssao_ref.reference_ao`'s keywords).
@@ -202,6 +231,21 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
     if unknown or not effects:
         raise ValueError(f"effects must name some of {', '.join(EXPLAINED)}; got {list(effects)!r}")
     out: dict[str, Any] = {"x": x, "y": y, "params": {}}
+    if "multilayer" in effects:
+        from ..spec.multilayer import multilayer_trace
+
+        hp = _hbao_params(hbao_params, single=False)
+        kwargs = {f.name: getattr(hp, f.name) for f in fields(hp)}
+        k = kwargs.pop("sample_layers") or gbuffer.layers - hp.layer
+        k = 2 if k == 1 else k
+        if hp.layer + k > gbuffer.layers:
+            raise ValueError(f"multilayer samples {k} layers from layer {hp.layer}; the G-buffer "
+                             f"has {gbuffer.layers} (rasterize it with layers={hp.layer + k})")
+        out["multilayer"] = multilayer_trace(gbuffer, y, x, sample_layers=k, **kwargs)
+        mask = np.zeros(gbuffer.shape, bool)
+        mask[y, x] = True
+        out["multilayer_fast"] = float(hbao(gbuffer, pixels=mask, sample_layers=k, **kwargs)[y, x])
+        out["params"]["multilayer"] = {**kwargs, "sample_layers": k}
     if "hbao" in effects:
         hp = _hbao_params(hbao_params)
         kwargs = {f.name: getattr(hp, f.name) for f in fields(hp)}
@@ -230,7 +274,7 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
 
 
 # ---------------------------------------------------------------------------- helpers
-def _hbao_params(params) -> HBAOParams:
+def _hbao_params(params, single: bool = True) -> HBAOParams:
     if params is None:
         hp = HBAOParams()
     elif isinstance(params, HBAOParams):
@@ -242,16 +286,13 @@ def _hbao_params(params) -> HBAOParams:
             raise ValueError(f"hbao_params: unknown parameter(s) {', '.join(unknown)}; known: "
                              f"{', '.join(sorted(names))}")
         hp = HBAOParams(**params)
-    if hp.sample_layers != 1:
-        raise ValueError(f"explain traces one sampled layer; sample_layers={hp.sample_layers!r} "
-                         "(the multi-layer choice is specified in ssao_ref.spec.multilayer)")
+    if single:  # "hbao" is one sampled layer; "multilayer" uses sample_layers
+        hp = dataclasses.replace(hp, sample_layers=1)
     return hp
 
 
 def _only_pixel(gbuffer: GBuffer, y: int, x: int) -> GBuffer:
     """The G-buffer with every other pixel of layer 0 empty (its depth error kept)."""
-    import dataclasses
-
     depth = np.full_like(gbuffer.depth, np.inf)
     depth[:, y, x] = gbuffer.depth[:, y, x]
     return dataclasses.replace(gbuffer, depth=depth)
@@ -300,6 +341,22 @@ def _hbao_table(t, fast) -> list[str]:
                 f"{_f(s.r, '{:.3f}'):>7} {_f(s.W, '{:.3f}'):>7} {_f(s.AO, '{:+.4f}'):>8} "
                 f"{s.rise:>8.4f} {s.WAO:>8.4f}  {note}")
     lines.append(f"  mean WAO {t.mean_WAO:.6f} -> occlusion {t.value:.6f} (clipped to [0, 1])")
+    return lines
+
+
+def _multilayer_table(t, fast, params) -> list[str]:
+    lines = [f"multi-layer HBAO (spec, brute force over every choice of layers) {t.occlusion:.6f}, "
+             f"fast kernel {fast:.6f}, difference {t.occlusion - fast:+.2e}; "
+             f"sample_layers={params.get('sample_layers')} steps={params.get('steps')}"]
+    for i, d in enumerate(t.directions):
+        layers = " ".join(str(k) for k in d.best_layers)
+        lines.append(f"  direction {i}: phi={math.degrees(d.phi_rad):.2f} deg  best layers per "
+                     f"step [{layers}]  WAO={d.wao:.5f}")
+        for loc in d.locations:
+            cands = "  ".join(
+                f"L{smp.layer}: z={_f(smp.depth, '{:.4f}')} r={_f(smp.r, '{:.3f}')} "
+                f"AO={_f(smp.ao, '{:+.4f}')}" for smp in loc.samples)
+            lines.append(f"    t={loc.t_px:6.3f} px  read {loc.pixel}  {cands}")
     return lines
 
 
