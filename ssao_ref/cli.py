@@ -130,7 +130,7 @@ def _build_parser() -> argparse.ArgumentParser:
     e.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
     e.add_argument("--pixel", required=True, help="X,Y: column and row, row 0 at the top (as ssao-ref's pictures)")
     e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, multilayer (brute force: "
-                   "give small steps), reference (default: hbao)")
+                   "give small steps), blur, dual_resolution, reference (default: hbao)")
     e.add_argument("--size", help="override the scene camera's resolution, WIDTHxHEIGHT")
     e.add_argument("--params", help="TOML/JSON file with [effects.hbao] / [effects.reference] tables")
     e.add_argument("--depth", help="your depth buffer instead of a scene (with --camera, as for reference)")
@@ -494,8 +494,11 @@ def _explain(args) -> int:
         rp.pop(key, None)
     if "reference" in effects and mesh is None:
         raise ValueError("--effects reference needs the mesh: give --mesh and --view with --depth")
+    if "dual_resolution" in effects and mesh is None:
+        raise ValueError("--effects dual_resolution needs the mesh: give --mesh and --view with --depth")
     e = explain(gbuffer, x=x, y=y, effects=effects, mesh=mesh, hbao_params=hp,
-                reference_params=rp)
+                reference_params=rp, blur_params=tables.get("blur"),
+                dual_resolution_params=tables.get("dual_resolution"))
     if not args.quiet:
         print(f"{where}, {w}x{h}:")
         print(e.table())

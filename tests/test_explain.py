@@ -139,3 +139,37 @@ def test_cli_explain_multilayer_on_a_scene(tmp_path, capsys):
                  "--effects", "multilayer", "--params", str(tmp_path / "p.toml")]) == 0
     out = capsys.readouterr().out
     assert "multi-layer HBAO (spec, brute force" in out and "sample_layers=3" in out
+
+
+@pytest.mark.parametrize("separable", [True, False])
+def test_explain_blur_is_the_double_sum_and_the_fast_filter_at_the_pixel(scene, separable):
+    sc, gb = scene
+    bp = {"radius": 2, "sigma_spatial": 1.0, "separable": separable}
+    e = explain(gb, x=30, y=28, effects=("blur",), blur_params=bp)
+    # tests/spec/test_bilateral_spec.py: a normalised sum of (2r+1)^2 terms in float32, well
+    # inside its derived bound (1.5e-5 at radius 7) here
+    assert abs(e.blur["value"] - e.blur_fast) < 1e-5
+    assert len(e.blur["passes"]) == (2 if separable else 1)
+    last = e.blur["passes"][-1]
+    assert last["k"] == pytest.approx(sum(t["weight"] for t in last["terms"]), abs=1e-12)
+    assert "blur (spec" in e.table()
+
+
+def test_explain_dual_resolution_follows_the_decision_of_the_fast_kernel(scene):
+    sc, gb = scene
+    for x, y in ((30, 28), (5, 5), (24, 12)):
+        e = explain(gb, x=x, y=y, effects=("dual_resolution",), mesh=sc.mesh)
+        d = e.dual_resolution
+        assert d["recomputed"] == d["recomputed_fast"]
+        assert d["value"] == pytest.approx(e.dual_resolution_fast, abs=1e-6)
+    with pytest.raises(ValueError, match="needs the mesh"):
+        explain(gb, x=0, y=0, effects=("dual_resolution",))
+
+
+def test_cli_explain_blur_and_dual_resolution(tmp_path, capsys):
+    assert main(["explain", "default", "--size", f"{W}x{H}", "--pixel", "30,28",
+                 "--effects", "blur,dual_resolution", "--out", str(tmp_path / "e")]) == 0
+    out = capsys.readouterr().out
+    assert "blur (spec" in out and "dual resolution (spec)" in out
+    trace = json.loads((tmp_path / "e" / "trace.json").read_text())
+    assert {"blur", "dual_resolution"} <= set(trace)

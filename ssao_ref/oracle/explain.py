@@ -11,6 +11,12 @@ are equal to the equality tests' tolerance; the explanation says by how much the
 - ``"multilayer"`` (:func:`ssao_ref.spec.multilayer.multilayer_trace`, HBAO with
   ``sample_layers > 1``): per direction every layer's sample at each location and the best
   choice of layers, found by brute force (small step counts);
+- ``"blur"`` (:mod:`ssao_ref.spec.bilateral`): the cross-bilateral filter of HBAO's occlusion at
+  the pixel, term by term: each window pixel's ``g_d``, ``g_r`` on depth, weight and value,
+  ``k(p)`` (for the separable approximation, the blur stage's default, both passes);
+- ``"dual_resolution"`` (:mod:`ssao_ref.spec.dual_resolution`): the half-resolution pixel that
+  holds the pixel's centre, its ``max(AO) - min(AO)`` spread, the threshold and the decision,
+  the upsampled and the full-resolution values;
 - ``"reference"`` (:func:`ssao_ref.spec.reference.reference_pixel_spec`, the mesh target): the
   rays, their hits and weights, the estimate and its standard error.
 
@@ -37,7 +43,7 @@ from ..spec.hbao import hbao_pixel
 __all__ = ["EXPLAINED", "Explanation", "ReferenceExplanation", "explain"]
 
 #: The kernels :func:`explain` can trace.
-EXPLAINED = ("hbao", "multilayer", "reference")
+EXPLAINED = ("hbao", "multilayer", "blur", "dual_resolution", "reference")
 
 #: Directions drawn by :meth:`Explanation.figure` (the others are in the table and the JSON).
 _FIGURE_DIRECTIONS = 8
@@ -102,6 +108,10 @@ class Explanation:
     hbao_fast: float | None = None
     multilayer: Any = None
     multilayer_fast: float | None = None
+    blur: dict | None = None
+    blur_fast: float | None = None
+    dual_resolution: dict | None = None
+    dual_resolution_fast: float | None = None
     reference: Any = None
     reference_fast: tuple[float, float] | None = None
     params: dict = field(default_factory=dict)
@@ -125,6 +135,12 @@ class Explanation:
                     for d in m.directions]},
                 "fast": _num(self.multilayer_fast),
                 "difference": _num(m.occlusion - self.multilayer_fast)}
+        for name in ("blur", "dual_resolution"):
+            trace = getattr(self, name)
+            if trace is not None:
+                fast = getattr(self, f"{name}_fast")
+                out[name] = {"spec": _plain_dict(trace), "fast": _num(fast),
+                             "difference": _num(trace["value"] - fast)}
         if self.reference is not None:
             est, se = self.reference_fast
             out["reference"] = {"spec": self.reference.to_dict(), "fast": _num(est),
@@ -143,6 +159,10 @@ class Explanation:
         if self.multilayer is not None:
             lines += _multilayer_table(self.multilayer, self.multilayer_fast,
                                        self.params.get("multilayer", {}))
+        if self.blur is not None:
+            lines += _blur_table(self.blur, self.blur_fast)
+        if self.dual_resolution is not None:
+            lines += _dual_table(self.dual_resolution, self.dual_resolution_fast)
         if self.reference is not None:
             lines += _reference_table(self.reference, self.reference_fast)
         return "\n".join(lines)
@@ -179,7 +199,8 @@ class Explanation:
 
 
 def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
-            hbao_params=None, reference_params=None) -> Explanation:
+            hbao_params=None, reference_params=None, blur_params=None,
+            dual_resolution_params=None) -> Explanation:
     """Trace one pixel through the specifications of the asked-for kernels.
 
     Parameters
@@ -200,6 +221,12 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
     reference_params : mapping, optional
         The reference's settings (``radius``, ``samples``, ``weighting``, ``falloff``,
         ``seed``: :func:`ssao_ref.reference_ao`'s keywords).
+    blur_params : BlurParams or mapping, optional
+        The blur stage's settings (default :class:`ssao_ref.BlurParams`), applied to
+        :func:`ssao_ref.hbao`'s occlusion with ``hbao_params``, guided by that layer's depth.
+    dual_resolution_params : DualResolutionParams or mapping, optional
+        Dual resolution's settings (default :class:`ssao_ref.DualResolutionParams`); it needs
+        the mesh and renders at the G-buffer's camera (without a guard band).
 
     Returns
     -------
@@ -254,6 +281,15 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
         mask[y, x] = True
         out["hbao_fast"] = float(hbao(gbuffer, pixels=mask, **kwargs)[y, x])
         out["params"]["hbao"] = kwargs
+    if "blur" in effects:
+        out["blur"], out["blur_fast"], out["params"]["blur"] = _explain_blur(
+            gbuffer, y, x, _hbao_params(hbao_params), blur_params)
+    if "dual_resolution" in effects:
+        if mesh is None:
+            raise ValueError("effect 'dual_resolution' needs the mesh (mesh=...): it renders "
+                             "the half-resolution G-buffer itself")
+        out["dual_resolution"], out["dual_resolution_fast"], out["params"]["dual_resolution"] = \
+            _explain_dual(mesh, gbuffer, y, x, dual_resolution_params)
     if "reference" in effects:
         if mesh is None:
             raise ValueError("effect 'reference' needs the mesh (mesh=..., --mesh and --view)")
@@ -289,6 +325,132 @@ def _hbao_params(params, single: bool = True) -> HBAOParams:
     if single:  # "hbao" is one sampled layer; "multilayer" uses sample_layers
         hp = dataclasses.replace(hp, sample_layers=1)
     return hp
+
+
+def _explain_blur(gbuffer, y, x, hp, blur_params):
+    """The blur stage at (y, x), term by term by the specification's pieces, and the fast
+    :func:`ssao_ref.cross_bilateral` there (both on the fast HBAO's occlusion)."""
+    from ..methods.bilateral import BlurParams, cross_bilateral
+    from ..spec import bilateral as sb
+
+    if blur_params is None:
+        bp = BlurParams()
+    elif isinstance(blur_params, BlurParams):
+        bp = blur_params
+    else:
+        bp = BlurParams(**dict(blur_params))
+    kw = bp.filter_kwargs()
+    hkw = {f.name: getattr(hp, f.name) for f in fields(hp)}
+    A = hbao(gbuffer, **hkw).astype(np.float64)
+    Z = gbuffer.depth[hp.layer].astype(np.float64)
+    rule = (kw["range"], kw["depth_threshold"] if kw["range"] == "step" else kw["sigma_range"],
+            bool(kw["relative"]))
+    r, border, H, W = kw["radius"], kw["border"], *A.shape
+
+    def terms(values, py, px, offsets):
+        rows, total, k = [], 0.0, 0.0
+        for dy, dx in offsets:
+            qy, qx = sb.border_index(py + dy, H, border), sb.border_index(px + dx, W, border)
+            gd = sb.g_d(dy, dx, kw["sigma_spatial"])
+            gr = sb.depth_range(Z[py, px], Z[qy, qx], rule)
+            rows.append({"dy": dy, "dx": dx, "pixel": (qy, qx), "A": float(values[qy, qx]),
+                         "Z": float(Z[qy, qx]), "g_d": gd, "g_r": gr, "weight": gd * gr})
+            total += gd * gr * float(values[qy, qx])
+            k += gd * gr
+        return {"at": (py, px), "terms": rows, "k": k,
+                "value": sb.normalise(total, k, float(values[py, px]))}
+
+    if kw["separable"]:  # the horizontal pass at each row the vertical pass reads, then it
+        horizontal = A.copy()
+        column = [sb.border_index(y + d, H, border) for d in range(-r, r + 1)]
+        first = {}
+        for qy in sorted(set(column)):
+            first[qy] = terms(A, qy, x, [(0, d) for d in range(-r, r + 1)])
+            horizontal[qy, x] = first[qy]["value"]
+        passes = [first[y], terms(horizontal, y, x, [(d, 0) for d in range(-r, r + 1)])]
+    else:
+        passes = [terms(A, y, x, sb.window_offsets(r, kw["window"]))]
+    trace = {"input": float(A[y, x]), "separable": kw["separable"], "passes": passes,
+             "value": passes[-1]["value"]}
+    fast = float(cross_bilateral(A.astype(gbuffer.dtype), gbuffer.depth[hp.layer], **kw)[y, x])
+    return trace, fast, {**kw, "hbao": hkw}
+
+
+def _explain_dual(mesh, gbuffer, y, x, params):
+    """Dual resolution's decision at (y, x) by the specification's rules, on the fast
+    :func:`ssao_ref.dual_resolution_ao`'s half-resolution AO, and its value there."""
+    from ..methods.dual_resolution import DualResolutionParams, dual_resolution_ao
+    from ..spec import dual_resolution as sd
+
+    if params is None:
+        dp = DualResolutionParams()
+    elif isinstance(params, DualResolutionParams):
+        dp = params
+    else:
+        dp = DualResolutionParams(**dict(params))
+    kw = dp.function_kwargs()
+    if gbuffer.camera.guard_band or kw["guard_band"]:
+        raise ValueError("explain's dual_resolution takes a camera and settings without a guard band")
+    res = dual_resolution_ao(mesh, gbuffer.camera, **kw)
+    (h, w), (H, W) = res.half_occlusion.shape, res.occlusion.shape
+    i, j = sd.containing_half_pixel(y, H, h), sd.containing_half_pixel(x, W, w)
+    spread = sd.spread_pixel(res.half_occlusion, i, j, kw["kernel"])
+    covered = bool(res.covered[y, x])
+    recompute = covered and (sd.threshold_zero_recomputes_all(kw["threshold"])
+                             or sd.above_threshold(spread, kw["threshold"]))
+    full = None
+    if recompute:  # HBAO at full resolution, that pixel alone (its value is the full image's)
+        mask = np.zeros(gbuffer.shape, bool)
+        mask[y, x] = True
+        hp = {k: kw[k] for k in kw if k in {f.name for f in fields(HBAOParams)}}
+        full = float(hbao(gbuffer, pixels=mask, **hp)[y, x])
+    upsampled = float(res.upsampled[y, x])
+    value = sd.dual_resolution_pixel(recompute, full, upsampled) if covered else 0.0
+    trace = {"half_pixel": (i, j), "half_shape": (h, w), "spread": float(spread),
+             "threshold": kw["threshold"], "kernel": kw["kernel"], "covered": covered,
+             "recomputed": recompute, "recomputed_fast": bool(res.recomputed[y, x]),
+             "upsampled": upsampled, "full_resolution": full, "value": float(value)}
+    return trace, float(res.occlusion[y, x]), kw
+
+
+def _plain_dict(d):
+    if isinstance(d, dict):
+        return {k: _plain_dict(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_plain_dict(v) for v in d]
+    if isinstance(d, (float, np.floating)):
+        return _num(d)
+    if isinstance(d, np.integer):
+        return int(d)
+    return d
+
+
+def _blur_table(t, fast) -> list[str]:
+    kind = "separable (two 1-D passes)" if t["separable"] else "exact double sum"
+    lines = [f"blur (spec, {kind}) {t['value']:.6f}, fast {fast:.6f}, difference "
+             f"{t['value'] - fast:+.2e}; input (HBAO) {t['input']:.6f}"]
+    for n, ps in enumerate(t["passes"]):
+        lines.append(f"  pass {n + 1} at {ps['at']}: k(p)={ps['k']:.4f} -> {ps['value']:.6f}")
+        for term in ps["terms"]:
+            if term["weight"] == 0.0 and term["g_r"] == 0.0:
+                note = "  (g_r = 0: across a depth step or empty)"
+            else:
+                note = ""
+            lines.append(f"    ({term['dy']:+d},{term['dx']:+d}) read {term['pixel']}  "
+                         f"A={term['A']:.4f} Z={_f(term['Z'])} g_d={term['g_d']:.4f} "
+                         f"g_r={term['g_r']:.3f} w={term['weight']:.4f}{note}")
+    return lines
+
+
+def _dual_table(t, fast) -> list[str]:
+    full = "-" if t["full_resolution"] is None else f"{t['full_resolution']:.6f}"
+    return [f"dual resolution (spec) {t['value']:.6f}, fast {fast:.6f}, difference "
+            f"{t['value'] - fast:+.2e}",
+            f"  half pixel {t['half_pixel']} of {t['half_shape']}: spread max - min over "
+            f"{t['kernel']}x{t['kernel']} = {t['spread']:.4f} vs threshold {t['threshold']:g} -> "
+            f"{'recomputed at full resolution' if t['recomputed'] else 'upsampled'} "
+            f"(fast kernel: {'recomputed' if t['recomputed_fast'] else 'upsampled'})",
+            f"  upsampled {t['upsampled']:.6f}, full resolution {full}"]
 
 
 def _only_pixel(gbuffer: GBuffer, y: int, x: int) -> GBuffer:
