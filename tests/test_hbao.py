@@ -227,7 +227,7 @@ def test_pixel_rays_are_a_column_and_a_row_table(size):
 
 
 def test_hbao_step_multipliers_gathered_per_chunk_or_per_step_agree(monkeypatch):
-    # up to _GATHERED_STEPS steps a chunk gathers every step's multipliers at once; beyond,
+    # up to GATHERED_STEPS steps a chunk gathers every step's multipliers at once; beyond,
     # one step at a time: the two ways must give the same occlusion bit for bit
     import importlib
 
@@ -237,7 +237,7 @@ def test_hbao_step_multipliers_gathered_per_chunk_or_per_step_agree(monkeypatch)
     kw = dict(radius=0.6, directions=8, steps=5, angle_bias_deg=0.0)
     at_once = hbao(gb, **kw)
     two_layers = hbao(gb, sample_layers=2, **kw)
-    monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", 0)
+    monkeypatch.setattr(hbao_module, "GATHERED_STEPS", 0)
     np.testing.assert_array_equal(hbao(gb, **kw), at_once)
     np.testing.assert_array_equal(hbao(gb, sample_layers=2, **kw), two_layers)
     assert at_once.max() > 0.05
@@ -646,13 +646,13 @@ def test_hbao_whole_blocks_read_by_slicing_equal_the_same_pixels_read_by_gathers
     # pattern made for all whole blocks (its directions and step multipliers gathered once);
     # any other chunk gathers its pixels' inputs one by one. Leaving one pixel out of every
     # block sends all the others through the gathering path: bit for bit the same. With
-    # _GATHERED_STEPS = _GATHERED_GROUPS = 0, both paths gather per group and per step instead.
+    # GATHERED_STEPS = GATHERED_GROUPS = 0, both paths gather per group and per step instead.
     import importlib
 
     hbao_module = importlib.import_module("ssao_ref.methods.hbao")  # the module, not the function
     if gathered_steps is not None:
-        monkeypatch.setattr(hbao_module, "_GATHERED_STEPS", gathered_steps)
-        monkeypatch.setattr(hbao_module, "_GATHERED_GROUPS", gathered_steps)
+        monkeypatch.setattr(hbao_module, "GATHERED_STEPS", gathered_steps)
+        monkeypatch.setattr(hbao_module, "GATHERED_GROUPS", gathered_steps)
     rows, cols = hbao_module.BLOCK
     scene = builtin_scene("default")
     gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=cols, height=cols))

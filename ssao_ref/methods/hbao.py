@@ -59,12 +59,12 @@ BLOCK = (32, 512)
 #: Steps up to which a chunk's step multipliers ``a``, ``a^2`` are gathered once for all its
 #: groups of directions (3% faster at 8 x 8 on `default`, median of 21 alternated rounds;
 #: memory: at most this many rows per chunk).
-_GATHERED_STEPS = 8
+GATHERED_STEPS = 8
 
 #: Groups of directions up to which the whole blocks' tile pattern keeps every group's screen
 #: directions (made once per call; memory: ``4 x`` this many rows); beyond, they are gathered
 #: per group and chunk.
-_GATHERED_GROUPS = 8
+GATHERED_GROUPS = 8
 assert BLOCK[0] % TILE == 0 and BLOCK[1] % TILE == 0  # every whole block has one pattern
 
 #: ``g_P = R / z_P`` from which a chunk clamps its samples' ``g_S`` at 0 (a sample behind the eye
@@ -341,7 +341,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     21 ufuncs on the block, all in the G-buffer's float dtype. The directions ``phi + {0, 90,
     180, 270} deg`` (``directions % 4 == 0``; else the opposite pair, or one) share the index
     and correction arithmetic of a step: 14 ufuncs per step, about 4 per sample (beyond
-    :data:`_GATHERED_STEPS` steps also two small gathers; ``_exact_kernel``). The kernel is
+    :data:`GATHERED_STEPS` steps also two small gathers; ``_exact_kernel``). The kernel is
     bound by memory traffic, not by the count of ufuncs: a chunk's work arrays pass through
     the cache at every step, so it works in place where it can, per-pixel operands are single
     rows that the work arrays broadcast against, and a quantity that is no longer needed gives
@@ -442,17 +442,17 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         entries ``entry``, each a function of the group or step index: ``direction(i)`` the
         screen directions ``(d_x, d_y)`` of group ``i``, ``(quarters, n)`` each, and the step
         multiplier ``a`` and ``a^2`` of step ``k``, ``(n,)``; rounded to the working dtype once
-        (the same whatever pixels share a chunk). Up to :data:`_GATHERED_STEPS` steps, every
+        (the same whatever pixels share a chunk). Up to :data:`GATHERED_STEPS` steps, every
         step's ``a`` and ``a^2`` are gathered at once (each group of directions reads them
         again); beyond, one step at a time, so that memory stays bounded whatever the steps.
         ``keep``: the pattern serves many chunks (a whole block's), so that up to
-        :data:`_GATHERED_GROUPS` groups, their directions are gathered once too."""
+        :data:`GATHERED_GROUPS` groups, their directions are gathered once too."""
         def direction(i):
             return dx_table[i].take(entry, axis=1), dy_table[i].take(entry, axis=1)
 
-        if keep and groups <= _GATHERED_GROUPS:
+        if keep and groups <= GATHERED_GROUPS:
             direction = [direction(i) for i in range(groups)].__getitem__
-        if steps <= _GATHERED_STEPS:
+        if steps <= GATHERED_STEPS:
             a_all, a2_all = a_table.take(entry, axis=1), a2_table.take(entry, axis=1)
             return direction, a_all.__getitem__, a2_all.__getitem__
         return direction, lambda k: a_table[k].take(entry), lambda k: a2_table[k].take(entry)
