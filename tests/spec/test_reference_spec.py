@@ -43,6 +43,8 @@ from collections import defaultdict
 import numpy as np
 import pytest
 import trimesh
+from hypothesis import given
+from hypothesis import strategies as st
 
 import ssao_ref
 from ssao_ref.raster.depth import gbuffer_from_depth
@@ -57,6 +59,7 @@ from ssao_ref.reference.estimator import (
 )
 from ssao_ref.scene.meshes import mesh_arrays
 from ssao_ref.spec import reference as spec
+from ssao_ref.testing import strategies as sst
 from ssao_ref.testing.analytic import polygon_occlusion
 
 U = origins.UNIT_ROUNDOFF
@@ -771,3 +774,45 @@ def test_trace_fields():
     # each ray's origin clears the point towards free space; directions in the hemisphere
     assert np.all(tr.direction @ tr.normal > 0)
     assert np.all((tr.origin - tr.point) @ tr.towards > 0)
+
+
+# ------------------------------------------------------------------------------- every pixel
+@pytest.mark.parametrize("name", ssao_ref.builtin_scene_names())
+def test_reference_ao_equals_spec_at_every_pixel_of_builtin_scenes(name):
+    """Every covered pixel of each built-in scene at 12x9 (the sampled pixels above are at
+    32x24), 16 rays each, with the same ray-by-ray certification as above."""
+    kw = PARAMS[next(iter(PARAMS))]
+    scene = ssao_ref.builtin_scene(name).with_size(12, 9)
+    gb = rasterize(scene.mesh, scene.camera)
+    fast = reference_ao(scene.mesh, gb, samples=16, **kw)
+    md = mesh_data_of(scene.mesh)
+    covered = np.argwhere(np.isfinite(gb.depth[0]))
+    assert len(covered) > 0
+    for y, x in covered:
+        est_s, se_s, trace = spec.reference_pixel_spec(scene.mesh, gb, y, x, samples=16, **kw)
+        o32, d32, tscene = fast_pixel_rays(scene.mesh, gb, y, x, kw, samples=16)
+        compare_point(md, trace, est_s, se_s, o32, d32, tscene, float(fast.occlusion[y, x]),
+                      float(fast.stderr[y, x]), kw, f"{name} every pixel ({y}, {x})")
+
+
+@given(case=sst.planar_triangulations(camera=sst.cameras(width=st.integers(4, 8),
+                                                        height=st.integers(4, 8))),
+       soup=sst.triangle_soups(count=st.integers(1, 12)))
+def test_reference_ao_equals_spec_on_generated_scenes(case, soup):
+    """Generated scenes (a triangulated plane in view, plus a soup of random triangles that
+    may cut it) at every covered pixel, 8 rays each."""
+    import trimesh
+
+    plane, cam = case
+    mesh = trimesh.util.concatenate([plane, soup])
+    gb = rasterize(mesh, cam)
+    kw = {"radius": 1.0, "weighting": "cosine", "falloff": "quadratic", "seed": 3}
+    fast = reference_ao(mesh, gb, samples=8, **kw)
+    md = mesh_data_of(mesh)
+    covered = np.argwhere(np.isfinite(gb.depth[0]))
+    assert len(covered) > 0  # the triangulated plane is in view
+    for y, x in covered:
+        est_s, se_s, trace = spec.reference_pixel_spec(mesh, gb, y, x, samples=8, **kw)
+        o32, d32, tscene = fast_pixel_rays(mesh, gb, y, x, kw, samples=8)
+        compare_point(md, trace, est_s, se_s, o32, d32, tscene, float(fast.occlusion[y, x]),
+                      float(fast.stderr[y, x]), kw, f"generated ({y}, {x})")
