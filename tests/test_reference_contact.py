@@ -24,7 +24,9 @@ import trimesh
 
 from ssao_ref.reference import origins
 from ssao_ref.reference.estimator import REPLICATES, reference_ao_at, stderr_floor
+from ssao_ref.testing import contact
 from ssao_ref.testing.analytic import polygon_occlusion
+from ssao_ref.testing.contact import corner_mesh, crease_mesh, quad, union
 
 K_SIGMA = 4.0  # as in test_reference.py: 6e-5 per check for normal errors, seeds fixed
 SCALES = [1e-3, 1.0, 1e4]
@@ -32,18 +34,12 @@ WEIGHTINGS = ["cosine", "uniform"]
 SAMPLES = 512
 #: Each configuration is built in a unit frame (features of size 1, faces reaching L_FACE from
 #: the contact point), then scaled by ``s`` and translated by ``s * SHIFT``.
-L_FACE = 4.0
+L_FACE = contact.SIZE  # the contact meshes' side
 SHIFT = np.array([0.37, -0.21, 0.13])
 
 
-def quad(p0, p1, p2, p3):
-    """Two triangles, counter-clockwise seen from the side the winding normal points to."""
-    return trimesh.Trimesh(np.array([p0, p1, p2, p3], float), [[0, 1, 2], [0, 2, 3]],
-                           process=False)
 
 
-def union(*meshes):
-    return trimesh.util.concatenate(list(meshes))
 
 
 def placed(mesh, s):
@@ -140,21 +136,8 @@ def finite_faces_occlusion(quads, point, normal, weighting, skip=()):
 
 
 # ------------------------------------------------------------------------------- geometry
-def crease_mesh():
-    """Floor y=0 (x <= 0, normal +y) and wall x=0 (y >= 0, normal -x), crease along z."""
-    L = L_FACE
-    floor = quad([0, 0, -L], [-L, 0, -L], [-L, 0, L], [0, 0, L])
-    wall = quad([0, 0, -L], [0, 0, L], [0, L, L], [0, L, -L])
-    return union(floor, wall)
 
 
-def corner_mesh():
-    """Floor y=0 and walls x=0, z=0 of the room x <= 0, z <= 0; every quad starts at the corner."""
-    L = L_FACE
-    floor = quad([0, 0, 0], [0, 0, -L], [-L, 0, -L], [-L, 0, 0])
-    wall_x = quad([0, 0, 0], [0, L, 0], [0, L, -L], [0, 0, -L])
-    wall_z = quad([0, 0, 0], [-L, 0, 0], [-L, L, 0], [0, L, 0])
-    return union(floor, wall_x, wall_z)
 
 
 @pytest.mark.parametrize("s", SCALES)

@@ -59,8 +59,10 @@ from ssao_ref.reference.estimator import (
 )
 from ssao_ref.scene.meshes import mesh_arrays
 from ssao_ref.spec import reference as spec
+from ssao_ref.testing import contact
 from ssao_ref.testing import strategies as sst
 from ssao_ref.testing.analytic import polygon_occlusion
+from ssao_ref.testing.contact import corner_mesh, crease_mesh, quad, union
 
 U = origins.UNIT_ROUNDOFF
 SAMPLES = 64  # 8 replicates of 8 Sobol' points
@@ -411,17 +413,12 @@ def test_reference_ao_equals_spec_on_a_deeper_layer():
 
 # ------------------------------------------------------------------------------- analytic
 SHIFT = np.array([0.37, -0.21, 0.13])
-L_FACE = 4.0
+L_FACE = contact.SIZE  # the contact meshes' side
 SAMPLES_ANALYTIC = 256
 
 
-def quad(p0, p1, p2, p3):
-    return trimesh.Trimesh(np.array([p0, p1, p2, p3], float), [[0, 1, 2], [0, 2, 3]],
-                           process=False)
 
 
-def union(*meshes):
-    return trimesh.util.concatenate(list(meshes))
 
 
 def unit(v):
@@ -429,27 +426,8 @@ def unit(v):
     return v / np.linalg.norm(v)
 
 
-def crease_mesh(split=False):
-    """Floor y=0 (x <= 0, normal +y), wall x=0 (y >= 0, normal -x), crease along z; split at
-    z = 0 so that the origin is a vertex."""
-    L = L_FACE
-    if split:
-        floor = union(quad([0, 0, -L], [-L, 0, -L], [-L, 0, 0], [0, 0, 0]),
-                      quad([0, 0, 0], [-L, 0, 0], [-L, 0, L], [0, 0, L]))
-        wall = union(quad([0, 0, -L], [0, 0, 0], [0, L, 0], [0, L, -L]),
-                     quad([0, 0, 0], [0, 0, L], [0, L, L], [0, L, 0]))
-    else:
-        floor = quad([0, 0, -L], [-L, 0, -L], [-L, 0, L], [0, 0, L])
-        wall = quad([0, 0, -L], [0, 0, L], [0, L, L], [0, L, -L])
-    return union(floor, wall)
 
 
-def corner_mesh():
-    L = L_FACE
-    floor = quad([0, 0, 0], [0, 0, -L], [-L, 0, -L], [-L, 0, 0])
-    wall_x = quad([0, 0, 0], [0, L, 0], [0, L, -L], [0, 0, -L])
-    wall_z = quad([0, 0, 0], [-L, 0, 0], [-L, L, 0], [0, L, 0])
-    return union(floor, wall_x, wall_z)
 
 
 def box_on_floor():
