@@ -37,6 +37,7 @@ import numpy as np
 
 from .._validation import check_int
 from ..methods.hbao import HBAOParams, hbao
+from ..pipeline.graph import make_params
 from ..raster.gbuffer import GBuffer
 from ..spec.hbao import hbao_pixel
 
@@ -311,17 +312,7 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
 
 # ---------------------------------------------------------------------------- helpers
 def _hbao_params(params, single: bool = True) -> HBAOParams:
-    if params is None:
-        hp = HBAOParams()
-    elif isinstance(params, HBAOParams):
-        hp = params
-    else:
-        names = {f.name for f in fields(HBAOParams)}
-        unknown = sorted(set(params) - names)
-        if unknown:
-            raise ValueError(f"hbao_params: unknown parameter(s) {', '.join(unknown)}; known: "
-                             f"{', '.join(sorted(names))}")
-        hp = HBAOParams(**params)
+    hp = make_params(HBAOParams, params, "hbao_params")
     if single:  # "hbao" is one sampled layer; "multilayer" uses sample_layers
         hp = dataclasses.replace(hp, sample_layers=1)
     return hp
@@ -333,13 +324,7 @@ def _explain_blur(gbuffer, y, x, hp, blur_params):
     from ..methods.bilateral import BlurParams, cross_bilateral
     from ..spec import bilateral as sb
 
-    if blur_params is None:
-        bp = BlurParams()
-    elif isinstance(blur_params, BlurParams):
-        bp = blur_params
-    else:
-        bp = BlurParams(**dict(blur_params))
-    kw = bp.filter_kwargs()
+    kw = make_params(BlurParams, blur_params, "blur_params").filter_kwargs()
     hkw = {f.name: getattr(hp, f.name) for f in fields(hp)}
     A = hbao(gbuffer, **hkw).astype(np.float64)
     Z = gbuffer.depth[hp.layer].astype(np.float64)
@@ -382,13 +367,7 @@ def _explain_dual(mesh, gbuffer, y, x, params):
     from ..methods.dual_resolution import DualResolutionParams, dual_resolution_ao
     from ..spec import dual_resolution as sd
 
-    if params is None:
-        dp = DualResolutionParams()
-    elif isinstance(params, DualResolutionParams):
-        dp = params
-    else:
-        dp = DualResolutionParams(**dict(params))
-    kw = dp.function_kwargs()
+    kw = make_params(DualResolutionParams, params, "dual_resolution_params").function_kwargs()
     if gbuffer.camera.guard_band or kw["guard_band"]:
         raise ValueError("explain's dual_resolution takes a camera and settings without a guard band")
     res = dual_resolution_ao(mesh, gbuffer.camera, **kw)
