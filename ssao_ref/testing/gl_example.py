@@ -110,14 +110,23 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     size = None
     if args.size:
-        w, h = args.size.lower().split("x")
-        size = (int(w), int(h))
+        try:
+            w, h = (int(v) for v in args.size.lower().split("x"))
+        except ValueError:
+            ap.error(f"--size must look like WIDTHxHEIGHT, got {args.size!r}")
+        size = (w, h)
     over = {}
     for item in filter(None, args.shader_params.split(",")):
-        k, v = item.split("=")
-        over[k] = {"true": True, "false": False}.get(v.lower(), None)
-        if over[k] is None:
-            over[k] = float(v) if "." in v else int(v)
+        k, _, v = item.partition("=")
+        if k not in SHADER_PARAMS or not v:
+            ap.error(f"--shader-params: {item!r} is not k=v with k one of {', '.join(SHADER_PARAMS)}")
+        flag = {"true": True, "false": False}.get(v.lower())
+        try:
+            over[k] = flag if flag is not None else float(v)
+        except ValueError:
+            ap.error(f"--shader-params: {k}={v!r} is not a number, true or false")
+        if k in ("directions", "steps"):
+            over[k] = int(over[k])
     paths = write_example(args.out, scene=args.scene, size=size, shader_params=over)
     print(f"wrote {', '.join(p.name for p in paths.values())} to {args.out}")
     return 0
