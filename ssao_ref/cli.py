@@ -564,6 +564,8 @@ def _reference(args) -> int:
                       + (" (reference_mismatch; compare leaves them out)" if bad else ""))
         for run in result.report[1:]:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
+        if "hbao_limit" in result.values:
+            print(f"  {result.values['hbao_limit'].limit.summary()}")
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 

@@ -68,6 +68,7 @@ def test_the_readme_figures_are_what_the_commands_print(ran):
     by_cmd = {cmd: proc for cmd, _, proc in results}
     ref = next(p for c, p in by_cmd.items() if c.startswith("ssao-ref reference"))
     assert "0 pixel(s) match no mesh surface" in ref.stdout
+    assert "HBAO limit converged at" in ref.stdout  # the limit says whether it converged
     good = next(p for c, p in by_cmd.items() if "shader_ao.pfm" in c and "hbao_spread" in c)
     line = next(ln for ln in good.stdout.splitlines() if ln.startswith("consistent with HBAO"))
     assert line in text, line  # quoted word for word
