@@ -5,9 +5,11 @@ renders a scene (a TOML file or a built-in name; default: the built-in ``default
 ``DIR/result.npz``, ``DIR/report.json`` and PNG previews (``--exr``: ``DIR/result.exr`` too).
 ``ssao-ref reference --depth FILE --camera FILE ...`` runs the reference kernels on someone
 else's depth buffer; ``ssao-ref compare CANDIDATE --reference DIR/result.npz ...`` judges an
-AO image against a reference. ``ssao-ref scenes`` lists the built-in scenes, ``ssao-ref
-effects`` the effects. Exit status: 0 on success, 1 when ``compare --tolerance`` is exceeded,
-2 on bad input (with a one-line message, no traceback, nothing written).
+AO image against a reference (``--key hbao_spread``: the same-method verdict); ``ssao-ref
+explain [SCENE] --pixel X,Y ...`` traces one pixel through the specifications. ``ssao-ref
+scenes`` lists the built-in scenes, ``ssao-ref effects`` the effects. Exit status: 0 on
+success, 1 when ``compare --tolerance`` is exceeded or the candidate is not consistent with
+HBAO, 2 on bad input (with a one-line message, no traceback, nothing written).
 """
 
 from __future__ import annotations
