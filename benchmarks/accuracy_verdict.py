@@ -11,7 +11,7 @@ defaults), the spread of :func:`ssao_ref.hbao` over 8 seeds (0..7) judges:
   image upside down.
 
 Printed per candidate: the verdict, the fraction of pixels beyond 3 spreads and the allowed
-fraction, the bias and how many error bars it is.
+fraction, the bias and how many error bars it is, and its RMSE to the spread's mean.
 
 ``python benchmarks/accuracy_verdict.py --scene default --size 160x120``
 """
@@ -35,10 +35,12 @@ from ssao_ref import (
 from ssao_ref.testing.gl_depth import gl_available
 
 
-def _row(label, v):
+def _row(label, v, occ, spread):
     o = v.overall
+    cov = spread.covered
+    rmse = float(np.sqrt(np.mean((np.asarray(occ, np.float64) - spread.mean)[cov] ** 2)))
     print(f"{label:<34}{'consistent' if v.consistent else 'NOT':<12}{o.beyond_fraction:>8.2%}"
-          f"{o.allowed_fraction:>9.2%}{o.bias:>+11.2e}{o.bias_sigmas:>+9.1f}")
+          f"{o.allowed_fraction:>9.2%}{o.bias:>+11.2e}{o.bias_sigmas:>+9.1f}{rmse:>9.4f}")
 
 
 def main():
@@ -55,14 +57,18 @@ def main():
     spread = hbao_spread(gb, seeds=8, **settings)
     print(f"{args.scene} at {w}x{h}, HBAO defaults with angle_bias_deg={args.bias:g}; spread over "
           "seeds 0..7")
-    print(f"{'candidate':<34}{'verdict':<12}{'beyond':>8}{'allowed':>9}{'bias':>11}{'err bars':>9}")
-    judge = lambda occ: same_method_verdict(occ, spread, candidate_is="occlusion")  # noqa: E731
+    print(f"{'candidate':<34}{'verdict':<12}{'beyond':>8}{'allowed':>9}{'bias':>11}{'err bars':>9}"
+          f"{'rmse':>9}")
+
+    def row(label, occ):
+        _row(label, same_method_verdict(occ, spread, candidate_is="occlusion"), occ, spread)
+
     for seed in (100, 101, 102):
-        _row(f"ssao-ref, seed {seed}", judge(hbao(gb, seed=seed, **settings)))
+        row(f"ssao-ref, seed {seed}", hbao(gb, seed=seed, **settings))
     rng = np.random.default_rng(0)
     extra = np.stack([hbao(gb, seed=200 + k, **settings) for k in range(32)])
     pick = rng.integers(0, 32, size=(h, w))
-    _row("per-pixel random pattern", judge(np.take_along_axis(extra, pick[None], 0)[0]))
+    row("per-pixel random pattern", np.take_along_axis(extra, pick[None], 0)[0])
     broken = {
         "radius halved": dict(settings, radius=0.25),
         "bias +10 deg": dict(settings, angle_bias_deg=args.bias + 10),
@@ -70,10 +76,10 @@ def main():
         "attenuation off": dict(settings, attenuation=False),
     }
     for label, params in broken.items():
-        _row(label, judge(hbao(gb, seed=100, **params)))
+        row(label, hbao(gb, seed=100, **params))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        _row("upside down", judge(hbao(gb, seed=100, **settings)[::-1]))
+        row("upside down", hbao(gb, seed=100, **settings)[::-1])
     if not gl_available():
         print("(no headless OpenGL here: the GLSL shader rows are left out)")
         return
@@ -85,11 +91,10 @@ def main():
     normal[~np.isfinite(gg.depth[0])] = np.nan
     gg = dataclasses.replace(gg, normal=normal[None])
     spread = hbao_spread(gg, seeds=8, **settings)
-    judge = lambda occ: same_method_verdict(occ, spread, candidate_is="occlusion")  # noqa: E731
-    _row("GLSL shader (OpenGL), its inputs", judge(g.occlusion[::-1]))
+    row("GLSL shader (OpenGL), its inputs", g.occlusion[::-1])
     for label, params in broken.items():
         occ = gl_hbao(sc.mesh, cam, seed=3, **{"angle_bias_deg": args.bias, **params}).occlusion
-        _row(f"GLSL shader, {label}", judge(occ[::-1]))
+        row(f"GLSL shader, {label}", occ[::-1])
 
 
 if __name__ == "__main__":

@@ -370,7 +370,7 @@ def _explain_dual(mesh, gbuffer, y, x, params):
     kw = make_params(DualResolutionParams, params, "dual_resolution_params").function_kwargs()
     if gbuffer.camera.guard_band or kw["guard_band"]:
         raise ValueError("explain's dual_resolution takes a camera and settings without a guard band")
-    res = dual_resolution_ao(mesh, gbuffer.camera, **kw)
+    res = dual_resolution_ao(mesh, gbuffer.camera, gbuffer=gbuffer, **kw)  # its own full-resolution pass
     (h, w), (H, W) = res.half_occlusion.shape, res.occlusion.shape
     i, j = sd.containing_half_pixel(y, H, h), sd.containing_half_pixel(x, W, w)
     spread = sd.spread_pixel(res.half_occlusion, i, j, kw["kernel"])

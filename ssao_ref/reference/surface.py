@@ -43,16 +43,16 @@ __all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "VERTEX_ULPS", "MAX_HITS"]
 
 #: The bound's factor on the depth gradient, in pixels. Rounding a vertex to a 1/256 px grid
 #: moves it by at most 1/512 px per axis, which moves the depth plane at a pixel centre by at
-#: most (|dz/dx| + |dz/dy|) / 512 to first order; a GPU's float32 plane set-up adds to that:
-#: Mesa's llvmpipe needs up to 1.54 steps of 1/256 px on grazing-floor's 24-bit window depth at
-#: 160x120 (0.98 at 333x250; under 0.3 on the other built-in scenes; measured over every
-#: built-in scene and GL format by tests/test_gl_depth.py's matching). The bound is two steps.
+#: most (|dz/dx| + |dz/dy|) / 512 to first order; a GPU's float32 plane set-up adds to that, so
+#: the bound is two whole steps (four times the first-order bound).
 SNAP_PX = 2.0 / 256.0
 
 #: The GPU's float32 vertex transform (world to clip, a sum of products of coordinates up to
-#: the face's largest ``S``) moves each vertex by up to a few ulps of ``S``: this many, times
-#: ``2^-24 S``. Mesa's llvmpipe needs up to 2.2 on grazing-floor's 200-unit floor (window depth,
-#: 160x120 to 640x480, every built-in scene and GL format measured); the bound is 8.
+#: the face's largest ``S``) moves each vertex by a few ulps of ``S``: the bound is this many,
+#: times ``2^-24 S``. With both bounds, ``benchmarks/accuracy_gpu_depth.py`` flags only
+#: silhouette flips on every built-in scene and depth format of Mesa's llvmpipe (320x240), and
+#: ``tests/test_gl_depth.py`` checks it at 96x72; without this term grazing-floor's 200-unit
+#: floor was flagged at 13,641 pixels of 320x240 (24-bit window depth).
 VERTEX_ULPS = 8.0
 
 #: Hits along one primary ray that are looked at, front to back, before a pixel is called a
