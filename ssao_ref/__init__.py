@@ -8,7 +8,9 @@ empty; images are ``(H, W)`` indexed ``[y, x]`` with row 0 at the top; every AO 
 
 from .methods.bilateral import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
 from .methods.dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
+from .methods.gtao import GTAOParams, GTAOResult, gtao
 from .methods.hbao import HBAOParams, hbao
+from .methods.hbao_plus import HBAOPlusParams, hbao_plus
 from .oracle.buffers import (
     read_ao,
     read_camera,
@@ -30,9 +32,17 @@ from .oracle.metrics import (
 from .oracle.verdict import (
     HBAOLimit,
     HBAOSpread,
+    MethodLimit,
+    MethodSpread,
     Verdict,
+    gtao_limit,
+    gtao_spread,
     hbao_limit,
+    hbao_plus_limit,
+    hbao_plus_spread,
     hbao_spread,
+    method_limit,
+    method_spread,
     same_method_verdict,
 )
 from .pipeline.graph import Pipeline, Result, Stage, StageRun
@@ -60,6 +70,9 @@ __all__ = [
     "DualResolutionParams",
     "GBuffer",
     "HBAOParams",
+    "GTAOParams",
+    "GTAOResult",
+    "HBAOPlusParams",
     "ReferenceAO",
     "Pipeline",
     "Result",
@@ -73,6 +86,8 @@ __all__ = [
     "dual_resolution_ao",
     "gbuffer_from_depth",
     "hbao",
+    "gtao",
+    "hbao_plus",
     "heightfield_mesh",
     "joint_bilateral_upsample",
     "load_scene",
@@ -98,9 +113,17 @@ __all__ = [
     "CandidateWarning",
     "HBAOLimit",
     "HBAOSpread",
+    "MethodLimit",
+    "MethodSpread",
     "Verdict",
+    "gtao_limit",
+    "gtao_spread",
     "hbao_limit",
+    "hbao_plus_limit",
+    "hbao_plus_spread",
     "hbao_spread",
+    "method_limit",
+    "method_spread",
     "same_method_verdict",
     # one pixel through the specifications
     "Explanation",

@@ -5,11 +5,12 @@ renders a scene (a TOML file or a built-in name; default: the built-in ``default
 ``DIR/result.npz``, ``DIR/report.json`` and PNG previews (``--exr``: ``DIR/result.exr`` too).
 ``ssao-ref reference --depth FILE --camera FILE ...`` runs the reference kernels on someone
 else's depth buffer; ``ssao-ref compare CANDIDATE --reference DIR/result.npz ...`` judges an
-AO image against a reference (``--key hbao_spread``: the same-method verdict); ``ssao-ref
+AO image against a reference (``--key hbao_spread``, ``gtao_spread``, ``hbao_plus_spread``: the
+same-method verdict); ``ssao-ref
 explain [SCENE] --pixel X,Y ...`` traces one pixel through the specifications. ``ssao-ref
 scenes`` lists the built-in scenes, ``ssao-ref effects`` the effects. Exit status: 0 on
 success, 1 when ``compare --tolerance`` is exceeded or the candidate is not consistent with
-HBAO, 2 on bad input (with a one-line message, no traceback, nothing written).
+the method of the spread, 2 on bad input (with a one-line message, no traceback, nothing written).
 """
 
 from __future__ import annotations
@@ -27,7 +28,13 @@ EXIT_BAD_INPUT = 2
 
 #: The effects ``ssao-ref reference`` runs on a depth buffer from a file (one layer, no
 #: rasterizer): the others need a mesh rasterized at several layers or resolutions.
-REFERENCE_EFFECTS = ("reference", "hbao", "blur", "hbao_limit", "hbao_spread", "compare")
+REFERENCE_EFFECTS = ("reference", "hbao", "blur", "hbao_limit", "hbao_spread", "gtao",
+                     "gtao_limit", "gtao_spread", "hbao_plus", "hbao_plus_limit",
+                     "hbao_plus_spread", "compare")
+
+#: The screen-space methods with a limit and a spread (``NAME_limit``, ``NAME_spread``) and a
+#: same-method verdict (``compare --key NAME_spread``).
+METHOD_EFFECTS = ("hbao", "gtao", "hbao_plus")
 
 
 def _one_line(message: str) -> str:
@@ -110,9 +117,9 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("candidate", help="the AO image to judge (.npy, .npz, .exr, .pfm, .tiff, .png)")
     c.add_argument("--reference", required=True, help="DIR/result.npz (or DIR) of render or reference")
     c.add_argument("--key", default="reference_occlusion",
-                   help="the reference array (default: reference_occlusion); hbao_spread: the "
-                   "same-method check, is the candidate HBAO at the hbao_spread effect's settings "
-                   "(exit 1 when not)")
+                   help="the reference array (default: reference_occlusion); hbao_spread, "
+                   "gtao_spread, hbao_plus_spread: the same-method check, is the candidate that "
+                   "method at the spread effect's settings (exit 1 when not)")
     c.add_argument("--candidate-key", help="array (.npz) or channel (.exr) of the candidate")
     c.add_argument("--candidate-is", default="visibility", help="visibility (1 - occlusion, default) | occlusion")
     c.add_argument("--flip-y", action="store_true", help="the candidate has OpenGL's bottom-left origin")
@@ -132,9 +139,11 @@ def _build_parser() -> argparse.ArgumentParser:
     e.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
     e.add_argument("--pixel", required=True, help="X,Y: column and row, row 0 at the top (as ssao-ref's pictures)")
     e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, multilayer (brute force: "
-                   "give small steps), blur, dual_resolution, reference (default: hbao)")
+                   "give small steps), blur, dual_resolution, gtao, hbao_plus, reference "
+                   "(default: hbao)")
     e.add_argument("--size", help="override the scene camera's resolution, WIDTHxHEIGHT")
-    e.add_argument("--params", help="TOML/JSON file with [effects.hbao] / [effects.reference] tables")
+    e.add_argument("--params", help="TOML/JSON file with [effects.hbao] / [effects.gtao] / "
+                   "[effects.hbao_plus] / [effects.reference] tables")
     e.add_argument("--depth", help="your depth buffer instead of a scene (with --camera, as for reference)")
     e.add_argument("--depth-key", help="array (.npz) or channel (.exr) of the depth")
     e.add_argument("--camera", help="camera file of --depth")
@@ -275,10 +284,11 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     Notes
     -----
     Without an ``[effects.reference]`` table the reference is :func:`ssao_ref.matching_reference`
-    of the HBAO parameters (uniform weighting, the same radius, quadratic falloff with
-    attenuation): the estimand HBAO's formula integrates. What HBAO converges to is its own
-    limit (the ``hbao_limit`` effect); ``hbao_limit`` and ``hbao_spread`` take the
-    ``[effects.hbao]`` table's settings unless they have tables of their own.
+    of the first method asked for, of ``hbao``, ``gtao``, ``hbao_plus`` (for HBAO: uniform
+    weighting, the same radius, quadratic falloff with attenuation; for GTAO: cosine
+    weighting): the estimand the method's formula integrates. What a method converges to is
+    its own limit (the ``NAME_limit`` effect); ``NAME_limit`` and ``NAME_spread`` take the
+    ``[effects.NAME]`` table's settings unless they have tables of their own.
 
     Examples
     --------
@@ -293,10 +303,10 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     from types import SimpleNamespace
 
     from .methods.bilateral import BlurParams, cross_bilateral
-    from .methods.hbao import HBAOParams, hbao
+    from .methods.hbao import hbao
     from .oracle.metrics import compare_result, matching_reference
     from .pipeline.graph import Result, StageContext, StageRun, make_params, params_dict
-    from .pipeline.stages import PIPELINE, HBAOLimitParams, HBAOSpreadParams
+    from .pipeline.stages import PIPELINE
     from .reference.estimator import ReferenceParams, reference_ao
 
     tables = dict(tables or {})
@@ -309,23 +319,34 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
             )
     if "blur" in wanted and "hbao" not in wanted:
         wanted.insert(0, "hbao")
+    occlusions = [e for e in wanted if e not in ("reference", "compare") and
+                  not e.endswith("_spread")]
     if "compare" in wanted:
         if "reference" not in wanted:
             wanted.insert(0, "reference")
-        if "hbao" not in wanted and "hbao_limit" not in wanted:
+        if not occlusions:
             raise ValueError("effect 'compare' needs an occlusion to compare: add hbao (or blur, "
-                             "or hbao_limit)")
-    hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
-    if hp.layer != 0:
-        raise ValueError(f"effects.hbao.layer must be 0 (a depth buffer from a file has one layer), got {hp.layer}")
+                             "hbao_limit, gtao, gtao_limit, hbao_plus, hbao_plus_limit)")
+    # each method's settings: its own table (a limit's or spread's table adds to it)
+    method_params = {}
+    for m in METHOD_EFFECTS:
+        stage = PIPELINE.get(m)
+        mp = make_params(stage.params, tables.get(m), f"effects.{m}")
+        if mp.layer != 0:
+            raise ValueError(f"effects.{m}.layer must be 0 (a depth buffer from a file has one "
+                             f"layer), got {mp.layer}")
+        method_params[m] = mp
+    hp = method_params["hbao"]
     bp = make_params(BlurParams, tables.get("blur"), "effects.blur")
     target_default = "mesh" if mesh is not None else "heightfield"
     if "reference" in tables:
         table = dict(tables["reference"])
         table.setdefault("target", target_default)
         rp = make_params(ReferenceParams, table, "effects.reference")
-    else:
-        rp = matching_reference(hp, target=target_default)
+    else:  # the estimand of the first method asked for
+        first = next((m for e in wanted for m in METHOD_EFFECTS
+                      if e == m or e in (f"{m}_limit", f"{m}_spread")), "hbao")
+        rp = matching_reference(method_params[first], target=target_default)
     if rp.target == "mesh" and mesh is None:
         raise ValueError("effects.reference.target = 'mesh' needs the mesh: give --mesh and --view")
     if rp.layer != 0:
@@ -366,12 +387,16 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
                 values["hbao"].occlusion, gbuffer.depth[0], **bp.filter_kwargs()), ("blurred_occlusion",))
             arrays["blurred_occlusion"] = blurred
             values["blur"] = SimpleNamespace(occlusion=blurred, layer=0)
-    # the method's own limit and spread: the [effects.hbao] settings unless their own table
-    # says otherwise (a user checks the settings of their shader once)
-    for name, cls in (("hbao_limit", HBAOLimitParams), ("hbao_spread", HBAOSpreadParams)):
+    # the other methods, and each method's own limit and spread: the [effects.NAME] settings
+    # unless their own table says otherwise (a user checks the settings of their shader once)
+    staged = [(m, m, None) for m in METHOD_EFFECTS[1:]]
+    staged += [(f"{m}_{k}", m, k) for m in METHOD_EFFECTS for k in ("limit", "spread")]
+    for name, m, kind in staged:
         if name not in wanted:
             continue
-        params = make_params(cls, {**params_dict(hp), **dict(tables.get(name) or {})},
+        cls = PIPELINE.get(name).params
+        base = params_dict(method_params[m])
+        params = make_params(cls, {**base, **dict(tables.get(name) or {})} if kind else base,
                              f"effects.{name}")
         if params.layer != 0:
             raise ValueError(f"effects.{name}.layer must be 0 (one layer), got {params.layer}")
@@ -381,8 +406,9 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
         value = stage.run(StageContext(scene=None, params=params,
                                        inputs={"gbuffer": SimpleNamespace(gbuffer=gbuffer)}))
         out = {o.name: o.get(value) for o in stage.outputs}
+        out = {k: v for k, v in out.items() if v is not None}
         runs.append(StageRun(name, params_dict(params), time.perf_counter() - t0, tuple(out),
-                             value.report))
+                             getattr(value, "report", {})))
         arrays.update(out)
         values[name] = value  # the limit has an occlusion: compare judges it too
     if "compare" in wanted:
@@ -490,8 +516,16 @@ def _explain(args) -> int:
         hp = dataclasses.replace(hp, sample_layers=gbuffer.layers - hp.layer)
     if "reference" in tables:
         rp = dict(tables["reference"])
-    else:  # the estimand of the HBAO settings, on the mesh
-        rp = params_dict(matching_reference(hp, target="mesh"))
+    else:  # the estimand of the (first) method explained, on the mesh
+        from .methods.gtao import GTAOParams
+        from .methods.hbao_plus import HBAOPlusParams
+
+        est = hp
+        for name, cls in (("gtao", GTAOParams), ("hbao_plus", HBAOPlusParams)):
+            if name in effects and "hbao" not in effects:
+                est = make_params(cls, tables.get(name), f"effects.{name}")
+                break
+        rp = params_dict(matching_reference(est, target="mesh"))
     for key in ("target", "layer", "target_stderr"):
         rp.pop(key, None)
     if "reference" in effects and mesh is None:
@@ -500,7 +534,8 @@ def _explain(args) -> int:
         raise ValueError("--effects dual_resolution needs the mesh: give --mesh and --view with --depth")
     e = explain(gbuffer, x=x, y=y, effects=effects, mesh=mesh, hbao_params=hp,
                 reference_params=rp, blur_params=tables.get("blur"),
-                dual_resolution_params=tables.get("dual_resolution"))
+                dual_resolution_params=tables.get("dual_resolution"),
+                gtao_params=tables.get("gtao"), hbao_plus_params=tables.get("hbao_plus"))
     if not args.quiet:
         print(f"{where}, {w}x{h}:")
         print(e.table())
@@ -566,8 +601,9 @@ def _reference(args) -> int:
                       + (" (reference_mismatch; compare leaves them out)" if bad else ""))
         for run in result.report[1:]:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
-        if "hbao_limit" in result.values:
-            print(f"  {result.values['hbao_limit'].limit.summary()}")
+        for m in METHOD_EFFECTS:
+            if f"{m}_limit" in result.values:
+                print(f"  {result.values[f'{m}_limit'].limit.summary()}")
         print(f"wrote {len(written)} files to {args.out}")
     return 0
 
@@ -578,34 +614,33 @@ def _camera_dict(camera) -> dict:
             "near": camera.near, "far": camera.far if np.isfinite(camera.far) else "inf"}
 
 
-def _spread_from_result(arrays, ref_path):
-    """The HBAOSpread saved by the ``hbao_spread`` effect, rebuilt from result.npz and the
+def _spread_from_result(arrays, ref_path, method_name="hbao"):
+    """The MethodSpread saved by the ``NAME_spread`` effect, rebuilt from result.npz and the
     report.json beside it (its parameters, the camera)."""
     import json
 
-    from .methods.hbao import HBAOParams
-    from .oracle.verdict import HBAOSpread
+    from .oracle.verdict import METHODS, MethodSpread
     from .pipeline.graph import make_params
     from .raster.gbuffer import GBuffer
     from .scene.camera import Camera
 
-    need = ("hbao_spread_mean", "hbao_spread_spread", "hbao_spread_samples", "depth", "normal",
-            "position")
+    key = f"{method_name}_spread"
+    need = (f"{key}_mean", f"{key}_spread", f"{key}_samples", "depth", "normal", "position")
     missing = [k for k in need if k not in arrays]
     if missing:
         raise ValueError(f"--reference {str(ref_path)!r} has no {', '.join(missing)}: run "
-                         "reference (or render) with the hbao_spread effect for --key hbao_spread")
+                         f"reference (or render) with the {key} effect for --key {key}")
     report_path = ref_path.parent / "report.json"
     try:
         report = json.loads(report_path.read_text())
-        run = next(r for r in report["stages"] if r["name"] == "hbao_spread")
+        run = next(r for r in report["stages"] if r["name"] == key)
         cam = report["camera"]
     except (OSError, ValueError, KeyError, StopIteration):
-        raise ValueError(f"--key hbao_spread needs the report.json beside {str(ref_path)!r} "
-                         "(with the hbao_spread stage and the camera)") from None
-    fields = {f for f in HBAOParams.__dataclass_fields__}
-    params = make_params(HBAOParams, {k: v for k, v in run["params"].items() if k in fields},
-                         "hbao_spread")
+        raise ValueError(f"--key {key} needs the report.json beside {str(ref_path)!r} "
+                         f"(with the {key} stage and the camera)") from None
+    cls = METHODS[method_name].params
+    fields = {f for f in cls.__dataclass_fields__}
+    params = make_params(cls, {k: v for k, v in run["params"].items() if k in fields}, key)
     far = float("inf") if cam["far"] == "inf" else cam["far"]
     camera = Camera(cam["width"], cam["height"], fov_y_deg=cam["fov_y_deg"], near=cam["near"],
                     far=far)
@@ -614,27 +649,30 @@ def _spread_from_result(arrays, ref_path):
     gbuffer = GBuffer(depth=depth, position=arrays["position"], normal=arrays["normal"],
                       face=np.full(depth.shape, -1, np.int32) if face is None else face,
                       camera=camera)
-    samples = arrays["hbao_spread_samples"]
-    return HBAOSpread(mean=arrays["hbao_spread_mean"], spread=arrays["hbao_spread_spread"],
-                      seeds=len(samples), params=params, samples=samples, gbuffer=gbuffer)
+    samples = arrays[f"{key}_samples"]
+    return MethodSpread(mean=arrays[f"{key}_mean"], spread=arrays[f"{key}_spread"],
+                        seeds=len(samples), params=params, samples=samples, gbuffer=gbuffer,
+                        method=method_name)
 
 
-def _same_method(args, arrays, ref_path, candidate, tol) -> int:
-    """``compare --key hbao_spread``: the same-method verdict, on the terminal, in
+def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> int:
+    """``compare --key NAME_spread``: the same-method verdict, on the terminal, in
     verdict.json and in the exit status."""
     import json
 
     from .oracle.buffers import write_atomic
-    from .oracle.verdict import same_method_verdict
+    from .oracle.verdict import METHODS, same_method_verdict
 
+    key = f"{method_name}_spread"
+    title = METHODS[method_name].title
     if tol is not None:
-        raise ValueError("--tolerance does not apply to --key hbao_spread (the verdict has its "
+        raise ValueError(f"--tolerance does not apply to --key {key} (the verdict has its "
                          "own, calibrated tests)")
-    spread = _spread_from_result(arrays, ref_path)
+    spread = _spread_from_result(arrays, ref_path, method_name)
     try:
         verdict = same_method_verdict(candidate, spread, candidate_is=args.candidate_is)
     except ValueError as exc:
-        raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[hbao_spread]: {exc}") from None
+        raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{key}]: {exc}") from None
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -642,15 +680,15 @@ def _same_method(args, arrays, ref_path, candidate, tol) -> int:
                 **verdict.to_dict()}
         write_atomic(out / "verdict.json", json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
     if not args.quiet:
-        print(f"{args.candidate} ({args.candidate_is}) against HBAO over {spread.seeds} seeds "
-              f"({ref_path}[hbao_spread]):")
+        print(f"{args.candidate} ({args.candidate_is}) against {title} over {spread.seeds} "
+              f"seeds ({ref_path}[{key}]):")
         print(verdict.table())
         print(verdict.summary())
         if args.out:
             print(f"wrote verdict.json to {args.out}")
     if not verdict.consistent:
         failed = verdict.failures()
-        print(f"ssao-ref: NOT consistent with HBAO at these settings: {failed[0]}"
+        print(f"ssao-ref: NOT consistent with {title} at these settings: {failed[0]}"
               + (f" (and {len(failed) - 1} more failed test(s))" if len(failed) > 1 else ""),
               file=sys.stderr)
         return EXIT_TOLERANCE
@@ -687,9 +725,10 @@ def _compare(args) -> int:
             arrays = {k: npz[k] for k in npz.files}
     except Exception as exc:  # not a zip, truncated, pickled objects
         raise ValueError(f"--reference {str(ref_path)!r} is not a result.npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-    if args.key in ("hbao_spread", "hbao_spread_mean"):
-        candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
-        return _same_method(args, arrays, ref_path, candidate, tol)
+    for m in METHOD_EFFECTS:
+        if args.key in (f"{m}_spread", f"{m}_spread_mean"):
+            candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
+            return _same_method(args, arrays, ref_path, candidate, tol, m)
     if args.key not in arrays:
         raise ValueError(f"--reference {str(ref_path)!r} has no array {args.key!r}; it has: {', '.join(sorted(arrays))}")
     reference = arrays[args.key]

@@ -73,7 +73,7 @@ def test_explain_refuses_bad_input(scene):
     with pytest.raises(ValueError, match="x must be"):
         explain(gb, x=W, y=0)
     with pytest.raises(ValueError, match="effects must name"):
-        explain(gb, x=0, y=0, effects=("gtao",))
+        explain(gb, x=0, y=0, effects=("ssao",))
     with pytest.raises(ValueError, match="needs the mesh"):
         explain(gb, x=0, y=0, effects=("reference",))
     with pytest.raises(ValueError, match="the G-buffer has 1"):

@@ -254,7 +254,7 @@ def test_verdict_to_dict_is_json_and_table_lists_every_band(gb, spread):
 
 def test_verdict_bad_input_names_the_argument(gb, spread):
     good = hbao(gb, seed=100)
-    with pytest.raises(ValueError, match="spread must be an HBAOSpread"):
+    with pytest.raises(ValueError, match="spread must be a MethodSpread"):
         same_method_verdict(good, good)
     with pytest.raises(ValueError, match=r"candidate has shape \(4, 5\), the spread \(72, 96\)"):
         same_method_verdict(np.zeros((4, 5)), spread)

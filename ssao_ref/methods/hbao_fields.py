@@ -1,8 +1,11 @@
-"""Parameter dataclasses that extend HBAO's: one builder, so HBAO's defaults are written once.
+"""Parameter dataclasses that extend a kernel's: one builder, so a kernel's defaults are written
+once.
 
 :class:`ssao_ref.DualResolutionParams` and :class:`ssao_ref.pipeline.stages.MultilayerParams` take every
 field of :class:`ssao_ref.HBAOParams` (with its default and its checks) except the ones they
-set themselves, after fields of their own.
+set themselves, after fields of their own (:func:`with_hbao_fields`); the limit and spread
+effects of GTAO and the N.V estimator extend :class:`ssao_ref.GTAOParams` and
+:class:`ssao_ref.HBAOPlusParams` the same way (:func:`with_fields`).
 """
 
 from __future__ import annotations
@@ -13,12 +16,51 @@ from dataclasses import field
 
 from .hbao import HBAOParams
 
-__all__ = ["hbao_fields", "with_hbao_fields"]
+__all__ = ["hbao_fields", "with_fields", "with_hbao_fields"]
 
 
 def hbao_fields(exclude: Sequence[str]) -> list[dataclasses.Field]:
     """The fields of :class:`~ssao_ref.HBAOParams` but ``exclude``."""
     return [f for f in dataclasses.fields(HBAOParams) if f.name not in exclude]
+
+
+def with_fields(
+    name: str,
+    base: type,
+    own: Sequence[tuple[str, type, object]],
+    *,
+    exclude: Sequence[str],
+    check: Callable[[dict, dict], None],
+    module: str,
+    doc: str,
+    methods: dict | None = None,
+) -> type:
+    """A frozen dataclass ``name`` with the fields ``own`` (``(name, type, default)``) followed
+    by the fields of the dataclass ``base`` (less ``exclude``), checked by
+    ``check(own_values, base_values)`` in ``__post_init__``; ``kernel_kwargs()`` returns the
+    ``base`` part as keyword arguments (of the kernel ``base`` parametrizes)."""
+    own_names = [n for n, _, _ in own]
+
+    def __post_init__(self):
+        values = dataclasses.asdict(self)
+        mine = {k: values.pop(k) for k in own_names}
+        check(mine, values)
+
+    def kernel_kwargs(self) -> dict:
+        """The kernel's parameters, as keyword arguments of the kernel."""
+        values = dataclasses.asdict(self)
+        return {k: v for k, v in values.items() if k not in own_names}
+
+    fields = [(n, t, field(default=d)) for n, t, d in own]
+    fields += [(f.name, f.type, field(default=f.default))
+               for f in dataclasses.fields(base) if f.name not in exclude]
+    namespace = {"__post_init__": __post_init__, "kernel_kwargs": kernel_kwargs,
+                 "hbao_kwargs": kernel_kwargs}
+    namespace.update(methods or {})
+    cls = dataclasses.make_dataclass(name, fields, frozen=True, namespace=namespace)
+    cls.__module__ = module
+    cls.__doc__ = doc
+    return cls
 
 
 def with_hbao_fields(
@@ -33,24 +75,7 @@ def with_hbao_fields(
 ) -> type:
     """A frozen dataclass ``name`` with the fields ``own`` (``(name, type, default)``) followed
     by HBAOParams' fields (less ``exclude``), checked by ``check(own_values, hbao_values)`` in
-    ``__post_init__``; ``hbao_kwargs()`` returns the HBAO part as keyword arguments."""
-    own_names = [n for n, _, _ in own]
-
-    def __post_init__(self):
-        values = dataclasses.asdict(self)
-        mine = {k: values.pop(k) for k in own_names}
-        check(mine, values)
-
-    def hbao_kwargs(self) -> dict:
-        """The HBAO parameters, as keyword arguments of :func:`ssao_ref.hbao`."""
-        values = dataclasses.asdict(self)
-        return {k: v for k, v in values.items() if k not in own_names}
-
-    fields = [(n, t, field(default=d)) for n, t, d in own]
-    fields += [(f.name, f.type, field(default=f.default)) for f in hbao_fields(exclude)]
-    namespace = {"__post_init__": __post_init__, "hbao_kwargs": hbao_kwargs}
-    namespace.update(methods or {})
-    cls = dataclasses.make_dataclass(name, fields, frozen=True, namespace=namespace)
-    cls.__module__ = module
-    cls.__doc__ = doc
-    return cls
+    ``__post_init__``; ``hbao_kwargs()`` returns the HBAO part as keyword arguments
+    (:func:`with_fields` of :class:`~ssao_ref.HBAOParams`)."""
+    return with_fields(name, HBAOParams, own, exclude=exclude, check=check, module=module,
+                       doc=doc, methods=methods)

@@ -17,6 +17,15 @@ are equal to the equality tests' tolerance; the explanation says by how much the
 - ``"dual_resolution"`` (:mod:`ssao_ref.spec.dual_resolution`): the half-resolution pixel that
   holds the pixel's centre, its ``max(AO) - min(AO)`` spread, the threshold and the decision,
   the upsampled and the full-resolution values;
+- ``"gtao"`` (:func:`ssao_ref.spec.gtao.gtao_pixel`, either variant): per slice its angle, its
+  direction perpendicular to the view vector and on screen, the projected normal's angle ``n``
+  and length, every sample of both sides (the pixel read, the depth moved to the sample point,
+  its horizon cosine, falloff weight, why it is ignored), the two horizons ``h0``, ``h1``, the
+  slice's visibility and bent-normal contribution; the visibility, the occlusion and the bent
+  normal;
+- ``"hbao_plus"`` (:func:`ssao_ref.spec.hbao_plus.hbao_plus_pixel`): per direction the texels
+  read, ``|V|``, ``N.V/|V|``, both clamps and the term; the sum, its scale, the map
+  ``clamp(1 - 2 AO)`` and the power;
 - ``"reference"`` (:func:`ssao_ref.spec.reference.reference_pixel_spec`, the mesh target): the
   rays, their hits and weights, the estimate and its standard error.
 
@@ -44,7 +53,7 @@ from ..spec.hbao import hbao_pixel
 __all__ = ["EXPLAINED", "Explanation", "ReferenceExplanation", "explain"]
 
 #: The kernels :func:`explain` can trace.
-EXPLAINED = ("hbao", "multilayer", "blur", "dual_resolution", "reference")
+EXPLAINED = ("hbao", "multilayer", "blur", "dual_resolution", "gtao", "hbao_plus", "reference")
 
 #: Directions drawn by :meth:`Explanation.figure` (the others are in the table and the JSON).
 _FIGURE_DIRECTIONS = 8
@@ -101,6 +110,20 @@ class Explanation:
         The multi-layer choice's brute-force trace, when asked for.
     multilayer_fast : float or None
         The fast :func:`ssao_ref.hbao` with ``sample_layers`` at the pixel.
+    blur, dual_resolution : dict or None
+        The blur's and dual resolution's traces (plain data), when asked for.
+    blur_fast, dual_resolution_fast : float or None
+        The fast kernels' values at the pixel.
+    gtao : ssao_ref.spec.gtao.GTAOPixelTrace or None
+        GTAO's specification trace, when asked for.
+    gtao_fast : tuple of (float, tuple of 3 floats) or None
+        The fast :func:`ssao_ref.gtao`'s occlusion and bent normal at the pixel.
+    hbao_plus : ssao_ref.spec.hbao_plus.PixelTrace or None
+        The N.V estimator's specification trace, when asked for.
+    hbao_plus_fast : float or None
+        The fast :func:`ssao_ref.hbao_plus`'s occlusion at the pixel.
+    params : dict
+        The settings each kernel ran with, by kernel.
     """
 
     x: int
@@ -113,6 +136,10 @@ class Explanation:
     blur_fast: float | None = None
     dual_resolution: dict | None = None
     dual_resolution_fast: float | None = None
+    gtao: Any = None
+    gtao_fast: tuple[float, tuple[float, float, float]] | None = None
+    hbao_plus: Any = None
+    hbao_plus_fast: float | None = None
     reference: Any = None
     reference_fast: tuple[float, float] | None = None
     params: dict = field(default_factory=dict)
@@ -142,6 +169,16 @@ class Explanation:
                 fast = getattr(self, f"{name}_fast")
                 out[name] = {"spec": _plain_dict(trace), "fast": _num(fast),
                              "difference": _num(trace["value"] - fast)}
+        if self.gtao is not None:
+            occ, bent = self.gtao_fast
+            out["gtao"] = {"spec": self.gtao.to_dict(), "fast": _num(occ),
+                           "fast_bent_normal": [_num(c) for c in bent],
+                           "difference": _num(self.gtao.value - occ),
+                           "bent_normal_difference_deg": _num(_angle_deg(self.gtao.bent_normal,
+                                                                         bent))}
+        if self.hbao_plus is not None:
+            out["hbao_plus"] = {"spec": self.hbao_plus.to_dict(), "fast": _num(self.hbao_plus_fast),
+                                "difference": _num(self.hbao_plus.value - self.hbao_plus_fast)}
         if self.reference is not None:
             est, se = self.reference_fast
             out["reference"] = {"spec": self.reference.to_dict(), "fast": _num(est),
@@ -164,6 +201,10 @@ class Explanation:
             lines += _blur_table(self.blur, self.blur_fast)
         if self.dual_resolution is not None:
             lines += _dual_table(self.dual_resolution, self.dual_resolution_fast)
+        if self.gtao is not None:
+            lines += _gtao_table(self.gtao, self.gtao_fast)
+        if self.hbao_plus is not None:
+            lines += _hbao_plus_table(self.hbao_plus, self.hbao_plus_fast)
         if self.reference is not None:
             lines += _reference_table(self.reference, self.reference_fast)
         return "\n".join(lines)
@@ -201,7 +242,7 @@ class Explanation:
 
 def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
             hbao_params=None, reference_params=None, blur_params=None,
-            dual_resolution_params=None) -> Explanation:
+            dual_resolution_params=None, gtao_params=None, hbao_plus_params=None) -> Explanation:
     """Trace one pixel through the specifications of the asked-for kernels.
 
     Parameters
@@ -210,8 +251,8 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
         The input (its camera maps the pixel to eye space).
     x, y : int
         The pixel: column and row (row 0 at the top), inside the G-buffer.
-    effects : sequence of {"hbao", "multilayer", "reference"}
-        What to trace. ``"multilayer"`` is HBAO with ``hbao_params``' ``sample_layers`` (2 if
+    effects : sequence of {"hbao", "multilayer", "blur", "dual_resolution", "gtao", "hbao_plus", "reference"}
+        What to trace (:data:`EXPLAINED`). ``"multilayer"`` is HBAO with ``hbao_params``' ``sample_layers`` (2 if
         it is 1), by brute force: ``sample_layers ** steps`` at most
         :data:`ssao_ref.spec.multilayer.MAX_CHOICES`.
     mesh : trimesh.Trimesh, optional
@@ -228,6 +269,10 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
     dual_resolution_params : DualResolutionParams or mapping, optional
         Dual resolution's settings (default :class:`ssao_ref.DualResolutionParams`); it needs
         the mesh and renders at the G-buffer's camera (without a guard band).
+    gtao_params : GTAOParams or mapping, optional
+        GTAO's settings (:func:`ssao_ref.gtao`'s keywords, either ``variant``).
+    hbao_plus_params : HBAOPlusParams or mapping, optional
+        The N.V estimator's settings (:func:`ssao_ref.hbao_plus`'s keywords).
 
     Returns
     -------
@@ -291,6 +336,29 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
                              "the half-resolution G-buffer itself")
         out["dual_resolution"], out["dual_resolution_fast"], out["params"]["dual_resolution"] = \
             _explain_dual(mesh, gbuffer, y, x, dual_resolution_params)
+    if "gtao" in effects:
+        from ..methods.gtao import GTAOParams, gtao
+        from ..spec.gtao import gtao_pixel
+
+        gp = make_params(GTAOParams, gtao_params, "gtao_params")
+        kwargs = {f.name: getattr(gp, f.name) for f in fields(gp)}
+        out["gtao"] = gtao_pixel(gbuffer, y, x, trace=True, **kwargs)
+        mask = np.zeros(gbuffer.shape, bool)
+        mask[y, x] = True
+        fast = gtao(gbuffer, pixels=mask, **kwargs)
+        out["gtao_fast"] = (float(fast.occlusion[y, x]),
+                            tuple(float(c) for c in fast.bent_normal[y, x]))
+        out["params"]["gtao"] = kwargs
+    if "hbao_plus" in effects:
+        from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
+        from ..spec.hbao_plus import hbao_plus_pixel
+
+        pp = make_params(HBAOPlusParams, hbao_plus_params, "hbao_plus_params")
+        kwargs = {f.name: getattr(pp, f.name) for f in fields(pp)}
+        out["hbao_plus"] = hbao_plus_pixel(gbuffer, y, x, trace=True, **kwargs)
+        # every pixel is computed on its own: the pixel's value in the whole image is its own
+        out["hbao_plus_fast"] = float(hbao_plus(gbuffer, **kwargs)[y, x])
+        out["params"]["hbao_plus"] = kwargs
     if "reference" in effects:
         if mesh is None:
             raise ValueError("effect 'reference' needs the mesh (mesh=..., --mesh and --view)")
@@ -482,6 +550,81 @@ def _hbao_table(t, fast) -> list[str]:
                 f"{_f(s.r, '{:.3f}'):>7} {_f(s.W, '{:.3f}'):>7} {_f(s.AO, '{:+.4f}'):>8} "
                 f"{s.rise:>8.4f} {s.WAO:>8.4f}  {note}")
     lines.append(f"  mean WAO {t.mean_WAO:.6f} -> occlusion {t.value:.6f} (clipped to [0, 1])")
+    return lines
+
+
+def _angle_deg(a, b) -> float | None:
+    """Angle between two 3-vectors in degrees (None when either is zero: an empty pixel)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    if na == 0.0 or nb == 0.0:
+        return None
+    c = float(np.dot(a, b)) / (na * nb)
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))
+
+
+def _gtao_table(t, fast) -> list[str]:
+    occ, bent = fast
+    p = t.params
+    angle = _angle_deg(t.bent_normal, bent)
+    lines = [f"GTAO {p['variant']} (spec) {t.value:.6f}, fast kernel {occ:.6f}, difference "
+             f"{t.value - occ:+.2e}; bent normal {_vec(t.bent_normal)} (fast "
+             f"{_vec(bent)}, {'-' if angle is None else format(angle, '.2e')} deg apart); "
+             f"R={p['radius']:g} slices={p['slices']} steps={p['steps']} per side"]
+    if t.skipped:
+        lines.append(f"  not sampled: {t.skipped} (z_P={_f(t.z_P)}, R_px={_f(t.R_px)})")
+        return lines
+    lines.append(f"  z_P={t.z_P:.5f}  P={_vec(t.P)}  V={_vec(t.V)}  N={_vec(t.N)}  "
+                 f"R_eff={t.R_eff:.4f}  R_px={t.R_px:.3f}  rotation="
+                 f"{math.degrees(t.rotation_rad):.2f} deg  jitter={t.jitter:.4f}")
+    head = (f"  {'side':>4} {'j':>3} {'t px':>7} {'read (y,x)':>11} {'z read':>9} {'z_S':>9} "
+            f"{'r':>7} {'cos h':>8} {'weight':>7} {'max cos':>8}  note")
+    for sl in t.slices:
+        lines.append(f"  slice {sl.k}: phi={math.degrees(sl.phi_rad):.2f} deg  t={_vec(sl.t)}  "
+                     f"screen d=({sl.d[0]:+.4f}, {sl.d[1]:+.4f})  n={math.degrees(sl.n_rad):+.2f} "
+                     f"deg  |n_p|={sl.n_p_length:.4f} (weight {sl.n_p_weight:.4f})")
+        lines.append(head)
+        for s in sl.samples:
+            read = "-" if s.pixel is None else f"({s.pixel[0]},{s.pixel[1]})"
+            lines.append(
+                f"  {s.side:>+4d} {s.j:>3} {s.t_px:>7.3f} {read:>11} {_f(s.depth_read):>9} "
+                f"{_f(s.depth):>9} {_f(s.r, '{:.3f}'):>7} {_f(s.cos_h, '{:+.4f}'):>8} "
+                f"{_f(s.weight, '{:.3f}'):>7} {s.horizon_cos:>+8.4f}  {s.ignored or ''}")
+        lines.append(f"    horizons h0={math.degrees(sl.h0_rad):+.2f} deg, "
+                     f"h1={math.degrees(sl.h1_rad):+.2f} deg (clamped to the normal's "
+                     f"hemisphere) -> slice visibility {sl.visibility:.5f}")
+    lines.append(f"  mean visibility {t.visibility_mean:.6f} -> visibility {t.visibility:.6f} -> "
+                 f"occlusion {t.value:.6f}")
+    return lines
+
+
+def _hbao_plus_table(t, fast) -> list[str]:
+    p = t.params
+    lines = [f"HBAO+ N.V (spec) {t.value:.6f}, fast kernel {fast:.6f}, difference "
+             f"{t.value - fast:+.2e}; R={p['radius']:g} directions={p['directions']} "
+             f"steps={p['steps']} N.V bias={p['ndotv_bias']:g} power={p['power']:g}"]
+    if t.skipped:
+        lines.append(f"  not sampled: {t.skipped} (z_P={_f(t.z_P)})")
+        return lines
+    lines.append(f"  z_P={t.z_P:.5f}  P={_vec(t.P)}  N={_vec(t.N)}  R_px={_f(t.R_px, '{:.3f}')} "
+                 f"(half size)  step={_f(t.step_px, '{:.3f}')} px  rotation="
+                 f"{math.degrees(t.rotation_rad):.2f} deg  jitter={t.jitter:.4f}")
+    head = (f"  {'k':>3} {'t px':>7} {'texel':>11} {'z read':>9} {'|V|':>8} {'N.V/|V|':>8} "
+            f"{'clamp':>7} {'falloff':>7} {'term':>7}  note")
+    for dt in t.directions:
+        lines.append(f"  direction {dt.i}: phi={math.degrees(dt.phi_rad):.2f} deg  "
+                     f"d=({dt.d[0]:+.4f}, {dt.d[1]:+.4f})  sum={dt.sum:.5f}")
+        lines.append(head)
+        for s in dt.samples:
+            read = "-" if s.texel is None else f"({s.texel[0]},{s.texel[1]})"
+            lines.append(
+                f"  {s.k:>3} {s.t_px:>7.3f} {read:>11} {_f(s.depth_read):>9} "
+                f"{_f(s.V_length):>8} {_f(s.NdotV, '{:+.4f}'):>8} "
+                f"{_f(s.ndotv_clamped, '{:.3f}'):>7} {_f(s.falloff_clamped, '{:.3f}'):>7} "
+                f"{s.term:>7.4f}  {s.ignored or ''}")
+    lines.append(f"  sum {t.sum:.5f} x scale {t.scale:.5f} = AO {t.AO:.5f}; visibility "
+                 f"clamp(1 - 2 AO) = {t.visibility:.5f}, ^power = {t.visibility_pow:.5f} -> "
+                 f"occlusion {t.value:.6f}")
     return lines
 
 

@@ -1,14 +1,17 @@
-"""Is a candidate HBAO, and what does HBAO converge to: the same-method verdict and the limit.
+"""Is a candidate the method it claims, and what does the method converge to: the same-method
+verdict and the limit, for HBAO, GTAO and HBAO+'s N.V estimator (:data:`METHODS`).
 
 A comparison with the ray-traced truth (:func:`~ssao_ref.oracle.metrics.compare`) mixes three
 things: the method is coarse, the depth buffer lacks the geometry, the implementation is
-wrong. Two HBAO answers separate them (DESIGN.md, "The reference estimands"):
+wrong. Two answers of the method itself separate them (DESIGN.md, "The reference estimands"):
 
-- :func:`hbao_limit`: the method's own converged limit, the same settings with directions and
-  steps doubled together until the image stops changing, the last change its error bar;
-- :func:`hbao_spread`: what a correct implementation of the same settings may differ by, the
-  images of several random patterns (seeds), and :func:`same_method_verdict`: whether a
-  candidate AO image is one more such draw, per band and overall.
+- :func:`method_limit` (:func:`hbao_limit`, :func:`gtao_limit`, :func:`hbao_plus_limit`): the
+  method's own converged limit, the same settings with its two counts (directions or slices,
+  and steps) doubled together until the image stops changing, the last change its error bar;
+- :func:`method_spread` (:func:`hbao_spread`, :func:`gtao_spread`, :func:`hbao_plus_spread`):
+  what a correct implementation of the same settings may differ by, the images of several
+  random patterns (seeds), and :func:`same_method_verdict`: whether a candidate AO image is one
+  more such draw, per band and overall.
 
 The verdict is its own function rather than ``compare(..., spread=...)``: ``compare`` judges
 against one reference image with an optional per-pixel standard error, and returns error
@@ -34,6 +37,7 @@ False
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
@@ -41,7 +45,9 @@ import numpy as np
 from scipy import stats
 
 from .._validation import check_choice, check_int, check_real, count_and_first
+from ..methods.gtao import GTAOParams, gtao
 from ..methods.hbao import HBAOParams, hbao
+from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
 from ..raster.gbuffer import GBuffer
 from .metrics import (
     CANDIDATE_IS,
@@ -65,6 +71,18 @@ __all__ = [
     "BandVerdict",
     "HBAOLimit",
     "HBAOSpread",
+    "METHODS",
+    "Method",
+    "MethodLimit",
+    "MethodSpread",
+    "gtao_limit",
+    "gtao_spread",
+    "hbao_plus_limit",
+    "hbao_plus_spread",
+    "method",
+    "method_limit",
+    "method_of_params",
+    "method_spread",
     "Verdict",
     "hbao_limit",
     "hbao_spread",
@@ -124,20 +142,79 @@ FALSE_ALARM = 0.01
 #: report their bias, and their fraction beyond is still tested.
 MIN_BIAS_PIXELS = 256
 
-# ---------------------------------------------------------------------------- parameters
-def _hbao_params(hbao_params: dict[str, Any], where: str) -> HBAOParams:
-    """The keyword arguments of :func:`hbao` (without ``pixels``) as :class:`HBAOParams`;
-    unknown names are refused with the known ones, bad values by HBAOParams' own checks."""
-    names = [f.name for f in fields(HBAOParams)]
-    unknown = [k for k in hbao_params if k not in names]
-    if unknown:
-        raise ValueError(f"{where}: unknown HBAO parameter(s) {', '.join(map(repr, unknown))}; "
-                         f"the parameters are {', '.join(names)}")
-    return HBAOParams(**hbao_params)
+# ---------------------------------------------------------------------------- the methods
+@dataclass(frozen=True)
+class Method:
+    """A screen-space method the limit, the spread and the verdict know (:data:`METHODS`).
+
+    Attributes
+    ----------
+    name : str
+        Its key: the name of its effect (``"hbao"``, ``"gtao"``, ``"hbao_plus"``).
+    title : str
+        How the verdict's lines name it (``"HBAO"``).
+    params : type
+        Its frozen parameter dataclass (:class:`~ssao_ref.HBAOParams`, ...): the keyword
+        arguments of its kernel.
+    counts : (str, str)
+        The two count parameters the limit doubles together (``("directions", "steps")``;
+        GTAO: ``("slices", "steps")``).
+    kernel : callable
+        ``kernel(gbuffer, params) -> (H, W) occlusion``.
+    """
+
+    name: str
+    title: str
+    params: type
+    counts: tuple[str, str]
+    kernel: Callable[[GBuffer, Any], np.ndarray]
+
+    def make_params(self, values: dict[str, Any], where: str):
+        """``values`` (keyword arguments of the kernel) as :attr:`params`; unknown names are
+        refused with the known ones, bad values by the dataclass' own checks."""
+        names = [f.name for f in fields(self.params)]
+        unknown = [k for k in values if k not in names]
+        if unknown:
+            raise ValueError(f"{where}: unknown {self.title} parameter(s) "
+                             f"{', '.join(map(repr, unknown))}; the parameters are {', '.join(names)}")
+        return self.params(**values)
 
 
-def _run(gbuffer: GBuffer, params: HBAOParams) -> np.ndarray:
+def _run_hbao(gbuffer: GBuffer, params) -> np.ndarray:
     return hbao(gbuffer, **asdict(params))
+
+
+def _run_gtao(gbuffer: GBuffer, params) -> np.ndarray:
+    return gtao(gbuffer, **asdict(params)).occlusion
+
+
+def _run_hbao_plus(gbuffer: GBuffer, params) -> np.ndarray:
+    return hbao_plus(gbuffer, **asdict(params))
+
+
+#: The methods the limit and the spread are defined for, by name.
+METHODS: dict[str, Method] = {
+    "hbao": Method("hbao", "HBAO", HBAOParams, ("directions", "steps"), _run_hbao),
+    "gtao": Method("gtao", "GTAO", GTAOParams, ("slices", "steps"), _run_gtao),
+    "hbao_plus": Method("hbao_plus", "HBAO+ N.V", HBAOPlusParams, ("directions", "steps"),
+                        _run_hbao_plus),
+}
+
+
+def method(name) -> Method:
+    """The :class:`Method` called ``name`` (a key of :data:`METHODS`, or a Method itself)."""
+    if isinstance(name, Method):
+        return name
+    return METHODS[check_choice(name, "method", tuple(METHODS))]
+
+
+def method_of_params(params) -> Method:
+    """The :class:`Method` whose parameter dataclass ``params`` is an instance of."""
+    for m in METHODS.values():
+        if isinstance(params, m.params):
+            return m
+    raise ValueError(f"params must be one of {', '.join(m.params.__name__ for m in METHODS.values())}, "
+                     f"got {type(params).__name__}")
 
 
 def _covered(gbuffer: GBuffer, layer: int) -> np.ndarray:
@@ -146,30 +223,34 @@ def _covered(gbuffer: GBuffer, layer: int) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- the limit
 @dataclass(frozen=True, eq=False)
-class HBAOLimit:
-    """What :func:`hbao_limit` returns: HBAO's converged limit at some settings.
+class MethodLimit:
+    """What :func:`method_limit` (:func:`hbao_limit`, :func:`gtao_limit`,
+    :func:`hbao_plus_limit`) returns: a method's converged limit at some settings.
 
     Attributes
     ----------
     occlusion : (H, W) float32 or float64 (the G-buffer's dtype)
-        HBAO at the last level (``directions`` x ``steps``); 0 on empty pixels.
+        The method at the last level (``directions`` x ``steps``); 0 on empty pixels.
     error : (H, W) float, same dtype
         Its per-pixel error bar: ``|last - previous|``, the change at the last doubling.
     rmse_change : float
         RMSE of that change over the covered pixels of the evaluated layer (0 when none is
         covered).
     directions, steps : int
-        The counts of the last level.
+        The two counts of the last level: the method's first count (HBAO's and HBAO+'s
+        ``directions``, GTAO's ``slices``) and its ``steps`` (:attr:`counts` names them).
     converged : bool
         ``rmse_change < tolerance``; False when ``max_count`` was reached first (the figures
         are then of the last level reached, and its change is larger than asked for).
-    params : HBAOParams
-        The settings of the last level (the given ones with its ``directions`` and ``steps``).
+    params : HBAOParams, GTAOParams or HBAOPlusParams
+        The settings of the last level (the given ones with its counts).
     tolerance : float
         The tolerance asked for.
     history : tuple of (int, int, float)
         ``(directions, steps, rmse_change)`` of every doubling, in order: how fast the change
         fell.
+    method : str
+        The method's name (a key of :data:`METHODS`).
     """
 
     occlusion: np.ndarray
@@ -178,47 +259,143 @@ class HBAOLimit:
     directions: int
     steps: int
     converged: bool
-    params: HBAOParams
+    params: Any
     tolerance: float
     history: tuple[tuple[int, int, float], ...]
+    method: str = "hbao"
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """The last level's counts by the method's names, ``{"slices": 64, "steps": 64}``."""
+        first, second = METHODS[self.method].counts
+        return {first: self.directions, second: self.steps}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready scalars: the counts, ``rmse_change``, ``max_error`` (the largest
-        per-pixel change), ``converged``, ``tolerance``, ``history`` and ``params``."""
+        """JSON-ready scalars: ``method``, the counts, ``rmse_change``, ``max_error`` (the
+        largest per-pixel change), ``converged``, ``tolerance``, ``history`` and ``params``."""
+        first, second = METHODS[self.method].counts
         return {
-            "directions": self.directions,
-            "steps": self.steps,
+            "method": self.method,
+            first: self.directions,
+            second: self.steps,
             "rmse_change": json_number(self.rmse_change),
             "max_error": json_number(float(np.max(self.error))) if self.error.size else 0.0,
             "converged": self.converged,
             "tolerance": self.tolerance,
-            "history": [{"directions": d, "steps": s, "rmse_change": json_number(r)}
+            "history": [{first: d, second: s, "rmse_change": json_number(r)}
                         for d, s, r in self.history],
             "params": asdict(self.params),
         }
 
     def summary(self) -> str:
         """One line: the level reached, its change, and whether that is below the tolerance."""
+        m = METHODS[self.method]
         state = "converged" if self.converged else "NOT converged (max_count reached)"
         steps = ", ".join(f"{d}x{s}: {r:.4g}" for d, s, r in self.history)
-        return (f"HBAO limit {state} at {self.directions} directions x {self.steps} steps: RMSE "
-                f"change {self.rmse_change:.4g} (tolerance {self.tolerance:g}); changes {steps}")
+        return (f"{m.title} limit {state} at {self.directions} {m.counts[0]} x {self.steps} "
+                f"{m.counts[1]}: RMSE change {self.rmse_change:.4g} (tolerance "
+                f"{self.tolerance:g}); changes {steps}")
+
+
+#: The name :func:`hbao_limit` has always returned: :class:`MethodLimit`.
+HBAOLimit = MethodLimit
+
+
+def method_limit(gbuffer: GBuffer, method_name="hbao", *, tolerance=LIMIT_TOLERANCE,
+                 max_count=LIMIT_MAX_COUNT, **params) -> MethodLimit:
+    """A method's own converged limit: its two counts doubled together until it stops changing.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of the method's kernel.
+    method_name : {"hbao", "gtao", "hbao_plus"} or Method
+        The method (:data:`METHODS`).
+    tolerance : float
+        RMSE change (occlusion, over the covered pixels of the evaluated layer) between two
+        successive levels below which the limit is reached, > 0.
+    max_count : int
+        Largest value of each count; at least twice the starting counts (one doubling).
+    **params
+        The method's settings (the fields of its parameter dataclass), kept as given; its two
+        counts (:attr:`Method.counts`; default the dataclass') are where the doubling starts.
+
+    Returns
+    -------
+    MethodLimit
+        The last level's occlusion, its per-pixel change ``error``, ``rmse_change``, the counts,
+        ``converged`` and the ``history`` of changes.
+
+    Raises
+    ------
+    ValueError
+        For a bad tolerance or max_count, an unknown method, an unknown or bad parameter, and
+        what the kernel refuses.
+
+    Notes
+    -----
+    Levels ``(d 2^k, s 2^k)``, ``k = 0, 1, ...`` from the given counts ``(d, s)``, while both
+    stay ``<= max_count``; after each doubling the change ``c_k = o_k - o_{k-1}`` is measured as
+    ``rmse(c_k)`` over covered pixels, and the first level with ``rmse(c_k) < tolerance`` is
+    the limit. Not reaching it is reported (``converged=False``), not raised.
+
+    The error bar is the last change. If the change falls by a ratio ``q`` per doubling
+    (``history`` shows it), the error left after level ``k`` is ``c_k q / (1 - q)``: ``c_k``
+    itself for first-order convergence (``q = 1/2``, about what HBAO shows on ``default``), 3
+    ``c_k`` for ``q = 3/4`` (the slowest measured for HBAO, :data:`LIMIT_TOLERANCE`). It is an
+    estimate, not a bound: a pixel whose change happens to be small at the last doubling gets a
+    small error bar.
+
+    Jitter is kept as given: the limit does not depend on a pattern to first order, as at 64
+    directions the per-pixel rotation spans 1/64 of a turn and the first-step jitter 1/64 of
+    the radius; turning it off instead would put every sample of a pixel at the middle of its
+    step, another sampling than the settings'. The answer is the method's own computation at
+    each level: nothing depends on the image size (the RMSE is a mean), a subset of pixels or a
+    speed heuristic.
+    """
+    m = method(method_name)
+    tolerance = check_real(tolerance, "tolerance", positive=True)
+    max_count = check_int(max_count, "max_count", minimum=1)
+    p = m.make_params(params, f"{m.name}_limit")
+    first, second = m.counts
+    d, s = getattr(p, first), getattr(p, second)
+    if 2 * max(d, s) > max_count:
+        raise ValueError(f"max_count must be >= {2 * max(d, s)} (one doubling of {first}={d}, "
+                         f"{second}={s}), got {max_count}")
+    previous = m.kernel(gbuffer, p)  # validates the G-buffer and the layer
+    covered = _covered(gbuffer, p.layer)
+    history = []
+    converged = False
+    while 2 * max(d, s) <= max_count:
+        d, s = 2 * d, 2 * s
+        p = replace(p, **{first: d, second: s})
+        current = m.kernel(gbuffer, p)
+        change = np.abs(current.astype(np.float64) - previous)
+        rmse = math.sqrt(float(np.mean(change[covered] ** 2))) if covered.any() else 0.0
+        history.append((d, s, rmse))
+        if rmse < tolerance:
+            converged = True
+            break
+        previous = current
+    return MethodLimit(occlusion=current, error=change.astype(current.dtype), rmse_change=rmse,
+                       directions=d, steps=s, converged=converged, params=p,
+                       tolerance=tolerance, history=tuple(history), method=m.name)
 
 
 def hbao_limit(gbuffer: GBuffer, *, tolerance=LIMIT_TOLERANCE, max_count=LIMIT_MAX_COUNT,
-               **hbao_params) -> HBAOLimit:
+               **hbao_params) -> MethodLimit:
     """HBAO's own converged limit: directions and steps doubled together until it stops changing.
+
+    :func:`method_limit` of ``"hbao"``; see it for the Notes.
 
     Parameters
     ----------
     gbuffer : GBuffer
         The input of :func:`~ssao_ref.hbao`.
     tolerance : float
-        RMSE change (occlusion, over the covered pixels of the evaluated layer) between two
-        successive levels below which the limit is reached, > 0.
+        RMSE change between two successive levels below which the limit is reached, > 0.
     max_count : int
-        Largest number of directions and of steps; at least twice the starting counts (one
-        doubling).
+        Largest number of directions and of steps; at least twice the starting counts.
     **hbao_params
         The settings of :func:`~ssao_ref.hbao` (``radius``, ``angle_bias_deg``,
         ``attenuation``, ``jitter``, ``seed``, ``max_radius_px``, ``layer``, ``sampling``,
@@ -227,36 +404,9 @@ def hbao_limit(gbuffer: GBuffer, *, tolerance=LIMIT_TOLERANCE, max_count=LIMIT_M
 
     Returns
     -------
-    HBAOLimit
+    MethodLimit
         The last level's occlusion, its per-pixel change ``error``, ``rmse_change``, the counts,
         ``converged`` and the ``history`` of changes.
-
-    Raises
-    ------
-    ValueError
-        For a bad tolerance or max_count, an unknown or bad HBAO parameter, and what
-        :func:`~ssao_ref.hbao` refuses.
-
-    Notes
-    -----
-    Levels ``(d 2^k, s 2^k)``, ``k = 0, 1, ...`` from the given ``(d, s)``, while both stay
-    ``<= max_count``; after each doubling the change ``c_k = o_k - o_{k-1}`` is measured as
-    ``rmse(c_k)`` over covered pixels, and the first level with ``rmse(c_k) < tolerance`` is
-    the limit. Not reaching it is reported (``converged=False``), not raised.
-
-    The error bar is the last change. If the change falls by a ratio ``q`` per doubling
-    (``history`` shows it), the error left after level ``k`` is ``c_k q / (1 - q)``: ``c_k``
-    itself for first-order convergence (``q = 1/2``, about what ``default`` shows), 3 ``c_k``
-    for ``q = 3/4`` (the slowest measured, :data:`LIMIT_TOLERANCE`). It is an estimate, not a
-    bound: a pixel whose change happens to be small at the last doubling gets a small error
-    bar.
-
-    Jitter is kept as given: the limit does not depend on a pattern to first order, as at 64
-    directions the per-pixel rotation spans 1/64 of a turn and the first-step jitter 1/64 of
-    the radius; turning it off instead would put every sample of a pixel at the middle of its
-    step, another sampling than the settings'. The answer is HBAO's own computation at each
-    level: nothing depends on the image size (the RMSE is a mean), a subset of pixels or a
-    speed heuristic.
 
     Examples
     --------
@@ -266,37 +416,66 @@ def hbao_limit(gbuffer: GBuffer, *, tolerance=LIMIT_TOLERANCE, max_count=LIMIT_M
     >>> lim.converged, lim.rmse_change < 0.005
     (True, True)
     """
-    tolerance = check_real(tolerance, "tolerance", positive=True)
-    max_count = check_int(max_count, "max_count", minimum=1)
-    params = _hbao_params(hbao_params, "hbao_limit")
-    d, s = params.directions, params.steps
-    if 2 * max(d, s) > max_count:
-        raise ValueError(f"max_count must be >= {2 * max(d, s)} (one doubling of directions={d}, "
-                         f"steps={s}), got {max_count}")
-    previous = _run(gbuffer, params)  # validates the G-buffer and the layer
-    covered = _covered(gbuffer, params.layer)
-    history = []
-    converged = False
-    while 2 * max(d, s) <= max_count:
-        d, s = 2 * d, 2 * s
-        params = replace(params, directions=d, steps=s)
-        current = _run(gbuffer, params)
-        change = np.abs(current.astype(np.float64) - previous)
-        rmse = math.sqrt(float(np.mean(change[covered] ** 2))) if covered.any() else 0.0
-        history.append((d, s, rmse))
-        if rmse < tolerance:
-            converged = True
-            break
-        previous = current
-    return HBAOLimit(occlusion=current, error=change.astype(current.dtype), rmse_change=rmse,
-                     directions=d, steps=s, converged=converged, params=params,
-                     tolerance=tolerance, history=tuple(history))
+    return method_limit(gbuffer, "hbao", tolerance=tolerance, max_count=max_count, **hbao_params)
+
+
+def gtao_limit(gbuffer: GBuffer, *, tolerance=LIMIT_TOLERANCE, max_count=LIMIT_MAX_COUNT,
+               **gtao_params) -> MethodLimit:
+    """GTAO's own converged limit: slices and steps doubled together until it stops changing.
+
+    :func:`method_limit` of ``"gtao"`` (either ``variant``); see it for the Notes.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.gtao`.
+    tolerance : float
+        RMSE change between two successive levels below which the limit is reached, > 0.
+    max_count : int
+        Largest number of slices and of steps; at least twice the starting counts.
+    **gtao_params
+        The settings of :func:`~ssao_ref.gtao`, kept as given; ``slices`` and ``steps`` are
+        where the doubling starts.
+
+    Returns
+    -------
+    MethodLimit
+        As :func:`method_limit`; ``directions`` holds the slices.
+    """
+    return method_limit(gbuffer, "gtao", tolerance=tolerance, max_count=max_count, **gtao_params)
+
+
+def hbao_plus_limit(gbuffer: GBuffer, *, tolerance=LIMIT_TOLERANCE, max_count=LIMIT_MAX_COUNT,
+                    **hbao_plus_params) -> MethodLimit:
+    """The N.V estimator's own converged limit: directions and steps doubled together.
+
+    :func:`method_limit` of ``"hbao_plus"``; see it for the Notes.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.hbao_plus`.
+    tolerance : float
+        RMSE change between two successive levels below which the limit is reached, > 0.
+    max_count : int
+        Largest number of directions and of steps; at least twice the starting counts.
+    **hbao_plus_params
+        The settings of :func:`~ssao_ref.hbao_plus`, kept as given.
+
+    Returns
+    -------
+    MethodLimit
+        As :func:`method_limit`.
+    """
+    return method_limit(gbuffer, "hbao_plus", tolerance=tolerance, max_count=max_count,
+                        **hbao_plus_params)
 
 
 # ---------------------------------------------------------------------------- the spread
 @dataclass(frozen=True, eq=False)
-class HBAOSpread:
-    """What :func:`hbao_spread` returns: HBAO at one setting over several random patterns.
+class MethodSpread:
+    """What :func:`method_spread` (:func:`hbao_spread`, :func:`gtao_spread`,
+    :func:`hbao_plus_spread`) returns: a method at one setting over several random patterns.
 
     Attributes
     ----------
@@ -307,7 +486,7 @@ class HBAOSpread:
         agrees (and everywhere with ``jitter=False``, where the seed changes nothing).
     seeds : int
         Number of seeds, >= 2: ``params.seed, params.seed + 1, ..., params.seed + seeds - 1``.
-    params : HBAOParams
+    params : HBAOParams, GTAOParams or HBAOPlusParams
         The settings, ``seed`` the first seed.
     samples : (seeds, H, W) float, same dtype
         Each seed's image: the verdict's bias error bar comes from the seeds' means over a
@@ -315,14 +494,17 @@ class HBAOSpread:
     gbuffer : GBuffer
         The input: the verdict takes the covered pixels, depth, normals and camera of layer
         ``params.layer`` from it unless given others.
+    method : str
+        The method's name (a key of :data:`METHODS`).
     """
 
     mean: np.ndarray
     spread: np.ndarray
     seeds: int
-    params: HBAOParams
+    params: Any
     samples: np.ndarray
     gbuffer: GBuffer
+    method: str = "hbao"
 
     @property
     def covered(self) -> np.ndarray:
@@ -348,64 +530,136 @@ class HBAOSpread:
         return self.samples[:, mask].astype(np.float64).mean(axis=1)
 
 
-def hbao_spread(gbuffer: GBuffer, *, seeds=8, **hbao_params) -> HBAOSpread:
-    """HBAO at one setting over several seeds of its random pattern: what a correct
+#: The name :func:`hbao_spread` has always returned: :class:`MethodSpread`.
+HBAOSpread = MethodSpread
+
+
+def method_spread(gbuffer: GBuffer, method_name="hbao", *, seeds=8, **params) -> MethodSpread:
+    """A method at one setting over several seeds of its random pattern: what a correct
     implementation may differ by.
 
     Parameters
     ----------
     gbuffer : GBuffer
-        The input of :func:`~ssao_ref.hbao`.
+        The input of the method's kernel.
+    method_name : {"hbao", "gtao", "hbao_plus"} or Method
+        The method (:data:`METHODS`).
     seeds : int
         Number of seeds (random rotation/jitter tiles), >= 2: a standard deviation needs two
         draws, and the verdict's tests are Student-t with ``seeds - 1`` degrees of freedom
         (8: a pixel beyond 3 spreads has probability 2.0 %; 32: 0.53 %, and the bias test's
         critical value falls from 5.4 to 3.6 error bars, for 10 tests).
-    **hbao_params
-        The settings of :func:`~ssao_ref.hbao`, kept as given; ``seed`` (default 0) is the
-        first of the seeds ``seed .. seed + seeds - 1``.
+    **params
+        The method's settings, kept as given; ``seed`` (default 0) is the first of the seeds
+        ``seed .. seed + seeds - 1``.
 
     Returns
     -------
-    HBAOSpread
+    MethodSpread
         ``mean``, ``spread`` (``ddof=1``), ``seeds``, ``params`` and every seed's image.
 
     Raises
     ------
     ValueError
-        For ``seeds`` < 2 or not an integer, an unknown or bad HBAO parameter, and what
-        :func:`~ssao_ref.hbao` refuses.
+        For ``seeds`` < 2 or not an integer, an unknown method, an unknown or bad parameter,
+        and what the kernel refuses.
 
     Notes
     -----
-    The seeds include the user's own default seed 0: a candidate that is ssao-ref's
-    :func:`~ssao_ref.hbao` at one of the spread's seeds is part of the mean, so it lies
-    closer to it than an independent draw would, and the verdict is conservative for it (it
-    can only pass more easily). A GPU shader has its own pattern and is independent of every
-    seed; to judge ssao-ref itself as an independent candidate, use a seed outside
-    ``seed .. seed + seeds - 1`` for it.
+    The seeds include the user's own default seed 0: a candidate that is ssao-ref's kernel at
+    one of the spread's seeds is part of the mean, so it lies closer to it than an independent
+    draw would, and the verdict is conservative for it (it can only pass more easily). A GPU
+    shader has its own pattern and is independent of every seed; to judge ssao-ref itself as
+    an independent candidate, use a seed outside ``seed .. seed + seeds - 1`` for it.
 
     Every pixel's rotation and jitter are uniform over the seeds (the tile's entries are
     stratified within a tile, not across seeds), so at a pixel the seeds' values are
-    independent draws of what HBAO gives there under a random pattern. The mean and spread
-    are computed in float64 and stored in the G-buffer's dtype.
+    independent draws of what the method gives there under a random pattern. The mean and
+    spread are computed in float64 and stored in the G-buffer's dtype.
     """
+    m = method(method_name)
     if isinstance(seeds, bool) or not isinstance(seeds, (int, np.integer)):
         raise ValueError(f"seeds must be an integer >= 2, got {seeds!r}")
     if seeds < 2:
         raise ValueError(f"seeds must be >= 2 (a sample standard deviation needs two draws), "
                          f"got {seeds}")
     seeds = int(seeds)
-    params = _hbao_params(hbao_params, "hbao_spread")
-    first = _run(gbuffer, params)
+    p = m.make_params(params, f"{m.name}_spread")
+    first = m.kernel(gbuffer, p)
     samples = np.empty((seeds,) + first.shape, first.dtype)
     samples[0] = first
     for i in range(1, seeds):
-        samples[i] = _run(gbuffer, replace(params, seed=params.seed + i))
+        samples[i] = m.kernel(gbuffer, replace(p, seed=p.seed + i))
     wide = samples.astype(np.float64)
-    return HBAOSpread(mean=wide.mean(axis=0).astype(first.dtype),
-                      spread=wide.std(axis=0, ddof=1).astype(first.dtype),
-                      seeds=seeds, params=params, samples=samples, gbuffer=gbuffer)
+    return MethodSpread(mean=wide.mean(axis=0).astype(first.dtype),
+                        spread=wide.std(axis=0, ddof=1).astype(first.dtype),
+                        seeds=seeds, params=p, samples=samples, gbuffer=gbuffer, method=m.name)
+
+
+def hbao_spread(gbuffer: GBuffer, *, seeds=8, **hbao_params) -> MethodSpread:
+    """HBAO at one setting over several seeds of its random pattern: what a correct
+    implementation may differ by.
+
+    :func:`method_spread` of ``"hbao"``; see it for the Notes.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.hbao`.
+    seeds : int
+        Number of seeds, >= 2.
+    **hbao_params
+        The settings of :func:`~ssao_ref.hbao`, kept as given; ``seed`` (default 0) is the
+        first of the seeds ``seed .. seed + seeds - 1``.
+
+    Returns
+    -------
+    MethodSpread
+        ``mean``, ``spread`` (``ddof=1``), ``seeds``, ``params`` and every seed's image.
+    """
+    return method_spread(gbuffer, "hbao", seeds=seeds, **hbao_params)
+
+
+def gtao_spread(gbuffer: GBuffer, *, seeds=8, **gtao_params) -> MethodSpread:
+    """GTAO at one setting over several seeds of its random pattern (:func:`method_spread` of
+    ``"gtao"``): what a correct GTAO implementation may differ by.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.gtao`.
+    seeds : int
+        Number of seeds, >= 2.
+    **gtao_params
+        The settings of :func:`~ssao_ref.gtao`, kept as given.
+
+    Returns
+    -------
+    MethodSpread
+        As :func:`method_spread`.
+    """
+    return method_spread(gbuffer, "gtao", seeds=seeds, **gtao_params)
+
+
+def hbao_plus_spread(gbuffer: GBuffer, *, seeds=8, **hbao_plus_params) -> MethodSpread:
+    """The N.V estimator at one setting over several seeds (:func:`method_spread` of
+    ``"hbao_plus"``): what a correct implementation of it may differ by.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input of :func:`~ssao_ref.hbao_plus`.
+    seeds : int
+        Number of seeds, >= 2.
+    **hbao_plus_params
+        The settings of :func:`~ssao_ref.hbao_plus`, kept as given.
+
+    Returns
+    -------
+    MethodSpread
+        As :func:`method_spread`.
+    """
+    return method_spread(gbuffer, "hbao_plus", seeds=seeds, **hbao_plus_params)
 
 
 # ---------------------------------------------------------------------------- the verdict
@@ -483,7 +737,8 @@ class BandVerdict:
 
 @dataclass(frozen=True, eq=False)
 class Verdict:
-    """What :func:`same_method_verdict` returns: is the candidate HBAO at these settings.
+    """What :func:`same_method_verdict` returns: is the candidate the spread's method (HBAO,
+    GTAO, HBAO+'s N.V estimator) at these settings.
 
     Attributes
     ----------
@@ -495,7 +750,7 @@ class Verdict:
         The figures per band of :data:`~ssao_ref.oracle.metrics.BANDS`.
     seeds : int
         The spread's number of seeds ``N``.
-    params : HBAOParams
+    params : HBAOParams, GTAOParams or HBAOPlusParams
         The spread's settings.
     candidate_is : str
         How the candidate was read.
@@ -536,7 +791,7 @@ class Verdict:
     overall: BandVerdict
     bands: dict[str, BandVerdict]
     seeds: int
-    params: HBAOParams
+    params: Any
     candidate_is: str
     allowance: float
     quantisation_step: float
@@ -552,6 +807,7 @@ class Verdict:
     orientation: str
     flip_rmse_ratio: dict[str, float] = field(default_factory=dict)
     beyond_mask: np.ndarray | None = None
+    method: str = "hbao"
 
     def groups(self) -> dict[str, BandVerdict]:
         """``{"all": overall, **bands}``."""
@@ -585,18 +841,20 @@ class Verdict:
         d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
         d["failures"] = self.failures()
         d["params"] = asdict(self.params)
+        d["method"] = self.method
         return d
 
     def summary(self) -> str:
         """One line: the decision, the overall figures, and each failed test."""
         o = self.overall
         head = ("consistent with" if self.consistent else "NOT consistent with")
-        line = (f"{head} HBAO at these settings ({self.seeds} seeds): "
+        title = METHODS[self.method].title
+        line = (f"{head} {title} at these settings ({self.seeds} seeds): "
                 f"{o.beyond_fraction:.2%} of {o.pixels} pixels beyond {SIGMAS:g} spreads "
                 f"(allowed {o.allowed_fraction:.2%}), bias {o.bias:+.3g} "
                 + (f"(allowed +-{o.bias_limit:.3g})" if o.bias_tested else "(untested)"))
         if o.pixels == 0:
-            line = f"{head} HBAO at these settings ({self.seeds} seeds): no covered pixel"
+            line = f"{head} {title} at these settings ({self.seeds} seeds): no covered pixel"
         notes = self.failures()
         if self.orientation != "given":
             notes.append(f"it fits better {self.orientation}")
@@ -678,10 +936,11 @@ def _layer_image(value, name: str, shape: tuple[int, int], layer: int, vector: b
                      f"layer {layer} is used) like the spread, got {a.shape}")
 
 
-def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=None, camera=None,
+def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=None, camera=None,
                         candidate_is="visibility", allowance=None,
                         false_alarm=FALSE_ALARM) -> Verdict:
-    """Whether a candidate AO image is consistent with HBAO at the spread's settings.
+    """Whether a candidate AO image is consistent with the spread's method (HBAO, GTAO, the N.V
+    estimator) at the spread's settings.
 
     Parameters
     ----------
@@ -690,8 +949,9 @@ def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=Non
         ``candidate_is="occlusion"``. On the spread's frame, or, for a G-buffer with a guard
         band, on its view (the spread is then cropped to the view). NaN or inf on a covered
         pixel is refused (how many and where).
-    spread : HBAOSpread
-        :func:`hbao_spread` at the settings the candidate claims.
+    spread : MethodSpread
+        :func:`hbao_spread` (:func:`gtao_spread`, :func:`hbao_plus_spread`) at the settings the
+        candidate claims.
     depth : (H, W) or (L, H, W) float array, optional
         Positive linear depth (``inf`` where empty; layer ``spread.params.layer`` of a
         stack): the covered pixels and the halo band. Default: the spread's G-buffer's.
@@ -719,7 +979,7 @@ def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=Non
     Raises
     ------
     ValueError
-        For a spread that is not an :class:`HBAOSpread`, shapes that differ from the spread's,
+        For a spread that is not a :class:`MethodSpread`, shapes that differ from the spread's,
         a bad ``candidate_is``, ``allowance`` or ``false_alarm``, NaN in ``depth``, and NaN or
         inf in the candidate on a covered pixel.
 
@@ -788,8 +1048,9 @@ def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=Non
     --------
     See the module docstring.
     """
-    if not isinstance(spread, HBAOSpread):
-        raise ValueError(f"spread must be an HBAOSpread (from hbao_spread), got {type(spread).__name__}")
+    if not isinstance(spread, MethodSpread):
+        raise ValueError(f"spread must be a MethodSpread (from hbao_spread, gtao_spread or "
+                         f"hbao_plus_spread), got {type(spread).__name__}")
     check_choice(candidate_is, "candidate_is", CANDIDATE_IS)
     if allowance is not None:
         allowance = check_real(allowance, "allowance", nonnegative=True)
@@ -838,7 +1099,9 @@ def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=Non
     wide = spread.samples[(slice(None),) + crop].astype(np.float64)  # (N, H, W)
     mean = wide.mean(axis=0)
     sd = wide.std(axis=0, ddof=1)
-    orientation, flip_ratio = orientation_check(occ, mean, covered, "HBAO mean", stacklevel=3)
+    orientation, flip_ratio = orientation_check(occ, mean, covered,
+                                                 f"{METHODS[spread.method].title} mean",
+                                                 stacklevel=3)
     dev = np.where(covered, occ - mean, 0.0)
     beyond = covered & (np.abs(dev) > SIGMAS * math.sqrt(1.0 + 1.0 / N) * sd + allowance)
     masks = {"all": covered, **band_masks(covered, depth=d, normal=n, view=view)}
@@ -885,7 +1148,7 @@ def same_method_verdict(candidate, spread: HBAOSpread, *, depth=None, normal=Non
     out = below_0 + above_1
     return Verdict(
         consistent=overall.consistent and all(b.consistent for b in judged.values()),
-        overall=overall, bands=judged, seeds=N, params=spread.params, candidate_is=candidate_is,
+        overall=overall, bands=judged, seeds=N, params=spread.params, method=spread.method, candidate_is=candidate_is,
         allowance=allowance, quantisation_step=step, false_alarm=false_alarm, test_level=level,
         pixel_probability=p, fraction_critical=t_one, bias_critical=t_two, below_0=below_0, above_1=above_1, out_of_range=out,
         out_of_range_fraction=out / overall.pixels if overall.pixels else 0.0,

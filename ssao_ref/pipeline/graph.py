@@ -84,8 +84,10 @@ class Output:
     ----------
     name : str
         The result name (``result["name"]``).
-    get : callable(value) -> numpy.ndarray
-        Takes the stage's typed output and returns the array.
+    get : callable(value) -> numpy.ndarray or None
+        Takes the stage's typed output and returns the array; None for an optional output
+        that this run's parameters did not ask for (the reference's bent normal), which is
+        then not exported.
     frame : {"gbuffer", "view"}
         ``"gbuffer"``: the array is on the G-buffer's camera (guard band included; its last two
         axes are the G-buffer's ``(H, W)``) and :func:`render` crops it to the scene camera's
@@ -472,7 +474,10 @@ def _render(pipeline: Pipeline, scene, *, effects, progress) -> Result:
         seconds = time.perf_counter() - t0
         values[stage.name] = value
         for out in stage.outputs:
-            arrays[out.name] = _in_view(np.asarray(out.get(value)), out, values, stage.name)
+            array = out.get(value)
+            if array is None:  # an optional output the stage's parameters did not ask for
+                continue
+            arrays[out.name] = _in_view(np.asarray(array), out, values, stage.name)
         details = getattr(value, "report", None)
         report.append(
             StageRun(stage.name, params_dict(params), seconds, stage.output_names,

@@ -10,14 +10,20 @@ Data flow (DESIGN.md)::
     gbuffer ──┬── reference ──────────────┐
               ├── hbao ── blur            ├── compare (runs last, judges every occlusion)
               ├── multilayer              │
-              └── dual_resolution ────────┘
+              ├── dual_resolution         │
+              ├── gtao                    │
+              ├── hbao_plus ──────────────┘
+              └── {hbao,gtao,hbao_plus}_limit, {hbao,gtao,hbao_plus}_spread
 
 Typed outputs:
 
 - :class:`GBufferOut`: the full depth-peeled :class:`~ssao_ref.GBuffer`, guard band included.
 - :class:`OcclusionOut`: an occlusion on the G-buffer's frame (guard band included) and the
   G-buffer layer it belongs to (its depth guides a filter downstream): ``hbao``, ``blur``,
-  ``multilayer``.
+  ``multilayer``, ``hbao_plus``.
+- :class:`GTAOOut`: GTAO's occlusion and bent normal, and its layer.
+- :class:`LimitOut`, :class:`SpreadOut`: a method's converged limit and its spread over seeds
+  (``hbao_limit``, ``gtao_limit``, ``hbao_plus_limit``; ``hbao_spread``, ...).
 - :class:`ReferenceOut`: the full :class:`~ssao_ref.ReferenceAO` and its layer.
 - :class:`~ssao_ref.DualResolution`: already in the view (it crops its own frames).
 - :class:`CompareOut`: a :class:`~ssao_ref.Comparison` per judged stage, in the report.
@@ -36,16 +42,18 @@ import numpy as np
 from .._validation import check_bool, check_int
 from ..methods.bilateral import BlurParams, cross_bilateral
 from ..methods.dual_resolution import DualResolution, DualResolutionParams, dual_resolution_ao
+from ..methods.gtao import GTAOParams, gtao
 from ..methods.hbao import HBAOParams, hbao
-from ..methods.hbao_fields import with_hbao_fields
+from ..methods.hbao_fields import with_fields, with_hbao_fields
+from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
 from ..oracle.metrics import compare_result
 from ..oracle.verdict import (
     LIMIT_MAX_COUNT,
     LIMIT_TOLERANCE,
-    HBAOLimit,
-    HBAOSpread,
-    hbao_limit,
-    hbao_spread,
+    MethodLimit,
+    MethodSpread,
+    method_limit,
+    method_spread,
 )
 from ..raster.gbuffer import GBuffer
 from ..raster.rasterizer import EyeSpaceMesh, GBufferParams, eye_space_mesh, rasterize
@@ -57,6 +65,11 @@ __all__ = [
     "render",
     "HBAOLimitParams",
     "HBAOSpreadParams",
+    "GTAOLimitParams",
+    "GTAOSpreadParams",
+    "HBAOPlusLimitParams",
+    "HBAOPlusSpreadParams",
+    "GTAOOut",
     "LimitOut",
     "SpreadOut",
     "MultilayerParams",
@@ -87,6 +100,16 @@ class OcclusionOut:
     """
 
     occlusion: np.ndarray
+    layer: int
+
+
+@dataclass(frozen=True)
+class GTAOOut:
+    """Output of the ``gtao`` stage, on the G-buffer's frame: the occlusion ``(H + 2b, W + 2b)``,
+    the bent normal ``(H + 2b, W + 2b, 3)`` (unit eye-space; zeros where empty) and the layer."""
+
+    occlusion: np.ndarray
+    bent_normal: np.ndarray
     layer: int
 
 
@@ -255,11 +278,23 @@ def _layers_for(layer: int) -> dict:
 
 
 # ------------------------------------------------------------------------------ the method's limit and spread
-def _check_limit(own: dict, hbao_values: dict) -> None:
-    check_int(own["max_count"], "max_count", minimum=2)
-    HBAOParams(**hbao_values)
-    if not own["tolerance"] > 0:
-        raise ValueError(f"tolerance must be > 0, got {own['tolerance']!r}")
+def _limit_check(base: type):
+    def check(own: dict, values: dict) -> None:
+        check_int(own["max_count"], "max_count", minimum=2)
+        base(**values)
+        if not own["tolerance"] > 0:
+            raise ValueError(f"tolerance must be > 0, got {own['tolerance']!r}")
+    return check
+
+
+def _spread_check(base: type):
+    def check(own: dict, values: dict) -> None:
+        check_int(own["seeds"], "seeds", minimum=2)
+        base(**values)
+    return check
+
+
+_check_limit = _limit_check(HBAOParams)
 
 
 HBAOLimitParams = with_hbao_fields(
@@ -275,9 +310,7 @@ HBAOLimitParams = with_hbao_fields(
 )
 
 
-def _check_spread(own: dict, hbao_values: dict) -> None:
-    check_int(own["seeds"], "seeds", minimum=2)
-    HBAOParams(**hbao_values)
+_check_spread = _spread_check(HBAOParams)
 
 
 HBAOSpreadParams = with_hbao_fields(
@@ -294,11 +327,43 @@ HBAOSpreadParams = with_hbao_fields(
 )
 
 
+def _method_params(kind: str, base: type, method_name: str, title: str, effect: str):
+    """``{Method}LimitParams`` / ``{Method}SpreadParams``: the method's fields after the
+    limit's (``tolerance``, ``max_count``) or the spread's (``seeds``)."""
+    if kind == "limit":
+        own = [("tolerance", float, LIMIT_TOLERANCE), ("max_count", int, LIMIT_MAX_COUNT)]
+        doc = (f"""Parameters of the ``{method_name}_limit`` effect (``[effects.{method_name}_limit]``):
+    {title}'s own converged limit (:func:`ssao_ref.method_limit`), its counts doubled from the
+    given ones until the RMSE change falls below ``tolerance`` (at most ``max_count`` each). The
+    other fields are :class:`ssao_ref.{base.__name__}`'s, with its defaults: set them as in
+    ``[effects.{effect}]``.""")
+        check = _limit_check(base)
+    else:
+        own = [("seeds", int, 8)]
+        doc = (f"""Parameters of the ``{method_name}_spread`` effect (``[effects.{method_name}_spread]``):
+    {title} over ``seeds`` random patterns (:func:`ssao_ref.method_spread`), what a correct
+    implementation of the same settings may differ by; ``ssao-ref compare --key
+    {method_name}_spread`` judges a candidate against it. The other fields are
+    :class:`ssao_ref.{base.__name__}`'s, with its defaults: set them as in
+    ``[effects.{effect}]``.""")
+        check = _spread_check(base)
+    name = f"{base.__name__[:-len('Params')]}{kind.capitalize()}Params"
+    return with_fields(name, base, own, exclude=(), check=check, module=__name__, doc=doc)
+
+
+GTAOLimitParams = _method_params("limit", GTAOParams, "gtao", "GTAO", "gtao")
+GTAOSpreadParams = _method_params("spread", GTAOParams, "gtao", "GTAO", "gtao")
+HBAOPlusLimitParams = _method_params("limit", HBAOPlusParams, "hbao_plus", "HBAO+'s N.V estimator",
+                                     "hbao_plus")
+HBAOPlusSpreadParams = _method_params("spread", HBAOPlusParams, "hbao_plus",
+                                      "HBAO+'s N.V estimator", "hbao_plus")
+
+
 @dataclass(frozen=True)
 class LimitOut:
-    """Output of the ``hbao_limit`` stage, on the G-buffer's frame (``compare`` judges it)."""
+    """Output of a ``*_limit`` stage, on the G-buffer's frame (``compare`` judges it)."""
 
-    limit: HBAOLimit
+    limit: MethodLimit
     layer: int
 
     @property
@@ -313,29 +378,84 @@ class LimitOut:
 
 @dataclass(frozen=True)
 class SpreadOut:
-    """Output of the ``hbao_spread`` stage, on the G-buffer's frame."""
+    """Output of a ``*_spread`` stage, on the G-buffer's frame."""
 
-    spread: HBAOSpread
+    spread: MethodSpread
 
     @property
     def report(self) -> dict:
-        return {"seeds": self.spread.seeds, "params": dataclasses.asdict(self.spread.params)}
+        return {"method": self.spread.method, "seeds": self.spread.seeds,
+                "params": dataclasses.asdict(self.spread.params)}
 
 
 def _hbao_layers(p) -> dict:
     return {"gbuffer": {"layers": p.layer + (p.sample_layers or 1)}}
 
 
-def _run_limit(ctx: StageContext) -> LimitOut:
-    p = ctx.params
-    lim = hbao_limit(ctx.inputs["gbuffer"].gbuffer, tolerance=p.tolerance,
-                     max_count=p.max_count, **p.hbao_kwargs())
-    return LimitOut(lim, layer=p.layer)
+def _one_layer(p) -> dict:
+    return {"gbuffer": {"layers": p.layer + 1}}
 
 
-def _run_spread(ctx: StageContext) -> SpreadOut:
-    p = ctx.params
-    return SpreadOut(hbao_spread(ctx.inputs["gbuffer"].gbuffer, seeds=p.seeds, **p.hbao_kwargs()))
+def _limit_runner(method_name: str):
+    def run(ctx: StageContext) -> LimitOut:
+        p = ctx.params
+        lim = method_limit(ctx.inputs["gbuffer"].gbuffer, method_name, tolerance=p.tolerance,
+                           max_count=p.max_count, **p.kernel_kwargs())
+        return LimitOut(lim, layer=p.layer)
+    return run
+
+
+def _spread_runner(method_name: str):
+    def run(ctx: StageContext) -> SpreadOut:
+        p = ctx.params
+        return SpreadOut(method_spread(ctx.inputs["gbuffer"].gbuffer, method_name, seeds=p.seeds,
+                                       **p.kernel_kwargs()))
+    return run
+
+
+_run_limit = _limit_runner("hbao")
+_run_spread = _spread_runner("hbao")
+
+
+# ------------------------------------------------------------------------------ gtao, hbao_plus
+def _run_gtao(ctx: StageContext) -> GTAOOut:
+    p: GTAOParams = ctx.params
+    r = gtao(ctx.inputs["gbuffer"].gbuffer, **dataclasses.asdict(p))
+    return GTAOOut(r.occlusion, r.bent_normal, layer=p.layer)
+
+
+def _run_hbao_plus(ctx: StageContext) -> OcclusionOut:
+    p: HBAOPlusParams = ctx.params
+    return OcclusionOut(hbao_plus(ctx.inputs["gbuffer"].gbuffer, **dataclasses.asdict(p)),
+                        layer=p.layer)
+
+
+def _method_stages(name: str, params, limit_params, spread_params, run, outputs, doc, title):
+    """The method's stage and its ``_limit`` and ``_spread`` stages."""
+    return [
+        Stage(name=name, params=params, run=run, needs=_one_layer, outputs=outputs, doc=doc),
+        Stage(
+            name=f"{name}_limit",
+            params=limit_params,
+            run=_limit_runner(name),
+            needs=_one_layer,
+            outputs=(Output(f"{name}_limit_occlusion", lambda o: o.limit.occlusion),
+                     Output(f"{name}_limit_error", lambda o: o.limit.error)),
+            doc=f"{title}'s own converged limit at these settings (its counts doubled until it "
+            "stops changing), with the last change as its error bar.",
+        ),
+        Stage(
+            name=f"{name}_spread",
+            params=spread_params,
+            run=_spread_runner(name),
+            needs=_one_layer,
+            outputs=(Output(f"{name}_spread_mean", lambda o: o.spread.mean),
+                     Output(f"{name}_spread_spread", lambda o: o.spread.spread),
+                     Output(f"{name}_spread_samples", lambda o: o.spread.samples)),
+            doc=f"{title} over several random patterns (seeds): what a correct implementation "
+            f"of the same settings may differ by (compare --key {name}_spread).",
+        ),
+    ]
 
 
 # ------------------------------------------------------------------------------ compare
@@ -431,6 +551,21 @@ PIPELINE = Pipeline(
             ),
             doc="Dual-resolution HBAO (Bavoil & Sainz 2009): half-resolution AO, upsampled, "
             "recomputed at full resolution where max - min AO exceeds a threshold.",
+        ),
+        *_method_stages(
+            "gtao", GTAOParams, GTAOLimitParams, GTAOSpreadParams, _run_gtao,
+            (Output("gtao_occlusion", lambda o: o.occlusion),
+             Output("gtao_bent_normal", lambda o: o.bent_normal, vector=True)),
+            "Ground-truth-based AO (Jimenez et al. 2016) of the G-buffer: the cosine-weighted "
+            "horizon integral per slice, and the bent normal (variant exact or xegtao).",
+            "GTAO",
+        ),
+        *_method_stages(
+            "hbao_plus", HBAOPlusParams, HBAOPlusLimitParams, HBAOPlusSpreadParams,
+            _run_hbao_plus, (Output("hbao_plus_occlusion", lambda o: o.occlusion),),
+            "HBAO+'s N.V estimator (as nvpro-samples/gl_ssao computes it): a sum of N.V and "
+            "falloff-weighted samples, not a horizon method.",
+            "HBAO+'s N.V estimator",
         ),
         Stage(
             name="compare",

@@ -55,6 +55,9 @@ _STYLE = {
     "blur": ("s", "#2ca02c"),
     "layers": ("^", "#9467bd"),
     "dual": ("D", "#ff7f0e"),
+    "gtao": ("P", "#17becf"),
+    "xegtao": ("X", "#8c564b"),
+    "hbao_plus": ("v", "#e377c2"),
     "reference": ("*", "#d62728"),
 }
 _PART_TITLES = {
@@ -116,7 +119,8 @@ def pareto_figure(study: dict) -> Figure:
             if family == "reference":
                 continue
             fam = [r for r in rows if r["family"] == family]
-            on = [r for r in fam if r["estimand"].endswith("quadratic, mesh")]
+            # HBAO with attenuation off is measured against another estimand: drawn hollow
+            on = [r for r in fam if r.get("attenuation", True) is not False]
             off = [r for r in fam if r not in on]
             if on:
                 ax.scatter([r["seconds"] for r in on], [r["rmse"] for r in on], marker=marker,
@@ -144,7 +148,8 @@ def pareto_figure(study: dict) -> Figure:
         ax.set_title(f"{scene} ({_size(study, scene)})")
         ax.grid(True, which="both", alpha=0.25)
     axes[0].legend(fontsize=7, loc="best")
-    fig.suptitle("What accuracy costs in time (uniform estimand, R = 0.5"
+    fig.suptitle("What accuracy costs in time (each family against its own estimand's mesh "
+                 "reference, R = 0.5"
                  + (", quick run" if study.get("quick") else "") + ")")
     return fig
 
