@@ -164,7 +164,7 @@ def hbao_plus(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, s
     and the occlusion tends to ``1 - clamp(1 - 2 L / (1 - b), 0, 1)^power``. Because offsets
     snap to texels, ``L`` is a finite sum ``sum_q w_q F_q`` over the texels of the annulus,
     ``w_q`` the polar measure of each texel's cell:
-    :func:`ssao_ref.spec.hbao_plus.hbao_plus_limit` computes it exactly. The error of a
+    :func:`ssao_ref.spec.hbao_plus.hbao_plus_exact_limit` computes it exactly. The error of a
     finite count is at most ``TV_phi / directions + 2 TV_t / steps`` in ``L`` (Koksma's
     inequality for the stratified radii and the equally spaced angles, ``TV`` the total
     variation of ``F`` around a circle and along a ray; the tests use it). On a plane every

@@ -29,10 +29,13 @@ or empty contributes 0; gl_ssao reads clamp-to-edge and the far plane), :func:`f
 floats), the G-buffer's values read exactly whatever its dtype, in the order the fast kernel
 uses, so that the two agree bit for bit in float64 (the tests check it).
 
-:func:`hbao_plus_limit` is what the estimator converges to as directions and steps grow, at
+:func:`hbao_plus_exact_limit` is what the estimator converges to as directions and steps grow, at
 each pixel exactly (no sampling): the disc integral of the Notes of
 :func:`ssao_ref.methods.hbao_plus.hbao_plus`, as a weighted sum over texels
-(:func:`texel_weights`, the exact polar measure of each texel's cell).
+(:func:`texel_weights`, the exact polar measure of each texel's cell). The ``hbao_plus_limit``
+effect and :func:`ssao_ref.hbao_plus_limit` find the same limit the way they find every
+method's, by doubling directions and steps until the image stops changing (fast, with an error
+bar); this function is exact and slow (a Python loop over pixels), for tests and small images.
 
 Names: ``P, S`` eye-space points (OpenGL eye space, the camera looks down -Z), ``z`` the depth
 ``-z_eye`` (> 0); ``N`` the normal; ``V = S - P``; screen offsets ``(dx, dy)`` in pixels, x
@@ -75,7 +78,7 @@ from .hbao import direction_angles, eye_ray, nearest_pixel, pixel_pattern
 __all__ = [
     "hbao_plus_pixel",
     "hbao_plus_spec",
-    "hbao_plus_limit",
+    "hbao_plus_exact_limit",
     "texel_weights",
     "circle_arcs",
     "texel_term",
@@ -238,7 +241,7 @@ def hbao_plus_spec(gbuffer: GBuffer, *, pixels=None, **params) -> np.ndarray:
     return out
 
 
-def hbao_plus_limit(gbuffer: GBuffer, *, radius=_P.radius, ndotv_bias=_P.ndotv_bias,
+def hbao_plus_exact_limit(gbuffer: GBuffer, *, radius=_P.radius, ndotv_bias=_P.ndotv_bias,
                     power=_P.power, layer=_P.layer, max_radius_px=_P.max_radius_px,
                     pixels=None) -> np.ndarray:
     """What :func:`~ssao_ref.methods.hbao_plus.hbao_plus` converges to as ``directions`` and
@@ -294,7 +297,7 @@ def texel_term(gbuffer: GBuffer, y: int, x: int, qy: int, qx: int, *, radius=_P.
                ndotv_bias=_P.ndotv_bias, layer=_P.layer) -> float:
     """The term of pixel ``(y, x)``'s sample at texel ``(qy, qx)`` (:func:`ao_term`; 0 for a
     texel outside the image or empty, :func:`sample_is_ignored`); ``(y, x)`` must be covered.
-    What :func:`hbao_plus_limit` weighs; public for the convergence tests."""
+    What :func:`hbao_plus_exact_limit` weighs; public for the convergence tests."""
     p = _checked(gbuffer, dict(radius=radius, ndotv_bias=ndotv_bias, layer=layer))
     y, x = _checked_pixel(gbuffer, y, x)
     view = _View.of(gbuffer, p.layer)

@@ -1,6 +1,6 @@
 """The fast HBAO+ N.V estimator (:func:`ssao_ref.methods.hbao_plus.hbao_plus`) equals its
 specification (:mod:`ssao_ref.spec.hbao_plus`) at every pixel, and converges to the
-specification's exact limit (:func:`~ssao_ref.spec.hbao_plus.hbao_plus_limit`).
+specification's exact limit (:func:`~ssao_ref.spec.hbao_plus.hbao_plus_exact_limit`).
 
 **The equality bound.** Both compute in float64 from the G-buffer's values (exact in float64
 whatever its dtype), with the same IEEE operations in the same order: the pattern (``math.cos``
@@ -221,7 +221,7 @@ def test_texel_weights_are_the_exact_polar_measure(R_px):
 def test_limit_of_a_plane_is_exactly_open():
     depth = np.full((10, 12), 2.0)
     gb = gbuffer_from_depth(depth, Camera(12, 10))
-    assert (spec.hbao_plus_limit(gb, radius=1.0) == 0).all()
+    assert (spec.hbao_plus_exact_limit(gb, radius=1.0) == 0).all()
 
 
 def _step_gbuffer():
@@ -317,7 +317,7 @@ def test_fast_converges_to_the_limit_within_the_koksma_bound(x):
     bound = 2 / (1 - bias) * err_L + 1e-9
     mask = np.zeros(gb.shape, bool)
     mask[y, x] = True
-    limit = spec.hbao_plus_limit(gb, pixels=mask, **STEP_SETTINGS)
+    limit = spec.hbao_plus_exact_limit(gb, pixels=mask, **STEP_SETTINGS)
     fast = _step_fast()
     assert abs(fast[y, x] - limit[y, x]) <= bound, (fast[y, x], limit[y, x], bound)
     if x >= 16:  # the lower side sees the step: the bound resolves the limit to a fifth
@@ -335,7 +335,7 @@ def test_spec_rejects_bad_input_as_the_kernel_does():
     with pytest.raises(ValueError, match="unknown HBAO\\+ parameter"):
         spec.hbao_plus_spec(gb, angle_bias_deg=3.0)
     with pytest.raises(ValueError, match="ndotv_bias"):
-        spec.hbao_plus_limit(gb, ndotv_bias=1.0)
+        spec.hbao_plus_exact_limit(gb, ndotv_bias=1.0)
     with pytest.raises(ValueError, match="layer must be < 1"):
         spec.hbao_plus_pixel(gb, 0, 0, layer=1)
     with pytest.raises(ValueError, match="pixels must be"):
