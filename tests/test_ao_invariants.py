@@ -1,8 +1,6 @@
 """The AO invariants of ssao_ref.testing.invariants: they pass on this project's HBAO and each
 one catches the fault it is for."""
 
-import inspect
-
 import numpy as np
 import pytest
 
@@ -29,9 +27,6 @@ def test_hbao_passes_every_ao_invariant(scene_gbuffer):
 
 
 def test_multi_layer_hbao_never_occludes_less_with_more_layers(scene_gbuffer):
-    if "sample_layers" not in inspect.signature(hbao).parameters:
-        pytest.skip("hbao has no sample_layers yet (multi-layer HBAO, issue 12)")
-
     def multi(gbuffer, radius, seed):
         return hbao(gbuffer, radius=radius, seed=seed, sample_layers=gbuffer.layers)
 

@@ -10,7 +10,9 @@ from ssao_ref import (
     DegenerateTriangleWarning,
     cross_bilateral,
     gbuffer_from_depth,
+    gtao,
     hbao,
+    hbao_plus,
     rasterize,
     reference_ao,
 )
@@ -43,6 +45,24 @@ def test_hard_case_hbao_is_stable(case, jitter):
     _, _, _, gb = case
     occ = hbao(gb, radius=0.3, directions=4, steps=4, jitter=jitter)
     check_occlusion(occ, gb.face[0] >= 0)
+
+
+@pytest.mark.parametrize("variant", ["exact", "xegtao"])
+def test_hard_case_gtao_is_stable(case, variant):
+    _, _, _, gb = case
+    covered = gb.face[0] >= 0
+    r = gtao(gb, radius=0.3, slices=2, steps=4, variant=variant)
+    check_occlusion(r.occlusion, covered)
+    assert np.isfinite(r.bent_normal).all(), "bent normal has NaN or inf"
+    length = np.linalg.norm(r.bent_normal, axis=-1)
+    # unit where covered (float32 normalisation: a few ulps), zero where empty
+    assert np.all(np.abs(length[covered] - 1.0) < 1e-5), length[covered].min()
+    assert (r.bent_normal[~covered] == 0).all()
+
+
+def test_hard_case_hbao_plus_is_stable(case):
+    _, _, _, gb = case
+    check_occlusion(hbao_plus(gb, radius=0.3, directions=4, steps=4), gb.face[0] >= 0)
 
 
 def test_hard_case_hbao_from_its_own_depth_buffer(case):
