@@ -109,7 +109,7 @@ def tiny():
         scenes=("corner",), size=(24, 18), grid=((2, 2), (4, 4)), attenuation=(True, False),
         bias_deg=(0.0,), blur_levels=((2, 2),), layers=(1, 2), guard_band_px=4,
         dual_thresholds=(0.0, 1.0), reference_samples=(8, 32), repeats=2, reference_repeats=1,
-        base_level=(2, 2),
+        base_level=(2, 2), gtao_grid=((1, 2), (2, 2)), hbao_plus_grid=((2, 2),),
     )
     return p, study.run_study(p, progress=False, quiet=True, command="test")
 
@@ -117,7 +117,7 @@ def tiny():
 def test_tiny_run_has_every_family_and_the_stated_definitions(tiny):
     p, res = tiny
     families = {r["family"] for r in res["rows"]}
-    assert families == {"hbao", "blur", "layers", "dual", "reference"}
+    assert families == set(study.FAMILIES)
     for key in ("estimand", "reference", "limit", "split", "floor", "time", "pareto", "inputs"):
         assert res["definitions"][key]
     assert "uniform" in res["definitions"]["estimand"] and "bias-0" in res["definitions"]["estimand"]
@@ -127,6 +127,26 @@ def test_tiny_run_has_every_family_and_the_stated_definitions(tiny):
         assert len(r["seconds_runs"]) == n
         assert r["seconds"] >= r["seconds_kernel"] > 0
         assert r["rmse"] >= abs(r["bias"]) - 1e-12  # RMSE bounds the mean error
+
+
+def test_tiny_run_measures_each_family_against_its_own_estimand(tiny):
+    _, res = tiny
+    by_family = {}
+    for r in res["rows"]:
+        by_family.setdefault(r["family"], set()).add(r["estimand"])
+    assert by_family["gtao"] == by_family["xegtao"] == {"cosine, radius 0.5, falloff none, mesh"}
+    assert by_family["hbao_plus"] == {"cosine, radius 0.5, falloff quadratic, mesh"}
+    assert by_family["blur"] == {"uniform, radius 0.5, falloff quadratic, mesh"}
+    # the cosine references were traced, and the split of a GTAO row adds up to its bias
+    refs = res["scenes"]["corner"]["reference"]
+    assert "mesh/cosine/none" in refs and "heightfield/cosine/none" in refs
+    for r in res["rows"]:
+        if r["family"] in ("gtao", "xegtao", "hbao_plus"):
+            total = sum(r["parts"][part]["mean"] for part in study.PARTS)
+            assert total == pytest.approx(r["bias"], abs=1e-9)
+    # the new families are candidates of the one Pareto front per scene; their knobs are paired
+    knobs = {e["knob"] for e in study.knob_effects(res)}
+    assert {"gtao slices x2", "xegtao (vs exact)"} <= knobs
 
 
 def test_tiny_run_layers_follow_the_kernel(tiny):

@@ -621,12 +621,14 @@ def compare(
 
 # ------------------------------------------------------------------------------ estimands
 def matching_reference(hbao_params=None, **overrides):
-    """The ray-traced estimand whose integrand HBAO's formula, at these settings, discretizes.
+    """The ray-traced estimand whose integrand a method's formula, at these settings, discretizes.
 
     Parameters
     ----------
-    hbao_params : HBAOParams or mapping, optional
-        The kernel's settings (a ``[effects.hbao]`` table as a mapping, or defaults).
+    hbao_params : HBAOParams, GTAOParams, HBAOPlusParams or mapping, optional
+        The kernel's settings: :class:`~ssao_ref.HBAOParams` (or a ``[effects.hbao]`` table
+        as a mapping, or None for HBAO's defaults), :class:`~ssao_ref.GTAOParams` or
+        :class:`~ssao_ref.HBAOPlusParams`.
     **overrides
         Other fields of :class:`~ssao_ref.ReferenceParams` to set (``samples``, ``seed``,
         ``target_stderr``, ``target="mesh"`` to trace the true geometry).
@@ -634,41 +636,62 @@ def matching_reference(hbao_params=None, **overrides):
     Returns
     -------
     ReferenceParams
-        ``weighting="uniform"`` (HBAO's ``sin(theta_H) - sin(theta_T)`` integrates the solid
-        angle, not Lambert's cosine), ``radius`` = the kernel's ``R``, ``falloff="quadratic"``
-        when ``attenuation`` is on (the lecture's ``W(r) = 1 - r^2``) and ``"none"`` otherwise,
-        and ``target="heightfield"`` (the depth buffer closed into a height field: what a
-        screen-space method with an infinitely thick depth buffer could see) for layer 0; for a
-        deeper layer ``target="mesh"`` on that layer.
+        ``radius`` = the kernel's ``R`` and ``target="heightfield"`` (the depth buffer closed
+        into a height field: what a screen-space method with an infinitely thick depth buffer
+        could see) for layer 0, for a deeper layer ``target="mesh"`` on that layer; and
+
+        - HBAO: ``weighting="uniform"`` (its ``sin(theta_H) - sin(theta_T)`` integrates the
+          solid angle, not Lambert's cosine), ``falloff="quadratic"`` when ``attenuation`` is
+          on (the lecture's ``W(r) = 1 - r^2``) and ``"none"`` otherwise;
+        - GTAO (either variant): ``weighting="cosine"`` (its inner integral is Lambert's
+          cosine-weighted one), ``falloff="none"`` (a horizon within ``R`` blocks fully);
+        - HBAO+'s N.V estimator: ``weighting="cosine"`` (each sample is weighted by ``N.V /
+          |V|``, the cosine of its direction) and ``falloff="quadratic"`` (its
+          ``1 - |V|^2 / R^2``).
 
     Notes
     -----
-    This is the estimand of the *integral* HBAO's ``sin(theta_H) - sin(theta_T)`` samples,
-    not HBAO's limit: HBAO ignores samples beyond ``R`` and reads one depth per sample, so
-    with unlimited directions and steps it converges to :func:`ssao_ref.hbao_limit`, which
-    stays away from the height-field reference (the horizon model: 0.010-0.209 RMSE on the
-    built-in scenes at 160x120, ``docs/study``) because the closed height field is solid
-    behind every silhouette. An ``angle_bias_deg`` (it removes occlusion the reference counts)
-    and a ``max_radius_px`` clamp have no reference counterpart and are not reflected here.
+    This is the estimand of the *integral* a method's formula samples, not the method's limit:
+    HBAO ignores samples beyond ``R`` and reads one depth per sample, so with unlimited
+    directions and steps it converges to :func:`ssao_ref.hbao_limit`, which stays away from the
+    height-field reference (the horizon model: 0.010-0.209 RMSE on the built-in scenes at
+    160x120, ``docs/study``) because the closed height field is solid behind every silhouette.
+    GTAO has the same horizon model. The N.V estimator is not an integral over directions at
+    all (a sum over a screen-space disc, mapped by ``clamp(1 - 2 AO)`` and a power): its
+    reference is the nearest estimand, the one whose integrand its terms resemble, and its
+    error against it includes what its map and disc measure change. An ``angle_bias_deg``, an
+    N.V bias, a ``max_radius_px`` clamp and XeGTAO's deviations (its radius multiplier,
+    falloff and final power) have no reference counterpart and are not reflected here.
 
     Examples
     --------
-    >>> from ssao_ref import HBAOParams
+    >>> from ssao_ref import GTAOParams, HBAOParams
     >>> p = matching_reference(HBAOParams(radius=0.3, attenuation=True), samples=512)
     >>> p.weighting, p.radius, p.falloff, p.target, p.samples
     ('uniform', 0.3, 'quadratic', 'heightfield', 512)
+    >>> g = matching_reference(GTAOParams(radius=0.3), target="mesh")
+    >>> g.weighting, g.radius, g.falloff, g.target
+    ('cosine', 0.3, 'none', 'mesh')
     """
+    from ..methods.gtao import GTAOParams
     from ..methods.hbao import HBAOParams
+    from ..methods.hbao_plus import HBAOPlusParams
     from ..pipeline.graph import make_params
     from ..reference.estimator import ReferenceParams
 
-    hp = make_params(HBAOParams, hbao_params, "hbao_params")
+    if isinstance(hbao_params, GTAOParams):
+        kp, weighting, falloff = hbao_params, "cosine", "none"
+    elif isinstance(hbao_params, HBAOPlusParams):
+        kp, weighting, falloff = hbao_params, "cosine", "quadratic"
+    else:
+        kp = make_params(HBAOParams, hbao_params, "hbao_params")
+        weighting, falloff = "uniform", ("quadratic" if kp.attenuation else "none")
     base = dict(
-        weighting="uniform",
-        radius=float(hp.radius),
-        falloff="quadratic" if hp.attenuation else "none",
-        target="heightfield" if hp.layer == 0 else "mesh",
-        layer=hp.layer,
+        weighting=weighting,
+        radius=float(kp.radius),
+        falloff=falloff,
+        target="heightfield" if kp.layer == 0 else "mesh",
+        layer=kp.layer,
     )
     p = make_params(ReferenceParams, base, "matching_reference")
     if overrides:

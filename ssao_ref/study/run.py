@@ -18,17 +18,25 @@ The families of configurations (:func:`plan`, :func:`quick_plan`):
   of ``b`` pixels (both with the projected radius clamped to ``b``: the lecture's "clamp filter
   kernel size with a parameter B", so that only the band differs);
 - ``dual``: :func:`ssao_ref.dual_resolution_ao` at several thresholds;
+- ``gtao`` and ``xegtao``: :func:`ssao_ref.gtao` (``variant="exact"``, ``"xegtao"``), slices x
+  steps per side;
+- ``hbao_plus``: HBAO+'s N.V estimator :func:`ssao_ref.hbao_plus`, directions x steps, at its
+  shipped bias and power;
 - ``reference``: :func:`ssao_ref.reference_ao` itself at 16 ... 4096 rays per pixel, against
   the converged reference (another seed).
 
 The estimands
 -------------
-Every configuration is measured against ``reference_ao(weighting="uniform", radius=R,
-target="mesh")`` with ``falloff="quadratic"`` when HBAO's attenuation is on and ``"none"``
-when off: what ``sin(theta_H) - sin(theta_T)`` with ``W(r) = 1 - r^2`` integrates
-(DESIGN.md, "The reference estimands"). An angle bias has no counterpart in the reference:
-a biased configuration is measured against the bias-0 estimand, so its error includes what the
-bias removes. The reference is adaptive (``target_stderr``, :data:`TARGET_STDERR` per pixel;
+Every configuration is measured against the mesh reference of the estimand its method claims
+(:func:`estimand`; DESIGN.md, "The reference estimands"): for the HBAO families
+``reference_ao(weighting="uniform", radius=R, target="mesh")`` with ``falloff="quadratic"``
+when HBAO's attenuation is on and ``"none"`` when off, what ``sin(theta_H) - sin(theta_T)``
+with ``W(r) = 1 - r^2`` integrates; for GTAO (both variants) the cosine-weighted estimand
+``weighting="cosine"``, ``falloff="none"`` at the same ``R``, what its inner integral
+computes; for the N.V estimator what :func:`ssao_ref.matching_reference` names for it. An
+angle bias has no counterpart in the reference: a biased configuration is measured against the
+bias-0 estimand, so its error includes what the bias removes (as are the N.V estimator's bias
+and power, and XeGTAO's deviations: the error of a variant includes what it changes). The reference is adaptive (``target_stderr``, :data:`TARGET_STDERR` per pixel;
 the quick run uses :data:`QUICK_TARGET_STDERR`) with a cap of :data:`REFERENCE_SAMPLES_CAP`
 rays; the stderr reached is reported.
 
@@ -93,7 +101,9 @@ import numpy as np
 
 from ..methods.bilateral import BlurParams, cross_bilateral
 from ..methods.dual_resolution import dual_resolution_ao
+from ..methods.gtao import gtao
 from ..methods.hbao import SAMPLINGS, hbao
+from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
 from ..oracle.buffers import write_atomic
 from ..oracle.metrics import compare
 from ..raster.rasterizer import rasterize
@@ -113,6 +123,8 @@ __all__ = [
     "PARTS",
     "error_figures",
     "error_split",
+    "estimand",
+    "FAMILIES",
 ]
 
 #: Eye-space AO radius of every configuration and reference, in world units (the built-in
@@ -145,6 +157,32 @@ PARTS = ("discretization", "horizon_model", "missing_information")
 
 _FALLOFF = {True: "quadratic", False: "none"}
 
+#: The families of configurations, in the order of the tables.
+FAMILIES = ("hbao", "blur", "layers", "dual", "gtao", "xegtao", "hbao_plus", "reference")
+
+
+def estimand(family: str, attenuation: bool = True) -> tuple[str, str]:
+    """``(weighting, falloff)`` of the reference a family's configurations are measured
+    against (radius :data:`RADIUS`, the mesh; module docstring, "The estimands").
+
+    Examples
+    --------
+    >>> estimand("hbao", attenuation=False), estimand("gtao")
+    (('uniform', 'none'), ('cosine', 'none'))
+    """
+    if family in ("gtao", "xegtao"):
+        return ("cosine", "none")
+    if family == "hbao_plus":
+        from ..oracle.metrics import matching_reference
+
+        ref = matching_reference(HBAOPlusParams(radius=RADIUS))
+        return (ref.weighting, ref.falloff)
+    return ("uniform", _FALLOFF[bool(attenuation)])
+
+
+def _estimand_text(est: tuple[str, str]) -> str:
+    return f"{est[0]}, radius {RADIUS:g}, falloff {est[1]}, mesh"
+
 
 # ================================================================================ the plan
 @dataclass(frozen=True)
@@ -174,6 +212,10 @@ class Plan:
         The guard band ``b`` (pixels per side) of the ``layers`` family, also its radius clamp.
     dual_thresholds : tuple of float
         Thresholds of the ``dual`` family.
+    gtao_grid : tuple of (int, int)
+        ``(slices, steps)`` pairs of the ``gtao`` and ``xegtao`` families (steps per side).
+    hbao_plus_grid : tuple of (int, int)
+        ``(directions, steps)`` pairs of the ``hbao_plus`` family.
     reference_samples : tuple of int
         Rays per pixel of the ``reference`` family.
     base_level : (int, int)
@@ -196,6 +238,8 @@ class Plan:
     layers: tuple = (1, 2, 3, 4)
     guard_band_px: int = 20
     dual_thresholds: tuple = (0.0, 0.05, 0.1, 0.2, 1.0)
+    gtao_grid: tuple = tuple((s, t) for s in (1, 2, 4, 8) for t in (2, 4, 8, 16))
+    hbao_plus_grid: tuple = tuple((d, s) for d in (4, 8, 16) for s in (2, 4, 8))
     reference_samples: tuple = (16, 64, 256, 1024, 4096)
     base_level: tuple = (8, 8)
     repeats: int = 5
@@ -246,6 +290,8 @@ def quick_plan(**changes) -> Plan:
         scenes=("sphere-on-plane", "default"),
         size=(64, 48),
         grid=((2, 2), (4, 4), (8, 8), (16, 16)),
+        gtao_grid=((1, 4), (2, 4), (4, 8)),
+        hbao_plus_grid=((4, 2), (8, 4)),
         bias_deg=(0.0, 30.0),
         blur_levels=((4, 4),),
         layers=(1, 2),
@@ -348,6 +394,10 @@ class _Config:
     limit_key: tuple | None  # None: no split (the reference family)
     run: object  # () -> occlusion (H, W) in the view
     extra: dict = field(default_factory=dict)
+
+    @property
+    def estimand(self) -> tuple[str, str]:
+        return estimand(self.family, self.attenuation)
 
 
 class _Timer:
@@ -459,6 +509,23 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
             dict(threshold=t, directions=base_d, steps=base_s), True,
             ("hbao", samplings()[0], True, 0.0, 1, 0, None), run,
         ))
+
+    for variant in ("exact", "xegtao"):
+        for sl, st in p.gtao_grid:
+            kw = dict(radius=R, slices=sl, steps=st, variant=variant, seed=SEED)
+            family = "gtao" if variant == "exact" else "xegtao"
+            configs.append(_Config(
+                family, f"{sl}x{st} {variant}", dict(slices=sl, steps=st, variant=variant),
+                True, ("gtao", variant),
+                (lambda kw=kw: gtao(gb1, **kw).occlusion),
+            ))
+
+    for d, s in p.hbao_plus_grid:
+        kw = dict(radius=R, directions=d, steps=s, seed=SEED)
+        configs.append(_Config(
+            "hbao_plus", f"{d}x{s} hbao+", dict(directions=d, steps=s), True, ("hbao_plus",),
+            (lambda kw=kw: hbao_plus(gb1, **kw)),
+        ))
     return configs
 
 
@@ -471,6 +538,17 @@ def _limit_levels(layers: int) -> tuple[int, int]:
 
 def _limit(key, inputs) -> tuple[np.ndarray, float]:
     """The converged limit of a kernel configuration and the RMSE change that checks it."""
+    if key[0] in ("gtao", "hbao_plus"):  # the same rule: LIMIT_LEVEL^2, checked from half
+        gb = inputs["gbuffer"]
+        if key[0] == "gtao":
+            def run(n):
+                return gtao(gb, radius=RADIUS, slices=n, steps=n, variant=key[1],
+                            seed=SEED).occlusion
+        else:
+            def run(n):
+                return hbao_plus(gb, radius=RADIUS, directions=n, steps=n, seed=SEED)
+        hi, lo = run(LIMIT_LEVEL), run(LIMIT_CHECK_LEVEL)
+        return hi.astype(np.float64), error_figures(lo, hi, inputs["covered"])["rmse"]
     _, sampling, att, bias, layers, guard, clamp = key
     level, check = _limit_levels(layers)
     gb = inputs["gbuffer"] if (layers == 1 and guard == 0) else inputs["layered"][guard]
@@ -486,6 +564,10 @@ def _limit(key, inputs) -> tuple[np.ndarray, float]:
 
 
 def _key_text(key) -> str:
+    if key[0] == "gtao":
+        return f"gtao {key[1]}"
+    if key[0] == "hbao_plus":
+        return "hbao_plus"
     _, sampling, att, bias, layers, guard, clamp = key
     text = f"att {'on' if att else 'off'} bias {bias:g}"
     if len(samplings()) > 1:
@@ -509,20 +591,28 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
     layered = {g: rasterize(scene.mesh, cam.with_guard_band(g), layers=max_layers) for g in (0, b)}
     inputs = {"gbuffer": gb1, "covered": covered, "layered": layered}
 
-    # -- the converged references: mesh and height field, for each falloff (not timed)
+    configs = _scene_configs(p, scene, inputs, notes)
+
+    # -- the converged references: mesh and height field of every estimand asked for (not timed)
     refs = {}
     ref_stats = {}
-    for att in p.attenuation:
+    estimands = list(dict.fromkeys([estimand("hbao", att) for att in p.attenuation]
+                                   + [c.estimand for c in configs]))
+    for weighting, falloff in estimands:
         for target in ("mesh", "heightfield"):
-            bar.set_description(f"{name}: reference {target} {_FALLOFF[att]}"[:60], refresh=True)
+            bar.set_description(f"{name}: reference {target} {weighting} {falloff}"[:60],
+                                refresh=True)
             ref = reference_ao(
                 scene.mesh, gb1, radius=RADIUS, samples=REFERENCE_SAMPLES_CAP,
-                weighting="uniform", falloff=_FALLOFF[att], target=target, seed=SEED,
+                weighting=weighting, falloff=falloff, target=target, seed=SEED,
                 target_stderr=p.target_stderr,
             )
-            refs[(att, target)] = ref.occlusion
+            refs[(weighting, falloff, target)] = ref.occlusion
             se = ref.stderr[covered]
-            ref_stats[f"{target}/{_FALLOFF[att]}"] = {
+            # the HBAO estimands keep their names of before ("mesh/quadratic")
+            key = (f"{target}/{falloff}" if weighting == "uniform"
+                   else f"{target}/{weighting}/{falloff}")
+            ref_stats[key] = {
                 "mean_stderr": float(se.mean()) if se.size else 0.0,
                 "max_stderr": float(se.max()) if se.size else 0.0,
                 "fraction_above_target": float(np.mean(se > p.target_stderr)) if se.size else 0.0,
@@ -530,8 +620,6 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
                 "mean_occlusion": float(ref.occlusion[covered].mean()) if se.size else 0.0,
             }
             bar.update(1)
-
-    configs = _scene_configs(p, scene, inputs, notes)
 
     # -- timing, interleaved: the kernels, then the rasterizations the layers family adds
     tasks = {c.label: c.run for c in configs}
@@ -550,7 +638,7 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
     for key in dict.fromkeys(c.limit_key for c in configs if c.limit_key is not None):
         bar.set_description(f"{name}: limit {_key_text(key)}"[:60], refresh=True)
         limits[key], change = _limit(key, inputs)
-        level, check = _limit_levels(key[4])
+        level, check = _limit_levels(key[4] if key[0] == "hbao" else 1)
         info = {"key": _key_text(key), "directions": level, "steps": level,
                 "check_from": check, "rmse_change": change,
                 "converged": bool(change < LIMIT_BOUND)}
@@ -564,12 +652,12 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
     for c in configs:
         value = outputs[c.label]
         occ = np.asarray(getattr(value, "occlusion", value), np.float64)
-        mesh_ref = refs[(c.attenuation, "mesh")]
-        hf_ref = refs[(c.attenuation, "heightfield")]
+        mesh_ref = refs[c.estimand + ("mesh",)]
+        hf_ref = refs[c.estimand + ("heightfield",)]
         seconds = float(np.median(times[c.label]))
         row = {
             "scene": name, "family": c.family, "label": c.label, **_plain(c.knobs),
-            "estimand": f"uniform, radius {RADIUS:g}, falloff {_FALLOFF[c.attenuation]}, mesh",
+            "estimand": _estimand_text(c.estimand),
             "seconds_kernel": seconds,
             "seconds_runs": [float(t) for t in times[c.label]],
         }
@@ -589,6 +677,7 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
 
     # -- the reference itself, against the converged reference (another seed)
     att_ref = True if True in p.attenuation else p.attenuation[0]
+    est_ref = estimand("hbao", att_ref)
     ref_tasks = {}
     for n in p.reference_samples:
         def trace(n=n):
@@ -602,10 +691,10 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
         s = float(np.median(rtimes[key]))
         row = {
             "scene": name, "family": "reference", "label": key, "samples": n,
-            "estimand": f"uniform, radius {RADIUS:g}, falloff {_FALLOFF[att_ref]}, mesh",
+            "estimand": _estimand_text(est_ref),
             "seconds_kernel": s, "seconds_runs": [float(t) for t in rtimes[key]], "seconds": s,
         }
-        row.update(error_figures(routs[key], refs[(att_ref, "mesh")], covered))
+        row.update(error_figures(routs[key], refs[est_ref + ("mesh",)], covered))
         row["against_heightfield"] = None
         row["parts"] = None
         row["floor"] = None
@@ -622,8 +711,8 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
         lim = limits.get(("hbao", samplings()[0], True, 0.0, 1, 0, None))
         arrays = {
             "covered": covered,
-            "mesh_reference": refs[(True, "mesh")],
-            "heightfield_reference": refs[(True, "heightfield")],
+            "mesh_reference": refs[("uniform", "quadratic", "mesh")],
+            "heightfield_reference": refs[("uniform", "quadratic", "heightfield")],
             "kernel": np.asarray(getattr(outputs[base], "occlusion", outputs[base]), np.float64),
         }
         if lim is not None:
@@ -640,11 +729,14 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
 
 
 def _on_front_candidates(r: dict) -> bool:
-    """The rows the Pareto front is drawn over: the screen-space configurations of the
-    quadratic-falloff estimand (attenuation on), less the blur family's "none" rows (the
-    same images as the HBAO rows they start from). The reference family is the yardstick."""
-    return (r["estimand"].endswith("quadratic, mesh") and r["family"] != "reference"
-            and not (r["family"] == "blur" and r.get("blur") == "none"))
+    """The rows the Pareto front is drawn over: the screen-space configurations of every
+    family, each against the mesh reference of its own estimand, with HBAO's attenuation on
+    (the lecture's default; the attenuation-off rows are shown, not on the front), less the
+    blur family's "none" rows (the same images as the HBAO rows they start from). The
+    reference family is the yardstick."""
+    if r["family"] == "reference" or (r["family"] == "blur" and r.get("blur") == "none"):
+        return False
+    return not (r["family"] == "hbao" and not r.get("attenuation", True))
 
 
 def _mark_pareto(rows: list[dict]) -> None:
@@ -667,10 +759,11 @@ def _n_steps(p: Plan) -> int:
     n_hbao = len(samplings()) * len(p.attenuation) * len(p.bias_deg) * len(p.grid)
     n_layers = len(p.layers) * 2
     n_blur = len(p.blur_levels) * (1 + 2 * len(p.blur_radii))
-    n_cfg = n_hbao + n_blur + n_layers + len(p.dual_thresholds)
+    n_new = 2 * len(p.gtao_grid) + len(p.hbao_plus_grid)
+    n_cfg = n_hbao + n_blur + n_layers + len(p.dual_thresholds) + n_new
     n_raster = n_layers  # one rasterization per (layers, guard band), (1, 0) among them
-    n_limits = len(samplings()) * len(p.attenuation) * len(p.bias_deg) + n_layers
-    return (2 * len(p.attenuation) + (n_cfg + n_raster) * p.repeats
+    n_limits = len(samplings()) * len(p.attenuation) * len(p.bias_deg) + n_layers + 3
+    return (2 * (len(p.attenuation) + 2) + (n_cfg + n_raster) * p.repeats
             + len(p.reference_samples) * p.reference_repeats + n_limits)
 
 
@@ -726,9 +819,12 @@ def run_study(p: Plan, *, progress: bool = True, quiet: bool = False, command: s
     }
 
 
+_PAIR_FIELDS = ("grid", "blur_levels", "gtao_grid", "hbao_plus_grid")
+
+
 def _plan_json(p: Plan) -> dict:
     d = asdict(p)
-    return {k: (list(map(list, v)) if k in ("grid", "blur_levels") else
+    return {k: (list(map(list, v)) if k in _PAIR_FIELDS else
                 (list(v) if isinstance(v, tuple) else v)) for k, v in d.items()}
 
 
@@ -736,9 +832,13 @@ def definitions(p: Plan) -> dict:
     """The estimands, the limit, the split and the time, as the outputs state them."""
     return {
         "estimand": (
-            f"reference_ao(weighting='uniform', radius={RADIUS:g}, target='mesh'), "
-            "falloff='quadratic' when HBAO's attenuation is on and 'none' when off; an angle "
-            "bias > 0 has no reference counterpart and is measured against the bias-0 estimand"
+            f"each family against the mesh reference of its own estimand, radius {RADIUS:g}: "
+            "HBAO and the families built on it reference_ao(weighting='uniform', "
+            "target='mesh'), falloff='quadratic' when HBAO's attenuation is on and 'none' "
+            "when off; gtao and xegtao weighting='cosine', falloff='none'; hbao_plus weighting="
+            f"'{estimand('hbao_plus')[0]}', falloff='{estimand('hbao_plus')[1]}' "
+            "(matching_reference); an angle bias > 0 has no reference counterpart and is "
+            "measured against the bias-0 estimand"
         ),
         "reference": (
             f"adaptive to target_stderr={p.target_stderr:g} per pixel"
@@ -751,7 +851,9 @@ def definitions(p: Plan) -> dict:
             f"{LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}, which must be below {LIMIT_BOUND}; "
             f"multi-layer configurations at {MULTILAYER_LIMIT_LEVEL}x{MULTILAYER_LIMIT_LEVEL}, "
             f"checked from {MULTILAYER_LIMIT_LEVEL // 2}x{MULTILAYER_LIMIT_LEVEL // 2} (their "
-            "exact layer choice costs ~layers^2 steps^2 per direction)"
+            "exact layer choice costs ~layers^2 steps^2 per direction); gtao, xegtao and "
+            f"hbao_plus at {LIMIT_LEVEL}x{LIMIT_LEVEL} slices (directions) x steps, checked "
+            f"from {LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}"
         ),
         "split": (
             "kernel - mesh = (kernel - limit) [discretization] + (limit - heightfield) "
@@ -770,9 +872,9 @@ def definitions(p: Plan) -> dict:
             "(a coarse kernel's error can partly cancel it)"
         ),
         "pareto": (
-            "over the screen-space configurations of the quadratic-falloff estimand "
-            "(attenuation on; blur 'none' rows are the HBAO rows again and left out); the "
-            "reference family is shown beside it, not on it"
+            "over the screen-space configurations of every family, each against its own "
+            "estimand's mesh reference (HBAO with attenuation on; blur 'none' rows are the "
+            "HBAO rows again and left out); the reference family is shown beside it, not on it"
         ),
         "inputs": (
             f"built-in scenes {', '.join(p.scenes)} rasterized at {p.size[0]}x{p.size[1]}"
@@ -782,7 +884,8 @@ def definitions(p: Plan) -> dict:
 
 # ================================================================================ outputs
 _CSV_FIELDS = (
-    "scene", "family", "label", "directions", "steps", "attenuation", "angle_bias_deg",
+    "scene", "family", "label", "directions", "slices", "variant", "steps", "attenuation",
+    "angle_bias_deg",
     "sampling", "blur", "blur_radius_px", "layers", "guard_band_px", "threshold", "fraction_recomputed", "samples", "seconds",
     "seconds_kernel", "rmse", "bias", "p95", "discretization_mean", "discretization_rmse",
     "horizon_model_mean", "horizon_model_rmse", "missing_information_mean",
@@ -898,6 +1001,10 @@ def _pairs(rows: list[dict], sampling) -> dict:
             by[("layers", r["layers"], r["guard_band_px"])] = r
         elif f == "dual":
             by[("dual", r["threshold"])] = r
+        elif f in ("gtao", "xegtao"):
+            by[("gtao", r["variant"], r["slices"], r["steps"])] = r
+        elif f == "hbao_plus":
+            by[("hbao_plus", r["directions"], r["steps"])] = r
         elif f == "reference":
             by[("reference", r["samples"])] = r
     out: dict = {}
@@ -931,6 +1038,15 @@ def _pairs(rows: list[dict], sampling) -> dict:
         elif kind == "dual" and key[1] == 0.0:
             for t in sorted(k[1] for k in by if k[0] == "dual" and k[1] > 0):
                 add(f"dual threshold {t:g} (vs 0)", key, ("dual", t))
+        elif kind == "gtao" and key[1] == "exact":
+            _, _, sl, st = key
+            add("gtao slices x2", key, ("gtao", "exact", 2 * sl, st))
+            add("gtao steps x2", key, ("gtao", "exact", sl, 2 * st))
+            add("xegtao (vs exact)", key, ("gtao", "xegtao", sl, st))
+        elif kind == "hbao_plus":
+            _, d, st = key
+            add("hbao_plus directions x2", key, ("hbao_plus", 2 * d, st))
+            add("hbao_plus steps x2", key, ("hbao_plus", d, 2 * st))
         elif kind == "reference":
             add("reference rays x4", key, ("reference", 4 * key[1]))
     return out
@@ -1005,7 +1121,7 @@ def load_study(folder) -> dict:
                 arrays.setdefault(scene, {})[name] = z[key]
     data["arrays"] = arrays
     _mark_pareto(data["rows"])
-    plan_fields = {k: (tuple(map(tuple, v)) if k in ("grid", "blur_levels") else
+    plan_fields = {k: (tuple(map(tuple, v)) if k in _PAIR_FIELDS else
                        (tuple(v) if isinstance(v, list) else v))
                    for k, v in data["plan"].items()}
     data["definitions"] = definitions(Plan(**plan_fields))  # this version's statement
