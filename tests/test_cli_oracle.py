@@ -339,3 +339,48 @@ def test_render_and_compare_key_hbao_spread_end_to_end(tmp_path, capsys):
     assert main(["compare", str(tmp_path / "bad.npy"), *args]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("ssao-ref: NOT consistent with HBAO")
+
+
+@pytest.mark.parametrize("method", ["gtao", "hbao_plus"])
+def test_reference_on_a_depth_buffer_then_the_same_method_verdict_of_gtao_and_hbao_plus(
+        rendered, tmp_path, capsys, method):
+    """A depth buffer from a file through the method's effect, its limit and its spread;
+    compare --key METHOD_spread then passes the method at another seed (exit 0) and fails it
+    at a smaller radius (exit 1, one line naming the method)."""
+    scene = ssao_ref.builtin_scene("corner")
+    with np.load(rendered / "result.npz") as npz:
+        depth = npz["depth"][0]
+    np.save(tmp_path / "depth.npy", depth)
+    cam = _camera_file(tmp_path, scene)
+    ref = tmp_path / "ref"
+    effects = f"reference,{method},{method}_limit,{method}_spread,compare"
+    assert main(["reference", "--depth", str(tmp_path / "depth.npy"), "--camera", str(cam),
+                 "--effects", effects, "--out", str(ref), "--quiet"]) == 0
+    with np.load(ref / "result.npz") as npz:
+        names = set(npz.files)
+        assert {f"{method}_occlusion", f"{method}_limit_occlusion", f"{method}_spread_samples"} <= names
+        occ = npz[f"{method}_occlusion"]
+    report = json.loads((ref / "report.json").read_text())
+    stages = {s["name"]: s for s in report["stages"]}
+    assert stages[f"{method}_limit"]["details"]["method"] == method
+    # without a table of its own, the reference is the method's estimand
+    assert stages["reference"]["params"]["weighting"] == "cosine"
+    assert method in stages["compare"]["details"]
+    # the file's G-buffer is what the effect ran on: the kernel on it is the same image
+    gb = ssao_ref.gbuffer_from_depth(depth, ssao_ref.read_camera(cam))
+    kernel = getattr(ssao_ref, method)
+    mine = kernel(gb)
+    mine = mine.occlusion if method == "gtao" else mine
+    np.testing.assert_array_equal(occ, mine)
+    good = kernel(gb, seed=100)
+    bad = kernel(gb, seed=100, radius=0.25)
+    np.save(tmp_path / "good.npy", good.occlusion if method == "gtao" else good)
+    np.save(tmp_path / "bad.npy", bad.occlusion if method == "gtao" else bad)
+    capsys.readouterr()
+    args = ["--reference", str(ref), "--key", f"{method}_spread", "--candidate-is", "occlusion"]
+    title = {"gtao": "GTAO", "hbao_plus": "HBAO+ N.V"}[method]
+    assert main(["compare", str(tmp_path / "good.npy"), *args]) == 0
+    assert f"consistent with {title}" in capsys.readouterr().out
+    assert main(["compare", str(tmp_path / "bad.npy"), *args]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"ssao-ref: NOT consistent with {title}"), err

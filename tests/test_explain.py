@@ -173,3 +173,55 @@ def test_cli_explain_blur_and_dual_resolution(tmp_path, capsys):
     assert "blur (spec" in out and "dual resolution (spec)" in out
     trace = json.loads((tmp_path / "e" / "trace.json").read_text())
     assert {"blur", "dual_resolution"} <= set(trace)
+
+
+@pytest.mark.parametrize("variant", ["exact", "xegtao"])
+def test_explain_gtao_is_the_spec_and_the_fast_kernel_at_the_pixel(scene, variant):
+    from ssao_ref.spec.gtao import gtao_pixel
+
+    _, gb = scene
+    params = {"radius": 0.5, "slices": 3, "steps": 5, "variant": variant}
+    full = ssao_ref.gtao(gb, **params)
+    for x, y in ((10, 30), (24, 20)):
+        e = explain(gb, x=x, y=y, effects=("gtao",), gtao_params=params)
+        value, bent = gtao_pixel(gb, y, x, **params)
+        assert e.gtao.value == value and e.gtao.bent_normal == bent
+        occ, fast_bent = e.gtao_fast
+        assert occ == float(full.occlusion[y, x])  # one pixel alone is the full image's
+        assert fast_bent == tuple(float(c) for c in full.bent_normal[y, x])
+        # tests/spec/test_gtao_spec.py bounds the two per pixel; a few float32 operations here
+        assert abs(e.gtao.value - occ) < 1e-5
+    d = json.loads(e.to_json())
+    assert d["gtao"]["spec"]["params"]["variant"] == variant
+    assert len(d["gtao"]["spec"]["slices"]) == 3
+    assert d["gtao"]["bent_normal_difference_deg"] < 0.01
+    text = e.table()
+    assert f"GTAO {variant} (spec)" in text and "slice 2:" in text and "horizons h0=" in text
+
+
+def test_explain_hbao_plus_is_the_spec_and_the_fast_kernel_at_the_pixel(scene):
+    from ssao_ref.spec.hbao_plus import hbao_plus_pixel
+
+    _, gb = scene
+    params = {"radius": 0.5, "directions": 4, "steps": 3}
+    full = ssao_ref.hbao_plus(gb, **params)
+    e = explain(gb, x=24, y=30, effects=("hbao_plus",), hbao_plus_params=params)
+    assert e.hbao_plus.value == hbao_plus_pixel(gb, 30, 24, **params)
+    assert e.hbao_plus_fast == float(full[30, 24])
+    d = json.loads(e.to_json())
+    assert len(d["hbao_plus"]["spec"]["directions"]) == 4
+    assert "HBAO+ N.V (spec)" in e.table() and "clamp(1 - 2 AO)" in e.table()
+
+
+def test_cli_explain_gtao_takes_the_scene_tables_and_the_cosine_reference(tmp_path, capsys):
+    params = tmp_path / "p.toml"
+    params.write_text("[effects.gtao]\nradius = 0.4\nslices = 2\nsteps = 3\n"
+                      "[effects.reference]\nsamples = 16\nradius = 0.4\nweighting = 'cosine'\n")
+    out = tmp_path / "e"
+    assert main(["explain", "default", "--size", f"{W}x{H}", "--pixel", "24,30", "--params",
+                 str(params), "--effects", "gtao,hbao_plus,reference", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "GTAO exact (spec)" in text and "HBAO+ N.V (spec)" in text and "reference (spec" in text
+    trace = json.loads((out / "trace.json").read_text())
+    assert trace["params"]["gtao"]["radius"] == 0.4 and trace["params"]["gtao"]["slices"] == 2
+    assert trace["params"]["reference"]["weighting"] == "cosine"

@@ -153,3 +153,28 @@ def test_a_stage_may_not_need_one_that_runs_last():
     with pytest.raises(ValueError, match="sees every output and runs last"):
         PIPELINE.with_stages(bad).render(builtin_scene("corner").with_size(8, 6),
                                          effects=["after_compare"])
+
+
+def test_gtao_and_hbao_plus_stages_are_their_kernels_on_the_frame_cropped_once():
+    """[effects.gtao] / [effects.hbao_plus]: the kernel on the guard-banded G-buffer, its
+    occlusion and bent normal cropped to the view; the limit and the spread take the method's
+    fields; a bad field is refused naming the table."""
+    scene = builtin_scene("corner").with_size(32, 24)
+    effects = {"gbuffer": {"guard_band": 4}, "gtao": {"radius": 0.3, "slices": 2},
+               "hbao_plus": {"radius": 0.3}, "gtao_spread": {"radius": 0.3, "seeds": 2}}
+    r = render(scene, effects=effects)
+    gb = r.values["gbuffer"].gbuffer
+    rows, cols = gb.camera.inner
+    g = ssao_ref.gtao(gb, radius=0.3, slices=2)
+    np.testing.assert_array_equal(r["gtao_occlusion"], g.occlusion[rows, cols])
+    np.testing.assert_array_equal(r["gtao_bent_normal"], g.bent_normal[rows, cols])
+    assert r["gtao_bent_normal"].shape == (24, 32, 3)
+    np.testing.assert_array_equal(r["hbao_plus_occlusion"],
+                                  ssao_ref.hbao_plus(gb, radius=0.3)[rows, cols])
+    spread = r.values["gtao_spread"].spread
+    assert spread.method == "gtao" and spread.params.slices == 4 and spread.seeds == 2
+    assert r["gtao_spread_samples"].shape == (2, 24, 32)
+    with pytest.raises(ValueError, match="effects.gtao"):
+        render(scene, effects={"gtao": {"slices": 0}})
+    with pytest.raises(ValueError, match="directions"):
+        render(scene, effects={"gtao_limit": {"directions": 4}})

@@ -9,6 +9,7 @@ import warnings
 import numpy as np
 import pytest
 
+import ssao_ref
 from ssao_ref import builtin_scene, compare, hbao, rasterize
 from ssao_ref.oracle.metrics import (
     BANDS,
@@ -399,3 +400,54 @@ def test_compare_nan_background_upside_down_says_so():
     cand = np.where(np.isfinite(depth), 0.8, np.nan)[::-1]  # NaN sky, upside down
     with pytest.raises(ValueError, match=r"150 non-finite.*flipped upside down it is finite.*np\.flipud"):
         compare(cand, ref, depth=depth)
+
+
+# ------------------------------------------------------------------------------ every method
+@pytest.mark.parametrize("tilt_deg", [0.0, 35.0, 70.0])
+def test_gtao_and_hbao_plus_limits_of_an_open_plane_are_0(tilt_deg):
+    from ssao_ref.oracle.verdict import gtao_limit, hbao_plus_limit
+
+    gb = plane_gbuffer(tilt_deg)
+    # GTAO exact's slice integral gives visibility 1 on a plane at any tilt; what is left is
+    # HBAO's sampling (a nearest pixel's depth moved to the sample point lies off a tilted
+    # plane), which the limit removes: at 70 degrees the largest pixel falls 0.036 -> 0.0056
+    # -> 0.0007 over 4x8, 8x16, 16x32, within the bound of check_plane_unoccluded (1e-3),
+    # which also covers float32 depth (~6e-8 relative off the plane). The N.V estimator's
+    # terms are exactly 0 there (N.V/|V| ~ 1e-7 is under the bias 0.1)
+    g = gtao_limit(gb, radius=0.5, max_count=32)
+    assert g.method == "gtao" and g.counts == {"slices": g.directions, "steps": g.steps}
+    assert g.converged and float(np.max(g.occlusion)) < 1e-3
+    h = hbao_plus_limit(gb, radius=0.5, max_count=16)
+    assert h.converged and float(np.max(h.occlusion)) == 0.0
+    assert "GTAO limit converged" in g.summary() and "slices" in g.summary()
+
+
+@pytest.mark.parametrize("method, wrong", [
+    ("gtao", {"radius": 0.25}),
+    ("gtao", {"variant": "xegtao"}),  # a port of XeGTAO judged as the paper's GTAO
+    ("hbao_plus", {"ndotv_bias": 0.3}),
+])
+def test_method_spread_verdict_tells_a_right_from_a_wrong_implementation(gb, method, wrong):
+    from ssao_ref.oracle.verdict import method_spread
+
+    kernel = {"gtao": lambda **k: ssao_ref.gtao(gb, **k).occlusion,
+              "hbao_plus": lambda **k: ssao_ref.hbao_plus(gb, **k)}[method]
+    spread = method_spread(gb, method)
+    assert spread.method == method
+    with _no_candidate_warning():
+        right = same_method_verdict(kernel(seed=100), spread, candidate_is="occlusion")
+        wrong_v = same_method_verdict(kernel(seed=100, **wrong), spread, candidate_is="occlusion")
+    assert right.consistent, right.summary()
+    assert not wrong_v.consistent, wrong_v.summary()
+    assert wrong_v.to_dict()["method"] == method
+
+
+def test_method_limit_and_spread_refuse_unknown_methods_and_parameters(gb):
+    from ssao_ref.oracle.verdict import method_limit, method_spread
+
+    with pytest.raises(ValueError, match="method must be one of"):
+        method_limit(gb, "ssao")
+    with pytest.raises(ValueError, match="unknown GTAO parameter.*'directions'"):
+        method_spread(gb, "gtao", directions=4)
+    with pytest.raises(ValueError, match="max_count must be >= 16"):
+        method_limit(gb, "gtao", slices=8, max_count=8)
