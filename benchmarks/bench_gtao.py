@@ -1,0 +1,142 @@
+"""Benchmark: GTAO (4 slices x 8 steps per side) against HBAO (8 directions x 8 steps).
+
+Both take 64 samples per pixel. Input: a built-in scene (``--scene``, default ``default``)
+rasterized once at ``--size`` (default 1024x1024, one layer). ``gtao(gb, slices=4, steps=8)``
+(``variant="exact"`` unless ``--variant``) and ``hbao(gb, directions=8, steps=8)``, both with
+radius 0.5 and their other defaults, one thread each, ``--repeats`` rounds alternated so that
+the shared machine's load hits both alike. Printed: the median time of each, the median of
+the per-round ratios GTAO / HBAO and the ratio of the medians, and the load average before
+and after. The target (issue 22): ratio <= 1.
+
+Checks before timing: GTAO's occlusion is float32, finite, in [0, 1], 0 on empty pixels; its
+bent normals are unit on covered pixels and 0 on empty ones; a plane facing the camera gives
+occlusion below 1e-3.
+
+``--accuracy``: instead, the gap to the mesh reference (``reference_ao(mesh, gbuffer,
+radius=0.5, weighting="cosine", falloff="none", bent_normal=True)``, ``--samples`` rays per
+pixel) on built-in scenes (``--scenes``) rasterized at ``--size`` (use a small one, e.g.
+128): for GTAO exact at converging settings (slices x steps 16 x 32 and 32 x 64) and for
+xegtao at 4 x 8 (its own radius rule, 1.457 R). Printed per scene and setting: the mean
+difference (GTAO - reference) and the RMSE of the occlusion over covered pixels, the
+reference's mean standard error, and the median and 90th percentile angle between the bent
+normals (degrees, pixels where the reference traced rays).
+
+Run: ``python benchmarks/bench_gtao.py [--size 1024] [--repeats 7] [--scene default]
+[--variant exact]`` or ``python benchmarks/bench_gtao.py --accuracy --size 128
+[--scenes default,corner,cornell-box] [--samples 512]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import time
+
+import numpy as np
+
+from ssao_ref import builtin_scene, gbuffer_from_depth, rasterize, reference_ao
+from ssao_ref.methods.gtao import gtao
+from ssao_ref.methods.hbao import hbao
+from ssao_ref.scene.camera import Camera
+
+
+def seconds(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def check(gb, res) -> None:
+    depth = gb.depth[0]
+    occ, bent = res.occlusion, res.bent_normal
+    empty = ~np.isfinite(depth)
+    assert occ.dtype == np.float32 and occ.shape == depth.shape
+    assert np.isfinite(occ).all() and occ.min() >= 0.0 and occ.max() <= 1.0
+    assert (occ[empty] == 0).all() and (bent[empty] == 0).all()
+    lengths = np.linalg.norm(bent[~empty].astype(np.float64), axis=-1)
+    assert np.all(np.abs(lengths - 1.0) < 1e-5), np.abs(lengths - 1.0).max()
+
+
+def accuracy(n: int, names: list[str], samples: int) -> None:
+    """The gap to the mesh reference (module docstring, ``--accuracy``)."""
+    settings = [("exact 16x32", dict(slices=16, steps=32)),
+                ("exact 32x64", dict(slices=32, steps=64)),
+                ("xegtao 4x8", dict(slices=4, steps=8, variant="xegtao"))]
+    print(f"{n}x{int(n * 3 / 4)}, radius 0.5; reference: weighting cosine, falloff none, "
+          f"target mesh, {samples} rays per pixel")
+    print(f"{'scene':>12s} {'setting':>12s} {'mean diff':>9s} {'RMSE':>7s} {'ref stderr':>10s} "
+          f"{'bent med deg':>12s} {'bent p90 deg':>12s}")
+    for name in names:
+        scene = builtin_scene(name)
+        cam = dataclasses.replace(scene.camera, width=n, height=int(n * 3 / 4))
+        gb = rasterize(scene.mesh, cam, layers=1)
+        ref = reference_ao(scene.mesh, gb, radius=0.5, samples=samples, weighting="cosine",
+                           falloff="none", bent_normal=True)
+        covered = np.isfinite(gb.depth[0])
+        traced = covered & (np.linalg.norm(ref.bent_normal, axis=-1) > 0)
+        for label, kw in settings:
+            res = gtao(gb, radius=0.5, **kw)
+            d = res.occlusion.astype(np.float64)[covered] - ref.occlusion[covered]
+            b = res.bent_normal.astype(np.float64)[traced]
+            r = ref.bent_normal[traced]
+            cosang = np.clip(np.sum(b * r, axis=-1) / np.linalg.norm(b, axis=-1), -1.0, 1.0)
+            ang = np.degrees(np.arccos(cosang))
+            print(f"{name:>12s} {label:>12s} {d.mean():9.4f} {np.sqrt(np.mean(d * d)):7.4f} "
+                  f"{ref.stderr[covered].mean():10.4f} {np.median(ang):12.2f} "
+                  f"{np.percentile(ang, 90):12.2f}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--scene", default="default")
+    ap.add_argument("--variant", default="exact")
+    ap.add_argument("--accuracy", action="store_true",
+                    help="the gap to the mesh reference instead (use --size 128)")
+    ap.add_argument("--scenes", default="default,corner,cornell-box")
+    ap.add_argument("--samples", type=int, default=512)
+    args = ap.parse_args()
+    n = args.size
+    if args.accuracy:
+        accuracy(n, args.scenes.split(","), args.samples)
+        return
+    print("load average before: %.2f %.2f %.2f" % os.getloadavg())
+
+    cam = Camera(n, n, fov_y_deg=60.0)
+    flat = gtao(gbuffer_from_depth(np.full((n, n), 3.0, np.float32), cam), slices=4, steps=8)
+    assert np.abs(flat.occlusion).max() < 1e-3, np.abs(flat.occlusion).max()
+
+    scene = builtin_scene(args.scene)
+    gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=n, height=n), layers=1)
+    res = gtao(gb, radius=0.5, slices=4, steps=8, variant=args.variant)
+    check(gb, res)
+    occ_h = hbao(gb, radius=0.5, directions=8, steps=8)
+
+    def run_gtao():
+        gtao(gb, radius=0.5, slices=4, steps=8, variant=args.variant)
+
+    def run_hbao():
+        hbao(gb, radius=0.5, directions=8, steps=8)
+
+    t_g, t_h = [], []
+    for _ in range(args.repeats):  # alternate, so load changes hit both
+        t_g.append(seconds(run_gtao))
+        t_h.append(seconds(run_hbao))
+    mg, mh = float(np.median(t_g)), float(np.median(t_h))
+    per_round = float(np.median(np.array(t_g) / np.array(t_h)))
+    covered = np.isfinite(gb.depth[0])
+    print(f"{args.scene} rasterized at {n}x{n} ({covered.mean():.2f} covered), radius 0.5, one "
+          f"thread, {args.repeats} alternated rounds")
+    print(f"gtao(slices=4, steps=8, variant={args.variant!r}): median {mg:.3f} s, "
+          f"mean occlusion {res.occlusion[covered].mean():.4f}")
+    print(f"hbao(directions=8, steps=8):                 median {mh:.3f} s, "
+          f"mean occlusion {occ_h[covered].mean():.4f}")
+    print(f"ratio gtao / hbao: {per_round:.2f}x (median of rounds), {mg / mh:.2f}x (ratio of "
+          f"medians); target <= 1")
+    print("load average after: %.2f %.2f %.2f" % os.getloadavg())
+
+
+if __name__ == "__main__":
+    main()
