@@ -226,3 +226,204 @@ def test_compare_result_layer_must_exist_in_the_gbuffer():
     assert compare_result(r, layer=0)["hbao"].pixels > 0
     with pytest.raises(ValueError, match="reference layer must be <= 0"):
         compare_result(r, layer=1)
+
+
+# ------------------------------------------------------------------------------ bent normals
+def _random_unit_field(shape=(40, 48), seed=0):
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=shape + (3,))
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _rotation(axis, angle_deg):
+    """Rodrigues' rotation matrix about a unit axis."""
+    k = np.asarray(axis, float) / np.linalg.norm(axis)
+    t = math.radians(angle_deg)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(t) * kx + (1 - math.cos(t)) * kx @ kx
+
+
+def _turned(field, angle_deg, seed=1):
+    """Every vector turned by exactly angle_deg about an axis perpendicular to it."""
+    rng = np.random.default_rng(seed)
+    axis = np.cross(field, rng.normal(size=field.shape))
+    axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+    t = math.radians(angle_deg)
+    # Rodrigues with k perpendicular to v: v cos t + (k x v) sin t
+    return field * math.cos(t) + np.cross(axis, field) * math.sin(t)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.5, 10.0, 90.0, 179.0])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_compare_bent_normals_known_rotation_gives_that_angle_everywhere(angle, dtype):
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    ref = _random_unit_field()
+    cand = _turned(ref, angle)
+    c = compare_bent_normals(cand.astype(dtype), ref.astype(dtype))
+    # float32 inputs: each unit vector is off by <= sqrt(3) 2**-24; the angle between two such
+    # vectors moves by <= 2 sqrt(3) 2**-24 rad = 1.2e-5 degrees (float64: ~1e-12); at 0 and
+    # near 180 degrees atan2 keeps that accuracy (acos would lose half the digits)
+    tol = 2e-5 if dtype == np.float32 else 1e-9
+    for v in (c.median_deg, c.mean_deg, c.p95_deg, c.max_deg, c.rms_deg):
+        assert abs(v - angle) <= tol, (v, angle)
+    assert c.pixels == ref.shape[0] * ref.shape[1]
+    assert np.nanmax(np.abs(c.angle_deg - angle)) <= tol
+
+
+def test_compare_bent_normals_rotation_of_the_whole_field():
+    # a camera-space slip: the candidate in another frame, turned 7 degrees about y: every
+    # vector off by the angle between v and R v, which is 7 degrees only for v perpendicular
+    # to y, and 0 along y
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    ref = _random_unit_field(seed=3)
+    rot = _rotation([0, 1, 0], 7.0)
+    c = compare_bent_normals(ref @ rot.T, ref)
+    sin_to_axis = np.sqrt(1 - ref[..., 1] ** 2)  # |v x y|
+    # the angle between v and R v for a turn t about k: 2 asin(|v x k| sin(t / 2))
+    expected = np.degrees(2 * np.arcsin(sin_to_axis * math.sin(math.radians(3.5))))
+    np.testing.assert_allclose(c.angle_deg, expected, rtol=0, atol=1e-9)
+    assert c.max_deg <= 7.0 + 1e-9 and c.max_deg > 6.9
+
+
+def test_compare_bent_normals_bands_and_percentiles():
+    from ssao_ref.oracle.metrics import BANDS, compare_bent_normals
+
+    h, w = 40, 48
+    ref = np.zeros((h, w, 3))
+    ref[..., 2] = 1.0
+    cand = _turned(ref, 3.0)
+    depth = np.ones((h, w))
+    depth[:, 24:] = 2.0  # a step: the halo band
+    depth[0, 20] = np.inf  # one empty pixel
+    cand[20, 30] = _turned(ref[:1, :1], 40.0)[0, 0]  # one interior outlier
+    c = compare_bent_normals(cand, ref, depth=depth)
+    assert set(c.bands) == set(BANDS)
+    assert sum(b.pixels for b in c.bands.values()) == c.pixels == h * w - 1
+    assert np.isnan(c.angle_deg[0, 20])
+    assert c.bands["halo"].pixels > 0 and c.bands["interior"].pixels > 0
+    assert abs(c.bands["halo"].max_deg - 3.0) < 1e-9  # the outlier is not in the halo
+    assert abs(c.bands["interior"].max_deg - 40.0) < 1e-9
+    assert abs(c.median_deg - 3.0) < 1e-9
+    n = c.bands["interior"].pixels
+    assert abs(c.bands["interior"].mean_deg - (3.0 * (n - 1) + 40.0) / n) < 1e-9
+    d = c.to_dict()
+    json.dumps(d)
+    assert set(d["bands"]) == set(BANDS) and d["pixels"] == c.pixels
+    text = c.table()
+    assert text.splitlines()[0].split()[:3] == ["degrees", "count", "median"]
+    assert len(text.splitlines()) == 2 + len(BANDS)
+
+
+def test_compare_bent_normals_beyond_3se():
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    ref = _random_unit_field((10, 10))
+    cand = _turned(ref, 1.0)
+    se = np.full((10, 10), 0.5)  # 1 degree is 2 standard errors: within 3
+    se[:2] = 0.2  # 20 pixels where 1 degree is 5 standard errors
+    c = compare_bent_normals(cand, ref, stderr_deg=se)
+    assert c.beyond_3se == pytest.approx(0.2)
+    assert compare_bent_normals(cand, ref).beyond_3se is None
+    with pytest.raises(ValueError, match="stderr_deg"):
+        compare_bent_normals(cand, ref, stderr_deg=-se)
+    with pytest.raises(ValueError, match="stderr_deg"):
+        compare_bent_normals(cand, ref, stderr_deg=se[:5])
+
+
+def test_compare_bent_normals_zero_vectors_are_left_out():
+    import warnings
+
+    from ssao_ref.oracle.metrics import CandidateWarning, compare_bent_normals
+
+    ref = _random_unit_field((8, 8))
+    cand = _turned(ref, 2.0)
+    ref[0, 0] = 0.0  # the reference has no bent normal there (empty, or fully occluded)
+    cand[1, 1] = 0.0  # the candidate has none where the reference has one: warned
+    with pytest.warns(CandidateWarning, match="zero"):
+        c = compare_bent_normals(cand, ref)
+    assert c.pixels == 62 and c.reference_zero == 1 and c.candidate_zero == 1
+    assert np.isnan(c.angle_deg[0, 0]) and np.isnan(c.angle_deg[1, 1])
+    cand[1, 1] = ref[1, 1]
+    cand[0, 0] = 0.0  # both zero: no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        c = compare_bent_normals(cand, ref)
+    assert c.pixels == 63 and c.candidate_zero == 0
+    # nothing to compare: NaN figures, no crash
+    c = compare_bent_normals(np.zeros((4, 4, 3)), np.zeros((4, 4, 3)))
+    assert c.pixels == 0 and math.isnan(c.median_deg) and c.reference_zero == 16
+
+
+def test_compare_bent_normals_bad_input():
+    from ssao_ref.oracle.metrics import UNIT_TOLERANCE, compare_bent_normals
+
+    ref = _random_unit_field((6, 7))
+    with pytest.raises(ValueError, match=r"candidate has shape \(6, 6, 3\)"):
+        compare_bent_normals(ref[:, :6], ref)
+    with pytest.raises(ValueError, match=r"reference must be an \(H, W, 3\)"):
+        compare_bent_normals(ref[..., 0], ref[..., 0])
+    bad = ref.copy()
+    bad[2, 3] = np.nan
+    with pytest.raises(ValueError, match=r"candidate has 1 non-finite vector.*\[y=2, x=3\]"):
+        compare_bent_normals(bad, ref)
+    with pytest.raises(ValueError, match="reference has 1 non-finite"):
+        compare_bent_normals(ref, bad)
+    # ... unless the pixel is not covered
+    depth = np.ones((6, 7))
+    depth[2, 3] = np.inf
+    assert compare_bent_normals(bad, ref, depth=depth).pixels == 41
+    long = ref.copy()
+    long[4, 5] *= 1 + 2 * UNIT_TOLERANCE
+    with pytest.raises(ValueError, match=r"neither unit.*\[y=4, x=5\]"):
+        compare_bent_normals(long, ref)
+    near = ref.copy()
+    near[4, 5] *= 1 + 0.5 * UNIT_TOLERANCE  # an 8-bit encoding's error: accepted, normalised
+    assert compare_bent_normals(near, ref).max_deg <= 1e-6
+    with pytest.raises(ValueError, match="real numeric"):
+        compare_bent_normals(ref.astype(str), ref)
+    with pytest.raises(ValueError, match="covered"):
+        compare_bent_normals(ref, ref, covered=np.ones((6, 7)))
+
+
+def test_compare_bent_normals_of_the_reference_on_a_scene():
+    # the reference against itself with another seed: the angles are its own noise, so the
+    # fraction beyond 3 standard errors is small (the 8-replicate rms error bar: P(F(2, 14) >
+    # 9) = 0.3% per pixel for independent errors; two noisy estimates add their variances, so
+    # against 3 of one stderr the expected fraction is P(F(2, 14) > 4.5) = 3.1%; 10% leaves
+    # room for the F tail's dependence on the angle's anisotropy)
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    scene = ssao_ref.builtin_scene("default").with_size(32, 24)
+    gb = ssao_ref.rasterize(scene.mesh, scene.camera)
+    a = ssao_ref.reference_ao(scene.mesh, gb, samples=256, bent_normal=True, seed=0)
+    b = ssao_ref.reference_ao(scene.mesh, gb, samples=256, bent_normal=True, seed=1)
+    c = compare_bent_normals(b.bent_normal, a.bent_normal, stderr_deg=a.bent_normal_stderr_deg,
+                             depth=gb.depth, normal=gb.normal, camera=gb.camera)
+    assert c.pixels == int(np.isfinite(gb.depth[0]).sum()) - c.reference_zero
+    assert c.beyond_3se < 0.10, c.table()
+    # and against the plain normal, the bent normal differs where the scene occludes
+    d = compare_bent_normals(gb.normal[0].astype(float), a.bent_normal, depth=gb.depth)
+    assert d.p95_deg > 5.0
+
+
+def test_compare_bent_result_finds_bent_normal_outputs():
+    import types
+
+    from ssao_ref.oracle.metrics import compare_bent_result
+
+    scene = ssao_ref.builtin_scene("corner").with_size(20, 15)
+    r = ssao_ref.render(scene, effects={"reference": {"samples": 16, "bent_normal": True}})
+    ref = r.values["reference"].reference
+    turned = _turned(np.where(np.linalg.norm(ref.bent_normal, axis=-1, keepdims=True) > 0,
+                              ref.bent_normal, [0.0, 0.0, 1.0]), 5.0)
+    turned[~np.isfinite(r.values["gbuffer"].gbuffer.depth[0])] = 0.0
+    mine = types.SimpleNamespace(bent_normal=turned)
+    out = compare_bent_result({**r.values, "mine": mine, "other": types.SimpleNamespace()})
+    assert list(out) == ["mine"]
+    assert abs(out["mine"].median_deg - 5.0) < 1e-9 and abs(out["mine"].max_deg - 5.0) < 1e-9
+    assert compare_bent_result(r) == {}  # no stage gives bent normals
+    plain = ssao_ref.render(scene, effects={"reference": {"samples": 16}})
+    with pytest.raises(ValueError, match="bent_normal = true"):
+        compare_bent_result({**plain.values, "mine": mine})

@@ -1,5 +1,7 @@
 """Error figures of an occlusion image against a reference, split into bands: one module owns them.
 
+:func:`compare_bent_normals` gives the same bands for bent normals, as angles in degrees.
+
 :func:`compare` is what a graphics engineer calls to judge a shader's AO buffer against the
 ray-traced reference, and what this project's tests, benchmarks and notebooks call instead of
 recomputing RMSEs by hand. :func:`matching_reference` gives the ray-traced estimand whose
@@ -60,6 +62,11 @@ from ..methods.bilateral import DEFAULT_DEPTH_THRESHOLD
 
 __all__ = [
     "BANDS",
+    "BentComparison",
+    "BentFigures",
+    "UNIT_TOLERANCE",
+    "compare_bent_normals",
+    "compare_bent_result",
     "BORDER_PX",
     "CandidateWarning",
     "Comparison",
@@ -768,3 +775,351 @@ def compare_result(values, *, layer: int | None = None) -> dict[str, Comparison]
         out[name] = compare(occ, ref_occ, reference_stderr=ref_se, depth=depth, normal=normal,
                             candidate_is="occlusion", camera=view_cam)
     return out
+
+
+# ------------------------------------------------------------------------------ bent normals
+#: A non-zero vector counts as unit when its length is within this of 1 (it is normalised
+#: before the angle is taken). A bent normal stored in an 8-bit UNORM texture
+#: (``0.5 v + 0.5`` rounded to 1/255) has each component off by up to 1/255, its length by up to
+#: ``sqrt(3) / 255 = 0.0068``; half floats are off by ``2**-11`` per component. A vector
+#: farther from unit length was not normalised (or is not a direction).
+UNIT_TOLERANCE = 1e-2
+
+
+@dataclass(frozen=True)
+class BentFigures:
+    """Angular error figures of candidate bent normals against the reference's.
+
+    Attributes
+    ----------
+    pixels : int
+        Pixels compared (0 gives NaN figures).
+    median_deg, mean_deg, p95_deg, max_deg : float
+        Median, mean, 95th percentile (linear interpolation) and largest angle between the
+        candidate's and the reference's direction, in degrees.
+    rms_deg : float
+        Root-mean-square angle, degrees.
+    beyond_3se : float or None
+        Fraction of the pixels whose angle exceeds 3 reference standard errors
+        (``angle > 3 stderr_deg``); ``None`` without ``stderr_deg``. For a candidate equal to
+        the true bent normal it is about 0.3 % with the reference's error bars (an 8-replicate
+        root-mean-square angle: ``P(F(2, 14) > 9) = (1 + 18/14)^-7``).
+    """
+
+    pixels: int
+    median_deg: float
+    mean_deg: float
+    p95_deg: float
+    max_deg: float
+    rms_deg: float
+    beyond_3se: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The figures as JSON-ready values (NaN -> None)."""
+        return {f.name: json_number(getattr(self, f.name)) for f in fields(BentFigures)}
+
+
+@dataclass(frozen=True)
+class BentComparison(BentFigures):
+    """What :func:`compare_bent_normals` returns: the figures over all compared pixels, per
+    band, and the angle image.
+
+    Attributes
+    ----------
+    bands : dict of str to BentFigures
+        The figures over each band of :data:`BANDS` (a partition of the compared pixels).
+    angle_deg : (H, W) float64
+        The angle per pixel in degrees, NaN where not compared.
+    reference_zero : int
+        Covered pixels where the reference is the zero vector (no bent normal: empty, or no
+        ray got through), left out.
+    candidate_zero : int
+        Covered pixels with a reference direction where the candidate is the zero vector,
+        left out (with a :class:`CandidateWarning`).
+    """
+
+    bands: dict[str, BentFigures] = field(default_factory=dict)
+    angle_deg: np.ndarray | None = field(default=None, repr=False, compare=False)
+    reference_zero: int = 0
+    candidate_zero: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the overall figures, ``bands`` (name -> figures), ``reference_zero`` and
+        ``candidate_zero`` (not the angle image)."""
+        d = BentFigures.to_dict(self)
+        d["bands"] = {name: b.to_dict() for name, b in self.bands.items()}
+        d["reference_zero"] = self.reference_zero
+        d["candidate_zero"] = self.candidate_zero
+        return d
+
+    def table(self) -> str:
+        """A short text table in degrees: one row for all compared pixels and one per band."""
+        cols = (("median", 9), ("mean", 9), ("p95", 9), ("max", 9), ("rms", 9), (">3se", 8))
+        rows = [f"{'degrees':<10}{'count':>8}" + "".join(f"{c:>{w}}" for c, w in cols)]
+        for name, fig in [("all", self), *self.bands.items()]:
+            if fig.pixels == 0:
+                rows.append(f"{name:<10}{0:>8d}" + "".join(f"{'-':>{w}}" for _, w in cols))
+                continue
+            b3 = "-" if fig.beyond_3se is None else f"{fig.beyond_3se:.2%}"
+            rows.append(
+                f"{name:<10}{fig.pixels:>8d}{fig.median_deg:>9.3g}{fig.mean_deg:>9.3g}"
+                f"{fig.p95_deg:>9.3g}{fig.max_deg:>9.3g}{fig.rms_deg:>9.3g}{b3:>8}"
+            )
+        return "\n".join(rows)
+
+
+def _bent_figures(angle: np.ndarray, beyond: np.ndarray | None) -> BentFigures:
+    n = int(angle.size)
+    if n == 0:
+        nan = float("nan")
+        return BentFigures(0, nan, nan, nan, nan, nan, None if beyond is None else nan)
+    return BentFigures(
+        pixels=n,
+        median_deg=float(np.median(angle)),
+        mean_deg=float(np.mean(angle)),
+        p95_deg=float(np.percentile(angle, 95)),
+        max_deg=float(np.max(angle)),
+        rms_deg=math.sqrt(float(np.mean(angle * angle))),
+        beyond_3se=None if beyond is None else float(np.mean(beyond)),
+    )
+
+
+def _vector_field(value, name: str, shape=None) -> np.ndarray:
+    a = as_image(value, name)
+    if a.ndim != 3 or a.shape[-1] != 3:
+        raise ValueError(f"{name} must be an (H, W, 3) array of vectors, got shape {a.shape}")
+    if shape is not None and a.shape != shape:
+        raise ValueError(f"{name} has shape {a.shape}, the reference {shape}")
+    return a.astype(np.float64)
+
+
+def _unit_field(v: np.ndarray, covered: np.ndarray, name: str):
+    """Validate (finite, zero or unit within UNIT_TOLERANCE on ``covered``) and normalise:
+    ``(unit vectors, zero mask)``."""
+    bad = covered & ~np.isfinite(v).all(axis=-1)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(f"{name} has {count} non-finite vector(s) on covered pixels; the first "
+                         f"is {v[first].tolist()} at {pixel_text(first)}")
+    length = np.sqrt(np.einsum("...k,...k->...", v, v))
+    zero = covered & (length == 0.0)
+    off = covered & ~zero & ~(np.abs(length - 1.0) <= UNIT_TOLERANCE)
+    if off.any():
+        count, first = count_and_first(off)
+        raise ValueError(
+            f"{name} has {count} vector(s) that are neither unit (within {UNIT_TOLERANCE}) nor "
+            f"zero on covered pixels; the first has length {float(length[first]):.6g} at "
+            f"{pixel_text(first)}")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = v / length[..., None]
+    return unit, zero
+
+
+def compare_bent_normals(
+    candidate,
+    reference,
+    *,
+    stderr_deg=None,
+    covered=None,
+    depth=None,
+    normal=None,
+    camera=None,
+    position=None,
+) -> BentComparison:
+    """Angular error of candidate bent normals against the reference's, in degrees, in bands.
+
+    Parameters
+    ----------
+    candidate : (H, W, 3) float array
+        The implementation's bent normals, unit vectors in the reference's space (eye space
+        for :func:`ssao_ref.reference_ao`); the zero vector where it has none.
+    reference : (H, W, 3) float array
+        The reference bent normals (``reference_ao(..., bent_normal=True).bent_normal``); the
+        zero vector where it has none (an empty pixel, or one no ray got out of).
+    stderr_deg : (H, W) float array, optional
+        The reference's standard error in degrees (``bent_normal_stderr_deg``), ``>= 0``;
+        gives ``beyond_3se``.
+    covered : (H, W) bool array, optional
+        The pixels to compare (default: all, or those of finite ``depth``).
+    depth : (H, W) or (L, H, W) float array, optional
+        Positive linear depth (layer 0 of a stack), ``inf`` where empty: empty pixels are left
+        out and the halo band is found from it.
+    normal : (H, W, 3) or (L, H, W, 3) float array, optional
+        Unit eye-space normals: the grazing band.
+    camera : Camera, optional
+        The per-pixel view vectors of the grazing test.
+    position : (H, W, 3) or (L, H, W, 3) float array, optional
+        Eye-space positions (the view vector is ``-position``) when ``camera`` is not given.
+
+    Returns
+    -------
+    BentComparison
+        ``median_deg``, ``mean_deg``, ``p95_deg``, ``max_deg``, ``rms_deg``, ``beyond_3se``
+        over the compared pixels, the same per band (:data:`BANDS`, as in :func:`compare`),
+        the per-pixel ``angle_deg``, and the counts of zero vectors left out.
+
+    Raises
+    ------
+    ValueError
+        For arrays that are not ``(H, W, 3)`` or differ from the reference's shape, NaN or
+        inf vectors on covered pixels, vectors that are neither zero nor unit within
+        :data:`UNIT_TOLERANCE`, and a negative or non-finite ``stderr_deg`` on a compared pixel.
+
+    Warns
+    -----
+    CandidateWarning
+        When the candidate is the zero vector on covered pixels where the reference has a
+        direction (those pixels are left out and counted in ``candidate_zero``).
+
+    Notes
+    -----
+    Zero vectors mean "no bent normal": a pixel is compared when it is covered and both
+    vectors are non-zero. Both are normalised, and the angle is
+    ``atan2(|a x b|, a . b)`` (accurate at small angles, where ``acos`` loses half the digits).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ref = np.zeros((16, 16, 3)); ref[..., 2] = 1.0
+    >>> t = np.radians(10.0)                       # the field turned 10 degrees about x
+    >>> cand = np.zeros_like(ref); cand[..., 1], cand[..., 2] = np.sin(t), np.cos(t)
+    >>> c = compare_bent_normals(cand, ref)
+    >>> round(c.median_deg, 9), round(c.max_deg, 9), c.pixels
+    (10.0, 10.0, 256)
+    """
+    ref = _vector_field(reference, "reference")
+    shape = ref.shape[:2]
+    cand = _vector_field(candidate, "candidate", ref.shape)
+    cov = np.ones(shape, bool)
+    if covered is not None:
+        c = np.asarray(covered)
+        if c.dtype != bool or c.shape != shape:
+            raise ValueError(f"covered must be an {shape} bool array, got {c.dtype} {c.shape}")
+        cov &= c
+    d = None
+    if depth is not None:
+        d = _layer0(depth, "depth", shape, vector=False).astype(np.float64)
+        if np.isnan(d).any():
+            count, first = count_and_first(np.isnan(d))
+            raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
+        cov &= np.isfinite(d)
+    n = None if normal is None else _layer0(normal, "normal", shape, vector=True)
+    view = None
+    if camera is not None:
+        if tuple(camera.shape) != shape:
+            raise ValueError(f"camera is {camera.width}x{camera.height}, the reference "
+                             f"{shape[1]}x{shape[0]}")
+        view = -camera.pixel_directions_eye(np.float64, writeable=False)
+    elif position is not None:
+        view = -_layer0(position, "position", shape, vector=True).astype(np.float64)
+    ref_u, ref_zero = _unit_field(ref, cov, "reference")
+    cand_u, cand_zero = _unit_field(cand, cov, "candidate")
+    compared = cov & ~ref_zero & ~cand_zero
+    cand_only_zero = cand_zero & ~ref_zero
+    if cand_only_zero.any():
+        count, first = count_and_first(cand_only_zero)
+        warnings.warn(
+            f"candidate bent normals are zero on {count} covered pixel(s) where the reference "
+            f"has a direction (first at {pixel_text(first)}); they are left out "
+            "(candidate_zero)", CandidateWarning, stacklevel=2)
+    se = None
+    if stderr_deg is not None:
+        se = as_image(stderr_deg, "stderr_deg").astype(np.float64)
+        if se.shape != shape:
+            raise ValueError(f"stderr_deg has shape {se.shape}, the reference {shape}")
+        bad = compared & ~(np.isfinite(se) & (se >= 0))
+        if bad.any():
+            count, first = count_and_first(bad)
+            raise ValueError(f"stderr_deg must be finite and >= 0; {count} value(s) are not, the "
+                             f"first is {se[first]!r} at {pixel_text(first)}")
+    angle = np.full(shape, np.nan)
+    a, b = ref_u[compared], cand_u[compared]
+    angle[compared] = np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
+                                            np.einsum("ij,ij->i", a, b)))
+    beyond = None if se is None else np.where(compared, angle > 3.0 * se, False)
+    masks = band_masks(compared, depth=d, normal=n, view=view)
+
+    def figs(mask):
+        return _bent_figures(angle[mask], None if beyond is None else beyond[mask])
+
+    overall = figs(compared)
+    return BentComparison(
+        **{f.name: getattr(overall, f.name) for f in fields(BentFigures)},
+        bands={name: figs(m) for name, m in masks.items()},
+        angle_deg=angle,
+        reference_zero=int(np.count_nonzero(cov & ref_zero)),
+        candidate_zero=int(np.count_nonzero(cand_only_zero)),
+    )
+
+
+def compare_bent_result(values, *, layer: int | None = None) -> dict[str, BentComparison]:
+    """Compare every bent-normal output of a render with the reference's.
+
+    Parameters
+    ----------
+    values : Result or mapping of str to typed stage output
+        As in :func:`compare_result`: it must hold ``"gbuffer"`` and ``"reference"``, the
+        reference traced with ``bent_normal=True`` (``[effects.reference] bent_normal =
+        true``). Every other value with a ``bent_normal`` array (H, W, 3) is a candidate, on the
+        G-buffer's frame (cropped here) or on the view's.
+    layer : int, optional
+        The reference's G-buffer layer (default: the reference stage's ``layer``, else 0).
+
+    Returns
+    -------
+    dict of str to BentComparison
+        Stage name -> :func:`compare_bent_normals` of its bent normals with the reference's
+        and their error bars, with the G-buffer's depth, normals and camera for the bands.
+        Sorted by stage name; empty when no stage gives bent normals.
+
+    Raises
+    ------
+    ValueError
+        Without the ``gbuffer`` or ``reference`` output, or when a candidate has bent normals
+        but the reference was traced without them.
+
+    Examples
+    --------
+    >>> import types
+    >>> import ssao_ref
+    >>> scene = ssao_ref.builtin_scene("corner").with_size(24, 18)
+    >>> r = ssao_ref.render(scene, effects={"reference": {"samples": 16, "bent_normal": True}})
+    >>> mine = types.SimpleNamespace(bent_normal=r.values["reference"].reference.bent_normal)
+    >>> c = compare_bent_result({**r.values, "mine": mine})["mine"]
+    >>> c.max_deg, c.beyond_3se
+    (0.0, 0.0)
+    """
+    if not isinstance(values, Mapping):
+        values = getattr(values, "values", values)  # a Result
+    if not isinstance(values, Mapping):
+        raise ValueError(f"values must be a Result or a mapping of stage outputs, got {type(values).__name__}")
+    for need, attr in (("gbuffer", "gbuffer"), ("reference", "reference")):
+        if not hasattr(values.get(need), attr):
+            raise ValueError(f"compare needs the {need!r} stage's output; the values hold: {', '.join(sorted(values))}")
+    gbuffer = values["gbuffer"].gbuffer
+    ref = values["reference"].reference
+    if layer is None:
+        layer = getattr(values["reference"], "layer", 0)
+    layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
+    rows, cols = gbuffer.camera.inner
+    view_cam = gbuffer.camera.without_guard_band()
+
+    def crop(a):
+        a = np.asarray(a)
+        return a[rows, cols] if a.shape[:2] == gbuffer.shape else a
+
+    candidates = {name: getattr(v, "bent_normal", None) for name, v in values.items()
+                  if name not in ("gbuffer", "reference")}
+    candidates = {k: v for k, v in candidates.items() if v is not None
+                  and getattr(values[k], "layer", layer) == layer}
+    if not candidates:
+        return {}
+    if ref.bent_normal is None:
+        raise ValueError(f"{', '.join(sorted(candidates))} give bent normals but the reference "
+                         "was traced without them: set bent_normal = true in [effects.reference]")
+    ref_b, ref_se = crop(ref.bent_normal), crop(ref.bent_normal_stderr_deg)
+    depth = gbuffer.depth[layer][rows, cols]
+    normal = gbuffer.normal[layer][rows, cols]
+    return {name: compare_bent_normals(crop(candidates[name]), ref_b, stderr_deg=ref_se,
+                                       depth=depth, normal=normal, camera=view_cam)
+            for name in sorted(candidates)}

@@ -52,6 +52,31 @@ geometry that touches the point still occludes: a wall through a floor point is 
   itself, which clears the point's own face and convex edges but not a concave crease the point
   lies on (pass ``towards`` for those).
 
+Bent normal
+-----------
+With ``bent_normal=True`` the same rays also estimate the bent normal, the cosine-weighted
+mean unoccluded direction ``b = normalize(integral of (1 - occ(w) W(t(w))) w (n . w) dw)``
+with the same radius rule: a ray unoccluded (a miss, or a hit at ``t >= radius``) counts 1, a
+counted hit ``1 - W``: 0 with ``falloff="none"``, ``(t / radius)^2`` with ``"quadratic"``
+(the part of the direction the falloff leaves open). Cosine-distributed rays estimate the
+integral by the mean of ``(1 - occ W) w``; ``weighting="uniform"`` rays weight that by their
+cosine ``w . n``. Each ray's vector is summed in fixed point
+(:data:`ssao_ref.reference.rays.BENT_QUANTUM`, exact, so the sums are the same in any task
+order). With ``V_j`` the mean vector of replicate ``j`` and ``V`` their mean,
+``b = V / |V|`` and its standard error is ``sqrt(sum_j |P (V_j - V)|^2 / (M (M - 1))) / |V|``
+radians, ``P = I - b b^T``: the replicates' unbiased covariance of ``V`` (what makes the
+occlusion's error bar honest, the same ``M - 1`` degrees of freedom) carried through
+``normalize`` to first order (the delta method), the root-mean-square of the angle between
+``b`` and the true direction. For a round error the angle over this is Rayleigh distributed
+with ``P(angle > k stderr) = exp(-k^2)`` (1.8% beyond 2, 0.01% beyond 3) when the spread is
+known; estimated from 8 replicates (``2 x 7`` degrees of freedom) the tail is
+``P(F(2, 14) > k^2) = (1 + k^2 / 7)^-7``: 4.2% beyond 2, 0.31% beyond 3 (measured over 300
+seeds on the closed forms of :mod:`ssao_ref.testing.closed_forms` at 4096 rays: the rms angle
+within 3% of the rms error bar, 3-7% beyond 2). It is 180 degrees (nothing is known) where
+fewer than two replicates saw an unoccluded ray (no spread across the hemisphere to estimate
+it from: ``V = 0``, a single replicate, or one replicate's rays alone), and where the
+replicates' vectors are exactly parallel; it is never 0 for a traced point.
+
 Standard error floor
 --------------------
 The replicate spread can be exactly 0 for an estimate strictly between 0 and 1: each replicate
@@ -89,6 +114,7 @@ import numpy as np
 
 from .._validation import (
     as_float_array,
+    check_bool,
     check_choice,
     check_finite,
     check_int,
@@ -112,6 +138,8 @@ __all__ = [
     "reference_ao_at",
     "reference_rays",
     "stderr_floor",
+    "bent_normal_estimate",
+    "UNKNOWN_DIRECTION_DEG",
     "heightfield_mesh",
     "REPLICATES",
     "SurfaceMismatchWarning",
@@ -160,6 +188,15 @@ class ReferenceAO:
     depth_offset : (H, W) float64, optional
         With ``mismatch``: the buffer's depth minus the mesh's at the point traced (> 0: the
         buffer lies behind the mesh); ``inf`` where the ray missed the mesh, 0 where empty.
+    bent_normal : (N, 3) or (H, W, 3) float64, optional
+        With ``bent_normal=True``: the unit bent normal (module docstring, "Bent normal"),
+        world space for :func:`reference_ao_at`, eye space for :func:`reference_ao`; zero
+        where nothing was traced or no ray got through. ``None`` otherwise.
+    bent_normal_stderr_deg : (N,) or (H, W) float64, optional
+        With ``bent_normal=True``: its standard error in degrees (the root-mean-square
+        angular error, from the replicates; module docstring); 0 where nothing was traced,
+        180 where the direction is unknown (no ray got through, a single replicate, or
+        replicates that agree exactly). ``None`` otherwise.
     """
 
     occlusion: np.ndarray
@@ -167,6 +204,8 @@ class ReferenceAO:
     samples: np.ndarray
     mismatch: np.ndarray | None = None
     depth_offset: np.ndarray | None = None
+    bent_normal: np.ndarray | None = None
+    bent_normal_stderr_deg: np.ndarray | None = None
 
 
 # ------------------------------------------------------------------------------- validation
@@ -228,6 +267,7 @@ class ReferenceParams:
     seed: int = 0  # [0, ~] sampling pattern
     target_stderr: float | None = None  # (0, ~] adaptive sampling target, or none
     layer: int = 0  # [0, layers) G-buffer layer whose surface is evaluated
+    bent_normal: bool = False  # also estimate the bent normal and its error bar in degrees
 
     def __post_init__(self):
         _check_options(
@@ -236,6 +276,7 @@ class ReferenceParams:
         )
         check_choice(self.target, "target", TARGETS)
         check_int(self.layer, "layer", minimum=0)
+        check_bool(self.bent_normal, "bent_normal")
         if self.target == "heightfield" and self.layer != 0:
             raise ValueError(f"layer must be 0 for target='heightfield', got {self.layer}")
 
@@ -258,6 +299,7 @@ def reference_ao_at(
     towards=None,
     progress=False,
     tuning=None,
+    bent_normal=_P.bent_normal,
 ) -> ReferenceAO:
     """Ray-traced ambient occlusion at arbitrary surface points.
 
@@ -294,11 +336,15 @@ def reference_ao_at(
         Show a tqdm progress bar (rays traced).
     tuning : RayTuning, optional
         Speed knobs of the ray generator (task and block sizes); no answer depends on them.
+    bent_normal : bool
+        Also estimate the bent normal from the same rays (module docstring, "Bent normal").
 
     Returns
     -------
     ReferenceAO
-        ``occlusion`` (N,) float64, ``stderr`` (N,) float64, ``samples`` (N,) int64.
+        ``occlusion`` (N,) float64, ``stderr`` (N,) float64, ``samples`` (N,) int64; with
+        ``bent_normal``, ``bent_normal`` (N, 3) float64 (world space) and
+        ``bent_normal_stderr_deg`` (N,) float64.
 
     Notes
     -----
@@ -330,12 +376,17 @@ def reference_ao_at(
     >>> ao = reference_ao_at(sphere, [[0, 0, 0]], [[0, 0, 1]], samples=1024)
     >>> float(ao.occlusion[0])  # (r / h)^2 = 0.0625 for the true sphere  # doctest: +SKIP
     0.062...
+    >>> ao = reference_ao_at(sphere, [[0.6, 0, 0]], [[0, 0, 1]], samples=256, bent_normal=True)
+    >>> b = ao.bent_normal[0]  # the sphere is towards -x: b leans away from it, to +x
+    >>> bool(b[0] > 0 and abs(b @ b - 1) < 1e-12 and ao.bent_normal_stderr_deg[0] > 0)
+    True
     """
     vertices, faces = _check_mesh(mesh)
     radius, samples, seed, target_stderr = _check_options(
         radius, samples, weighting, falloff, seed, target_stderr
     )
     tuning = check_tuning(tuning, RayTuning, rays.DEFAULT_TUNING)
+    bent_normal = check_bool(bent_normal, "bent_normal")
     points_in = as_float_array(points, "points")
     points = points_in.astype(np.float64)
     normals = as_float_array(normals, "normals", dtype=np.float64)
@@ -367,7 +418,7 @@ def reference_ao_at(
     ids = np.arange(len(points), dtype=np.int64)
     s = _make_setup(
         scene, local, normals, towards, bound, facing, ids, radius=radius, samples=samples,
-        weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
+        weighting=weighting, falloff=falloff, seed=seed, tuning=tuning, bent_normal=bent_normal,
     )
     return _trace(s, samples, target_stderr, progress, tuning)
 
@@ -387,6 +438,7 @@ def reference_ao(
     progress=False,
     tuning=None,
     strict=False,
+    bent_normal=_P.bent_normal,
 ) -> ReferenceAO:
     """Ray-traced ambient occlusion of the visible surface of one G-buffer layer.
 
@@ -411,13 +463,18 @@ def reference_ao(
     strict : bool
         For a G-buffer read from a depth buffer: raise a ValueError when any pixel's depth
         matches no mesh surface (``mismatch``), instead of a :class:`SurfaceMismatchWarning`.
+    bent_normal : bool
+        Also estimate the bent normal from the same rays (module docstring, "Bent normal");
+        no cost when False.
 
     Returns
     -------
     ReferenceAO
         Fields shaped ``(H, W)`` like the G-buffer (guard band included); empty pixels have
         occlusion 0, stderr 0, samples 0. ``mismatch`` and ``depth_offset`` for a G-buffer
-        read from a depth buffer with the mesh target.
+        read from a depth buffer with the mesh target. With ``bent_normal``:
+        ``bent_normal`` (H, W, 3) float64 unit vectors in eye space (zero where empty or no
+        ray got through) and ``bent_normal_stderr_deg`` (H, W) float64.
 
     Notes
     -----
@@ -437,6 +494,7 @@ def reference_ao(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=target_stderr,
         progress=progress, tuning=tuning, strict=strict,
+        bent_normal=check_bool(bent_normal, "bent_normal"),
     )
 
 
@@ -514,7 +572,7 @@ class _Prepared(NamedTuple):
 
 
 def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, falloff, target, seed,
-                     target_stderr, tuning, strict):
+                     target_stderr, tuning, strict, bent_normal=False):
     """Validate, unpack the layer and set up its rays (:class:`_Prepared`)."""
     if not isinstance(gbuffer, GBuffer):
         raise ValueError(f"gbuffer must be a GBuffer, got {type(gbuffer).__name__}")
@@ -579,6 +637,7 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
     s = _make_setup(
         scene, local, normals, towards, bound, None, flat.astype(np.int64), radius=radius,
         samples=samples, weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
+        bent_normal=bent_normal,
     )
     return _Prepared(s, samples, target_stderr, tuning, flat, surface)
 
@@ -662,26 +721,37 @@ def _mesh_points(gbuffer, layer, flat, scene, tuning):
 
 def _reference_ao(
     mesh, gbuffer, *, layer, radius, samples, weighting, falloff, target, seed, target_stderr,
-    progress=False, tuning=None, strict=False,
+    progress=False, tuning=None, strict=False, bent_normal=False,
 ) -> ReferenceAO:
     prepared = _prepare_gbuffer(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=target_stderr, tuning=tuning,
-        strict=strict,
+        strict=strict, bent_normal=bent_normal,
     )
     h, w = gbuffer.shape
     occ = np.zeros(h * w)
     err = np.zeros(h * w)
     cnt = np.zeros(h * w, dtype=np.int64)
+    extra = {}
+    if bent_normal:
+        bent = np.zeros((h * w, 3))
+        bent_err = np.zeros(h * w)
     if prepared.setup is not None:  # else nothing to trace: occlusion 0, stderr 0, samples 0
         flat = prepared.pixels
         res = _trace(prepared.setup, prepared.samples, prepared.target_stderr, progress,
                      prepared.tuning)
         occ[flat], err[flat], cnt[flat] = res.occlusion, res.stderr, res.samples
+        if bent_normal:
+            b = res.bent_normal
+            if target == "mesh":  # traced in world space; the height field is in eye space
+                b = rays.rotate(gbuffer.camera.eye_from_world[:3, :3], b)
+            bent[flat], bent_err[flat] = b, res.bent_normal_stderr_deg
+    if bent_normal:
+        extra = dict(bent_normal=bent.reshape(h, w, 3),
+                     bent_normal_stderr_deg=bent_err.reshape(h, w))
     surface = prepared.surface
-    extra = {}
     if surface is not None:
-        extra = dict(mismatch=surface.mismatch, depth_offset=surface.image(surface.offset, 0.0))
+        extra.update(mismatch=surface.mismatch, depth_offset=surface.image(surface.offset, 0.0))
     return ReferenceAO(occ.reshape(h, w), err.reshape(h, w), cnt.reshape(h, w), **extra)
 
 
@@ -693,13 +763,14 @@ def _far_dummy_triangle(points):
 
 # ------------------------------------------------------------------------------- the kernel
 def _make_setup(scene, local, normals, towards, bound, facing, ids, *, radius, samples, weighting,
-                falloff, seed, tuning) -> rays.RaySetup:
+                falloff, seed, tuning, bent_normal=False) -> rays.RaySetup:
     """Ray origins clearing every face through each point (module doc, "Ray origins") and the
     ray generator's per-point inputs. ``local``: points in Embree's frame."""
     o = origins.offset_origins(local, normals, towards, bound, facing)
     return rays.make_setup(
         scene, o, normals, ids, radius=radius, weighting=weighting, falloff=falloff,
         seed=seed, replicates=min(REPLICATES, samples), tuning=tuning,
+        bent_normal=bent_normal,
     )
 
 
@@ -710,6 +781,7 @@ def _trace(s: rays.RaySetup, samples: int, target_stderr, progress, tuning) -> R
     n_cap = samples // replicates  # Sobol' points per replicate
     sums = np.zeros((n_points, replicates))
     count = np.zeros(n_points, dtype=np.int64)  # Sobol' points per replicate used
+    bent_sums = np.zeros((n_points, replicates, 3), dtype=np.int64) if s.bent_normal else None
 
     # stages of the per-replicate count: all at once, or doubling for the adaptive mode
     if target_stderr is None:
@@ -734,7 +806,8 @@ def _trace(s: rays.RaySetup, samples: int, target_stderr, progress, tuning) -> R
         for k_next in stages:
             if len(active) == 0:
                 break
-            rays.trace_sums(s, active, k_done, k_next, sums, bar=bar, tuning=tuning)
+            rays.trace_sums(s, active, k_done, k_next, sums, bar=bar, tuning=tuning,
+                            bent_sums=bent_sums)
             count[active] = k_next
             k_done = k_next
             if target_stderr is not None:
@@ -747,7 +820,59 @@ def _trace(s: rays.RaySetup, samples: int, target_stderr, progress, tuning) -> R
         if bar is not None:
             bar.close()
     occ, err = _estimate(sums, count, replicates, tuning)
-    return ReferenceAO(occlusion=occ, stderr=err, samples=count * replicates)
+    extra = {}
+    if s.bent_normal:
+        parts = rays.by_blocks(
+            lambda a, b: bent_normal_estimate(bent_sums[a:b], count[a:b]), n_points, tuning)
+        extra = dict(bent_normal=np.concatenate([p[0] for p in parts]).reshape(-1, 3),
+                     bent_normal_stderr_deg=np.concatenate([p[1] for p in parts]))
+    return ReferenceAO(occlusion=occ, stderr=err, samples=count * replicates, **extra)
+
+
+#: Reported bent-normal standard error where the direction is unknown (degrees): no ray got
+#: through, a single replicate, or no spread to estimate it from.
+UNKNOWN_DIRECTION_DEG = 180.0
+
+
+def bent_normal_estimate(bent_sums: np.ndarray, count: np.ndarray):
+    """Bent normals and their standard errors in degrees from per-replicate vector sums.
+
+    Parameters
+    ----------
+    bent_sums : (N, M, 3) int64
+        Per (point, replicate) sums of :func:`ssao_ref.reference.rays.bent_vectors`, in units
+        of :data:`ssao_ref.reference.rays.BENT_QUANTUM`.
+    count : (N,) int
+        Rays per replicate of each point (``>= 1``).
+
+    Returns
+    -------
+    bent_normal : (N, 3) float64
+        ``V / |V|``, ``V`` the mean of the replicate means ``V_j``; zero where ``V = 0``.
+    stderr_deg : (N,) float64
+        ``degrees(sqrt(sum_j |P (V_j - V)|^2 / (M (M - 1))) / |V|)``, ``P = I - b b^T``, at
+        most 180; :data:`UNKNOWN_DIRECTION_DEG` where fewer than two ``V_j`` are non-zero or
+        the spread is 0 (module docstring, "Bent normal").
+    """
+    n, m = bent_sums.shape[:2]
+    if n == 0:
+        return np.zeros((0, 3)), np.zeros(0)
+    means = bent_sums * (rays.BENT_QUANTUM / np.maximum(count, 1).astype(np.float64))[:, None,
+                                                                                        None]
+    v = means.mean(axis=1)
+    length = np.sqrt(np.einsum("ij,ij->i", v, v))
+    known = length > 0.0
+    b = np.zeros_like(v)
+    b[known] = v[known] / length[known, None]
+    err = np.full(n, UNKNOWN_DIRECTION_DEG)
+    if m > 1:
+        dev = means - v[:, None, :]
+        dev -= np.einsum("njk,nk->nj", dev, b)[:, :, None] * b[:, None, :]  # P (V_j - V)
+        spread = np.sqrt(np.einsum("njk,njk->n", dev, dev) / (m * (m - 1)))
+        seen = np.count_nonzero(np.any(bent_sums != 0, axis=2), axis=1)  # exact integers
+        ok = known & (seen >= 2) & (spread > 0.0)
+        err[ok] = np.minimum(np.degrees(spread[ok] / length[ok]), UNKNOWN_DIRECTION_DEG)
+    return b, err
 
 
 def _estimate(sums: np.ndarray, count: np.ndarray, replicates: int, tuning: RayTuning):

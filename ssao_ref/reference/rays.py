@@ -12,6 +12,9 @@ Public pieces (the benchmark feeds :func:`task_rays` to raw Embree; tests check 
   (tested): a point's rays depend on its id and the seed alone.
 - :class:`RaySetup` and :func:`make_setup`: everything a task needs, per point, in float32.
 - :func:`tasks`, :func:`task_rays`, :func:`trace_task`, :func:`trace_sums`.
+- With ``RaySetup.bent_normal``, :func:`trace_task` also sums each ray's unoccluded vector
+  (:func:`bent_vectors`) in fixed point (:data:`BENT_QUANTUM`), so those sums are exact
+  integers and no split of a point's rays over tasks changes a bit of them.
 
 Performance
 -----------
@@ -50,6 +53,8 @@ __all__ = [
     "task_rays",
     "trace_task",
     "trace_sums",
+    "bent_vectors",
+    "BENT_QUANTUM",
     "by_blocks",
     "row_norms",
     "row_absmax",
@@ -149,6 +154,8 @@ class RaySetup:
     weighting : {"cosine", "uniform"}
     falloff : {"none", "quadratic"}
     radius : float
+    bent_normal : bool
+        Also sum each ray's unoccluded vector (:func:`bent_vectors`).
     """
 
     scene: object
@@ -160,10 +167,11 @@ class RaySetup:
     weighting: str
     falloff: str
     radius: float
+    bent_normal: bool = False
 
 
 def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff, seed,
-               replicates, tuning: RayTuning = DEFAULT_TUNING) -> RaySetup:
+               replicates, tuning: RayTuning = DEFAULT_TUNING, bent_normal=False) -> RaySetup:
     """The per-point inputs of the ray generator.
 
     Parameters
@@ -179,6 +187,8 @@ def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff
     radius, weighting, falloff, seed, replicates
         The estimand and the sampling (:mod:`ssao_ref.reference.estimator`).
     tuning : RayTuning
+    bent_normal : bool
+        Also sum the rays' unoccluded vectors (:func:`trace_task`).
 
     Returns
     -------
@@ -205,6 +215,7 @@ def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff
         weighting=weighting,
         falloff=falloff,
         radius=radius,
+        bent_normal=bool(bent_normal),
     )
 
 
@@ -336,7 +347,96 @@ def _task_rays_kernel(s, pts, k0, k1, ws, own):
 
 
 # ------------------------------------------------------------------------------- tracing
-def trace_task(s: RaySetup, task) -> np.ndarray:
+#: Fixed-point quantum of the bent-normal sums: each ray's unoccluded vector (components in
+#: [-1, 1]) is rounded to a multiple of 2**-38, far below the float32 rounding of its direction
+#: (2**-24). The rounded values are integers times the quantum, so their sums are exact in
+#: float64 (up to 2**15 rays per run: :data:`_BENT_RUN`) and in int64: the same in any order.
+BENT_QUANTUM = 2.0**-38
+
+#: Sobol' points per (replicate, point) summed in float64 at once: ``2**15 * 2**38 = 2**53``,
+#: so every partial sum of integers of at most 2**38 is exact.
+_BENT_RUN = 1 << 15
+
+
+def _bent_weight(directions, unoccluded, weighting, normal, ws):
+    """``(1 - occ W) [w . n] / BENT_QUANTUM`` per ray: float32 for the default (boolean
+    ``unoccluded``, cosine rays: 0 or 2**38, exact), float64 otherwise."""
+    shape = unoccluded.shape
+    if unoccluded.dtype == bool and weighting == "cosine":
+        w = ws.get("bent_w32", shape, np.float32)
+        np.multiply(unoccluded, np.float32(1.0 / BENT_QUANTUM), out=w)
+        return w
+    w = ws.get("bent_w64", shape, np.float64)
+    np.copyto(w, unoccluded)
+    if weighting == "uniform":
+        cos = ws.get("bent_cos", shape, np.float64)
+        np.multiply(directions[0], normal[0], out=cos, dtype=np.float64)
+        tmp = ws.get("bent_t64", shape, np.float64)
+        for j in (1, 2):
+            np.multiply(directions[j], normal[j], out=tmp, dtype=np.float64)
+            cos += tmp
+        w *= cos
+    w *= 1.0 / BENT_QUANTUM  # exact: a power of 2
+    return w
+
+
+def bent_vectors(directions, unoccluded, weighting, normal):
+    """Each ray's contribution to the bent normal, in units of :data:`BENT_QUANTUM`.
+
+    Parameters
+    ----------
+    directions : (3, ...) float32
+        Unit ray directions, components first.
+    unoccluded : (...) bool or float64
+        ``1 - occ(w) W(t)``: 1 on a miss, 0 on a counted hit, ``(t / radius)^2`` on a hit with
+        ``falloff="quadratic"`` (1 minus the hit weight); bool for ``falloff="none"``.
+    weighting : {"cosine", "uniform"}
+        ``"uniform"`` rays are weighted by their cosine ``w . n`` (their density lacks it).
+    normal : (3, ...) float32
+        The hemisphere's normal, broadcast against a direction's component (used for
+        ``"uniform"`` only).
+
+    Returns
+    -------
+    (3, ...) int64
+        ``rint(w_j (1 - occ W) [w . n] / BENT_QUANTUM)``, the same values
+        :func:`trace_task` sums.
+
+    Notes
+    -----
+    The mean over cosine-distributed rays (density ``cos / pi``) of ``(1 - occ W) w``
+    estimates ``(1/pi) integral of (1 - occ(w) W(t)) w (n . w) dw``; over uniform ones
+    (``1 / (2 pi)``), that of ``(1 - occ W) (n . w) w`` estimates ``1/(2 pi)`` times it:
+    either way a positive multiple of the unoccluded moment, whose direction is the bent normal.
+    """
+    unoccluded = np.asarray(unoccluded)
+    if unoccluded.dtype != bool:
+        unoccluded = unoccluded.astype(np.float64)
+    ws = Workspace()
+    w = _bent_weight(directions, unoccluded, weighting, normal, ws)
+    out = np.empty(directions.shape, dtype=np.int64)
+    for j in range(3):
+        out[j] = np.rint(directions[j] * w)
+    return out
+
+
+def _bent_task_sums(directions, unoccluded, weighting, normal, ws) -> np.ndarray:
+    """``bent_vectors(...)`` summed over the Sobol' axis: (P, M, 3) int64, exact. The three
+    components go through each pass together (one NumPy call per pass: fewer calls contend
+    less for the GIL with the generating thread)."""
+    m, n, p = unoccluded.shape
+    w = _bent_weight(directions, unoccluded, weighting, normal, ws)
+    tmp = ws.get("bent_t" + w.dtype.char, directions.shape, w.dtype)
+    np.multiply(directions, w, out=tmp)
+    np.rint(tmp, out=tmp)
+    out = np.zeros((3, m, p), dtype=np.int64)
+    for a in range(0, n, _BENT_RUN):  # exact float64 sums of at most 2**15 integers
+        out += np.add.reduce(tmp[:, :, a:a + _BENT_RUN], axis=2, dtype=np.float64).astype(
+            np.int64)
+    return out.transpose(2, 1, 0)
+
+
+def trace_task(s: RaySetup, task):
     """Sum of hit weights per (point, replicate) for one task.
 
     Parameters
@@ -350,6 +450,9 @@ def trace_task(s: RaySetup, task) -> np.ndarray:
     (P, M) float64
         Hits (``falloff="none"``) or ``W(r) = 1 - r^2`` of the hits, ``r = t / radius``
         (lecture slide "per-sample attenuation factor"), summed over the task's samples.
+    (P, M, 3) int64
+        Only with ``s.bent_normal`` (then the two as a tuple): the sums of
+        :func:`bent_vectors` over the task's samples, in units of :data:`BENT_QUANTUM`.
     """
     pts, k0, k1 = task
     ws = _WORKSPACE
@@ -361,12 +464,22 @@ def trace_task(s: RaySetup, task) -> np.ndarray:
     shape = (s.replicates, k1 - k0, len(pts))
     if s.falloff == "none":
         hit = embree.run(o, d, dists=tfar, query="OCCLUDED") >= 0
-        return np.count_nonzero(hit.reshape(shape), axis=1).T.astype(np.float64)
-    res = embree.run(o, d, dists=tfar, query="INTERSECT", output=1)
-    t = res["tfar"].astype(np.float64)
-    r = t / s.radius
-    weight = np.where(res["primID"] >= 0, 1.0 - r * r, 0.0)  # lecture: W(r) = 1 - r^2
-    return weight.reshape(shape).sum(axis=1).T
+        sums = np.count_nonzero(hit.reshape(shape), axis=1).T.astype(np.float64)
+        if not s.bent_normal:
+            return sums
+        unoccluded = ~hit.reshape(shape)
+    else:
+        res = embree.run(o, d, dists=tfar, query="INTERSECT", output=1)
+        t = res["tfar"].astype(np.float64)
+        r = t / s.radius
+        weight = np.where(res["primID"] >= 0, 1.0 - r * r, 0.0)  # lecture: W(r) = 1 - r^2
+        sums = weight.reshape(shape).sum(axis=1).T
+        if not s.bent_normal:
+            return sums
+        unoccluded = 1.0 - weight.reshape(shape)
+    directions = d.T.reshape((3,) + shape)  # a view: d is the transpose of a (3, n) array
+    normal = np.take(s.frame[2], pts, axis=1)[:, None, None, :]  # (3, 1, 1, P)
+    return sums, _bent_task_sums(directions, unoccluded, s.weighting, normal, ws)
 
 
 def tasks(active: np.ndarray, replicates: int, k0: int, k1: int,
@@ -397,7 +510,7 @@ def tasks(active: np.ndarray, replicates: int, k0: int, k1: int,
 
 
 def trace_sums(s: RaySetup, active: np.ndarray, k0: int, k1: int, sums: np.ndarray, *,
-               bar=None, tuning: RayTuning = DEFAULT_TUNING) -> None:
+               bar=None, tuning: RayTuning = DEFAULT_TUNING, bent_sums=None) -> None:
     """Add the hit weights of Sobol' points ``k0:k1`` of points ``active`` to ``sums``.
 
     Parameters
@@ -411,14 +524,24 @@ def trace_sums(s: RaySetup, active: np.ndarray, k0: int, k1: int, sums: np.ndarr
     bar : tqdm progress bar, optional
         Updated with the rays traced.
     tuning : RayTuning
+    bent_sums : (N, M, 3) int64, optional
+        With ``s.bent_normal`` (then required): the bent-vector sums, updated in place.
     """
+    if s.bent_normal and bent_sums is None:
+        raise ValueError("bent_sums must be given for a setup with bent_normal=True")
     todo = list(tasks(active, s.replicates, k0, k1, tuning))
     for (pts, j0, j1), part in zip(
         todo, raytrace.map_ordered(functools.partial(trace_task, s), todo)
     ):
+        if s.bent_normal:
+            part, vec = part
         if pts[-1] - pts[0] == len(pts) - 1:  # a run of points: add in place
             sums[pts[0] : pts[-1] + 1] += part
+            if s.bent_normal:
+                bent_sums[pts[0] : pts[-1] + 1] += vec
         else:  # adaptive stages: gather, add, scatter
             sums[pts] += part
+            if s.bent_normal:
+                bent_sums[pts] += vec
         if bar is not None:
             bar.update(part.size * (j1 - j0))

@@ -31,6 +31,15 @@ intersector (:func:`trimesh.ray.ray_triangle.ray_triangle_id`), another ray engi
 5. The estimate is the mean of the replicate means, its standard error their sample standard
    deviation over ``sqrt(M)``, at least :func:`ssao_ref.reference.estimator.stderr_floor`
    strictly between 0 and 1 (0.5 for a single sample) (:func:`replicate_estimate`).
+6. The bent normal (``bent_normal=True`` of the fast code; the specification always traces
+   it): each ray's unoccluded vector ``(1 - occ(w) W(t)) w``, times ``w . n`` for
+   ``weighting="uniform"`` rays (:func:`unoccluded_vector`); ``V_j`` the mean vector of
+   replicate ``j``, ``V`` their mean, ``b = V / |V|``, and its standard error in degrees
+   ``sqrt(sum_j |(I - b b^T)(V_j - V)|^2 / (M (M - 1))) / |V|`` (the delta method on the
+   replicates' covariance); zero and 180 degrees where ``V = 0``, 180 where fewer than two
+   ``V_j`` are non-zero or the spread is 0 (:func:`bent_normal_from_replicates`). The fast code sums each ray's vector in
+   fixed point (multiples of ``2**-38``, so that the sums are exact in any order); this
+   specification sums the float64 vectors.
 
 The ray engine (:func:`first_hits`): in float64 world coordinates, each ray's candidate
 triangles are tested by trimesh's narrow phase (ray-plane intersection, then barycentric
@@ -77,6 +86,9 @@ __all__ = [
     "first_hits",
     "hit_weight",
     "replicate_estimate",
+    "unoccluded_vector",
+    "bent_normal_from_replicates",
+    "bent_normal_eye",
 ]
 
 _P = ReferenceParams  # the defaults are the reference stage's
@@ -129,6 +141,14 @@ class RayTrace:
         The ray's estimator ``occ(w) W(t)``: 0, 1, or ``1 - (t / radius)^2``.
     replicate_means : (M,) float64
         The mean weight of each replicate.
+    bent_vector : (K, 3) float64
+        Each ray's unoccluded vector (:func:`unoccluded_vector`).
+    replicate_bent : (M, 3) float64
+        The mean unoccluded vector of each replicate.
+    bent_normal : (3,) float64
+        The bent normal, world space (zero where no ray got through).
+    bent_normal_stderr_deg : float
+        Its standard error in degrees (:func:`bent_normal_from_replicates`).
     """
 
     point: np.ndarray
@@ -148,6 +168,10 @@ class RayTrace:
     occluded: np.ndarray
     weight: np.ndarray
     replicate_means: np.ndarray
+    bent_vector: np.ndarray | None = None
+    replicate_bent: np.ndarray | None = None
+    bent_normal: np.ndarray | None = None
+    bent_normal_stderr_deg: float | None = None
 
 
 # ------------------------------------------------------------------------------- the steps
@@ -346,6 +370,49 @@ def replicate_estimate(weight, replicates, n):
     return estimate, stderr, means
 
 
+def unoccluded_vector(direction, weight, weighting, normal):
+    """Each ray's unoccluded vector: ``(1 - weight) w``, times ``w . n`` for ``"uniform"``.
+
+    ``1 - weight`` is 1 on a miss, 0 on a counted hit and ``(t / radius)^2`` on a hit with the
+    quadratic falloff: what the hit leaves open. A cosine-distributed ray's mean of
+    ``(1 - weight) w`` estimates ``(1/pi) integral of (1 - occ W) w (n . w) dw``; a uniform
+    ray (density ``1 / (2 pi)``) needs the cosine as a factor.
+
+    Returns
+    -------
+    (K, 3) float64
+    """
+    u = 1.0 - np.asarray(weight, dtype=np.float64)
+    if weighting == "uniform":
+        u = u * (direction @ normal)
+    return u[:, None] * direction
+
+
+def bent_normal_from_replicates(replicate_bent):
+    """``(b, stderr_deg)`` from the replicates' mean vectors ``V_j`` (M, 3).
+
+    ``V = mean_j V_j``, ``b = V / |V|``; ``stderr_deg = degrees(sqrt(sum_j |P (V_j - V)|^2 /
+    (M (M - 1))) / |V|)``, ``P = I - b b^T``, at most 180. Where ``V = 0`` (no ray got
+    through): ``b = 0`` and 180; where fewer than two ``V_j`` are non-zero (``M = 1``, or one
+    replicate's rays alone got through) or the spread is 0: 180 (nothing to estimate it from).
+    """
+    v_j = np.asarray(replicate_bent, dtype=np.float64)
+    m = len(v_j)
+    v = v_j.mean(axis=0)
+    length = float(np.linalg.norm(v))
+    if not length > 0.0:
+        return np.zeros(3), 180.0
+    b = v / length
+    if np.count_nonzero(np.any(v_j != 0.0, axis=1)) < 2:
+        return b, 180.0
+    dev = v_j - v
+    dev = dev - np.outer(dev @ b, b)  # the part of each deviation that turns b
+    spread = math.sqrt(float(np.sum(dev * dev)) / (m * (m - 1)))
+    if not spread > 0.0:
+        return b, 180.0
+    return b, min(math.degrees(spread / length), 180.0)
+
+
 # ------------------------------------------------------------------------------- public API
 def _unit(v, name):
     v = np.asarray(v, dtype=np.float64).reshape(-1)
@@ -370,7 +437,7 @@ def _mesh(mesh):
 
 def reference_point_spec(mesh, point, normal, towards, *, radius=_P.radius, samples=_P.samples,
                          weighting=_P.weighting, falloff=_P.falloff, seed=_P.seed, index=0,
-                         point_error=0.0, facing=None):
+                         point_error=0.0, facing=None, bent_normal=_P.bent_normal):
     """The reference's estimate at one point, traced with trimesh's intersector.
 
     Parameters
@@ -396,6 +463,9 @@ def reference_point_spec(mesh, point, normal, towards, *, radius=_P.radius, samp
         ``GBUFFER_ERROR_ULPS u |p_eye|_inf`` for a rasterized G-buffer pixel.
     facing : float, optional
         The smallest ``v . n_i`` over the faces through the point (with ``towards``).
+    bent_normal : bool
+        Accepted for the reference stage's table; the trace always carries the bent normal
+        (step 6).
 
     Returns
     -------
@@ -433,16 +503,22 @@ def reference_point_spec(mesh, point, normal, towards, *, radius=_P.radius, samp
     t, face = first_hits(vertices, faces, origin, w, t_max=radius)
     occluded, weight = hit_weight(t, radius, falloff)
     estimate, stderr, means = replicate_estimate(weight, replicates, per)
+    vec = unoccluded_vector(w, weight, weighting, n)
+    replicate_bent = vec.reshape(replicates, per, 3).mean(axis=1)
+    bent, bent_err = bent_normal_from_replicates(replicate_bent)
     trace = RayTrace(point=p, normal=n, towards=v, t1=t1, t2=t2, bound=c, origin=origin,
                      direction=w, replicate=j, sobol_index=i, u1=u1, phi=phi, t=t,
                      face=face, occluded=occluded,
-                     weight=weight, replicate_means=means)
+                     weight=weight, replicate_means=means, bent_vector=vec,
+                     replicate_bent=replicate_bent, bent_normal=bent,
+                     bent_normal_stderr_deg=bent_err)
     return estimate, stderr, trace
 
 
 def reference_pixel_spec(mesh, gbuffer, y, x, *, layer=_P.layer, radius=_P.radius,
                          samples=_P.samples, weighting=_P.weighting, falloff=_P.falloff,
-                         seed=_P.seed, target=_P.target, target_stderr=None):
+                         seed=_P.seed, target=_P.target, target_stderr=None,
+                         bent_normal=_P.bent_normal):
     """The mesh reference of one G-buffer pixel, as :func:`ssao_ref.reference_ao` traces it.
 
     Parameters
@@ -457,6 +533,9 @@ def reference_pixel_spec(mesh, gbuffer, y, x, *, layer=_P.layer, radius=_P.radiu
         None: adaptive stages are not specified here), so
         ``reference_pixel_spec(mesh, gb, y, x, **dataclasses.asdict(params))`` runs a scene's
         ``[effects.reference]`` table with the mesh target.
+    bent_normal : bool
+        Accepted for the table; the trace always carries the bent normal, in world space
+        (:func:`bent_normal_eye` gives the fast code's eye-space one).
 
     Returns
     -------
@@ -507,3 +586,9 @@ def reference_pixel_spec(mesh, gbuffer, y, x, *, layer=_P.layer, radius=_P.radiu
     return reference_point_spec(mesh, point, normal, towards, radius=radius, samples=samples,
                                 weighting=weighting, falloff=falloff, seed=seed, index=index,
                                 point_error=point_error)
+
+
+def bent_normal_eye(trace, camera):
+    """The trace's world-space bent normal in ``camera``'s eye space, as
+    :func:`ssao_ref.reference_ao` reports it: ``eye_from_world[:3, :3] @ b``."""
+    return camera.eye_from_world[:3, :3] @ trace.bent_normal

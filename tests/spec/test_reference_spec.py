@@ -35,6 +35,19 @@ scene's half extent):
   (+ ``1e-12`` for float64 summation order). The standard error is ``std(ddof=1) / sqrt(M)`` of
   the replicate means, 1-Lipschitz in them: ``|dSE| <= |d means|_2 / sqrt(M (M - 1))``, plus
   the floor where one estimate is strictly inside (0, 1) and the other is not.
+- **Bent normals** (``bent_normal=True``; :func:`compare_bent`). A ray's unoccluded vector
+  ``(1 - weight) w [w . n]`` moves by at most its weight's bound times ``|w|^2 <= (1 + dd)^2``
+  (``dd`` the direction bound), plus ``dd`` through ``w`` (cosine), or ``2 dd (1 + dd) +
+  |n_f - n_s| (1 + dd)`` through ``(w . n) w`` (uniform, ``|n_f - n_s| <= 4 u``: the float32
+  normal), plus the fast code's fixed-point rounding (``<= sqrt(3) BENT_QUANTUM / 2``, counted
+  twice). A replicate's mean
+  vector moves by at most ``e_j``, the mean of those over its rays, and the mean ``V`` by
+  ``e = mean e_j``: the two bent normals are at most ``asin(e / |V_s|)`` apart. The standard
+  error ``g = N / |V|``, ``N = sqrt(sum_j |P x_j|^2 / (M (M - 1)))``, ``x_j = V_j - V``:
+  ``|P_f x_f - P_s x_s| <= |x_f - x_s| + sin(theta) |x_s|`` (``|P_f - P_s| = sin(theta)``), so
+  ``|dN| <= (sqrt(sum (e_j + e)^2) + sin(theta) sqrt(sum |x_s|^2)) / sqrt(M (M - 1))`` and
+  ``|dg| <= |dN| / (|V_s| - e) + N_s e / (|V_s| (|V_s| - e))`` (radians; the cap at 180
+  degrees is 1-Lipschitz).
 """
 
 import math
@@ -52,6 +65,7 @@ from ssao_ref.raster.rasterizer import rasterize
 from ssao_ref.reference import origins, qmc, rays, raytrace
 from ssao_ref.reference.estimator import (
     REPLICATES,
+    UNKNOWN_DIRECTION_DEG,
     reference_ao,
     reference_ao_at,
     reference_rays,
@@ -216,8 +230,61 @@ def certify(k, trace, mesh_data, eps0, eps_slope, tol_t_fn, t_inf_s, t_inf_f, ra
     return None
 
 
-def compare_point(mesh_data, trace, est_s, se_s, o32, d32, scene, est_f, se_f, kw, label):
-    """Ray-by-ray and estimate comparison of one point (module docstring); returns stats."""
+def compare_bent(trace, per_ray, dev_d, tol_d, bent_f, bent_se_f, weighting, to_eye, label):
+    """The fast bent normal and its error bar against the spec's (module docstring, "Bent
+    normals"); ``per_ray`` bounds each ray's weight difference; returns the deviations over
+    their bounds."""
+    M = int(trace.replicate.max()) + 1
+    n = len(trace.weight) // M
+    dd = np.maximum(dev_d, tol_d)  # the direction bound (the measured deviation is below it)
+    if weighting == "cosine":
+        e_ray = per_ray * (1 + dd) ** 2 + dd
+    else:
+        e_ray = per_ray * (1 + dd) ** 2 + 2 * dd * (1 + dd) + 4 * U * (1 + dd)
+    e_ray = e_ray + math.sqrt(3.0) * rays.BENT_QUANTUM
+    e_j = e_ray.reshape(M, n).mean(axis=1) + 1e-15
+    e = float(e_j.mean())
+    v_j = trace.replicate_bent
+    v = v_j.mean(axis=0)
+    length = float(np.linalg.norm(v))
+    b_s = trace.bent_normal if to_eye is None else to_eye @ trace.bent_normal
+    b_f = np.asarray(bent_f, float)
+    if not length > e:  # no ray (or next to none) got through: nothing to bound the direction by
+        assert np.linalg.norm(b_f) in (0.0, pytest.approx(1.0, abs=1e-12)), (label, b_f)
+        return 0.0, 0.0
+    assert abs(np.linalg.norm(b_f) - 1.0) <= 1e-12, (label, b_f)
+    sin_theta = e / length
+    angle = math.asin(min(1.0, float(np.linalg.norm(np.cross(b_f, b_s)))))
+    assert angle <= math.asin(sin_theta) + 1e-12, (label, b_f, b_s, angle, sin_theta)
+    if M == 1:
+        assert bent_se_f == trace.bent_normal_stderr_deg == UNKNOWN_DIRECTION_DEG
+        return angle / math.asin(sin_theta), 0.0
+    # replicates that surely saw an unoccluded ray (those within e_j of zero may go either way)
+    surely = int(np.count_nonzero(np.linalg.norm(v_j, axis=1) > e_j))
+    x_s = v_j - v
+    x_s_perp = x_s - np.outer(x_s @ trace.bent_normal, trace.bent_normal)
+    n_s = math.sqrt(float(np.sum(x_s_perp**2)) / (M * (M - 1)))
+    d_n = (math.sqrt(float(np.sum((e_j + e) ** 2))) + sin_theta * math.sqrt(float(np.sum(x_s**2)))
+           ) / math.sqrt(M * (M - 1))
+    d_g = math.degrees(d_n / (length - e) + n_s * e / (length * (length - e))) + 1e-9
+    d_se = abs(bent_se_f - trace.bent_normal_stderr_deg)
+    unknown = (bent_se_f == UNKNOWN_DIRECTION_DEG, trace.bent_normal_stderr_deg
+               == UNKNOWN_DIRECTION_DEG)
+    if unknown[0] != unknown[1]:
+        # one says "unknown" (fewer than two replicates saw a ray, or no spread): the spec's
+        # replicates must be within their bounds of that
+        assert surely < 2 or n_s <= d_n or d_se <= d_g, (
+            label, bent_se_f, trace.bent_normal_stderr_deg, surely, n_s, d_n)
+    elif not unknown[0]:
+        assert d_se <= d_g, (label, bent_se_f, trace.bent_normal_stderr_deg, d_g)
+    return angle / math.asin(sin_theta), d_se / d_g
+
+
+def compare_point(mesh_data, trace, est_s, se_s, o32, d32, scene, est_f, se_f, kw, label,
+                  bent_f=None, bent_se_f=None, to_eye=None):
+    """Ray-by-ray and estimate comparison of one point (module docstring); returns stats.
+    With ``bent_f`` (the fast bent normal, eye space with ``to_eye``) and ``bent_se_f``, the
+    bent normals are compared too (:func:`compare_bent`)."""
     vertices, faces, edges, normals, _, _ = mesh_data
     radius, falloff, weighting = kw["radius"], kw["falloff"], kw["weighting"]
     n_rays = len(trace.weight)
@@ -278,7 +345,12 @@ def compare_point(mesh_data, trace, est_s, se_s, o32, d32, scene, est_f, se_f, k
     # the Embree weights give the fast estimate (the rays compared are the ones it traced)
     means_f = w_f.reshape(M, n).mean(axis=1)
     assert abs(means_f.mean() - est_f) <= 1e-12, (label, means_f.mean(), est_f)
-    return dict(rays=n_rays, disagree=int(disagree.sum()), reasons=reasons,
+    dev_b = dev_bse = 0.0
+    if bent_f is not None:
+        dev_b, dev_bse = compare_bent(trace, per_ray, dev_d, tol_d, bent_f, bent_se_f,
+                                      weighting, to_eye, label)
+    return dict(rays=n_rays, disagree=int(disagree.sum()), reasons=reasons, dev_b=dev_b,
+                dev_bse=dev_bse,
                 d_est=abs(est_f - est_s), d_se=abs(se_f - se_s), bound_est=bound_est,
                 dev_o=float((dev_o / tol_o).max()), dev_d=float((dev_d / tol_d).max()),
                 dev_t=float(np.max(np.where(both & ~disagree, dt / np.where(tol_t > 0, tol_t, 1),
@@ -299,7 +371,7 @@ def record(name, stats):
     s["disagree"] += stats["disagree"]
     for r in stats["reasons"]:
         s["by_" + r] += 1
-    for key in ("d_est", "d_se", "dev_o", "dev_d", "dev_t"):
+    for key in ("d_est", "d_se", "dev_o", "dev_d", "dev_t", "dev_b", "dev_bse"):
         s["max_" + key] = max(s["max_" + key], stats[key])
 
 
@@ -343,24 +415,27 @@ def test_reference_ao_equals_spec_at_pixels_of_builtin_scenes(name, params):
     kw = PARAMS[params]
     scene = ssao_ref.builtin_scene(name).with_size(*SIZE)
     gb = rasterize(scene.mesh, scene.camera)
-    fast = reference_ao(scene.mesh, gb, samples=SAMPLES, **kw)
+    fast = reference_ao(scene.mesh, gb, samples=SAMPLES, bent_normal=True, **kw)
     md = mesh_data_of(scene.mesh)
     pixels, n_crease = pick_pixels(gb, seed=len(name))
     assert n_crease > 0, (name, "no crease or contact pixel found")
+    to_eye = gb.camera.eye_from_world[:3, :3]
     for y, x in pixels:
         est_s, se_s, trace = spec.reference_pixel_spec(scene.mesh, gb, y, x, samples=SAMPLES,
                                                        **kw)
         o32, d32, tscene = fast_pixel_rays(scene.mesh, gb, y, x, kw)
         stats = compare_point(md, trace, est_s, se_s, o32, d32, tscene,
                               float(fast.occlusion[y, x]), float(fast.stderr[y, x]), kw,
-                              f"{name} {params} ({y}, {x})")
+                              f"{name} {params} ({y}, {x})", fast.bent_normal[y, x],
+                              float(fast.bent_normal_stderr_deg[y, x]), to_eye)
         record(f"{name}/{params}", stats)
     s = STATS[f"{name}/{params}"]
     print(f"\n{name}/{params}: {int(s['points'])} px, {int(s['rays'])} rays, "
           f"{int(s['disagree'])} disagree (edge {int(s['by_edge'])}, radius "
           f"{int(s['by_radius'])}, origin {int(s['by_origin'])}); max |dO| {s['max_d_est']:.3g}, "
           f"max |dSE| {s['max_d_se']:.3g}; rays/tol: origin {s['max_dev_o']:.3g}, dir "
-          f"{s['max_dev_d']:.3g}, t {s['max_dev_t']:.3g}")
+          f"{s['max_dev_d']:.3g}, t {s['max_dev_t']:.3g}; bent/bound {s['max_dev_b']:.3g}, "
+          f"bent SE/bound {s['max_dev_bse']:.3g}")
 
 
 @pytest.mark.parametrize("name", ["corner", "stairs"])
@@ -372,7 +447,7 @@ def test_reference_ao_equals_spec_on_a_depth_buffer(name):
     gb0 = rasterize(scene.mesh, scene.camera)
     gb = gbuffer_from_depth(gb0.depth[0], scene.camera)
     assert gb.depth_error is not None
-    fast = reference_ao(scene.mesh, gb, samples=SAMPLES, **kw)
+    fast = reference_ao(scene.mesh, gb, samples=SAMPLES, bent_normal=True, **kw)
     md = mesh_data_of(scene.mesh)
     pixels, _ = pick_pixels(gb0, seed=1)
     for y, x in pixels[:8]:
@@ -385,7 +460,9 @@ def test_reference_ao_equals_spec_on_a_depth_buffer(name):
         o32, d32, tscene = fast_pixel_rays(scene.mesh, gb, y, x, kw)
         stats = compare_point(md, trace, est_s, se_s, o32, d32, tscene,
                               float(fast.occlusion[y, x]), float(fast.stderr[y, x]), kw,
-                              f"{name} depth ({y}, {x})")
+                              f"{name} depth ({y}, {x})", fast.bent_normal[y, x],
+                              float(fast.bent_normal_stderr_deg[y, x]),
+                              gb.camera.eye_from_world[:3, :3])
         record(f"{name}/depth", stats)
 
 
@@ -394,7 +471,7 @@ def test_reference_ao_equals_spec_on_a_deeper_layer():
     kw = PARAMS["uniform-quadratic"]
     scene = ssao_ref.builtin_scene("default").with_size(*SIZE)
     gb = rasterize(scene.mesh, scene.camera, layers=2)
-    fast = reference_ao(scene.mesh, gb, layer=1, samples=SAMPLES, **kw)
+    fast = reference_ao(scene.mesh, gb, layer=1, samples=SAMPLES, bent_normal=True, **kw)
     md = mesh_data_of(scene.mesh)
     covered = np.argwhere(np.isfinite(gb.depth[1]))
     assert len(covered) >= 8
@@ -407,7 +484,9 @@ def test_reference_ao_equals_spec_on_a_deeper_layer():
         o32, d32 = rays.task_rays(prepared.setup, np.array([i]), 0, SAMPLES // REPLICATES)
         stats = compare_point(md, trace, est_s, se_s, o32, d32, prepared.setup.scene,
                               float(fast.occlusion[y, x]), float(fast.stderr[y, x]), kw,
-                              f"default layer 1 ({y}, {x})")
+                              f"default layer 1 ({y}, {x})", fast.bent_normal[y, x],
+                              float(fast.bent_normal_stderr_deg[y, x]),
+                              gb.camera.eye_from_world[:3, :3])
         record("default/layer1", stats)
 
 
@@ -498,7 +577,8 @@ def test_reference_ao_at_equals_spec_on_analytic_cases(case, weighting):
     nrm = np.array([normal, normal], float)
     tw = None if towards is None else np.array([unit(towards)] * 2)
     kw = dict(weighting=weighting, radius=radius, falloff="none", seed=3)
-    fast = reference_ao_at(mesh, pts, nrm, towards=tw, samples=SAMPLES_ANALYTIC, **kw)
+    fast = reference_ao_at(mesh, pts, nrm, towards=tw, samples=SAMPLES_ANALYTIC,
+                           bent_normal=True, **kw)
     setup = fast_point_setup(mesh, pts, nrm, tw, kw, SAMPLES_ANALYTIC)
     o32, d32 = rays.task_rays(setup, np.array([1]), 0, SAMPLES_ANALYTIC // setup.replicates)
     point_error = 2 * U * float(np.abs(pts[1].astype(float)).max()) if float32 else 0.0
@@ -507,7 +587,8 @@ def test_reference_ao_at_equals_spec_on_analytic_cases(case, weighting):
         samples=SAMPLES_ANALYTIC, index=1, point_error=point_error, **kw)
     stats = compare_point(mesh_data_of(mesh), trace, est_s, se_s, o32, d32, setup.scene,
                           float(fast.occlusion[1]), float(fast.stderr[1]), kw,
-                          f"{case} {weighting}")
+                          f"{case} {weighting}", fast.bent_normal[1],
+                          float(fast.bent_normal_stderr_deg[1]))
     record(f"analytic/{case}", stats)
     print(f"\n{case}/{weighting}: {stats['rays']} rays, {stats['disagree']} disagree "
           f"{stats['reasons']}; spec {est_s:.6f} +- {se_s:.3g}, fast {float(fast.occlusion[1]):.6f}"
@@ -574,7 +655,7 @@ def test_reference_ao_at_equals_spec_with_few_and_uneven_samples(samples):
     nrm = np.array([[0.0, 1, 0]] * 3)
     tw = np.array([unit([-1, 1, 0.25])] * 3)
     kw = dict(weighting="cosine", radius=math.inf, falloff="none", seed=9)
-    fast = reference_ao_at(mesh, p, nrm, towards=tw, samples=samples, **kw)
+    fast = reference_ao_at(mesh, p, nrm, towards=tw, samples=samples, bent_normal=True, **kw)
     setup = fast_point_setup(mesh, p, nrm, tw, kw, samples)
     o32, d32 = rays.task_rays(setup, np.array([2]), 0, samples // setup.replicates)
     est_s, se_s, trace = spec.reference_point_spec(mesh, p[2], nrm[2], tw[2], samples=samples,
@@ -582,7 +663,8 @@ def test_reference_ao_at_equals_spec_with_few_and_uneven_samples(samples):
     m = min(REPLICATES, samples)
     assert len(trace.weight) == m * (samples // m) == int(fast.samples[2])
     stats = compare_point(mesh_data_of(mesh), trace, est_s, se_s, o32, d32, setup.scene,
-                          float(fast.occlusion[2]), float(fast.stderr[2]), kw, f"samples {samples}")
+                          float(fast.occlusion[2]), float(fast.stderr[2]), kw, f"samples {samples}",
+                          fast.bent_normal[2], float(fast.bent_normal_stderr_deg[2]))
     record("analytic/samples", stats)
     if samples == 1:
         assert se_s == 0.5
@@ -762,15 +844,17 @@ def test_reference_ao_equals_spec_at_every_pixel_of_builtin_scenes(name):
     kw = PARAMS[next(iter(PARAMS))]
     scene = ssao_ref.builtin_scene(name).with_size(12, 9)
     gb = rasterize(scene.mesh, scene.camera)
-    fast = reference_ao(scene.mesh, gb, samples=16, **kw)
+    fast = reference_ao(scene.mesh, gb, samples=16, bent_normal=True, **kw)
     md = mesh_data_of(scene.mesh)
     covered = np.argwhere(np.isfinite(gb.depth[0]))
     assert len(covered) > 0
+    to_eye = gb.camera.eye_from_world[:3, :3]
     for y, x in covered:
         est_s, se_s, trace = spec.reference_pixel_spec(scene.mesh, gb, y, x, samples=16, **kw)
         o32, d32, tscene = fast_pixel_rays(scene.mesh, gb, y, x, kw, samples=16)
         compare_point(md, trace, est_s, se_s, o32, d32, tscene, float(fast.occlusion[y, x]),
-                      float(fast.stderr[y, x]), kw, f"{name} every pixel ({y}, {x})")
+                      float(fast.stderr[y, x]), kw, f"{name} every pixel ({y}, {x})",
+                      fast.bent_normal[y, x], float(fast.bent_normal_stderr_deg[y, x]), to_eye)
 
 
 @given(case=sst.planar_triangulations(camera=sst.cameras(width=st.integers(4, 8),
@@ -785,12 +869,14 @@ def test_reference_ao_equals_spec_on_generated_scenes(case, soup):
     mesh = trimesh.util.concatenate([plane, soup])
     gb = rasterize(mesh, cam)
     kw = {"radius": 1.0, "weighting": "cosine", "falloff": "quadratic", "seed": 3}
-    fast = reference_ao(mesh, gb, samples=8, **kw)
+    fast = reference_ao(mesh, gb, samples=8, bent_normal=True, **kw)
     md = mesh_data_of(mesh)
     covered = np.argwhere(np.isfinite(gb.depth[0]))
     assert len(covered) > 0  # the triangulated plane is in view
+    to_eye = cam.eye_from_world[:3, :3]
     for y, x in covered:
         est_s, se_s, trace = spec.reference_pixel_spec(mesh, gb, y, x, samples=8, **kw)
         o32, d32, tscene = fast_pixel_rays(mesh, gb, y, x, kw, samples=8)
         compare_point(md, trace, est_s, se_s, o32, d32, tscene, float(fast.occlusion[y, x]),
-                      float(fast.stderr[y, x]), kw, f"generated ({y}, {x})")
+                      float(fast.stderr[y, x]), kw, f"generated ({y}, {x})",
+                      fast.bent_normal[y, x], float(fast.bent_normal_stderr_deg[y, x]), to_eye)
