@@ -22,10 +22,13 @@ from .oracle.buffers import (
 )
 from .oracle.explain import Explanation, explain
 from .oracle.metrics import (
+    BentComparison,
     CandidateWarning,
     Comparison,
     Figures,
     compare,
+    compare_bent_normals,
+    compare_bent_result,
     compare_result,
     matching_reference,
 )
@@ -108,6 +111,9 @@ __all__ = [
     "Figures",
     "compare",
     "compare_result",
+    "BentComparison",
+    "compare_bent_normals",
+    "compare_bent_result",
     "matching_reference",
     # the same-method verdict and the method's own limit
     "CandidateWarning",

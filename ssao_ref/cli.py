@@ -119,7 +119,9 @@ def _build_parser() -> argparse.ArgumentParser:
     c.add_argument("--key", default="reference_occlusion",
                    help="the reference array (default: reference_occlusion); hbao_spread, "
                    "gtao_spread, hbao_plus_spread: the same-method check, is the candidate that "
-                   "method at the spread effect's settings (exit 1 when not)")
+                   "method at the spread effect's settings (exit 1 when not); "
+                   "reference_bent_normal: the candidate is a bent-normal image (H, W, 3), "
+                   "judged in degrees (--tolerance: the RMS angle)")
     c.add_argument("--candidate-key", help="array (.npz) or channel (.exr) of the candidate")
     c.add_argument("--candidate-is", default="visibility", help="visibility (1 - occlusion, default) | occlusion")
     c.add_argument("--flip-y", action="store_true", help="the candidate has OpenGL's bottom-left origin")
@@ -304,7 +306,7 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
 
     from .methods.bilateral import BlurParams, cross_bilateral
     from .methods.hbao import hbao
-    from .oracle.metrics import compare_result, matching_reference
+    from .oracle.metrics import compare_bent_result, compare_result, matching_reference
     from .pipeline.graph import Result, StageContext, StageRun, make_params, params_dict
     from .pipeline.stages import PIPELINE
     from .reference.estimator import ReferenceParams, reference_ao
@@ -367,6 +369,8 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     for name in order:
         if name == "reference":
             names = ("reference_occlusion", "reference_stderr", "reference_samples")
+            if rp.bent_normal:
+                names += ("reference_bent_normal", "reference_bent_normal_stderr_deg")
             if rp.target == "mesh" and gbuffer.depth_error is not None:
                 names += ("reference_mismatch", "reference_depth_offset")
             ref = timed("reference", rp, lambda: reference_ao(
@@ -374,6 +378,9 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
                 strict=strict), names)
             arrays.update(reference_occlusion=ref.occlusion, reference_stderr=ref.stderr,
                           reference_samples=ref.samples)
+            if ref.bent_normal is not None:
+                arrays.update(reference_bent_normal=ref.bent_normal,
+                              reference_bent_normal_stderr_deg=ref.bent_normal_stderr_deg)
             if ref.mismatch is not None:
                 arrays.update(reference_mismatch=ref.mismatch,
                               reference_depth_offset=ref.depth_offset)
@@ -413,9 +420,11 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
         values[name] = value  # the limit has an occlusion: compare judges it too
     if "compare" in wanted:
         t0 = time.perf_counter()
-        comparisons = compare_result(values)
-        runs.append(StageRun("compare", {}, time.perf_counter() - t0, (),
-                             {name: c.to_dict() for name, c in comparisons.items()}))
+        comparisons = {name: c.to_dict() for name, c in compare_result(values).items()}
+        if values["reference"].reference.bent_normal is not None:
+            comparisons.update({f"{name}_bent_normal": c.to_dict()
+                                for name, c in compare_bent_result(values).items()})
+        runs.append(StageRun("compare", {}, time.perf_counter() - t0, (), comparisons))
     return Result(arrays=arrays, report=tuple(runs), values=values)
 
 
@@ -695,6 +704,46 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
     return 0
 
 
+def _compare_bent(args, arrays, ref_path, tol) -> int:
+    """``compare --key reference_bent_normal``: a bent-normal image against the reference's,
+    in degrees; --tolerance bounds the RMS angle."""
+    import json
+
+    from .oracle.buffers import read_normals, write_atomic
+    from .oracle.metrics import compare_bent_normals
+
+    if "reference_bent_normal" not in arrays:
+        raise ValueError(f"--reference {str(ref_path)!r} has no reference_bent_normal: run the "
+                         "reference with bent_normal = true in [effects.reference]")
+    candidate = read_normals(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
+    try:
+        result = compare_bent_normals(candidate, arrays["reference_bent_normal"],
+                                      stderr_deg=arrays.get("reference_bent_normal_stderr_deg"),
+                                      depth=arrays.get("depth"), normal=arrays.get("normal"))
+    except ValueError as exc:
+        raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{args.key}]: {exc}") from None
+    if result.pixels == 0:
+        raise ValueError(f"--reference {str(ref_path)!r} has no pixel with a bent normal to compare")
+    passed = tol is None or result.rms_deg <= tol
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        data = {"candidate": str(args.candidate), "reference": str(ref_path), "key": args.key,
+                "tolerance_deg": tol, "passed": passed, **result.to_dict()}
+        write_atomic(out / "comparison.json",
+                     json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
+    if not args.quiet:
+        print(f"{args.candidate} (bent normals) against {ref_path}[{args.key}], in degrees:")
+        print(result.table())
+        if args.out:
+            print(f"wrote comparison.json to {args.out}")
+    if not passed:
+        print(f"ssao-ref: RMS angle {result.rms_deg:.4g} deg is above the tolerance {tol:g}",
+              file=sys.stderr)
+        return EXIT_TOLERANCE
+    return 0
+
+
 def _parse_tolerance(text):
     if text is None:
         return None
@@ -729,6 +778,8 @@ def _compare(args) -> int:
         if args.key in (f"{m}_spread", f"{m}_spread_mean"):
             candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
             return _same_method(args, arrays, ref_path, candidate, tol, m)
+    if args.key == "reference_bent_normal":
+        return _compare_bent(args, arrays, ref_path, tol)
     if args.key not in arrays:
         raise ValueError(f"--reference {str(ref_path)!r} has no array {args.key!r}; it has: {', '.join(sorted(arrays))}")
     reference = arrays[args.key]

@@ -384,3 +384,49 @@ def test_reference_on_a_depth_buffer_then_the_same_method_verdict_of_gtao_and_hb
     assert main(["compare", str(tmp_path / "bad.npy"), *args]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"ssao-ref: NOT consistent with {title}"), err
+
+
+def test_reference_with_bent_normals_then_compare_a_bent_normal_image_in_degrees(rendered, tmp_path, capsys):
+    """[effects.reference] bent_normal = true exports the bent normal and its error bar; the
+    compare stage judges GTAO's in degrees; compare --key reference_bent_normal judges an
+    image: the reference's own passes any tolerance, a 10-degree turn of it is 10 degrees."""
+    scene = ssao_ref.builtin_scene("corner")
+    with np.load(rendered / "result.npz") as npz:
+        depth = npz["depth"][0]
+    np.save(tmp_path / "depth.npy", depth)
+    cam = _camera_file(tmp_path, scene)
+    params = tmp_path / "p.toml"
+    params.write_text("[effects.gtao]\nradius = 0.5\n[effects.reference]\nsamples = 32\n"
+                      "radius = 0.5\nweighting = 'cosine'\nbent_normal = true\n")
+    ref = tmp_path / "ref"
+    assert main(["reference", "--depth", str(tmp_path / "depth.npy"), "--camera", str(cam),
+                 "--params", str(params), "--effects", "gtao,compare", "--out", str(ref),
+                 "--quiet"]) == 0
+    with np.load(ref / "result.npz") as npz:
+        bent = npz["reference_bent_normal"]
+        assert npz["reference_bent_normal_stderr_deg"].shape == bent.shape[:2]
+    report = json.loads((ref / "report.json").read_text())
+    figures = next(s for s in report["stages"] if s["name"] == "compare")["details"]
+    assert figures["gtao_bent_normal"]["pixels"] > 0
+    assert 0 < figures["gtao_bent_normal"]["median_deg"] < 90
+    # a known turn: every vector rotated by 10 degrees about the eye's z axis
+    c, s = np.cos(np.radians(10.0)), np.sin(np.radians(10.0))
+    turned = bent @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    turned[np.linalg.norm(bent, axis=-1) == 0] = 0.0
+    np.save(tmp_path / "same.npy", bent)
+    np.save(tmp_path / "turned.npy", turned)
+    args = ["--reference", str(ref), "--key", "reference_bent_normal"]
+    capsys.readouterr()
+    assert main(["compare", str(tmp_path / "same.npy"), *args, "--tolerance", "0"]) == 0
+    assert main(["compare", str(tmp_path / "turned.npy"), *args, "--out", str(tmp_path / "c")]) == 0
+    data = json.loads((tmp_path / "c" / "comparison.json").read_text())
+    # the angle between b and its turn about z is 10 deg only for b in the x-y plane: at most
+    # 10, and exactly acos(1 - (1 - cos 10)(1 - b_z^2)) per pixel
+    covered = np.linalg.norm(bent, axis=-1) > 0
+    bz = bent[..., 2][covered]
+    expected = np.degrees(np.arccos(1.0 - (1.0 - c) * (1.0 - bz * bz)))
+    assert data["pixels"] == covered.sum()
+    assert data["median_deg"] == pytest.approx(float(np.median(expected)), abs=1e-4)
+    assert 0 < data["median_deg"] <= 10.0 + 1e-6
+    assert main(["compare", str(tmp_path / "turned.npy"), *args, "--tolerance", "0.5"]) == 1
+    assert "RMS angle" in capsys.readouterr().err

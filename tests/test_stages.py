@@ -178,3 +178,17 @@ def test_gtao_and_hbao_plus_stages_are_their_kernels_on_the_frame_cropped_once()
         render(scene, effects={"gtao": {"slices": 0}})
     with pytest.raises(ValueError, match="directions"):
         render(scene, effects={"gtao_limit": {"directions": 4}})
+
+
+def test_compare_stage_judges_bent_normals_in_degrees_when_the_reference_traced_them():
+    scene = builtin_scene("corner").with_size(32, 24)
+    ref = {"samples": 32, "radius": 0.5, "weighting": "cosine", "bent_normal": True}
+    r = render(scene, effects={"gtao": {}, "reference": ref, "compare": {}})
+    out = r.values["compare"]
+    assert set(out.bent_normals) == {"gtao"}
+    details = next(s for s in r.report if s.name == "compare").details
+    assert details["gtao_bent_normal"] == out.bent_normals["gtao"].to_dict()
+    assert r["reference_bent_normal"].shape == (24, 32, 3)
+    # without bent normals in the reference: occlusion only, and no bent-normal arrays
+    r2 = render(scene, effects={"gtao": {}, "reference": {"samples": 8}, "compare": {}})
+    assert r2.values["compare"].bent_normals == {} and "reference_bent_normal" not in r2.arrays

@@ -46,7 +46,7 @@ from ..methods.gtao import GTAOParams, gtao
 from ..methods.hbao import HBAOParams, hbao
 from ..methods.hbao_fields import with_fields, with_hbao_fields
 from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
-from ..oracle.metrics import compare_result
+from ..oracle.metrics import compare_bent_result, compare_result
 from ..oracle.verdict import (
     LIMIT_MAX_COUNT,
     LIMIT_TOLERANCE,
@@ -131,14 +131,20 @@ class CompareParams:
 
 @dataclass(frozen=True)
 class CompareOut:
-    """Output of the ``compare`` stage: a :class:`~ssao_ref.Comparison` per judged stage."""
+    """Output of the ``compare`` stage: a :class:`~ssao_ref.Comparison` per judged stage, and
+    a :class:`~ssao_ref.oracle.metrics.BentComparison` (angles in degrees) per stage with
+    bent normals when the reference traced them (``[effects.reference] bent_normal = true``)."""
 
     comparisons: dict
+    bent_normals: dict = dataclasses.field(default_factory=dict)
 
     @property
     def report(self) -> dict:
-        """The figures, for the render report (``details``)."""
-        return {name: c.to_dict() for name, c in self.comparisons.items()}
+        """The figures, for the render report (``details``): the occlusion's by stage name,
+        the bent normal's as ``NAME_bent_normal``."""
+        out = {name: c.to_dict() for name, c in self.comparisons.items()}
+        out.update({f"{name}_bent_normal": c.to_dict() for name, c in self.bent_normals.items()})
+        return out
 
 
 # ------------------------------------------------------------------------------ gbuffer
@@ -461,7 +467,10 @@ def _method_stages(name: str, params, limit_params, spread_params, run, outputs,
 # ------------------------------------------------------------------------------ compare
 def _run_compare(ctx: StageContext) -> CompareOut:
     # ctx.inputs holds every output computed before it (sees_all)
-    return CompareOut(compare_result(ctx.inputs))
+    bent = {}
+    if ctx.inputs["reference"].reference.bent_normal is not None:
+        bent = compare_bent_result(ctx.inputs)
+    return CompareOut(compare_result(ctx.inputs), bent)
 
 
 # ------------------------------------------------------------------------------ the table
@@ -489,8 +498,13 @@ PIPELINE = Pipeline(
                 Output("reference_occlusion", lambda o: o.reference.occlusion),
                 Output("reference_stderr", lambda o: o.reference.stderr),
                 Output("reference_samples", lambda o: o.reference.samples),
+                # with bent_normal = true only
+                Output("reference_bent_normal", lambda o: o.reference.bent_normal, vector=True),
+                Output("reference_bent_normal_stderr_deg",
+                       lambda o: o.reference.bent_normal_stderr_deg),
             ),
-            doc="Ray-traced ground-truth AO (Embree) with its standard error.",
+            doc="Ray-traced ground-truth AO (Embree) with its standard error (and, with "
+            "bent_normal = true, the bent normal with its error bar in degrees).",
         ),
         Stage(
             name="hbao",
@@ -573,7 +587,8 @@ PIPELINE = Pipeline(
             run=_run_compare,
             needs=lambda p: {"gbuffer": {}, "reference": {}},
             sees_all=True,
-            doc="Compare every occlusion output with the reference (figures in the report).",
+            doc="Compare every occlusion output with the reference (figures in the report), and "
+            "every bent normal in degrees when the reference traced them.",
         ),
     ]
 )
