@@ -225,3 +225,18 @@ def test_cli_explain_gtao_takes_the_scene_tables_and_the_cosine_reference(tmp_pa
     trace = json.loads((out / "trace.json").read_text())
     assert trace["params"]["gtao"]["radius"] == 0.4 and trace["params"]["gtao"]["slices"] == 2
     assert trace["params"]["reference"]["weighting"] == "cosine"
+
+
+def test_explain_reference_carries_the_bent_normal_of_the_specification(scene):
+    from ssao_ref.spec.reference import bent_normal_eye
+
+    sc, gb = scene
+    rp = {"samples": 64, "radius": 0.5, "weighting": "cosine"}
+    e = explain(gb, x=24, y=30, effects=("reference",), mesh=sc.mesh, reference_params=rp)
+    b = np.asarray(e.reference.bent_normal_eye)
+    np.testing.assert_array_equal(b, bent_normal_eye(e.reference.rays, gb.camera))
+    assert abs(float(b @ b) - 1.0) < 1e-12
+    # the fast reference's bent normal at that pixel, from the same rays: the same direction
+    fast = reference_ao(sc.mesh, gb, bent_normal=True, **rp)
+    assert float(b @ fast.bent_normal[30, 24]) > np.cos(np.radians(1e-3))
+    assert "bent normal (eye space)" in e.table()

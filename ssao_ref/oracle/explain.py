@@ -67,11 +67,13 @@ _TABLE_RAYS = 12
 class ReferenceExplanation:
     """The reference specification at one pixel: its estimate, standard error and rays
     (:class:`ssao_ref.spec.reference.RayTrace`; None where nothing was traced: an empty pixel,
-    or one whose primary ray misses the mesh)."""
+    or one whose primary ray misses the mesh), and its bent normal in eye space with its
+    error bar in degrees (None where nothing was traced)."""
 
     estimate: float
     stderr: float
     rays: Any
+    bent_normal_eye: tuple[float, float, float] | None = None
 
     def to_dict(self) -> dict:
         out: dict[str, Any] = {"estimate": _num(self.estimate), "stderr": _num(self.stderr)}
@@ -81,6 +83,9 @@ class ReferenceExplanation:
             return out
         out.update(point=r.point.tolist(), normal=r.normal.tolist(), towards=r.towards.tolist(),
                    bound=float(r.bound), replicate_means=r.replicate_means.tolist())
+        if self.bent_normal_eye is not None:
+            out.update(bent_normal_eye=[_num(c) for c in self.bent_normal_eye],
+                       bent_normal_stderr_deg=_num(r.bent_normal_stderr_deg))
         out["rays"] = [
             {"origin": r.origin[k].tolist(), "direction": r.direction[k].tolist(),
              "replicate": int(r.replicate[k]), "t": _num(r.t[k]), "face": int(r.face[k]),
@@ -363,12 +368,15 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
         if mesh is None:
             raise ValueError("effect 'reference' needs the mesh (mesh=..., --mesh and --view)")
         from ..reference.estimator import reference_ao
-        from ..spec.reference import reference_pixel_spec
+        from ..spec.reference import bent_normal_eye, reference_pixel_spec
 
         rp = dict(reference_params or {})
         rp.pop("target", None)
         est, se, rays = reference_pixel_spec(mesh, gbuffer, y, x, **rp)
-        out["reference"] = ReferenceExplanation(float(est), float(se), rays)
+        bent = None
+        if rays is not None and getattr(rays, "bent_normal", None) is not None:
+            bent = tuple(float(c) for c in bent_normal_eye(rays, gbuffer.camera))
+        out["reference"] = ReferenceExplanation(float(est), float(se), rays, bent)
         # the fast reference at that pixel alone: a point's estimate does not depend on which
         # other points are traced with it (its pattern is seeded by its own index y W + x)
         single = _only_pixel(gbuffer, y, x)
@@ -656,6 +664,9 @@ def _reference_table(t, fast) -> list[str]:
                  f"origin offset bound {r.bound:.2e}")
     lines.append(f"  {len(r.t)} rays, {int(r.occluded.sum())} blocked; replicate means "
                  + " ".join(f"{m:.3f}" for m in r.replicate_means))
+    if t.bent_normal_eye is not None:
+        lines.append(f"  bent normal (eye space) {_vec(t.bent_normal_eye)} +- "
+                     f"{_f(r.bent_normal_stderr_deg, '{:.2f}')} deg")
     lines.append(f"  {'ray':>4} {'rep':>4} {'direction':>28} {'t':>9} {'face':>7} {'weight':>7}")
     for k in range(min(_TABLE_RAYS, len(r.t))):
         lines.append(f"  {k:>4} {int(r.replicate[k]):>4} {_vec(r.direction[k]):>28} "
