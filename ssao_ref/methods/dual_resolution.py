@@ -199,6 +199,15 @@ def dual_resolution_ao(
     With ``threshold=0`` the result is full-resolution HBAO; with ``threshold=1`` it is the
     upsampled half-resolution AO.
 
+    Cost, against full-resolution HBAO given the full-resolution G-buffer
+    (``benchmarks/bench_dual_resolution.py``, threshold 0.1, 8 x 8; ``default`` subdivided
+    twice and ``thin-rods`` split to 121k triangles): an HBAO pixel costs about the same at
+    both resolutions, so the half-resolution pass is 0.27x at 640x480 and the recomputed
+    pixels (8.5% and 6.5% of them) 0.09-0.11x, HBAO's per-call set-up of the whole image
+    included: 0.36-0.37x for the two HBAO passes alone. Rasterizing the half-resolution
+    buffer adds 0.11-0.13x (its per-triangle work does not shrink with the image) and the
+    upsampling 0.05x: 0.54-0.55x in all at 640x480, 0.29-0.37x at 1920x1080.
+
     References
     ----------
     .. [1] L. Bavoil, M. Sainz. Multi-layer dual-resolution screen-space ambient occlusion.

@@ -138,8 +138,19 @@ def offset_origins(points, normals, towards, bound, facing=None):
     s = towards[:, 0] * normals[:, 0]  # v . n, by columns: the same bits for any block of rows
     s += towards[:, 1] * normals[:, 1]
     s += towards[:, 2] * normals[:, 2]
-    a = np.maximum(0.0, bound - d * s)
-    return points + d[:, None] * towards + a[:, None] * normals
+    a = np.multiply(d, s, out=s)  # a = max(0, c - d v . n), in place over v . n
+    np.subtract(bound, a, out=a)
+    np.maximum(0.0, a, out=a)
+    # p + d v + a n by columns, (p + d v) + a n as written (IEEE sums commute: the same bits
+    # as the (N, 3) expression, whose (N, 1) x (N, 3) broadcasts measured 2x slower)
+    out = np.empty((len(d), 3))
+    col = np.empty(len(d))
+    for c in range(3):
+        np.multiply(d, towards[:, c], out=col)
+        np.add(points[:, c], col, out=col)
+        np.multiply(a, normals[:, c], out=out[:, c])
+        np.add(col, out[:, c], out=out[:, c])
+    return out
 
 
 def max_offset(bound):
