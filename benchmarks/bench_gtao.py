@@ -21,8 +21,13 @@ difference (GTAO - reference) and the RMSE of the occlusion over covered pixels,
 reference's mean standard error, and the median and 90th percentile angle between the bent
 normals (degrees, pixels where the reference traced rays).
 
+``--split``: where the time goes, from the same alternated rounds of GTAO 4 x 8, 4 x 1,
+1 x 1 and HBAO 8 x 8, 8 x 1, 4 x 1 (medians): the cost of one step of every slice (direction)
+``(T(.., 8) - T(.., 1)) / 7``, of one more slice with its one step (GTAO ``(T(4, 1) - T(1,
+1)) / 3``; HBAO ``T(8, 1) - T(4, 1)``, a group of 4 directions) and the rest (fixed).
+
 Run: ``python benchmarks/bench_gtao.py [--size 1024] [--repeats 7] [--scene default]
-[--variant exact]`` or ``python benchmarks/bench_gtao.py --accuracy --size 128
+[--variant exact] [--split]`` or ``python benchmarks/bench_gtao.py --accuracy --size 128
 [--scenes default,corner,cornell-box] [--samples 512]``
 """
 
@@ -87,6 +92,29 @@ def accuracy(n: int, names: list[str], samples: int) -> None:
                   f"{np.percentile(ang, 90):12.2f}")
 
 
+def split(gb, variant: str, repeats: int) -> None:
+    """Where the time goes (module docstring, ``--split``)."""
+    runs = {"g48": lambda: gtao(gb, radius=0.5, slices=4, steps=8, variant=variant),
+            "g41": lambda: gtao(gb, radius=0.5, slices=4, steps=1, variant=variant),
+            "g11": lambda: gtao(gb, radius=0.5, slices=1, steps=1, variant=variant),
+            "h88": lambda: hbao(gb, radius=0.5, directions=8, steps=8),
+            "h81": lambda: hbao(gb, radius=0.5, directions=8, steps=1),
+            "h41": lambda: hbao(gb, radius=0.5, directions=4, steps=1)}
+    t = {k: [] for k in runs}
+    for _ in range(repeats):
+        for k, fn in runs.items():
+            t[k].append(seconds(fn))
+    m = {k: float(np.median(v)) for k, v in t.items()}
+    g_step, h_step = (m["g48"] - m["g41"]) / 7, (m["h88"] - m["h81"]) / 7
+    g_slice, h_group = (m["g41"] - m["g11"]) / 3, m["h81"] - m["h41"]
+    print(f"gtao 4x8 {m['g48']:.3f} s: one step of the 4 slices {g_step:.4f} s (x8), one more "
+          f"slice with its step {g_slice:.4f} s (its own work {g_slice - g_step / 4:.4f} s, x4), "
+          f"fixed {m['g11'] - g_slice:.3f} s")
+    print(f"hbao 8x8 {m['h88']:.3f} s: one step of the 8 directions {h_step:.4f} s (x8), one more "
+          f"group of 4 with its step {h_group:.4f} s (its own work {h_group - h_step / 2:.4f} s, "
+          f"x2), fixed {m['h41'] - h_group:.3f} s")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024)
@@ -97,6 +125,7 @@ def main():
                     help="the gap to the mesh reference instead (use --size 128)")
     ap.add_argument("--scenes", default="default,corner,cornell-box")
     ap.add_argument("--samples", type=int, default=512)
+    ap.add_argument("--split", action="store_true", help="where the time goes (docstring)")
     args = ap.parse_args()
     n = args.size
     if args.accuracy:
@@ -119,6 +148,11 @@ def main():
 
     def run_hbao():
         hbao(gb, radius=0.5, directions=8, steps=8)
+
+    if args.split:
+        split(gb, args.variant, args.repeats)
+        print("load average after: %.2f %.2f %.2f" % os.getloadavg())
+        return
 
     t_g, t_h = [], []
     for _ in range(args.repeats):  # alternate, so load changes hit both

@@ -229,8 +229,13 @@ def test_gtao_dtypes_and_seed():
     r32, r64 = gtao(gb), gtao(gb64)
     assert r32.occlusion.dtype == np.float32 and r32.bent_normal.dtype == np.float32
     assert r64.occlusion.dtype == np.float64 and r64.bent_normal.dtype == np.float64
-    # the same float64 computation, rounded once: within float32's half ulp
-    assert np.max(np.abs(r32.occlusion - r64.occlusion)) <= 2.0**-24
+    # float32 work arrays for a float32 G-buffer, float64 for float64: the two differ by the
+    # float32 kernel's rounding, whose per-pixel bound (tests/spec/test_gtao_spec.py, derived
+    # there and asserted against the specification at every pixel) stays below 4e-5 on the
+    # built-in scenes at this size (float64's is ~1e-13); 1e-4 holds it with room and is 50x
+    # below the largest change a radius off by 1e-3 makes here (5e-3)
+    assert np.max(np.abs(r32.occlusion - r64.occlusion)) <= 1e-4
+    assert np.max(np.abs(r32.bent_normal - r64.bent_normal)) <= 1e-4
     assert not np.array_equal(gtao(gb, seed=1).occlusion, r32.occlusion)
 
 

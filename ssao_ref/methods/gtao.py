@@ -170,14 +170,12 @@ class GTAOResult(NamedTuple):
     bent_normal: np.ndarray
 
 
-#: Pixels per work chunk (measured fastest of 1024 to 16384 at 512x512 on `default`): its work
-#: rows stay near the cache. Every pixel is computed on its own, so results do not depend on it.
-CHUNK = 8192
+#: Pixels per work chunk (measured fastest of 8192 to 65536 at 1024x1024 on `default`, 4 x 8:
+#: 16384 and 32768 tie, 8192 is 12% and 65536 20% slower): its ``(2, CHUNK)`` float32 work
+#: arrays stay near the cache. Every pixel is computed on its own, so results do not depend
+#: on it (``tests/spec/test_gtao_spec.py``).
+CHUNK = 16384
 
-#: ``R_eff / z_P`` from which a chunk checks its samples for lying behind the eye: only a
-#: sphere that holds the eye (``R_eff > z_P``) can hold such a sample inside it (beyond that
-#: its distance exceeds ``z_P > R_eff`` and it is ignored as outside the sphere anyway).
-_EYE_IN_SPHERE = 0.5
 
 
 # ---------------------------------------------------------------------------- gtao
@@ -288,26 +286,42 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     (samples read the full-resolution depth), its thin-occluder compensation (0 by default),
     its ``fast_acos`` approximation (exact ``acos``), its edge-clamped sampler (HBAO's ignore
     rules instead: a sample outside the image or on an empty pixel is ignored), its spatial
-    denoiser and temporal noise. XeGTAO computes in float16/float32; here float64.
+    denoiser and temporal noise. XeGTAO computes in float16/float32; here the G-buffer's
+    dtype (Precision).
 
-    **Precision.** Whatever the G-buffer's dtype, the kernel computes in float64 (the
-    G-buffer's values read exactly) and rounds the result to the G-buffer's dtype once.
+    **Precision.** As HBAO: the work arrays have the G-buffer's dtype (float32 for a float32
+    G-buffer, float64 for float64). Per-pixel constants are formed in float64 from the
+    G-buffer's exact values and rounded once; per slice and per sample everything is in the
+    working dtype; the mean over the slices and the bent normal's normalisation in float64.
+    A float32 answer differs from the specification's by a per-pixel bound derived in
+    ``tests/spec/test_gtao_spec.py`` (a running error analysis of this kernel's operations,
+    with the decisions rounding can flip: a sample on a pixel border or on the sphere); about
+    1e-5 on the built-in scenes. The flips are rare but not small, as in HBAO: a sample
+    within float32 rounding of a pixel border may read the neighbouring pixel (at 1024 x 1024
+    on ``default``, 4 x 8, 7 of the 1M pixels differ from the specification by more than 1e-4,
+    the largest by 0.18, each within its bound). A float64 answer differs by float64
+    rounding.
 
-    **Implementation.** Pixels are processed in chunks of :data:`CHUNK` in image order. The
-    height field is stored as inverse depth ``1 / z`` (HBAO's correction is affine in it; the
-    depth itself for snapped reads), padded with NaN (empty and outside). The two sides of a
-    slice share the index and correction arithmetic of a step (``rint`` is odd, so side ``-``
-    reads ``P - rint(o)`` and its residual is the negative of side ``+``'s). A sample's
-    ``(S - P) . V`` and ``|S - P|`` come from its depth ``zeta`` with per-step constants
-    (``o`` the screen offset, ``dir_P = (u, v, -1)``, ``m = |dir_P|``, ``s`` the pixel size):
-    ``(S - P) . V = (z_P - zeta) m + zeta s (o_x V_x - o_y V_y)``, and the part of ``S - P``
-    perpendicular to V is ``zeta s |(o_x, -o_y, 0)_perp|``. An ignored sample is made NaN
-    (``sqrt(R^2 - |S - P|^2)`` is NaN beyond the sphere) and ``fmax`` passes over it. No
-    transcendental function runs per sample, and per slice only ``acos`` of the two horizons:
-    ``n`` enters through ``cos n = N.V / |n_p|``, ``sin n = N.t / |n_p|``, the clamp is
-    applied to the cosines (``c_+ >= -sin n``, ``c_- >= sin n``) and ``cos(2h - n)`` is
-    expanded. The answer equals the specification's to float64 rounding. Time against HBAO
-    8 x 8: ``benchmarks/bench_gtao.py``.
+    **Implementation.** Pixels are processed in chunks of :data:`CHUNK`: contiguous runs in
+    image order when every pixel of a run is sampled, else gathered over runs. The height
+    field is stored as ``lam R_eff / z`` (inverse depth: HBAO's correction is affine in it; a
+    power of two ``lam`` makes ``lam (g_S - |H / z_S|)`` the sample's mask without a
+    multiplication), padded with NaN (empty and outside). The two sides of a slice share the
+    index and correction arithmetic of a step (``rint`` is odd, so side ``-`` reads ``P -
+    rint(o)`` and its residual is the negative of side ``+``'s). A sample's horizon cosine is
+    ``e / |H / z_S|`` with ``e = (g_S - g_P) sqrt(m) / g_P -+ t eps / sqrt(m)`` and ``|H /
+    z_S|^2 = e^2 + t^2 (s^2 - eps^2 / m)`` (``_kernel``'s notation, HBAO's): 12 operations per
+    sample, about 15 more per step for both sides; an ignored sample becomes NaN or at most -1
+    and ``fmax`` passes over it. No transcendental function runs per sample, and per slice
+    only ``acos`` of the two horizons: ``n`` enters through ``|n_p| cos n = N.V``, ``|n_p| sin
+    n = N.t``, the clamp is applied to the cosines (``c_+ >= -sin n``, ``c_- >= sin n``: the
+    horizons start there), ``sin h = sqrt((1 - c)(1 + c))`` and ``cos(2h - n)`` is expanded;
+    the slice's screen line, ``N . t`` and ``eps`` are linear in ``(cos phi, sin phi)`` with
+    per-pixel coefficients. Time against HBAO 8 x 8: ``benchmarks/bench_gtao.py`` (4 x 8 at
+    1024 x 1024 on ``default``, one thread: 1.2-1.4x HBAO's time on the shared machine; a step
+    of the four slices costs what a step of HBAO's eight directions costs, ``--split``; the
+    rest is the per-slice work, the slice geometry, ``acos``, Eq. 10 and the bent-normal
+    integrals, and the per-pixel constants).
 
     References
     ----------
@@ -351,14 +365,16 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     occlusion = np.zeros((h, w), dtype=dtype)
     bent = np.zeros((h, w, 3), dtype=dtype)
     depth = depth.astype(np.float64)
-    normal = np.asarray(gbuffer.normal[p.layer], dtype=np.float64)
+    normal = np.asarray(gbuffer.normal[p.layer])
+    if normal.dtype not in (np.float32, np.float64):
+        normal = normal.astype(np.float64)
     covered = np.isfinite(depth) & (depth > 0)
     if pixels is not None:
         covered &= pixels
     if not covered.any():
         return GTAOResult(occlusion, bent)
     with np.errstate(invalid="ignore", over="ignore"):
-        bad = covered & ~np.isfinite(normal @ np.ones(3))
+        bad = covered & ~np.isfinite(normal @ np.ones(3, normal.dtype))
     if bad.any():
         count, first = count_and_first(bad)
         raise ValueError(f"gbuffer.normal[{p.layer}] is not finite at {count} covered pixel(s); "
@@ -366,54 +382,84 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     cam = gbuffer.camera
     R_eff = p.radius * p.radius_multiplier
     with np.errstate(divide="ignore", invalid="ignore"):
-        z_P = depth * p.centre_depth_scale
+        z_P = depth * p.centre_depth_scale if p.centre_depth_scale != 1.0 else depth
         r_px = (R_eff * cam.focal_px) / z_P
     if p.max_radius_px is not None:
         np.minimum(r_px, p.max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)
-    bent[covered & ~active] = normal[covered & ~active]  # nothing sampled: the open hemisphere
+    unsampled = covered & ~active
+    if unsampled.any():
+        bent[unsampled] = normal[unsampled]  # nothing sampled: the open hemisphere
     if not active.any():
         return GTAOResult(occlusion, bent)
 
-    # the height field, padded with NaN: 1 / depth (moved reads) or the depth (snapped reads)
-    reach = math.ceil(float(r_px[active].max()) + p.min_skip_px) + 1
+    # the height field lam R_eff / depth (divided in float64, rounded once to the working
+    # dtype, scaled by the power of two lam: _mask_scale), padded with NaN: empty and outside
+    reach = math.ceil(float(np.max(r_px, where=active, initial=0.0)) + p.min_skip_px) + 1
     pad = min(reach, max(h, w) + 1) + 1
     clip = float(pad - 1) if reach > pad - 1 else None
     wp = w + 2 * pad
-    field = np.full((h + 2 * pad, wp), np.nan)
-    inner = field[pad:pad + h, pad:pad + w]
+    field = np.full((h + 2 * pad, wp), np.nan, dtype=dtype)
     all_covered = np.isfinite(depth) & (depth > 0)
     with np.errstate(divide="ignore"):
-        np.copyto(inner, depth if p.snap_samples else 1.0 / depth, where=all_covered)
+        g_field = (R_eff / depth).astype(dtype)
+    lam = _mask_scale(float(np.max(g_field, where=all_covered, initial=0.0)), dtype)
+    g_field *= lam  # exact: a power of two, no overflow (_mask_scale)
+    np.copyto(field[pad:pad + h, pad:pad + w], g_field, where=all_covered)
     field = field.ravel()
 
-    tables = _pattern_tables(p)
+    tables = _pattern_tables(p, dtype)
     g = cam.guard_band
     dirs = cam.pixel_directions_eye(np.float64, writeable=False)
     u_of_x, v_of_y = dirs[0, :, 0], dirs[:, 0, 1]
-    ys, xs = np.nonzero(active)
     index_dtype = np.int32 if field.size < 2**31 else np.intp
     occ_flat, bent_flat = occlusion.reshape(-1), bent.reshape(-1, 3)
     normal_flat, z_flat, r_flat = normal.reshape(-1, 3), z_P.ravel(), r_px.ravel()
-    consts = dict(s=cam.pixel_size, R_eff=R_eff, wp=wp, clip=clip, index_dtype=index_dtype)
+    active_flat = active.ravel()
+    ws = _Workspace(min(CHUNK, int(np.count_nonzero(active_flat))), dtype)
+    consts = dict(s=cam.pixel_size, R_eff=R_eff, lam=lam, wp=wp, pad=pad, clip=clip)
+
+    def compute(f):
+        """The pixels of flat indices ``f`` (an array, or a slice of whole active pixels)."""
+        fi = np.arange(f.start, f.stop) if isinstance(f, slice) else f
+        y, x = np.divmod(fi, w)
+        entry = ((y - g) & (TILE - 1)) * TILE + ((x - g) & (TILE - 1))  # (y - g) % TILE ...
+        base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
+        occ, bn = _kernel(p, field, base, entry, u_of_x.take(x), v_of_y.take(y),
+                          normal_flat[f].astype(np.float64), z_flat[f], r_flat[f], tables, ws,
+                          **consts)
+        occ_flat[f] = occ
+        bent_flat[f] = bn
+
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        for c0 in range(0, len(ys), CHUNK):
-            y, x = ys[c0:c0 + CHUNK], xs[c0:c0 + CHUNK]
-            f = y * w + x
-            entry = ((y - g) % TILE) * TILE + (x - g) % TILE
-            base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
-            occ, bn = _kernel(p, field, base, entry, u_of_x[x], v_of_y[y], normal_flat[f],
-                              z_flat[f], r_flat[f], tables, **consts)
-            occ_flat[f] = occ
-            bent_flat[f] = bn
+        # contiguous runs of CHUNK pixels in image order; a run that is not wholly active
+        # gives its active pixels to chunks gathered over runs (every pixel is computed on
+        # its own: the grouping changes no bit)
+        pending, n_pending = [], 0
+        for c0 in range(0, h * w, CHUNK):
+            run = active_flat[c0:c0 + CHUNK]
+            if len(run) == CHUNK and run.all():
+                compute(slice(c0, c0 + CHUNK))
+                continue
+            some = np.flatnonzero(run)
+            if len(some):
+                pending.append(some + c0)
+                n_pending += len(some)
+            while n_pending >= CHUNK:
+                together = np.concatenate(pending)
+                compute(together[:CHUNK])
+                pending, n_pending = [together[CHUNK:]], n_pending - CHUNK
+        if n_pending:
+            compute(np.concatenate(pending))
     return GTAOResult(occlusion, bent)
 
 
-def _pattern_tables(p: GTAOParams) -> dict:
-    """Per tile entry (16), in float64, computed with Python's ``math`` exactly as the
-    specification computes them: ``cos phi_k, sin phi_k`` (slices, 16) and the step factors
-    ``a`` (slices, steps, 16): the sample distance is ``a * R_px / steps`` (HBAO's rule) or
-    ``R_px * (a + min_skip_px / R_px)`` (the general rule)."""
+def _pattern_tables(p: GTAOParams, dtype) -> dict:
+    """Per tile entry (16), computed in float64 with Python's ``math`` exactly as the
+    specification computes them and rounded once to the working ``dtype``: ``cos phi_k,
+    sin phi_k`` (slices, 16) and the step factors ``a`` (slices, steps, 16): the sample
+    distance is ``a * (R_px / steps)`` (HBAO's rule; also ``a^2``) or ``R_px * (a + min_skip_px /
+    R_px)`` (the general rule, ``a`` then kept in float64 and the distance rounded once)."""
     rot, jit = rotation_tile(2 * p.slices, jitter=p.jitter, seed=p.seed)
     rot, jit = rot.ravel().tolist(), jit.ravel().tolist()
     phi = [[math.pi * k / p.slices + r for r in rot] for k in range(p.slices)]
@@ -430,189 +476,329 @@ def _pattern_tables(p: GTAOParams) -> dict:
             return (j + 1 - 1) + noise(e, k, j)
         return ((j + noise(e, k, j)) / p.steps) ** p.sample_distribution_power
 
+    a = np.array([[[factor(e, k, j) for e in range(TILE * TILE)] for j in range(p.steps)]
+                  for k in range(p.slices)])
     return dict(
-        cos=np.array([[math.cos(a) for a in row] for row in phi]),
-        sin=np.array([[math.sin(a) for a in row] for row in phi]),
-        a=np.array([[[factor(e, k, j) for e in range(TILE * TILE)] for j in range(p.steps)]
-                    for k in range(p.slices)]),
-        hbao_rule=hbao_rule)
+        cos=np.array([[math.cos(v) for v in row] for row in phi]).astype(dtype),
+        sin=np.array([[math.sin(v) for v in row] for row in phi]).astype(dtype),
+        a=a, a_d=a.astype(dtype), jit=np.array([jit[e] for e in range(TILE * TILE)]).astype(dtype),
+        hbao_rule=hbao_rule, a_is_j_plus_jitter=hbao_rule and p.step_noise == "jitter")
 
 
-def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, *, s, R_eff,
-            wp, clip, index_dtype):
-    """GTAO of ``n`` pixels (float64): their occlusion ``(n,)`` and bent normal ``(n, 3)``.
+def _mask_scale(g_max: float, dtype) -> float:
+    """The power of two ``lam`` the height field is scaled by, so that ``lam (g_S - |H / z_S|)``
+    is the sample's mask (``_kernel``): the largest with
+    ``lam g_max <= 2**60`` (float32; ``2**500`` for float64). A counted sample has ``|H / z_S|
+    < g_S <= g_max``, so its scaled ``e`` and ``|H / z_S|`` stay below ``2**60`` and their
+    squares finite (an overflow to ``inf`` elsewhere only ignores a sample already outside)."""
+    top = 60 if np.dtype(dtype) == np.float32 else 500
+    if not g_max > 0.0 or not math.isfinite(g_max):
+        return 1.0
+    return 2.0 ** (top - math.ceil(math.log2(g_max)))
 
-    Per pixel: ``base`` its flat index in ``field``, ``entry`` its tile entry, ``(u, v, -1)``
-    its eye ray, ``normal`` ``(n, 3)``, ``z_P`` its (pulled) depth, ``r_px`` its projected
-    radius. Every expression that decides which pixel a sample reads (the screen direction,
-    the sample distance, the offset) is evaluated in the same order as in the specification,
-    so those decisions are the same; the rest differs from it by rounding only.
+
+class _Workspace:
+    """The kernel's work arrays, allocated once per :func:`gtao` call for the largest chunk
+    and handed out as ``(rows, n)`` views (fresh arrays per chunk cost page faults)."""
+
+    def __init__(self, n_max: int, dtype):
+        self.n_max, self.dtype = n_max, dtype
+        self._buffers: dict[str, np.ndarray] = {}
+
+    def array(self, name: str, rows: int, n: int, dtype=None) -> np.ndarray:
+        dtype = self.dtype if dtype is None else dtype
+        buf = self._buffers.get(name)
+        if buf is None or buf.size < rows * n or buf.dtype != dtype:
+            buf = self._buffers[name] = np.empty(rows * self.n_max, dtype)
+        return buf[:rows * n].reshape(rows, n)
+
+
+def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, ws, *, s,
+            R_eff, lam, wp, pad, clip):
+    """GTAO of ``n`` pixels: their occlusion ``(n,)`` and bent normal ``(n, 3)`` (float64).
+
+    Per pixel (float64 inputs): ``base`` its flat index in ``field`` (``g = R_eff / depth`` in
+    the working dtype ``ws.dtype``, the G-buffer's), ``entry`` its tile entry, ``(u, v, -1) =
+    dir_P`` its eye ray, ``normal`` ``(n, 3)``, ``z_P`` its (pulled) depth, ``r_px`` its
+    projected radius; ``field`` holds ``lam g`` (:func:`_mask_scale`), and so do ``g_P``, the
+    correction, ``e`` and ``|H / z_S|`` here (ratios are unchanged). Per-pixel constants are formed in float64 and rounded once to the
+    working dtype; per slice and per sample everything is in the working dtype; the mean over
+    slices and the bent normal's normalisation in float64.
+
+    Notation (HBAO's ``_exact_kernel``): ``m = |dir_P|^2``, ``g_P = R_eff / z_P``, a sample at
+    screen distance ``t`` along ``d`` with (moved) inverse depth ``g_S``, ``sigma = g_S / g_P -
+    1``, ``D = s (d_x, -d_y, 0)``, ``eps = D . dir_P``. Then ``H = S - P = z_S (t D - sigma
+    dir_P)``, ``H . V / z_S = sqrt(m) sigma - t eps / sqrt(m) =: e`` and ``|H / z_S|^2 = e^2 +
+    t^2 (s^2 - eps^2 / m)``, so ``cos h = e / |H / z_S|`` and ``|S - P| < R_eff`` is
+    ``|H / z_S| < g_S``. A snapped sample (XeGTAO) is the same with ``t D`` replaced by ``s
+    (o_x, -o_y, 0)``, ``o`` its whole-pixel offset. Side ``-`` reads ``P - rint(o)`` with the
+    opposite residual (``rint`` is odd): ``t eps`` and the correction change sign.
+
+    *The mask.* A sample's cosine is replaced by ``fmin(cos h, lam (g_S - |H / z_S|))``: itself
+    where ``|S - P| < R_eff`` (there ``lam (g_S - |H / z_S|) = lam g_S (1 - r) >= 1`` unless
+    ``1 - r < 1 / (lam g_S)``, at most ``2**-60 g_max / g_S``), at most ``-1`` (below every
+    horizon: ignored) beyond the sphere or behind the eye (``g_S <= 0``: then ``g_S - |H / z_S|
+    < 0``) unless ``r - 1 < 1 / (lam g_S)``, and NaN (``fmax`` passes over it) where the pixel
+    is empty or outside.
     """
-    n_pix = len(base)
-    N0, N1, N2 = normal[:, 0].copy(), normal[:, 1].copy(), normal[:, 2].copy()
-    m = np.sqrt((u * u + v * v) + 1.0)  # |dir_P|
-    V0, V1, V2 = -u / m, -v / m, 1.0 / m  # line 3: V = -dir_P / |dir_P|
+    dt = ws.dtype
+    fdt = np.dtype(dt).type
+    n = len(base)
+    snap, falloff, view = p.snap_samples, p.falloff_range, p.slice_angles == "view"
+    hbao_rule = tables["hbao_rule"]
+    # -- per pixel, float64, then rounded once
+    N0, N1, N2 = (normal[:, i] for i in range(3))
+    m = (u * u + v * v) + 1.0
+    sm = np.sqrt(m)
+    V0, V1, V2 = -u / sm, -v / sm, 1.0 / sm  # line 3: V = -dir_P / |dir_P|
     nv = N0 * V0 + N1 * V1 + N2 * V2
-    # P's tangent plane (HBAO's edge_on_clamp) and the screen gradient of 1 / z on it
-    nd = (N0 * u + N1 * v) - N2
-    limit = -EDGE_ON * m
-    Np2 = np.where(nd <= limit, N2, (N0 * u + N1 * v) - limit)
-    NpP = z_P * ((N0 * u + N1 * v) - Np2)  # N_plane . P
-    Gx, Gy = (N0 * s) / NpP, -(N1 * s) / NpP
-    A = z_P * m
-    snap, falloff = p.snap_samples, p.falloff_range
-    eye_check = bool(np.any(R_eff >= _EYE_IN_SPHERE * z_P))
-    if p.slice_angles == "view":  # e1 = normalize(X - (X . V) V), e2 = e1 x V
-        e0, e1_, e2_ = 1.0 - V0 * V0, -V0 * V1, -V0 * V2
-        length = np.sqrt(e0 * e0 + e1_ * e1_ + e2_ * e2_)
-        E1 = (e0 / length, e1_ / length, e2_ / length)
-        E2 = (E1[1] * V2 - E1[2] * V1, E1[2] * V0 - E1[0] * V2, E1[0] * V1 - E1[1] * V0)
-    steps, hbao_rule = p.steps, tables["hbao_rule"]
-    step = r_px / steps
-    skip = p.min_skip_px / r_px
-    vis_sum = np.zeros(n_pix)
-    bent = np.zeros((3, n_pix))
-    # work arrays of one step: (2, n) offsets, nearest pixels, residuals
-    off, pix, res = (np.empty((2, n_pix)) for _ in range(3))
-    pix_i = np.empty((2, n_pix), index_dtype)
-    flat = np.empty(n_pix, index_dtype)
-    idx = np.empty((2, n_pix), index_dtype)
-    gval, zeta, hv, perp, h2, cosh, mask, tmp = (np.empty((2, n_pix)) for _ in range(8))
-    B, G = np.empty((2, n_pix)), np.stack([Gx, Gy])
-    corr, tsw, Kq = (np.empty(n_pix) for _ in range(3))
-    R2 = R_eff * R_eff
+    # P's tangent plane (HBAO's edge_on_clamp) and the screen gradient of g on it:
+    # g += R_eff s (N_x r_x - N_y r_y) / N_plane . P for the residual r (px, y down)
+    nu = N0 * u + N1 * v
+    limit = -EDGE_ON * sm
+    NpP = z_P * np.where(nu - N2 <= limit, nu - N2, limit)  # N_plane . P
+    g_P64 = R_eff / z_P
+
+    def row(name, values):
+        out = ws.array(name, 1, n)
+        out[0] = values
+        return out
+
+    # lam g_P, rounded as the field (P's own pixel reads g_P); lam sqrt(m) sigma = (g_S - g_P)
+    # kP (lam g); lam times the gradient
+    g_P = row("g_P", g_P64.astype(dt) * fdt(lam))
+    kP = row("kP", sm / g_P64)
+    G = ws.array("G", 2, n)
+    G[0], G[1] = ((R_eff * s) * N0) / NpP * lam, -((R_eff * s) * N1) / NpP * lam
+    lam2 = lam * lam
+    step64 = r_px / p.steps
+    su, sv = (s * u).astype(dt), (s * v).astype(dt)
+    inv_sm = (lam / sm).astype(dt)  # lam / sqrt(m)
+    nv_d, nv2 = nv.astype(dt), (nv * nv).astype(dt)
+    N0d, N1d, N2d = N0.astype(dt), N1.astype(dt), N2.astype(dt)
+    Vd = (V0.astype(dt), V1.astype(dt), V2.astype(dt))
+    if view:  # e1 = normalize(X - (X . V) V) = (1 - V_x^2, -V_x V_y, -V_x V_z) / l with
+        # l = sqrt(1 - V_x^2) (|V| = 1), and e2 = e1 x V = (0, -V_z, V_y) / l
+        length = np.sqrt(1.0 - V0 * V0)
+        E1_64 = (length, -V0 * V1 / length, -V0 * V2 / length)
+        E2_64 = (None, -V2 / length, V1 / length)
+        E1 = tuple(c.astype(dt) for c in E1_64)
+        E2 = (None, E2_64[1].astype(dt), E2_64[2].astype(dt))
+        # t = cos phi e1 + sin phi e2 projects to the screen direction (t_x + u t_z, -(t_y +
+        # v t_z)) = (cos phi - sin phi u v / sqrt(m), sin phi (1 + v^2) / sqrt(m)) / l; its
+        # N . t = cos phi (N . e1) + sin phi (N . e2), and lam eps / sqrt(m) of the unnormalized
+        # direction cos phi lam s u / sqrt(m) - sin phi lam s v
+        b_uv, d_vv = (-(u * v) / sm).astype(dt), ((1.0 + v * v) / sm).astype(dt)
+        ne1 = (N0 * E1_64[0] + N1 * E1_64[1] + N2 * E1_64[2]).astype(dt)
+        ne2 = (N1 * E2_64[1] + N2 * E2_64[2]).astype(dt)
+        ep1, ep2 = ((lam * s) * u / sm).astype(dt), (-(lam * s) * v).astype(dt)
+    if hbao_rule:
+        step_d = step64.astype(dt)
+        step2_s2 = ((step64 * step64) * (s * s) * lam2).astype(dt)  # lam^2 step^2 s^2
+        jit = tables["jit"].take(entry)  # a = j + jitter
+    else:
+        skip = p.min_skip_px / r_px
+    s2 = fdt(s * s * lam2)  # lam^2 s^2
+
+    # -- work arrays
+    offt = ws.array("offt", 3, n)  # the step's offsets (x, y) and t eps / sqrt(m)
+    off, tv = offt[:2], offt[2]
+    pix = ws.array("pix", 2, n)
+    pix_i = ws.array("pix_i", 2, n, base.dtype)
+    flat_f = ws.array("flat_f", 1, n)[0]
+    # |o| <= pad - 1 (the clip, or the reach), so |o_y wp + o_x| < pad (wp + 1): whole numbers
+    # that the dtype holds exactly below 2**24 (float32) or 2**53
+    float_index = pad * (wp + 1) < 2.0 ** (24 if np.dtype(dt) == np.float32 else 53)
+    flat = ws.array("flat", 1, n, base.dtype)[0]
+    idx = ws.array("idx", 2, n, base.dtype)
+    res = ws.array("res", 2, n)  # the residual, then its products with G
+    corr, ck, t2K, a, tmp = (ws.array(k, 1, n)[0] for k in ("corr", "ck", "t2K", "a", "tmp"))
+    gv, gS, e, hh = (ws.array(k, 2, n) for k in ("gv", "gS", "e", "hh"))
+    hc, low = ws.array("hc", 2, n), ws.array("low", 2, n)
+    step_vec = ws.array("step_vec", 3, n)  # (step d_x, step d_y, step eps / sqrt(m))
+    K2 = ws.array("K2", 1, n)[0]  # s^2 - eps^2 / m, or step^2 times it
+    if falloff > 0.0:
+        fw = ws.array("fw", 2, n)
+    vis_sum, bV_sum = np.zeros(n, dt), np.zeros(n, dt)
+    bt_sum = [np.zeros(n, dt) for _ in range(2 if view else 3)]
     for k in range(p.slices):
         c, sn = tables["cos"][k].take(entry), tables["sin"][k].take(entry)
-        if p.slice_angles == "view":  # lines 6-9: t about V, its screen line
-            t0, t1, t2 = (c * E1[0] + sn * E2[0], c * E1[1] + sn * E2[1],
-                          c * E1[2] + sn * E2[2])
-            dx = t0 + u * t2
-            dy = -(t1 + v * t2)
-            length = np.sqrt(dx * dx + dy * dy)
-            dx, dy = dx / length, dy / length
+        if view:  # lines 6-9: t about V (docstring above), its screen line (unnormalized)
+            dxr = c + sn * b_uv
+            dyr = sn * d_vv
+            inv_len = 1.0 / np.sqrt(dxr * dxr + dyr * dyr)
+            nt = c * ne1 + sn * ne2
+            tvr = c * ep1 + sn * ep2
         else:  # deviation (XeGTAO): uniform screen angles
-            wv = c * V0 + sn * V1
-            t0, t1, t2 = c - wv * V0, sn - wv * V1, -wv * V2
-            length = np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-            t0, t1, t2 = t0 / length, t1 / length, t2 / length
-            dx, dy = c, -sn
-        nt = N0 * t0 + N1 * t1 + N2 * t2
+            wv = c * Vd[0] + sn * Vd[1]
+            t0, t1, t2 = c - wv * Vd[0], sn - wv * Vd[1], -(wv * Vd[2])
+            inv_t = 1.0 / np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+            t0, t1, t2 = t0 * inv_t, t1 * inv_t, t2 * inv_t
+            dxr, dyr, inv_len = c, -sn, None
+            nt = N0d * t0 + N1d * t1 + N2d * t2
+            tvr = (su * dxr - sv * dyr) * inv_sm  # lam eps / sqrt(m)
         # lines 10-13: |n_p|, and the cosine and sine of its angle n = atan2(N . t, N . V)
-        n_p = np.sqrt(nv * nv + nt * nt)
-        cos_n, sin_n = nv / n_p, nt / n_p
-        # the low horizons cos(n +- pi/2) of the sides (+, -): -+ sin n
-        low = np.stack([-sin_n, sin_n])
-        hc = low.copy() if falloff > 0.0 else np.full((2, n_pix), -1.0)
-        sw = s * (dx * V0 - dy * V1)  # s (d_x, -d_y, 0) . V
-        K_unit = np.sqrt(np.maximum(s * s - sw * sw, 0.0))  # s |(d_x, -d_y, 0)_perp|
-        for j in range(steps):
-            a = tables["a"][k, j].take(entry)
-            t = a * step if hbao_rule else r_px * (a + skip)
-            np.multiply(t, dx, out=off[0])
-            np.multiply(t, dy, out=off[1])
+        n_p = np.sqrt(nv2 + nt * nt)
+        sin_n = nt / n_p
+        np.minimum(sin_n, 1.0, out=sin_n)
+        np.maximum(sin_n, -1.0, out=sin_n)
+        # the low horizons cos(n +- pi/2) = (-sin n, sin n) of the sides (+, -); lines 14-15:
+        # the horizons start at -1, or (falloff) at the low horizons; as lines 24-25 clamp
+        # them to the low horizons (below), both start at the low horizons (max is exact)
+        np.negative(sin_n, out=low[0])
+        low[1] = sin_n
+        hc[...] = low
+        if hbao_rule:  # (step d_x, step d_y, lam step eps / sqrt(m)), d normalized
+            si = step_d * inv_len if inv_len is not None else step_d
+            np.multiply(si, dxr, out=step_vec[0])
+            np.multiply(si, dyr, out=step_vec[1])
+            np.multiply(si, tvr, out=step_vec[2])
+            np.multiply(step_vec[2], step_vec[2], out=K2)  # lam^2 step^2 (s^2 - eps^2 / m)
+            np.subtract(step2_s2, K2, out=K2)
+        else:
+            if inv_len is not None:
+                dx, dy, tv_unit = dxr * inv_len, dyr * inv_len, tvr * inv_len
+            else:
+                dx, dy, tv_unit = dxr, dyr, tvr
+            np.multiply(tv_unit, tv_unit, out=K2)  # lam^2 (s^2 - eps^2 / m)
+            np.subtract(s2, K2, out=K2)
+        for j in range(p.steps):
+            # the sample distance t and the offsets t d, t eps / sqrt(m)
+            if hbao_rule:  # t = a step, a = j + jitter (or the table's a: R1 noise)
+                if tables["a_is_j_plus_jitter"]:
+                    np.add(jit, fdt(j), out=a)
+                else:
+                    tables["a_d"][k, j].take(entry, out=a)
+                np.multiply(step_vec, a, out=offt)
+                if not snap:
+                    np.multiply(K2, a, out=t2K)
+                    np.multiply(t2K, a, out=t2K)
+            else:
+                t = (r_px * (tables["a"][k, j].take(entry) + skip)).astype(dt)
+                np.multiply(t, dx, out=off[0])
+                np.multiply(t, dy, out=off[1])
+                np.multiply(t, tv_unit, out=tv)
+                if not snap:
+                    np.multiply(t, t, out=t2K)
+                    np.multiply(t2K, K2, out=t2K)
             np.rint(off, out=pix)
             if clip is not None:
-                np.clip(pix, -clip, clip, out=res)
-                np.copyto(pix_i, res, casting="unsafe")
+                np.minimum(pix, clip, out=pix)
+                np.maximum(pix, -clip, out=pix)
+            if float_index:  # o_y wp + o_x, exact in the dtype
+                np.multiply(pix[1], wp, out=flat_f)
+                np.add(flat_f, pix[0], out=flat_f)
+                np.copyto(flat, flat_f, casting="unsafe")
             else:
                 np.copyto(pix_i, pix, casting="unsafe")
-            np.multiply(pix_i[1], wp, out=flat)
-            np.add(flat, pix_i[0], out=flat)
+                np.multiply(pix_i[1], wp, out=flat)
+                np.add(flat, pix_i[0], out=flat)
             np.add(base, flat, out=idx[0])
             np.subtract(base, flat, out=idx[1])
-            np.take(field, idx, out=gval, mode="wrap")
-            if snap:  # deviation (XeGTAO): the pixel centre's point, zeta = the depth read
-                np.multiply(pix[0], V0, out=corr)
-                np.multiply(pix[1], V1, out=tsw)
-                np.subtract(corr, tsw, out=corr)  # o_x V_x - o_y V_y
-                np.multiply(pix[0], pix[0], out=Kq)
-                np.multiply(pix[1], pix[1], out=tsw)
-                np.add(Kq, tsw, out=Kq)
-                np.multiply(corr, corr, out=tsw)
-                np.subtract(Kq, tsw, out=Kq)
-                np.maximum(Kq, 0.0, out=Kq)
-                np.sqrt(Kq, out=Kq)
-                np.multiply(Kq, s, out=Kq)
-                np.multiply(corr, s, out=tsw)
-                zeta = gval
-            else:  # HBAO's read: 1/z moved to the exact point along P's tangent plane
+            if snap:  # deviation (XeGTAO): the pixel centre's point; t D -> s (o_x, -o_y, 0)
+                np.multiply(pix[0], su, out=tv)
+                np.multiply(pix[1], sv, out=tmp)
+                np.subtract(tv, tmp, out=tv)
+                np.multiply(tv, inv_sm, out=tv)  # lam s (o_x u - o_y v) / sqrt(m)
+                np.multiply(pix, pix, out=res)
+                np.add(res[0], res[1], out=t2K)
+                np.multiply(t2K, s2, out=t2K)
+                np.multiply(tv, tv, out=tmp)
+                np.subtract(t2K, tmp, out=t2K)  # lam^2 (s^2 |o|^2 - (s o . dir_P)^2 / m)
+                np.negative(tv, out=ck)
+            else:  # HBAO's read: g moved to the exact point along P's tangent plane
                 np.subtract(off, pix, out=res)
-                np.multiply(res, G, out=tmp)
-                np.add(tmp[0], tmp[1], out=corr)
-                np.add(gval[0], corr, out=gval[0])  # side -: the residual is opposite
-                np.subtract(gval[1], corr, out=gval[1])
-                np.divide(1.0, gval, out=zeta)
-                np.multiply(t, sw, out=tsw)
-                np.multiply(t, K_unit, out=Kq)
-            # (S - P) . V = (z_P - zeta) m + zeta s (o_x V_x - o_y V_y) = A - zeta B
-            np.subtract(m, tsw, out=B[0])
-            np.add(m, tsw, out=B[1])
-            np.multiply(zeta, B, out=hv)
-            np.subtract(A, hv, out=hv)
-            np.multiply(zeta, Kq, out=perp)
-            np.multiply(hv, hv, out=h2)
-            np.multiply(perp, perp, out=perp)
-            np.add(h2, perp, out=h2)  # |S - P|^2
-            np.sqrt(h2, out=cosh)
-            np.divide(hv, cosh, out=cosh)  # lines 19-21: cos h = (S - P) . V / |S - P|
+                np.multiply(res, G, out=res)
+                np.add(res[0], res[1], out=corr)
+                np.multiply(corr, kP[0], out=ck)
+                np.subtract(ck, tv, out=ck)  # corr kP - t eps / sqrt(m) (lam)
+            np.take(field, idx, out=gv, mode="wrap")
+            if snap:
+                np.copyto(gS, gv)
+            else:  # the moved g_S (side -: the residual is opposite)
+                np.add(gv[0], corr, out=gS[0])
+                np.subtract(gv[1], corr, out=gS[1])
+            np.subtract(gv, g_P, out=gv)  # g_read - g_P (exact for nearby depths)
+            np.multiply(gv, kP, out=gv)
+            # e = (S - P) . V / z_S = (g_S - g_P) kP - t eps / sqrt(m), the correction in kP
+            np.add(gv[0], ck, out=e[0])
+            np.subtract(gv[1], ck, out=e[1])
+            np.multiply(e, e, out=hh)
+            np.add(hh, t2K, out=hh)
+            np.sqrt(hh, out=hh)  # |H / z_S|
+            np.divide(e, hh, out=e)  # lines 19-21: cos h = (S - P) . V / |S - P|
             if falloff > 0.0:  # deviation (XeGTAO): the cosine lerped toward the low horizon
-                np.sqrt(h2, out=tmp)
-                np.divide(tmp, -R_eff * falloff, out=tmp)
-                np.add(tmp, 1.0 / falloff, out=tmp)  # (1 - r) / falloff_range
-                np.clip(tmp, 0.0, 1.0, out=tmp)
-                np.subtract(cosh, low, out=cosh)
-                np.multiply(cosh, tmp, out=cosh)
-                np.add(cosh, low, out=cosh)
-            # a sample beyond the sphere (|S - P|^2 >= R^2), empty or outside (NaN) or at P
-            # (0 / 0) is NaN here, and fmax ignores it: sqrt(R^2 - |S - P|^2) is NaN beyond
-            np.subtract(R2, h2, out=mask)
-            np.sqrt(mask, out=mask)
-            if eye_check and not snap:  # a sample moved behind the eye (1/z <= 0) too
-                np.sqrt(gval, out=tmp)
-                np.multiply(mask, tmp, out=mask)
-            np.multiply(mask, 0.0, out=mask)
-            np.add(cosh, mask, out=cosh)
-            np.fmax(hc, cosh, out=hc)  # line 22
+                np.divide(hh, gS, out=fw)  # r = |S - P| / R_eff
+                np.multiply(fw, fdt(-1.0 / falloff), out=fw)
+                np.add(fw, fdt(1.0 / falloff), out=fw)  # (1 - r) / falloff_range
+                np.minimum(fw, 1.0, out=fw)
+                np.maximum(fw, 0.0, out=fw)
+            # the mask (docstring): ignored samples become NaN or at most -1
+            np.subtract(gS, hh, out=gS)
+            np.fmin(e, gS, out=e)
+            if falloff > 0.0:
+                np.subtract(e, low, out=e)
+                np.multiply(e, fw, out=e)
+                np.add(e, low, out=e)
+            np.fmax(hc, e, out=hc)  # line 22
         # lines 24-25, in cosines: h_+ <= n + pi/2 is c_+ >= cos(n + pi/2) = -sin n, and
-        # h_- >= n - pi/2 is c_- >= sin n; and [-1, 1] against rounding
-        np.fmax(hc, low, out=hc)
-        np.minimum(hc, 1.0, out=hc)
-        hang = np.arccos(hc)  # line 23: h_+ = acos(c_+), h_- = -acos(c_-)
-        sin_h = np.sqrt(1.0 - hc * hc)
-        h1, h0 = hang[0], -hang[1]
-        c1, c0, s1, s0 = hc[0], hc[1], sin_h[0], -sin_h[1]
-        weight = n_p + p.normal_length_lerp * (1.0 - n_p)
-        vis_sum += weight * (_inner(h0, c0, s0, cos_n, sin_n) + _inner(h1, c1, s1, cos_n, sin_n))
-        bV, bt = _bent_integral(c0, s0, c1, s1, cos_n, sin_n)
-        wV, wt = weight * bV, weight * bt
-        bent[0] += V0 * wV + t0 * wt
-        bent[1] += V1 * wV + t1 * wt
-        bent[2] += V2 * wV + t2 * wt
+        # h_- >= n - pi/2 is c_- >= sin n; and <= 1 against rounding
+        np.minimum(hc, 1.0, out=hc)  # (fmax with low: the start)
+        # line 23: h_+ = acos(c_+) = H[0], h_- = -acos(c_-) = -H[1]; sin h_+ = S[0], sin h_- =
+        # -S[1] with S = sqrt((1 - c)(1 + c)) (accurate near c = +-1)
+        H = np.arccos(hc, out=gv)
+        q = np.subtract(1.0, hc, out=gS)
+        np.multiply(q, np.add(hc, 1.0, out=e), out=q)  # S^2
+        S = np.sqrt(q, out=hh)
+        # line 26, both sides: a(h_-) + a(h_+) = A / 2 with (Eq. 10 expanded, cos(2h - n) =
+        # (2c^2 - 1) cos n + 2 s c sin n) A = cos n (S_+^2 + S_-^2) - sin n (S_+ c_+ - S_- c_-
+        # - H_+ + H_-)
+        Sc = np.multiply(S, hc, out=e)
+        X = (Sc[0] - Sc[1]) - (H[0] - H[1])
+        # the slice's weight |n_p| times cos n and sin n: N . V and N . t (lerp 0)
+        if p.normal_length_lerp == 0.0:
+            wc, wsn = nv_d, nt
+        else:
+            weight = n_p + fdt(p.normal_length_lerp) * (1.0 - n_p)
+            wc, wsn = weight * (nv_d / n_p), weight * sin_n
+        wA = wc * (q[0] + q[1]) - wsn * X
+        # the bent-normal integral, times 3: b_V = cos n (2 - C3) + sin n S3, b_t = cos n S3 +
+        # sin n (C3 - 3 C1 + 4), C3 = c_+^3 + c_-^3, S3 = S_+^3 - S_-^3, C1 = c_+ + c_-
+        s3 = np.multiply(S, q, out=gS)
+        S3 = s3[0] - s3[1]
+        c3 = np.multiply(hc, hc, out=e)
+        np.multiply(c3, hc, out=c3)
+        C3 = c3[0] + c3[1]
+        C1 = hc[0] + hc[1]
+        vis_sum += wA
+        bV_sum += wc * (2.0 - C3) + wsn * S3
+        wt = wc * S3 + wsn * ((C3 - 3.0 * C1) + 4.0)
+        if view:  # t = cos phi e1 + sin phi e2
+            bt_sum[0] += wt * c
+            bt_sum[1] += wt * sn
+        else:
+            bt_sum[0] += wt * t0
+            bt_sum[1] += wt * t1
+            bt_sum[2] += wt * t2
     fade = np.clip((10.0 - r_px) / 100.0, 0.0, 1.0) * 0.5 if p.small_radius_fade else 0.0
-    mean = (fade + vis_sum) / p.slices  # line 27
+    mean = (fade + 0.5 * vis_sum.astype(np.float64)) / p.slices  # line 27
     if p.final_value_power != 1.0:
         mean = np.maximum(mean, 0.0) ** p.final_value_power
-    vis = np.clip(mean, 0.0, 1.0)
+    vis = np.minimum(np.maximum(mean, 0.0), 1.0)
+    bent = np.empty((3, n))  # the components in the dtype, then normalized in float64
+    for i in range(3):
+        if view:
+            b = Vd[i] * bV_sum
+            b += E1[i] * bt_sum[0]
+            if i:  # e2_x = 0
+                b += E2[i] * bt_sum[1]
+        else:
+            b = Vd[i] * bV_sum
+            b += bt_sum[i]
+        bent[i] = b
     length = np.sqrt(bent[0] * bent[0] + bent[1] * bent[1] + bent[2] * bent[2])
     good = length > 0.0
-    out_bent = np.where(good[:, None], (bent / np.where(good, length, 1.0)).T, normal)
-    return 1.0 - vis, out_bent
-
-
-def _inner(h, ch, sh, cn, sn):
-    """Line 26, :func:`ssao_ref.spec.gtao.inner_integral` ``(-cos(2h - n) + cos n + 2 h sin n)
-    / 4`` from ``h``, its cosine and sine and those of ``n``:
-    ``cos(2h - n) = cos 2h cos n + sin 2h sin n``."""
-    cos_2h_n = (2.0 * ch * ch - 1.0) * cn + (2.0 * sh * ch) * sn
-    return (-cos_2h_n + cn + 2.0 * h * sn) / 4.0
-
-
-def _bent_integral(c0, s0, c1, s1, cn, sn):
-    """:func:`ssao_ref.spec.gtao.bent_integral`, vectorized, from the horizons' cosines and
-    sines."""
-    def F(c, s):
-        c3, s3 = c * c * c, s * s * s
-        return -cn * c3 / 3.0 + sn * s3 / 3.0, cn * s3 / 3.0 + sn * (c3 / 3.0 - c)
-
-    (v1, t1), (v0, t0) = F(c1, s1), F(c0, s0)
-    return v1 + v0 + 2.0 * cn / 3.0, t1 + t0 + 4.0 * sn / 3.0
+    bent /= length
+    if not good.all():
+        bent[:, ~good] = normal[~good].T
+    return 1.0 - vis, bent.T
