@@ -24,20 +24,28 @@ plane gives zero (bias 0). Peak memory: ``tracemalloc`` peak of one run at 4x4, 
 directions x steps on the first input (it must not grow with them).
 
 ``--multilayer``: instead, the cost of sampling more layers (``sample_layers`` 2 and 3 against
-1, median of the per-round ratios) at 160x120, 8 x 8, on four built-in scenes peeled to 3
-layers.
+1, median of the per-round ratios) with the defaults otherwise (8 x 8; ``--steps`` for others,
+directions = steps), on four built-in scenes at 160x120 and ``default`` at 640x480, peeled to
+3 layers. ``--baseline REV`` also times the kernel of git revision ``REV``
+(``ssao_ref/methods/hbao.py`` as it was there, loaded beside this one) in the same rounds, and
+checks that its multi-layer output equals this one's bit for bit.
 
 Run: ``python benchmarks/bench_hbao.py [--size 1024] [--repeats 7]
-[--inputs default,grazing-floor,synthetic] [--multilayer]``
+[--inputs default,grazing-floor,synthetic] [--multilayer [--steps 4,8,16] [--baseline HEAD]
+[--only default@160x120,...] [--no-attenuation]]``
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import os
+import subprocess
+import sys
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -101,22 +109,69 @@ def check(gb, occ) -> None:
     assert (occ[~np.isfinite(depth)] == 0).all()
 
 
-def multilayer_cost(repeats: int) -> None:
-    """``sample_layers`` 2 and 3 against 1 at 160x120, 8 x 8 (hbao defaults otherwise)."""
-    print(f"160x120, hbao() defaults, 3 peeled layers; {repeats} rounds; time of sample_layers "
-          "K over sample_layers 1 (median of the per-round ratios)")
-    print(f"{'scene':>14s} {'1 layer ms':>10s} {'2 layers':>9s} {'3 layers':>9s}")
-    for name in ("default", "colonnade", "grazing-floor", "cornell-box"):
+#: The inputs of ``--multilayer``: (scene, width, height).
+MULTILAYER_INPUTS = (("default", 160, 120), ("colonnade", 160, 120), ("grazing-floor", 160, 120),
+                     ("cornell-box", 160, 120), ("default", 640, 480))
+
+
+def kernel_at(rev: str):
+    """``hbao`` of ``ssao_ref/methods/hbao.py`` at git revision ``rev``, loaded as a sibling
+    module of today's (its relative imports resolve to this package)."""
+    root = Path(__file__).resolve().parent.parent
+    source = subprocess.run(["git", "show", f"{rev}:ssao_ref/methods/hbao.py"], cwd=root,
+                            check=True, capture_output=True, text=True).stdout
+    name = "ssao_ref.methods._hbao_baseline"
+    spec = importlib.util.spec_from_loader(name, loader=None)
+    module = importlib.util.module_from_spec(spec)
+    module.__package__ = "ssao_ref.methods"
+    sys.modules[name] = module
+    exec(compile(source, f"{rev}:ssao_ref/methods/hbao.py", "exec"), module.__dict__)
+    return module.hbao
+
+
+def multilayer_cost(repeats: int, steps_list, baseline: str | None, only=None,
+                    attenuation: bool = True) -> None:
+    """``sample_layers`` 2 and 3 against 1 on MULTILAYER_INPUTS (or those of ``only``, names
+    ``scene@WxH``), hbao defaults otherwise."""
+    old = kernel_at(baseline) if baseline else None
+    print(f"hbao() defaults but directions = steps{'' if attenuation else ', attenuation off'}, "
+          f"3 peeled layers; {repeats} rounds (2 at "
+          "640x480 and beyond); time of sample_layers K over sample_layers 1 (median of the "
+          "per-round ratios)" + (f"; 'before': the kernel of {baseline}" if old else ""))
+    print("load average before: %.2f %.2f %.2f" % os.getloadavg())
+    head = f"{'scene':>14s} {'size':>8s} {'steps':>5s} {'1 layer ms':>10s} {'2 layers':>9s} " \
+           f"{'3 layers':>9s}"
+    print(head + (f" {'2 before':>9s} {'3 before':>9s}" if old else ""))
+    for name, w, h in MULTILAYER_INPUTS:
+        if only and f"{name}@{w}x{h}" not in only:
+            continue
         scene = builtin_scene(name)
-        cam = dataclasses.replace(scene.camera, width=160, height=120)
+        cam = dataclasses.replace(scene.camera, width=w, height=h)
         gb = rasterize(scene.mesh, cam, layers=3)
-        times = {k: [] for k in (1, 2, 3)}
-        for _ in range(repeats):  # alternate, so load changes hit all three
-            for k in times:
-                times[k].append(seconds(lambda gb=gb, k=k: hbao(gb, sample_layers=k)))
-        one = np.array(times[1])
-        ratio = {k: float(np.median(np.array(times[k]) / one)) for k in (2, 3)}
-        print(f"{name:>14s} {np.median(one) * 1e3:10.1f} {ratio[2]:8.1f}x {ratio[3]:8.1f}x")
+        rounds = repeats if w * h <= 160 * 120 else min(repeats, 2)
+        for steps in steps_list:
+            kw = dict(directions=steps, steps=steps, attenuation=attenuation)
+            kernels = {(k, "new"): (hbao, k) for k in (1, 2, 3)}
+            if old is not None:
+                kernels.update({(k, "old"): (old, k) for k in (2, 3)})
+                for k in (2, 3):  # the same answer, bit for bit
+                    a, b = hbao(gb, sample_layers=k, **kw), old(gb, sample_layers=k, **kw)
+                    assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), (name, k)
+            times = {key: [] for key in kernels}
+            for _ in range(rounds):  # alternate, so load changes hit all of them
+                for key, (fn, k) in kernels.items():
+                    times[key].append(seconds(
+                        lambda fn=fn, k=k, gb=gb, kw=kw: fn(gb, sample_layers=k, **kw)))
+            one = np.array(times[(1, "new")])
+            ratio = {key: float(np.median(np.array(t) / one)) for key, t in times.items()}
+            line = (f"{name:>14s} {f'{w}x{h}':>8s} {steps:5d} {np.median(one) * 1e3:10.1f} "
+                    f"{ratio[(2, 'new')]:8.2f}x {ratio[(3, 'new')]:8.2f}x")
+            if old is not None:
+                line += f" {ratio[(2, 'old')]:8.2f}x {ratio[(3, 'old')]:8.2f}x"
+            print(line, flush=True)
+    print("goal (issue 23): 3 layers <= 4x one layer" + (
+        "; 'before' equals this kernel bit for bit (checked)" if old else ""))
+    print("load average after: %.2f %.2f %.2f" % os.getloadavg())
 
 
 def main():
@@ -125,10 +180,20 @@ def main():
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--inputs", default="default,grazing-floor,synthetic")
     ap.add_argument("--multilayer", action="store_true",
-                    help="the cost of sample_layers 2 and 3 at 160x120 instead")
+                    help="the cost of sample_layers 2 and 3 instead (MULTILAYER_INPUTS)")
+    ap.add_argument("--steps", default="8",
+                    help="--multilayer: comma list of steps (directions = steps)")
+    ap.add_argument("--baseline", default=None,
+                    help="--multilayer: also time the kernel of this git revision")
+    ap.add_argument("--only", default=None,
+                    help="--multilayer: comma list of scene@WxH of MULTILAYER_INPUTS")
+    ap.add_argument("--no-attenuation", action="store_true",
+                    help="--multilayer: attenuation off")
     args = ap.parse_args()
     if args.multilayer:
-        multilayer_cost(args.repeats)
+        multilayer_cost(args.repeats, [int(k) for k in args.steps.split(",")], args.baseline,
+                        args.only.split(",") if args.only else None,
+                        attenuation=not args.no_attenuation)
         return
     n = args.size
     names = args.inputs.split(",")

@@ -4,7 +4,7 @@ depth-peeled layers, the radius clamped to the guard band, every layer sampled, 
 import numpy as np
 import pytest
 
-from ssao_ref import builtin_scene, compare, hbao, rasterize, reference_ao, render
+from ssao_ref import GBuffer, builtin_scene, compare, hbao, rasterize, reference_ao, render
 from ssao_ref.pipeline.graph import make_params
 from ssao_ref.pipeline.stages import MULTILAYER_GUARD_BAND, MultilayerParams
 
@@ -96,3 +96,42 @@ def test_more_layers_lower_the_error_where_thin_occluders_hide_geometry():
     e3 = compare(np.where(hidden, three, 0), ref_hidden, candidate_is="occlusion",
                  depth=depth_hidden)
     assert e3.mae < 0.9 * e1.mae, (e1.mae, e3.mae)
+
+
+# ---------------------------------------------------------------------------- the exact choice
+def _stacked(gb, copies: int) -> GBuffer:
+    """``gb``'s first layer repeated ``copies`` times: every location's samples are equal."""
+    def rep(a):
+        return np.repeat(a[:1], copies, axis=0)
+    return GBuffer(rep(gb.depth), rep(gb.position), rep(gb.normal), rep(gb.face), gb.camera)
+
+
+@pytest.mark.parametrize("name", ["colonnade", "cornell-box", "grazing-floor"])
+def test_equal_layers_give_plain_hbao_bit_for_bit(name):
+    # with every layer a copy of the first, each location's candidates are equal: the best
+    # choice is the plain update's, computed with the same operations (one state stays per
+    # direction: equal new states are one, and a horizon stays only where no copy rises)
+    scene = builtin_scene(name).with_size(64, 48)
+    gb = _stacked(rasterize(scene.mesh, scene.camera, layers=1), 3)
+    for kw in (dict(HB), dict(HB, attenuation=False, angle_bias_deg=30.0, steps=12)):
+        plain = hbao(gb, sample_layers=1, **kw)
+        for k in (2, 3):
+            np.testing.assert_array_equal(hbao(gb, sample_layers=k, **kw), plain)
+
+
+@pytest.mark.parametrize("name", ["default", "colonnade", "thin-rods", "stairs"])
+def test_adding_a_layer_never_lowers_the_occlusion_exactly(name):
+    # every choice open with K layers is open with K + 1, computed with the same operations,
+    # and the kernel's result is the largest WAO over the choices: so, in floating point and
+    # at any steps (beyond the brute force's reach), K + 1 layers give at least K's occlusion
+    # at every pixel (the mean over directions and the clip are monotone too)
+    scene = builtin_scene(name).with_size(64, 48)
+    gb = rasterize(scene.mesh, scene.camera, layers=3)
+    rises = 0
+    for kw in (dict(radius=0.5, directions=8, steps=16, angle_bias_deg=0.0, max_radius_px=12.0),
+               dict(radius=0.5, directions=4, steps=24, angle_bias_deg=10.0),
+               dict(radius=1.0, directions=4, steps=12, attenuation=False)):
+        o1, o2, o3 = (hbao(gb, sample_layers=k, **kw) for k in (1, 2, 3))
+        assert (o2 >= o1).all() and (o3 >= o2).all()
+        rises += int((o3 > o1).sum())
+    assert rises > 0  # the layers matter on these scenes

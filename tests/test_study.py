@@ -251,19 +251,19 @@ def test_quick_discretization_falls_towards_zero(quick):
 
 @pytest.mark.slow
 def test_quick_limits_pass_their_check(quick):
-    # single-layer limits (64x64 from 32x32) must converge; multi-layer ones (16x16 from 8x8,
-    # what their exact layer choice allows) are checked and their verdict reported honestly
+    # every limit is at LIMIT_LEVEL, checked from LIMIT_CHECK_LEVEL (multi-layer HBAO's exact
+    # choice with dominance pruning reaches 64x64 too); the HBAO ones (one layer and several)
+    # must converge, and every verdict is reported honestly
     _, data = quick
     for scene in data["scenes"].values():
         assert scene["limits"]
-        single = [lim for lim in scene["limits"] if lim["directions"] == study.LIMIT_LEVEL]
-        multi = [lim for lim in scene["limits"] if lim["directions"] == study.MULTILAYER_LIMIT_LEVEL]
-        assert single and len(single) + len(multi) == len(scene["limits"])
-        for lim in single:
-            assert lim["converged"] and lim["rmse_change"] < study.LIMIT_BOUND, lim
-        for lim in multi:
-            assert lim["check_from"] == study.MULTILAYER_LIMIT_LEVEL // 2
+        for lim in scene["limits"]:
+            assert lim["directions"] == study.LIMIT_LEVEL, lim
+            assert lim["check_from"] == study.LIMIT_CHECK_LEVEL, lim
             assert lim["converged"] == (lim["rmse_change"] < study.LIMIT_BOUND), lim
+            if not lim["key"].startswith(("gtao", "hbao_plus")):
+                assert lim["converged"], lim
+        assert any("layers 2" in lim["key"] for lim in scene["limits"])
 
 
 @pytest.mark.slow

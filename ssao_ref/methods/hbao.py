@@ -297,7 +297,10 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     maximal: "the layer that gives the maximal AO" is the one whose sample, in the best
     choice over the direction, raises ``WAO`` most. ``_max_over_layers`` computes that
     choice exactly, location by location, by keeping for every horizon a choice can have
-    reached the largest ``WAO`` that reaches it. *Why not a choice made at each location on
+    reached the largest ``WAO`` that reaches it, and of those only the states that no other
+    dominates: a horizon at least as low with a ``WAO`` at least as high ends at least as high
+    whatever layers are chosen later, also in floating point (rounding is monotone), so the
+    dropped states change no bit of the result (its Notes). *Why not a choice made at each location on
     its own:* with attenuation the slide's update gives each rise the ``W`` of the sample
     that caused it, so a higher but farther sample of a deeper layer, used early, takes over
     the rise of nearer samples further out; choosing at each location the highest sample
@@ -307,9 +310,17 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     direction every choice open with ``K`` layers is open with ``K + 1``: adding a layer
     never lowers the occlusion. Without attenuation the best choice is the highest sample of
     every location, the multi-layer height field's horizon. ``sample_layers=1`` runs the
-    plain update. Cost (160x120, 8 x 8, measured on default, colonnade, grazing-floor and
-    cornell-box; ``benchmarks/bench_hbao.py --multilayer``): 5.9-9.1x the single-layer time
-    for 2 layers, 9.2-14.8x for 3.
+    plain update. Cost (8 x 8, 3 peeled layers, on default, colonnade, grazing-floor and
+    cornell-box at 160x120 and default at 640x480; ``benchmarks/bench_hbao.py --multilayer``,
+    load average ~3.5 on 2 cores): 2.1-2.9x the single-layer time for 2 layers, 2.1-4.3x for 3
+    (colonnade the most; keeping every state, 4.3-9.6x and 7.0-14.3x). Reading the layers alone
+    costs ~2.2x for 3; the rest is the choice, about proportional to the kept states, whose
+    count grows with the steps (more locations, more horizons that no other dominates): the
+    cost is not flat in steps (3 layers at 4, 8, 16 steps: 2.4x, 3.8x, 4.3x on default,
+    3.0x, 4.0x, 7.9x on cornell-box; ``--steps``). Without attenuation a state hardly ever
+    dominates another (a choice's WAO is its horizon, up to rounding), so up to every state
+    that can still stay is kept (``1 + k layers``); with the default bias few samples rise and
+    the cost is about the same (default: 2.4x, 4.1x, 4.6x).
 
     **What it converges to.** With bias 0, no attenuation and many directions and steps, the
     mean of ``sin(theta_H) - sin(theta_T)`` over directions is ``(1/2 pi)`` times the solid
@@ -540,11 +551,13 @@ class _HeightField:
     field"), stored as *inverse* depth ``g = R / depth`` of each sampled layer (the tangent-plane
     correction is affine in it, and ``|S - P| / R`` is one division by it), padded by ``pad``
     pixels on every side, NaN where the pixel is empty and outside the image (a NaN sample
-    fails every comparison: it is ignored), flattened; layer ``j`` starts at ``j * plane``."""
+    fails every comparison: it is ignored), flattened with the layers of a pixel side by side:
+    layer ``j`` of the padded pixel ``i`` (``y * wp + x``) is at ``i * layers + j``, so that the
+    samples of every layer at a location share their cache lines (with 3 layers at 640x480,
+    separate planes made the reading of the layers cost 3.5x one layer's, not ~2x)."""
 
-    g: np.ndarray  # (layers * hp * wp,) R / depth, NaN where nothing is known
+    g: np.ndarray  # (hp * wp * layers,) R / depth, NaN where nothing is known
     layers: int
-    plane: int  # hp * wp
     pad: int
     wp: int
     clip: float | None  # pixel offsets are clipped to +-clip (radii beyond the image) or None
@@ -560,15 +573,14 @@ def _height_field(depths, radius, r_max_px, covered0) -> _HeightField:
     pad = min(reach, max(h, w) + 1) + 1
     clip = float(pad - 1) if reach > pad - 1 else None
     hp, wp = h + 2 * pad, w + 2 * pad
-    g = np.full((len(depths), hp, wp), np.nan, dtype=depths[0].dtype)
+    g = np.full((hp, wp, len(depths)), np.nan, dtype=depths[0].dtype)
     for j, depth in enumerate(depths):
         covered = covered0 if j == 0 else np.isfinite(depth) & (depth > 0)
-        inner = g[j, pad:pad + h, pad:pad + w]
+        inner = g[pad:pad + h, pad:pad + w, j]
         with np.errstate(divide="ignore", invalid="ignore"):  # the uncovered become NaN below
             np.divide(radius, depth, out=inner)
         np.copyto(inner, np.nan, where=~covered)
-    return _HeightField(g=g.ravel(), layers=len(depths), plane=hp * wp, pad=pad, wp=wp,
-                        clip=clip)
+    return _HeightField(g=g.ravel(), layers=len(depths), pad=pad, wp=wp, clip=clip)
 
 
 class _Workspace:
@@ -659,7 +671,7 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     # the (sides, n) work arrays broadcast against (3% faster than copies per row: less
     # memory traffic)
     g_p = ws.array("g_p", 1, n)
-    np.take(field.g, base, out=g_p[0])
+    np.take(field.g, base * field.layers if field.layers > 1 else base, out=g_p[0])
     # a sample can fall behind the eye (below) only inside a sphere that holds the eye: |H| < R
     # with |H| > z_P, so R > z_P, g_P > 1; checked with half of that for float32's rounding
     # (a chunk without such a pixel skips the clamp: the answer is the same)
@@ -697,7 +709,7 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     # sin(theta_H) -> AO -> the new AO_prev; the old AO_prev's array takes the rise and then
     # the next sample's sigma (sigma and AO_prev trade arrays every step)
     g_s, sigma, e = (ws.array(k, sides, n) for k in ("g_s", "sigma", "e"))
-    h2 = h = r2 = W = e
+    W = e  # (read_sample: |H / z_S|^2, |H / z_S|, r, r^2 and W share e's array)
     inside = g_s
     ones = ws.array("ones", 1, n)  # fmin has no fast loop for a Python scalar operand
     ones[...] = 1.0
@@ -726,21 +738,16 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
     if layers > 1:  # the sample of each layer, and the states of the choice (_max_over_layers)
         ao_l, W_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
                      for k in ("ao_l", "W_l"))
-        n_states = 1 + steps * layers
-        horizon_s, wao_s, rise_s, gain_s = (
-            ws.array(k, n_states * sides, n).reshape(n_states, sides, n)
-            for k in ("horizon_s", "wao_s", "rise_s", "gain_s"))
-        rises_s, all_rise_s = (ws.array(k, n_states * sides, n, bool).reshape(n_states, sides, n)
-                               for k in ("rises_s", "all_rise_s"))
-        dp_work = (rise_s, gain_s, rises_s, all_rise_s)
-        index_j = ws.array("index_j", sides, n, index_dtype)
+        ao_lanes, W_lanes = ao_l.reshape(layers, sides * n), W_l.reshape(layers, sides * n)
+        front = _Front(ws, sides, n, min(1 + steps * layers, 16))
+        index_l, index_j = (ws.array(k, sides, n, index_dtype) for k in ("index_l", "index_j"))
 
-    e_pm, h2_pm = by_sign(e), by_sign(h2)
-
-    def read_sample(index, sigma):
+    def read_sample(index, sigma, e=e):
         """The samples at the flat indices ``index`` (their nearest pixels, one sampled layer)
-        for the current step: ``W`` and ``inside`` in place, and ``sin_theta_h``, returned in
-        the array ``sigma``."""
+        for the current step: ``W`` in the array ``e`` (by default the one ``W`` names),
+        ``inside`` in place, and ``sin_theta_h``, returned in the array ``sigma``."""
+        h2 = h = r2 = W = e
+        e_pm, h2_pm = by_sign(e), by_sign(h2)
         # g_S = R / z_S, read into sigma's array (the difference is taken in place); NaN:
         # empty or outside the image. Every index lies in the padded field, so mode="wrap"
         # changes no value; it skips the bounds check of the default "raise" (measured 1.5x
@@ -831,8 +838,7 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
         wao[...] = 0.0
         ao_prev[...] = 0.0
         if layers > 1:  # one state: the horizon at the biased tangent (AO 0), WAO = 0
-            horizon_s[0], wao_s[0] = 0.0, 0.0
-            n_live = 1
+            front.reset()
         for k in range(steps):  # slide "For all samples"
             a = a_steps(k)  # slide "jitter samples": t = a step, t_1 = jitter step
             # slide "Sample linearly out from the point": the exact point p + t d and its
@@ -861,16 +867,16 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
                 np.subtract(product_turned[1], product_turned[0], out=correction_g[1])
             np.multiply(across2, a2_steps(k), out=t2_across2)
             if layers > 1:
+                np.multiply(index, layers, out=index_l)  # layer 0 of the pixels, then j
                 for j in range(layers):  # the sample of every layer at this location
-                    np.add(index, j * field.plane, out=index_j)
-                    sin_theta_h = read_sample(index_j, sigma)
+                    if j:
+                        np.add(index_l, j, out=index_j)
+                    sin_theta_h = read_sample(index_j if j else index_l, sigma, W_l[j])
                     np.subtract(sin_theta_h, sin_theta_t, out=ao_l[j])  # its AO
                     np.multiply(ao_l[j], inside, out=ao_l[j])  # 0 outside, as in the plain update
-                    np.copyto(W_l[j], W)
                 # slide "at each sample location determine which layer gives the maximal AO,
                 # use just that layer" (hbao Notes, "Multi-layer sampling")
-                n_live = _max_over_layers(horizon_s, wao_s, 1 + k * layers, ao_l, W_l,
-                                          attenuation, dp_work)
+                _max_over_layers(front, ao_lanes, W_lanes, attenuation)
                 continue
             sin_theta_h = read_sample(index, sigma)
             # slide "AO = sin(horizon) - sin(tangent)"
@@ -889,23 +895,67 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
             np.add(wao, rise, out=wao)
             ao_prev, sigma = ao, rise  # the rise's array takes the next sample
         if layers > 1:  # the best choice of layers: the largest WAO of the states
-            np.max(wao_s[:n_live], axis=0, out=wao)
+            np.copyto(wao.reshape(-1), front.vmax)
         np.add(occlusion, wao.sum(axis=0), out=occlusion)
     return occlusion / directions  # the mean over directions
 
 
-def _max_over_layers(horizon, wao, n, ao, W, attenuation, work) -> int:
-    """One sample location of the multi-layer update, in place; returns the new state count.
+class _Front:
+    """The running states of the multi-layer choice (``_max_over_layers``) of ``lanes = sides
+    * n`` directions at once (one lane per entry of the kernel's ``(sides, n)`` work arrays).
+
+    A state is a running horizon ``h`` (``AO_prev``: the AO of the sample that set it, 0 at the
+    start) and the largest ``WAO`` ``v`` of the choices of layers so far that lead to it. Only
+    the states that no other state dominates are kept (``_max_over_layers``' Notes): lane
+    ``i``'s ``count[i]`` states are the first entries of its column of :attr:`h` and
+    :attr:`v` (``(slots, lanes)``), in no particular order; the entries after them are stale
+    (states of earlier locations or directions, or states that went) and are masked by
+    ``count`` where they are read. :attr:`hmin` is each lane's lowest horizon and :attr:`vmax`
+    its largest ``WAO``. The arrays live in the kernel's workspace and grow (doubling their slots) when a
+    lane needs more states; ``ws.front_slots`` keeps the size for the next chunk of the same
+    :func:`hbao` call.
+    """
+
+    def __init__(self, ws, sides: int, n: int, slots: int):
+        self.ws, self.lanes = ws, sides * n
+        self.count = ws.array("front_count", 1, self.lanes, np.intp)[0]
+        self.hmin, self.vmax = (ws.array(k, 1, self.lanes)[0]
+                                for k in ("front_hmin", "front_vmax"))
+        self.slots, self.used = 0, 0
+        self.grow(max(getattr(ws, "front_slots", 0), slots))
+
+    def grow(self, slots: int) -> None:
+        """Room for at least ``slots`` states per lane, the states kept."""
+        if slots <= self.slots:
+            return
+        slots = max(slots, 2 * self.slots)
+        kept = (self.h[:self.used].copy(), self.v[:self.used].copy()) if self.used else ()
+        n = self.ws.n_max
+        self.h, self.v = (self.ws.array(k, -(-slots * self.lanes // n), n).reshape(-1)
+                          [:slots * self.lanes].reshape(slots, self.lanes)
+                          for k in ("front_h", "front_v"))
+        self.h[...], self.v[...] = np.inf, -np.inf
+        self.slots = self.ws.front_slots = slots
+        if kept:
+            self.h[:self.used], self.v[:self.used] = kept
+
+    def reset(self) -> None:
+        """One state per lane: the horizon at the biased tangent (AO 0) with ``WAO = 0``."""
+        self.h[0], self.v[0] = 0.0, 0.0
+        self.count[...], self.hmin[...], self.vmax[...] = 1, 0.0, 0.0
+        self.used = 1
+
+
+def _max_over_layers(front: _Front, ao, W, attenuation: bool) -> None:
+    """One sample location of the multi-layer update of every lane's states, in place.
 
     The slide's update, ``if (AO > AO_prev) { WAO += W (AO - AO_prev); AO_prev = AO }``, run
     for every choice of one layer per sample location at once, keeping the choice with the
     largest WAO: a state is a running horizon (``AO_prev``: the AO of the sample that set
     it, 0 at the start) with the largest ``WAO`` of the choices so far that lead to it
-    (``-inf``: none). ``horizon, wao`` are ``(states, sides, n)``, the first ``n`` in use;
-    ``ao, W`` ``(layers, sides, n)``: this location's sample of each layer, its AO 0 where
-    the sample does not count (outside the sphere: it cannot rise above ``AO_prev >= 0``) and
-    NaN where it is empty; ``work``: four ``(states, sides, n)`` scratch arrays (two float,
-    two bool).
+    (:class:`_Front`). ``ao, W`` are ``(layers, lanes)``: this location's sample of each
+    layer, its AO 0 where the sample does not count (outside the sphere: it cannot rise above
+    ``AO_prev >= 0``) and NaN where it is empty.
 
     Using layer ``j`` from state ``s``: if ``AO_j > AO_prev_s`` the horizon rises to ``AO_j``
     and ``WAO`` grows by ``W_j (AO_j - AO_prev_s)`` (a new state per layer, the best over
@@ -913,21 +963,137 @@ def _max_over_layers(horizon, wao, n, ao, W, attenuation, work) -> int:
     layer does not rise from it. The arithmetic of a choice is the plain update's, so with
     one layer this is exactly the slide's update, and every choice open with ``K`` layers is
     open with ``K + 1``: the best WAO never falls when a layer is added.
+
+    Notes
+    -----
+    *Dominated states are dropped, exactly.* A state ``(h', v')`` dominates ``(h, v)`` if
+    ``h' <= h`` and ``v' >= v``. Whatever a choice of later layers does from ``(h, v)``, the
+    same choice from ``(h', v')`` ends with at least its WAO, also in floating point: where
+    ``(h, v)`` rises to ``AO``, so does ``(h', v')`` (``AO > h >= h'``), and rounding is
+    monotone, so ``fl(AO - h') >= fl(AO - h)``, times ``W >= 0`` and plus ``v' >= v`` stays
+    ``>=``; where ``(h, v)`` stays and ``(h', v')`` rises (``h' < AO <= h``), the risen state
+    ``(AO, >= v')`` still dominates it. So every new state's WAO (a maximum over the states that
+    rise to it) and the final maximum are the same floating-point numbers with or without the
+    dominated states: the result is bit for bit that of keeping every state (``1 + k layers``
+    of them after ``k`` locations). Of equal states the first is kept (an old one before a
+    new one, a new one of a lower layer before a higher).
+
+    *Only lanes where something can change are worked on.* Where no layer's AO exceeds a
+    lane's lowest horizon no state rises and all stay. The others are grouped by their count
+    of states (``_buckets``), so that a lane's work is about proportional to its own count, not
+    to the largest (the grouping changes no lane's arithmetic).
     """
+    amax = np.fmax.reduce(ao, axis=0)  # NaN only where every layer is empty
+    act = np.flatnonzero(amax > front.hmin)  # elsewhere no state rises: nothing changes
+    if not act.size:
+        return
+    for lanes, c in _buckets(act, front.count.take(act)):
+        _update_lanes(front, lanes, c, ao, W, attenuation)
+
+
+#: The work of one more group of lanes in ``_max_over_layers`` (~50 ufunc calls), in lane
+#: states: a group is split off only if it saves more padded states than this.
+_BUCKET_COST = 2048
+
+
+def _buckets(lanes, count):
+    """The lanes grouped by their count of states: ``[(lanes, c), ...]``, ``c`` the largest
+    count a group may hold. Groups hold counts up to 2, 4, 8, ... and the largest; a group is
+    merged into the next unless that saves more than :data:`_BUCKET_COST` padded states."""
+    c_max = int(count.max())
+    bounds = [b for b in (2 ** k for k in range(1, c_max.bit_length())) if b < c_max] + [c_max]
+    if len(bounds) == 1:
+        return [(lanes, c_max)]
+    at_most = np.cumsum(np.bincount(count, minlength=c_max + 1))  # lanes of count <= b
+    splits, lo = [], 0
+    for b, b_next in zip(bounds, bounds[1:]):
+        if (at_most[b] - at_most[lo]) * (b_next - b) > _BUCKET_COST:
+            splits.append(b)
+            lo = b
+    if not splits:
+        return [(lanes, c_max)]
+    groups, lo = [], 0
+    for b in splits + [c_max]:
+        sel = (count > lo) & (count <= b)
+        groups.append((lanes[sel], b))
+        lo = b
+    return [(g, b) for g, b in groups if g.size]
+
+
+def _update_lanes(front: _Front, lanes, c: int, ao, W, attenuation: bool) -> None:
+    """``_max_over_layers`` on the lanes ``lanes``, whose counts of states are at most ``c``.
+
+    Every selection is arithmetic (``fmin`` with ``+-inf``, ``_inf_unless``), not a masked
+    copy: numpy's masked copies and scans cost ~10x an arithmetic pass on irregular masks."""
     layers = ao.shape[0]
-    h, v = horizon[:n], wao[:n]
-    rise, gain, rises, all_rise = (a[:n] for a in work)
-    all_rise[...] = True
-    for j in range(layers):
-        np.subtract(ao[j], h, out=rise)  # AO - AO_prev (NaN for an empty sample: no rise)
-        np.greater(rise, 0.0, out=rises)
-        np.logical_and(all_rise, rises, out=all_rise)
-        if attenuation:  # slide: WAO += W (AO - AO_prev)
-            np.multiply(rise, W[j], out=gain)
-            np.add(gain, v, out=gain)
-        else:
-            np.add(rise, v, out=gain)
-        np.maximum.reduce(gain, axis=0, out=wao[n + j], where=rises, initial=-np.inf)
-        horizon[n + j] = ao[j]  # slide: AO_prev = AO
-    np.copyto(v, -np.inf, where=all_rise)  # every layer rose: the horizon cannot stay
-    return n + layers
+    dt = front.h.dtype
+    # (c, A) copies, the WAO -inf beyond a lane's count (a state that never wins); this
+    # location's samples (layers, 1, A), against every state
+    h, v = front.h[:c].take(lanes, axis=1), front.v[:c].take(lanes, axis=1)
+    if c > 1:
+        np.fmin(v, _inf_unless(np.arange(c)[:, None] < front.count.take(lanes), dt), out=v)
+    ao_a = ao.take(lanes, axis=1)[:, None]
+    # the new state of each layer: the best over the states that rise to it, (layers, c, A)
+    rise = np.subtract(ao_a, h)  # AO - AO_prev (NaN, empty: no rise)
+    no_rise = _inf_unless(rise > 0.0, dt)
+    if attenuation:  # slide: WAO += W (AO - AO_prev)
+        np.multiply(rise, W.take(lanes, axis=1)[:, None], out=rise)
+    np.add(rise, v, out=rise)
+    np.fmin(rise, no_rise, out=rise)
+    new_v = rise.max(axis=1)[:, None]  # (-inf: no state rose, no new state)
+    # slide: AO_prev = AO, the new state's horizon
+    new_h = ao_a
+    # an old state stays unless every layer rises from it: h < min AO (NaN, empty: stays)
+    np.fmin(v, _inf_unless(~(h < np.minimum.reduce(ao_a, axis=0)), dt), out=v)
+    # a new state dominated by a staying old one or by another new one goes (of equal new
+    # states the lower layer's stays); a state of WAO -inf dominates nothing that stays
+    by_old = h <= new_h
+    by_old &= v >= new_v
+    gone_new = by_old.any(axis=1)  # (layers, A)
+    hi, hj, vi, vj = new_h[:, None, 0], new_h[None, :, 0], new_v[:, None, 0], new_v[None, :, 0]
+    by_new = (hi <= hj) & (vi >= vj)  # [i, j]: i dominates j, or equals it
+    by_new &= (hi < hj) | (vi > vj) | _first(layers)  # ... and comes first if equal
+    gone_new |= by_new.any(axis=0)
+    np.fmin(new_v, _inf_unless(~gone_new[:, None], dt), out=new_v)
+    # an old state dominated by a new one that stays goes (none equals an old one: it went)
+    by_new_old = h >= new_h
+    by_new_old &= v <= new_v
+    np.fmin(v, _inf_unless(~by_new_old.any(axis=0), dt), out=v)
+    # the states that stay, first per lane: old ones, then new ones; each state's slot
+    cand_h, cand_v = np.concatenate([h, new_h[:, 0]]), np.concatenate([v, new_v[:, 0]])
+    keep = cand_v > -np.inf
+    slot = np.empty(keep.shape, np.intp)  # the count of kept states up to each, inclusive
+    np.copyto(slot[0], keep[0])
+    for r in range(1, len(keep)):
+        np.add(slot[r - 1], keep[r], out=slot[r])
+    count = slot[-1].copy()
+    width = int(count.max())
+    front.grow(width + 1)
+    front.used = max(front.used, width)
+    # kept: slot - 1; the others all to slot `width`, above every count (stale)
+    slot -= width + 1
+    slot *= keep
+    slot += width
+    slot *= front.lanes
+    slot += lanes
+    front.h.ravel()[slot.ravel()] = cand_h.ravel()  # (a view: h is contiguous)
+    front.v.ravel()[slot.ravel()] = cand_v.ravel()
+    front.count[lanes] = count
+    np.fmax(cand_h, -_inf_unless(keep, dt), out=cand_h)  # inf where not kept
+    front.hmin[lanes] = cand_h.min(axis=0)
+    front.vmax[lanes] = cand_v.max(axis=0)
+
+
+def _inf_unless(mask, dtype):
+    """``+inf`` where ``mask``, ``-inf`` elsewhere, in ``dtype``: with ``np.fmin`` it keeps a
+    value where ``mask`` and makes it ``-inf`` elsewhere (``fmin`` also turns NaN into the
+    bound)."""
+    out = np.subtract(mask, 0.5, dtype=dtype)
+    out *= np.inf
+    return out
+
+
+@functools.cache
+def _first(layers: int) -> np.ndarray:
+    """``[i, j, 0]``: whether layer ``i``'s new state comes before layer ``j``'s (``i < j``)."""
+    return np.less.outer(np.arange(layers), np.arange(layers))[:, :, None]

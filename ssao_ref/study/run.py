@@ -67,9 +67,8 @@ own error: HBAO's discretization error falls like ``1 / N`` here, measured, so t
 the 64 x 64 run is about the 32 -> 64 change). For the blur and dual-resolution families the
 limit is that of the HBAO they start from, so their "discretization" includes the filter's and
 the upsampling's effect; for multi-layer configurations it is multi-layer HBAO at
-:data:`MULTILAYER_LIMIT_LEVEL` x :data:`MULTILAYER_LIMIT_LEVEL` (checked from half of it: its
-exact layer choice costs ~``layers^2 steps^2`` per direction, so 64 x 64 is out of reach), and
-its check is reported like the others'.
+:data:`MULTILAYER_LIMIT_LEVEL` x :data:`MULTILAYER_LIMIT_LEVEL` (checked from half of it, the
+same levels as one layer's), and its check is reported like the others'.
 
 Time
 ----
@@ -144,11 +143,12 @@ LIMIT_CHECK_LEVEL = 32
 #: ~1/N convergence measured here, it is also about the limit's own RMSE (measured on the
 #: built-in scenes at 64x48 and 160x120: 0.002-0.007).
 LIMIT_BOUND = 0.01
-#: The limit level of multi-layer configurations (checked from half of it). Multi-layer HBAO's
-#: exact choice of a layer per sample location keeps ``1 + k * layers`` states after k steps,
-#: so a direction costs ~``layers^2 steps^2 / 2`` updates instead of ``steps``: 64 x 64 at 4
-#: layers would take ~500x the single-layer limit (it ran for over 25 minutes per scene).
-MULTILAYER_LIMIT_LEVEL = 16
+#: The limit level of multi-layer configurations (checked from half of it). 16 x 16 (checked
+#: from 8 x 8) did not converge; 32 x 32 neither (cornell-box: 0.018-0.019 from 16 x 16); at
+#: 64 x 64 the change from 32 x 32 is 0.003-0.009 on the built-in scenes (cornell-box the
+#: most), below LIMIT_BOUND, and a scene's six multi-layer limits take 49-239 s of CPU
+#: (``benchmarks/bench_multilayer_limits.py``).
+MULTILAYER_LIMIT_LEVEL = LIMIT_LEVEL
 #: Seed of every kernel and of the converged reference; the reference family uses another one.
 SEED = 0
 REFERENCE_ROW_SEED = 1
@@ -850,8 +850,8 @@ def definitions(p: Plan) -> dict:
             f"directions x steps, jitter on, seed {SEED}; checked by the RMSE change from "
             f"{LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}, which must be below {LIMIT_BOUND}; "
             f"multi-layer configurations at {MULTILAYER_LIMIT_LEVEL}x{MULTILAYER_LIMIT_LEVEL}, "
-            f"checked from {MULTILAYER_LIMIT_LEVEL // 2}x{MULTILAYER_LIMIT_LEVEL // 2} (their "
-            "exact layer choice costs ~layers^2 steps^2 per direction); gtao, xegtao and "
+            f"checked from {MULTILAYER_LIMIT_LEVEL // 2}x{MULTILAYER_LIMIT_LEVEL // 2}; "
+            "gtao, xegtao and "
             f"hbao_plus at {LIMIT_LEVEL}x{LIMIT_LEVEL} slices (directions) x steps, checked "
             f"from {LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}"
         ),

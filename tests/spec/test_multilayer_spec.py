@@ -432,3 +432,19 @@ def test_multilayer_spec_validates_its_arguments(scene_gbuffers):
         ml.multilayer_pixel(gb, 0, 0, sample_layers=2, angle_bias_deg=90.0)
     with pytest.raises(ValueError, match="y must be <= 17"):
         ml.multilayer_pixel(gb, 18, 0, sample_layers=2)
+
+
+@pytest.mark.parametrize("name", ["colonnade", "default"])
+def test_fast_multilayer_equals_brute_force_at_more_steps(scene_gbuffers, name):
+    """As many steps as the brute force allows (``K ** steps <= MAX_CHOICES``): the fast
+    kernel keeps only the running states that no other dominates, and with more locations
+    more states are kept and pruned, and larger sets of them meet (bias 0, a clamp that keeps
+    every sample inside the sphere's projection, so that most samples count)."""
+    gbs = [scene_gbuffers[name], as_float64(scene_gbuffers[name])]
+    for sample_layers, steps, attenuation in [(2, 7, True), (3, 5, True), (2, 6, False)]:
+        assert sample_layers ** steps <= ml.MAX_CHOICES
+        kw = dict(radius=RADIUS, directions=4, steps=steps, angle_bias_deg=0.0,
+                  attenuation=attenuation, max_radius_px=6.0, seed=7)
+        results, traces = compare(gbs, kw, sample_layers)
+        assert [left_out for _, _, left_out in results] == [0, 0]
+        assert sum(any(map(any, tr.best_layers)) for tr in traces) > 0  # deeper layers chosen
