@@ -1,6 +1,6 @@
 """Benchmark: ssao_ref's bilateral filters against OpenCV, as ratios timed in one process.
 
-Issue 5's targets, 1024 x 1024 float32, radius 7 (15 x 15), both sides on 2 threads:
+The targets, 1024 x 1024 float32, radius 7 (15 x 15), both sides on 2 threads:
 
 - the separable cross-bilateral filter within 2.5x of ``cv2.bilateralFilter(d=15)``;
 - the exact 2-D cross-bilateral filter within 2.5x of ``cv2.ximgproc.jointBilateralFilter``.
@@ -97,7 +97,7 @@ def _cases(image, guide, depth, tuning: BilateralTuning):
     }
 
 
-#: The issue's targets: (our case, its baseline) -> maximum ratio
+#: The targets: (our case, its baseline) -> maximum ratio
 TARGETS = {
     "cross_bilateral separable, step, relative": 2.5,
     "cross_bilateral separable, gaussian": 2.5,

@@ -6,7 +6,7 @@ rasterized once at ``--size`` (default 1024x1024, one layer). ``gtao(gb, slices=
 radius 0.5 and their other defaults, one thread each, ``--repeats`` rounds alternated so that
 the shared machine's load hits both alike. Printed: the median time of each, the median of
 the per-round ratios GTAO / HBAO and the ratio of the medians, and the load average before
-and after. The target (issue 22): ratio <= 1.
+and after. The target: ratio <= 1.
 
 Checks before timing: GTAO's occlusion is float32, finite, in [0, 1], 0 on empty pixels; its
 bent normals are unit on covered pixels and 0 on empty ones; a plane facing the camera gives

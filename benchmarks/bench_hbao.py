@@ -1,6 +1,6 @@
 """Benchmark: HBAO at 1024x1024, 8 directions x 8 steps, against its unavoidable gathers.
 
-The anchor (issue 4): 64 ``np.take`` gathers of 1024*1024 indices each from a 1024x1024
+The anchor: 64 ``np.take`` gathers of 1024*1024 indices each from a 1024x1024
 float32 array, timed in the same process. The indices are the kernel's own kind of sample
 pattern (per-pixel random direction sets, 8 jittered steps of ~3 px), built once.
 
@@ -169,7 +169,7 @@ def multilayer_cost(repeats: int, steps_list, baseline: str | None, only=None,
             if old is not None:
                 line += f" {ratio[(2, 'old')]:8.2f}x {ratio[(3, 'old')]:8.2f}x"
             print(line, flush=True)
-    print("goal (issue 23): 3 layers <= 4x one layer" + (
+    print("goal: 3 layers <= 4x one layer" + (
         "; 'before' equals this kernel bit for bit (checked)" if old else ""))
     print("load average after: %.2f %.2f %.2f" % os.getloadavg())
 
@@ -233,7 +233,7 @@ def main():
               f"{np.percentile(r_px, 95):<4.0f} {occ.mean():8.4f} {mo:7.3f} {mb:9.3f} "
               f"{per_round:23.2f}x {mo / mb:15.2f}x")
     print("R_px: 5th-95th percentile of the projected radius over covered pixels")
-    print("goal: ratio <= 2.5x; bound (issue 9): <= 4x on a rasterized built-in scene")
+    print("goal: ratio <= 2.5x; bound: <= 4x on a rasterized built-in scene")
     print("load average after: %.2f %.2f %.2f" % os.getloadavg())
 
     # -- peak memory does not grow with directions x steps

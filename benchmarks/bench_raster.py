@@ -3,7 +3,7 @@
     python benchmarks/bench_raster.py [--size 1024] [--repeat 15] [--memory-size 2048]
 
 Scene: an icosphere of subdivision 6 (81,920 triangles) over a ground box (12): 81,932
-triangles, the issue's example of "about 100k". Baseline (the anchor): one primary ray per
+triangles, the "about 100k" of the target. Baseline (the anchor): one primary ray per
 pixel centre with embreex on 2 threads, ``output=1`` (face and distance: what exact visibility
 needs). Reported: medians of interleaved runs (the order of the three alternates between
 repeats, so that none always follows another) and the ratios ``rasterize(layers=1) / embree``

@@ -73,7 +73,7 @@ def test_mesh_reference_of_a_gpu_depth_equals_that_of_the_exact_depth(scene_refs
     allowed = T7_BEYOND_3 + 3.0 * math.sqrt(T7_BEYOND_3 * (1 - T7_BEYOND_3) / n)
     assert np.mean(np.abs(diff) > 3.0 * se) <= allowed, (fmt, np.mean(np.abs(diff) > 3.0 * se))
     # never traced from inside a solid: nothing far above the closed height field (the
-    # issue's bound, 0.5), except where the exact depth's reference is too (geometry the
+    # stated bound, 0.5), except where the exact depth's reference is too (geometry the
     # depth buffer does not see, such as cornell-box's wall behind the camera), within 4 SE
     above = (ref.occlusion - hf.occlusion)[covered]
     above_exact = (exact.occlusion - hf.occlusion)[covered]

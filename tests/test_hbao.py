@@ -62,7 +62,7 @@ def step_edge(n_rows=161, n_cols=61, edge_col=36, plateau_px=8, fov_deg=0.5, dty
 
 
 def step_edge_expected(k, bias_rad=0.0):
-    """The issue's closed form: floor point at distance d = k H from an infinite plateau."""
+    """The closed form: floor point at distance d = k H from an infinite plateau."""
     if bias_rad == 0.0:
         return math.atan(1.0 / k) / math.pi
     if k * math.tan(bias_rad) >= 1.0:
@@ -147,7 +147,7 @@ def grazing_floor(width=160, height=120, eye_height=1.7, far=50.0, fov=50.0, pit
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 @pytest.mark.parametrize("directions", [1, 2, 4, 8])
 def test_hbao_grazing_floor_is_open_up_to_the_sky(directions, dtype, sampling):
-    # Issue 9's defect: samples that read an empty (sky) pixel were moved along P's tangent
+    # A defect once fixed: samples that read an empty (sky) pixel were moved along P's tangent
     # plane like any other and, on a grazing floor, came out inside the sphere above the
     # horizon: the last covered row before the sky got occlusion 0.045 on average, up to
     # 0.35, on this input (2 directions; 0.09 with 8). A sample on an empty pixel is ignored,
@@ -343,7 +343,7 @@ def test_hbao_float32_matches_float64():
             o64 = hbao(gbuffer_from_depth(depth.astype(np.float32).astype(np.float64), cam),
                        radius=0.4, angle_bias_deg=bias, attenuation=att)
             assert o32.dtype == np.float32 and o64.dtype == np.float64
-            # the issue's bound; the same depths, so only float32 arithmetic (2**-24 relative,
+            # the stated bound; the same depths, so only float32 arithmetic (2**-24 relative,
             # amplified by 1/(t s) for samples near P, as in the plane test) differs
             assert np.abs(o32 - o64).max() < 1e-4
     assert o64.max() > 0.01

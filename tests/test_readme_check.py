@@ -138,7 +138,7 @@ def _pyproject() -> dict:
 
 
 def test_readme_is_a_front_page():
-    """About 10-15 KB: what it is, set-up, the shader check, Python, links (the issue's size)."""
+    """About 10-15 KB: what it is, set-up, the shader check, Python, links (a front page's size)."""
     size = len(README.read_bytes())
     assert 9_000 <= size <= 16_000, size
 

@@ -1,4 +1,4 @@
-"""The reference at contact: creases, corners, vertices (issue 10).
+"""The reference at contact: creases, corners, vertices.
 
 Every configuration is a point where faces meet, with a closed form, checked at the contact
 point and at ``1e-6`` and ``1e-3`` of the scene size ``S`` from it, for both weightings, a
@@ -359,7 +359,7 @@ def test_convex_box_never_occludes_itself(s, weighting, radius, with_towards):
 @pytest.mark.parametrize("s", SCALES)
 def test_mesh_vertices_of_a_box_are_open(s):
     """Per-vertex AO of a lone box (vertex normals = mean of the face normals): 0 at every
-    vertex, the use the issue names."""
+    vertex, the use it is for."""
     box = placed(trimesh.creation.box(extents=[1, 1, 1]), s)
     res = reference_ao_at(box, box.vertices, box.vertex_normals, samples=128)
     assert np.all(res.occlusion == 0.0)

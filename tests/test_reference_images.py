@@ -1,7 +1,7 @@
 """The reference on every built-in scene: no pixel changes when its point moves off contact.
 
-A pixel whose centre ray meets a crease or a corner is where a wrong ray origin shows (issue
-10: on ``cornell-box`` whole diagonals of pixels were 0.25-0.5 too low). Each pixel's value at
+A pixel whose centre ray meets a crease or a corner is where a wrong ray origin shows (on
+``cornell-box`` a wrong origin once put whole diagonals of pixels 0.25-0.5 too low). Each pixel's value at
 its G-buffer point is compared with the value at the point moved ``1e-4`` of its depth towards
 the eye (off every face through it, into the free segment to the eye), which no contact error
 can affect.

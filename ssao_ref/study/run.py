@@ -264,7 +264,7 @@ class Plan:
 
 
 def plan(**changes) -> Plan:
-    """The full study: 4 scenes at 160x120, the whole grid of issue 14, 5 runs per timing.
+    """The full study: 4 scenes at 160x120, the whole grid, 5 runs per timing.
 
     Examples
     --------
