@@ -912,7 +912,29 @@ class BlurParams:
     ``hbao`` stage's occlusion, guided by the depth of the G-buffer layer HBAO ran on (see
     :func:`cross_bilateral`; the defaults are the lecture's step range, relative to the
     depth, and its separable approximation). The guard band, if any, is filtered too and then
-    cropped: output ``blurred_occlusion``, in the scene camera's view."""
+    cropped: output ``blurred_occlusion``, in the scene camera's view.
+
+    Parameters
+    ----------
+    radius : int
+        Half-size of the window in pixels (>= 0; default 7, a 15 x 15 window).
+    sigma_spatial : float
+        ``g_d``'s standard deviation in pixels (> 0, inf allowed; default 3.5, radius / 2).
+    range : {"step", "gaussian"}
+        The depth range weight ``g_r``: the lecture's step, or a Gaussian.
+    depth_threshold : float or None
+        The step's threshold (>= 0); None: ``DEFAULT_DEPTH_THRESHOLD`` (0.05) for the step.
+    sigma_range : float or None
+        The Gaussian's standard deviation (> 0, inf allowed), for ``range="gaussian"``.
+    relative : bool
+        Divide the depth difference by ``Z_p`` (as XeGTAO and ASSAO do).
+    separable : bool
+        The lecture's separable approximation (two 1-D passes).
+    window : {"square", "disk"}
+        The window's shape.
+    border : {"reflect", "symmetric", "edge", "wrap"}
+        How the image continues beyond its border (``numpy.pad``'s modes).
+    """
 
     radius: int = 7  # [0, ~] px: half-size of the window, 15 x 15 pixels
     sigma_spatial: float = 3.5  # (0, inf] px: g_d's standard deviation, radius / 2
@@ -940,7 +962,7 @@ class BlurParams:
 
     @property
     def resolved_depth_threshold(self) -> float | None:
-        """``depth_threshold``, or :data:`DEFAULT_DEPTH_THRESHOLD` for the step range."""
+        """``depth_threshold``, or ``DEFAULT_DEPTH_THRESHOLD`` (0.05) for the step range."""
         if self.depth_threshold is None and self.range == "step":
             return DEFAULT_DEPTH_THRESHOLD
         return self.depth_threshold

@@ -56,7 +56,7 @@ _UPSAMPLE_SIGMA = 0.5
 class DualResolution:
     """What :func:`dual_resolution_ao` returns.
 
-    Attributes
+    Parameters
     ----------
     occlusion : (H, W) float
         The dual-resolution occlusion in the camera's view: the upsampled half-resolution AO,
@@ -368,6 +368,22 @@ DualResolutionParams = with_hbao_fields(
     doc="Parameters of the ``dual_resolution`` stage (``[effects.dual_resolution]``): the "
     "keyword arguments of :func:`dual_resolution_ao` (``threshold`` 0.1, ``kernel`` 3, "
     "``layers`` 1, ``guard_band`` 0) and the HBAO parameters it passes on, with "
-    ":class:`~ssao_ref.HBAOParams`' defaults (taken from it, not repeated).",
+    ":class:`~ssao_ref.HBAOParams`' defaults (taken from it, not repeated).\n\n"
+    "    Parameters\n"
+    "    ----------\n"
+    "    threshold : float\n"
+    "        In ``[0, 1]``: pixels whose half-resolution window has ``max(AO) - min(AO)`` above\n"
+    "        it are recomputed at full resolution (0: every covered pixel, 1: none).\n"
+    "    kernel : {3, 5}\n"
+    "        Side of the half-resolution window of the variance proxy.\n"
+    "    layers : int\n"
+    "        Depth-peeled layers rasterized at both resolutions and sampled by HBAO (>= 1).\n"
+    "    guard_band : int\n"
+    "        Guard band in half-resolution pixels on each side (>= 0; ``2 guard_band`` at full\n"
+    "        resolution).\n"
+    "    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, "
+    "sampling\n"
+    "        As :class:`ssao_ref.HBAOParams` (same meaning, range and default), used at both\n"
+    "        resolutions; ``max_radius_px`` in full-resolution pixels.\n",
     methods={"function_kwargs": _function_kwargs},
 )

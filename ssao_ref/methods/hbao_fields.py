@@ -20,7 +20,18 @@ __all__ = ["hbao_fields", "with_fields", "with_hbao_fields"]
 
 
 def hbao_fields(exclude: Sequence[str]) -> list[dataclasses.Field]:
-    """The fields of :class:`~ssao_ref.HBAOParams` but ``exclude``."""
+    """The fields of :class:`~ssao_ref.HBAOParams` but ``exclude``.
+
+    Parameters
+    ----------
+    exclude : sequence of str
+        Field names left out.
+
+    Returns
+    -------
+    list of dataclasses.Field
+        The other fields, in HBAOParams' order.
+    """
     return [f for f in dataclasses.fields(HBAOParams) if f.name not in exclude]
 
 
@@ -38,7 +49,33 @@ def with_fields(
     """A frozen dataclass ``name`` with the fields ``own`` (``(name, type, default)``) followed
     by the fields of the dataclass ``base`` (less ``exclude``), checked by
     ``check(own_values, base_values)`` in ``__post_init__``; ``kernel_kwargs()`` returns the
-    ``base`` part as keyword arguments (of the kernel ``base`` parametrizes)."""
+    ``base`` part as keyword arguments (of the kernel ``base`` parametrizes).
+
+    Parameters
+    ----------
+    name : str
+        The class's name.
+    base : type
+        The dataclass whose fields (with their defaults) follow the own ones.
+    own : sequence of (str, type, object)
+        The class's own fields, ``(name, type, default)``, first.
+    exclude : sequence of str
+        Fields of ``base`` left out.
+    check : callable
+        ``check(own_values, base_values)``, raising ValueError on bad values; run by
+        ``__post_init__`` with two dicts of field values.
+    module : str
+        The class's ``__module__`` (where its documentation is found).
+    doc : str
+        The class's docstring (it documents every field, the base's too).
+    methods : dict, optional
+        More methods or properties of the class, by name.
+
+    Returns
+    -------
+    type
+        The frozen dataclass.
+    """
     own_names = [n for n, _, _ in own]
 
     def __post_init__(self):
@@ -76,6 +113,17 @@ def with_hbao_fields(
     """A frozen dataclass ``name`` with the fields ``own`` (``(name, type, default)``) followed
     by HBAOParams' fields (less ``exclude``), checked by ``check(own_values, hbao_values)`` in
     ``__post_init__``; ``hbao_kwargs()`` returns the HBAO part as keyword arguments
-    (:func:`with_fields` of :class:`~ssao_ref.HBAOParams`)."""
+    (:func:`with_fields` of :class:`~ssao_ref.HBAOParams`).
+
+    Parameters
+    ----------
+    name, own, exclude, check, module, doc, methods
+        As in :func:`with_fields` (``check`` receives the HBAO values second).
+
+    Returns
+    -------
+    type
+        The frozen dataclass.
+    """
     return with_fields(name, HBAOParams, own, exclude=exclude, check=check, module=module,
                        doc=doc, methods=methods)

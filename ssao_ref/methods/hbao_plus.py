@@ -45,6 +45,27 @@ class HBAOPlusParams:
     ``bias = 0.1f``, ``intensity = 1.5f``, the ``PowExponent``). Its ``radius = 2.0f`` is in
     the units of its own 16-unit test scene; ours defaults to HBAO's 0.5, for the built-in
     scenes.
+
+    Parameters
+    ----------
+    radius : float
+        ``R`` of the falloff ``1 - |V|^2 / R^2``, eye/world units (> 0).
+    directions : int
+        Directions per pixel (>= 1; gl_ssao ``NUM_DIRECTIONS = 8``).
+    steps : int
+        Samples per direction (>= 1; gl_ssao ``NUM_STEPS = 4``).
+    ndotv_bias : float
+        Subtracted from ``N.V / |V|``, in ``[0, 1)`` (gl_ssao ``NDotVBias``, 0.1).
+    power : float
+        Exponent of the visibility (>= 0; gl_ssao ``PowExponent``, 1.5).
+    jitter : bool
+        Per-pixel rotation and first-step jitter (the 4x4 seeded tile).
+    seed : int
+        The rotation/jitter tile's seed (>= 0).
+    layer : int
+        The G-buffer layer evaluated and sampled, in ``[0, layers)``.
+    max_radius_px : float or None
+        Clamp of the (half-size) disc radius in pixels (> 0), or None for none.
     """
 
     radius: float = 0.5  # (0, inf) eye/world units: R of the falloff 1 - |V|^2 / R^2
@@ -74,7 +95,15 @@ class HBAOPlusParams:
 
 def check_hbao_plus_params(gbuffer: GBuffer, params: HBAOPlusParams) -> None:
     """Raise ValueError if ``params`` do not fit ``gbuffer`` (its ``layer`` must exist); the
-    one check the dataclass cannot make alone, shared with the specification."""
+    one check the dataclass cannot make alone, shared with the specification.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The input G-buffer.
+    params : HBAOPlusParams
+        The (already validated) parameters.
+    """
     if params.layer >= gbuffer.layers:
         raise ValueError(f"layer must be < {gbuffer.layers} (the G-buffer's layers), "
                          f"got {params.layer}")
@@ -172,7 +201,7 @@ def hbao_plus(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, s
     occlusion is exactly 0 (with ``b = 0``, rounding of the depths can leave ``N.V / |V|`` at
     a few ``1e-6``).
 
-    **Implementation.** Pixels are processed in chunks of :data:`CHUNK`, each pixel with its
+    **Implementation.** Pixels are processed in chunks of ``CHUNK`` (8192), each pixel with its
     own tile entry; per sample about 40 in-place NumPy operations on the chunk, in float64
     whatever the G-buffer's dtype (its values are exact in float64), in the specification's
     order of operations (so the two agree bit for bit), the result cast to the G-buffer's

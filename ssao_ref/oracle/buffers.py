@@ -71,6 +71,13 @@ def write_atomic(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file in the same folder, then rename.
 
     A reader never sees a half-written file, and an interrupted write leaves none behind.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file written (its folder must exist).
+    data : bytes
+        The file's whole content.
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -312,6 +319,21 @@ def _read_pfm(path: Path) -> np.ndarray:
 def read_depth(path, *, key: str | None = None, flip_y: bool = False) -> np.ndarray:
     """A depth buffer ``(H, W)`` (:func:`read_image`; layer 0 of a stack; one channel of RGB).
 
+    Parameters
+    ----------
+    path : str or Path
+        The file; its suffix picks the format (:data:`IMAGE_SUFFIXES`).
+    key : str, optional
+        The ``.npz`` array or ``.exr`` channel; default the only one, else the first of
+        ``depth``, ``Z``, ``Y``, ``R`` present.
+    flip_y : bool
+        Turn the image upside down (for OpenGL's bottom-left origin).
+
+    Returns
+    -------
+    (H, W) ndarray
+        The depth as stored (float32 unless float64; UNORM integers scaled to ``[0, 1]``).
+
     Examples
     --------
     >>> import numpy as np, tempfile, os
@@ -327,6 +349,22 @@ def read_depth(path, *, key: str | None = None, flip_y: bool = False) -> np.ndar
 
 def read_ao(path, *, key: str | None = None, flip_y: bool = False) -> np.ndarray:
     """An AO image ``(H, W)``; RGB(A) whose colour channels are equal gives one of them.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; its suffix picks the format (:data:`IMAGE_SUFFIXES`).
+    key : str, optional
+        The ``.npz`` array or ``.exr`` channel; default the only one, else the first of
+        ``occlusion``, ``visibility``, ``ao``, ``AO``, ``Y``, ``R`` present.
+    flip_y : bool
+        Turn the image upside down (for OpenGL's bottom-left origin).
+
+    Returns
+    -------
+    (H, W) ndarray
+        The values as stored (visibility or occlusion; float32 unless float64, UNORM
+        integers scaled to ``[0, 1]``).
 
     Examples
     --------
@@ -359,6 +397,21 @@ def read_normals(path, *, key: str | None = None, flip_y: bool = False) -> np.nd
 
     A normal buffer read back from OpenGL with ``flip_y`` keeps its vectors: only the rows move
     (the eye-space +Y axis is up in either origin). Normals are not renormalised here.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; its suffix picks the format (:data:`IMAGE_SUFFIXES`).
+    key : str, optional
+        The ``.npz`` array or ``.exr`` layer; default the only one, else the first of
+        ``normal`` (``normal.X/Y/Z``), ``N``, ``RGB`` present.
+    flip_y : bool
+        Turn the rows upside down (for OpenGL's bottom-left origin).
+
+    Returns
+    -------
+    (H, W, 3) ndarray
+        The eye-space normals.
 
     Examples
     --------
@@ -491,6 +544,8 @@ def write_exr(path, channels: dict, *, half: bool = False) -> None:
     channels : dict of str to (H, W) or (H, W, 3) array
         Channel name -> image; an ``(H, W, 3)`` array becomes ``NAME.X``, ``NAME.Y``,
         ``NAME.Z``. Stored as float32 (``half=True``: float16); ``inf`` and NaN are kept.
+    half : bool
+        Store float16 (half) channels instead of float32.
 
     Examples
     --------
@@ -540,6 +595,8 @@ def write_image(path, image, *, bits: int = 8, key: str = "image") -> None:
     Parameters
     ----------
     path : str or Path
+        The file written; its suffix picks the format (written under a temporary name, then
+        renamed).
     image : (H, W) or (H, W, 3) array
         Float data for ``.npy``/``.npz``/``.exr``/``.pfm``/``.tiff`` (float32; float64 stays
         float64 in ``.npy``/``.npz``); for ``.png`` and for ``.tiff`` with ``bits`` 8 or 16,
@@ -767,6 +824,7 @@ def read_camera(path, *, view=None):
     Returns
     -------
     Camera
+        The camera, with its pose from ``view``.
 
     Examples
     --------

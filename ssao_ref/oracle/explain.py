@@ -1,6 +1,6 @@
 """One pixel explained: the specifications' trace, where a shader and the oracle part.
 
-:func:`explain` runs the plain specification of each asked-for kernel (:mod:`ssao_ref.spec`)
+:func:`explain` runs the plain specification of each asked-for kernel (``ssao_ref.spec``)
 at one pixel of a G-buffer and returns its trace next to the fast kernel's value there (they
 are equal to the equality tests' tolerance; the explanation says by how much they differ):
 
@@ -68,7 +68,19 @@ class ReferenceExplanation:
     """The reference specification at one pixel: its estimate, standard error and rays
     (:class:`ssao_ref.spec.reference.RayTrace`; None where nothing was traced: an empty pixel,
     or one whose primary ray misses the mesh), and its bent normal in eye space with its
-    error bar in degrees (None where nothing was traced)."""
+    error bar in degrees (None where nothing was traced).
+
+    Parameters
+    ----------
+    estimate : float
+        The specification's occlusion estimate at the pixel, in ``[0, 1]``.
+    stderr : float
+        Its standard error.
+    rays : ssao_ref.spec.reference.RayTrace or None
+        Every ray and what it met; None where nothing was traced.
+    bent_normal_eye : tuple of 3 floats or None
+        The unit eye-space bent normal; None where nothing was traced.
+    """
 
     estimate: float
     stderr: float
@@ -99,7 +111,7 @@ class ReferenceExplanation:
 class Explanation:
     """What :func:`explain` returns for one pixel.
 
-    Attributes
+    Parameters
     ----------
     x, y : int
         The pixel (column, row; row 0 at the top).

@@ -106,7 +106,8 @@ HALO_PX = 2
 #: min(z_p, z_q)``, the cross-bilateral blur's default step threshold (5 %).
 DISCONTINUITY_REL = DEFAULT_DEPTH_THRESHOLD
 
-#: ``n . v`` below which a pixel is at a grazing angle (78.5 degrees from the view ray).
+#: The cosine ``dot(n, v)`` below which a pixel is at a grazing angle (78.5 degrees from the
+#: view ray), ``n`` the unit normal and ``v`` the unit vector to the eye.
 GRAZING_COS = 0.2
 
 CANDIDATE_IS = ("visibility", "occlusion")
@@ -150,7 +151,7 @@ class CandidateWarning(UserWarning):
 class Figures:
     """Error figures of a candidate occlusion against the reference over a set of pixels.
 
-    Attributes
+    Parameters
     ----------
     pixels : int
         Number of pixels the figures are over (0 gives NaN figures).
@@ -190,8 +191,10 @@ class Figures:
 class Comparison(Figures):
     """What :func:`compare` returns: the figures over all covered pixels, and per band.
 
-    Attributes
+    Parameters
     ----------
+    pixels, rmse, mae, bias, max_abs, p95_abs, psnr, beyond_3se
+        The figures over all covered pixels, as in :class:`Figures`.
     bands : dict of str to Figures
         The same figures over each band of :data:`BANDS` (a partition of the covered pixels).
     candidate_is : str
@@ -252,7 +255,18 @@ class Comparison(Figures):
 
 
 def json_number(v):
-    """A float for JSON: NaN becomes None and infinities the strings "inf" and "-inf"."""
+    """A float for JSON: NaN becomes None and infinities the strings "inf" and "-inf".
+
+    Parameters
+    ----------
+    v : object
+        A figure; anything but a float is returned unchanged.
+
+    Returns
+    -------
+    float, str, None or object
+        ``v``, None, ``"inf"`` or ``"-inf"``.
+    """
     if isinstance(v, float):
         if math.isnan(v):
             return None
@@ -263,7 +277,20 @@ def json_number(v):
 
 # ------------------------------------------------------------------------------ inputs
 def as_image(value, name: str) -> np.ndarray:
-    """``value`` as a real numeric array, or a ValueError naming ``name``."""
+    """``value`` as a real numeric array, or a ValueError naming ``name``.
+
+    Parameters
+    ----------
+    value : array_like
+        The input (bool, integer or float).
+    name : str
+        The argument's name, for the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``numpy.asarray(value)`` (not copied when already an array).
+    """
     try:
         a = np.asarray(value)
     except Exception:
@@ -288,7 +315,18 @@ def _layer0(value, name: str, shape: tuple[int, int], vector: bool) -> np.ndarra
 
 
 def pixel_text(index: tuple[int, ...]) -> str:
-    """A pixel index for a message: ``[y=.., x=..]`` (row 0 at the top)."""
+    """A pixel index for a message: ``[y=.., x=..]`` (row 0 at the top).
+
+    Parameters
+    ----------
+    index : tuple of int
+        ``(y, x)``, or any other index (then written as a list).
+
+    Returns
+    -------
+    str
+        The text.
+    """
     return f"[y={index[0]}, x={index[1]}]" if len(index) == 2 else str(list(index))
 
 
@@ -403,7 +441,20 @@ def _figures(err: np.ndarray, beyond: np.ndarray | None) -> Figures:
 def check_candidate_finite(cand: np.ndarray, covered: np.ndarray) -> None:
     """Refuse NaN or inf in the candidate on a covered pixel: how many, and where the first is.
     When the candidate turned upside down is finite on every covered pixel (its empty pixels
-    are NaN and it is upside down), the message says so."""
+    are NaN and it is upside down), the message says so.
+
+    Parameters
+    ----------
+    cand : (H, W) float array
+        The candidate image.
+    covered : (H, W) bool array
+        The covered pixels.
+
+    Raises
+    ------
+    ValueError
+        On a non-finite candidate value at a covered pixel.
+    """
     bad = covered & ~np.isfinite(cand)
     if bad.any():
         count, first = count_and_first(bad)
@@ -422,7 +473,24 @@ def check_candidate_finite(cand: np.ndarray, covered: np.ndarray) -> None:
 def range_slips(cand: np.ndarray, covered: np.ndarray, candidate_is: str, *,
                  stacklevel: int) -> tuple[int, int]:
     """Counts of covered candidate values below ``-RANGE_TOLERANCE`` and above
-    ``1 + RANGE_TOLERANCE``; a one-line :class:`CandidateWarning` when there are any."""
+    ``1 + RANGE_TOLERANCE``; a one-line :class:`CandidateWarning` when there are any.
+
+    Parameters
+    ----------
+    cand : (H, W) float array
+        The candidate as given (visibility or occlusion).
+    covered : (H, W) bool array
+        The covered pixels.
+    candidate_is : {"visibility", "occlusion"}
+        How the candidate is read (it picks the hint of the warning).
+    stacklevel : int
+        The warning's stack level (so that it names the user's call).
+
+    Returns
+    -------
+    below_0, above_1 : int
+        The counts.
+    """
     v = cand[covered]
     below = int(np.count_nonzero(v < -RANGE_TOLERANCE))
     above = int(np.count_nonzero(v > 1.0 + RANGE_TOLERANCE))
@@ -454,8 +522,30 @@ def orientation_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, wha
     """The candidate's orientation (:data:`ORIENTATIONS`) and the flipped-over-given RMSE
     ratios; a one-line :class:`CandidateWarning` when a flip fits clearly better.
 
-    ``occ`` and ``ref`` are finite on ``covered``; each flip is judged over the covered pixels
-    whose mirror pixel is covered too, so that both RMSEs are over the same pixels."""
+    Each flip is judged over the covered pixels whose mirror pixel is covered too, so that both
+    RMSEs are over the same pixels.
+
+    Parameters
+    ----------
+    occ : (H, W) float array
+        The candidate's occlusion, finite on ``covered``.
+    ref : (H, W) float array
+        The reference (or the spread's mean), finite on ``covered``.
+    covered : (H, W) bool array
+        The covered pixels.
+    what : str
+        What ``ref`` is, for the warning (``"reference"``).
+    stacklevel : int
+        The warning's stack level.
+
+    Returns
+    -------
+    orientation : {"given", "flipud", "fliplr"}
+        The orientation that fits.
+    ratios : dict of str to float
+        ``"flipud"`` and ``"fliplr"``: the flipped RMSE over the as-given RMSE (NaN where
+        undefined).
+    """
     ratios: dict[str, float] = {}
     rmses: dict[str, tuple[float, float]] = {}
     for name, flip in (("flipud", np.flipud), ("fliplr", np.fliplr)):
@@ -790,7 +880,7 @@ UNIT_TOLERANCE = 1e-2
 class BentFigures:
     """Angular error figures of candidate bent normals against the reference's.
 
-    Attributes
+    Parameters
     ----------
     pixels : int
         Pixels compared (0 gives NaN figures).
@@ -824,8 +914,10 @@ class BentComparison(BentFigures):
     """What :func:`compare_bent_normals` returns: the figures over all compared pixels, per
     band, and the angle image.
 
-    Attributes
+    Parameters
     ----------
+    pixels, median_deg, mean_deg, p95_deg, max_deg, rms_deg, beyond_3se
+        The figures over all compared pixels, as in :class:`BentFigures`.
     bands : dict of str to BentFigures
         The figures over each band of :data:`BANDS` (a partition of the compared pixels).
     angle_deg : (H, W) float64

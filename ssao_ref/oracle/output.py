@@ -29,7 +29,19 @@ __all__ = [
 
 
 def depth_preview(depth: np.ndarray) -> np.ndarray:
-    """``(H, W)`` uint8: near surfaces bright, far ones dark, empty pixels black."""
+    """``(H, W)`` uint8: near surfaces bright, far ones dark, empty pixels black.
+
+    Parameters
+    ----------
+    depth : (H, W) float array
+        Linear depth (inf: empty); the finite range is mapped to grey levels 255 (nearest)
+        down to 40 (farthest).
+
+    Returns
+    -------
+    (H, W) uint8 array
+        The preview.
+    """
     finite = np.isfinite(depth)
     img = np.zeros(depth.shape, dtype=np.uint8)
     if finite.any():
@@ -41,13 +53,37 @@ def depth_preview(depth: np.ndarray) -> np.ndarray:
 
 
 def normal_preview(normal: np.ndarray) -> np.ndarray:
-    """``(H, W, 3)`` uint8: eye-space normals mapped ``n * 0.5 + 0.5``; empty pixels black."""
+    """``(H, W, 3)`` uint8: eye-space normals mapped ``n * 0.5 + 0.5``; empty pixels black.
+
+    Parameters
+    ----------
+    normal : (H, W, 3) float array
+        Unit eye-space normals (NaN where empty).
+
+    Returns
+    -------
+    (H, W, 3) uint8 array
+        The preview (RGB).
+    """
     n = np.nan_to_num(np.asarray(normal, dtype=np.float64), nan=-1.0)
     return np.round(np.clip(n * 0.5 + 0.5, 0.0, 1.0) * 255).astype(np.uint8)
 
 
 def visibility_preview(occlusion: np.ndarray, covered: np.ndarray | None = None) -> np.ndarray:
-    """``(H, W)`` uint8 of ``1 - occlusion`` (white = open); empty pixels black."""
+    """``(H, W)`` uint8 of ``1 - occlusion`` (white = open); empty pixels black.
+
+    Parameters
+    ----------
+    occlusion : (H, W) float array
+        Occlusion, clipped to ``[0, 1]`` (NaN shown as 0).
+    covered : (H, W) bool array, optional
+        The covered pixels; the others are black. Default: none blacked out.
+
+    Returns
+    -------
+    (H, W) uint8 array
+        The preview.
+    """
     vis = 1.0 - np.clip(np.nan_to_num(np.asarray(occlusion, dtype=np.float64)), 0.0, 1.0)
     img = np.round(vis * 255).astype(np.uint8)
     if covered is not None:
@@ -66,6 +102,16 @@ def exr_channels(arrays) -> dict[str, np.ndarray]:
     vector images ``(..., H, W, 3)`` become ``NAME.X``, ``NAME.Y``, ``NAME.Z`` (written by
     :func:`ssao_ref.oracle.buffers.write_exr`); 2-D float outputs keep their name. Integer buffers
     (``face``, ``reference_samples``) stay in ``result.npz`` only.
+
+    Parameters
+    ----------
+    arrays : mapping of str to array
+        The result's output arrays by name.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Channel name to its 2-D (or ``(H, W, 3)`` vector) float image.
 
     Examples
     --------
@@ -95,7 +141,23 @@ def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None
     Previews: ``depth_layer{k}.png`` and ``normal_layer{k}.png`` for each G-buffer layer, and
     ``{name}.png`` (visibility, ``1 - occlusion``) for each 2-D output named ``*occlusion``.
     ``exr=True`` also writes ``result.exr`` (:func:`exr_channels`: one channel per float
-    buffer). ``extra_report`` entries are added to ``report.json``. Returns the paths written.
+    buffer). ``extra_report`` entries are added to ``report.json``.
+
+    Parameters
+    ----------
+    result : Result
+        What :func:`ssao_ref.render` returned.
+    out_dir : str or path
+        The folder written to (created if needed).
+    exr : bool
+        Also write ``result.exr``.
+    extra_report : dict, optional
+        Entries added to ``report.json``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     out = Path(out_dir)
     try:
@@ -153,7 +215,20 @@ def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None
 
 def mismatch_preview(mismatch: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
     """RGB uint8 ``(H, W, 3)``: where a depth buffer matches no mesh surface (red, dilated by
-    a pixel so that single pixels show), over the depth preview in grey."""
+    a pixel so that single pixels show), over the depth preview in grey.
+
+    Parameters
+    ----------
+    mismatch : (H, W) bool array
+        The pixels whose depth matches no mesh surface.
+    depth : (H, W) or (L, H, W) float array, optional
+        The depth whose preview is the background (layer 0 of a stack); default mid grey.
+
+    Returns
+    -------
+    (H, W, 3) uint8 array
+        The preview (RGB).
+    """
     from scipy import ndimage
 
     h, w = mismatch.shape
@@ -221,6 +296,18 @@ def error_heatmap(error: np.ndarray, covered: np.ndarray) -> np.ndarray:
     to 1, 2 or 5 times a power of ten (the bar's labels). Empty pixels are dark grey. Small
     images are enlarged by a whole factor to at least 160 rows.
 
+    Parameters
+    ----------
+    error : (H, W) float array
+        The signed error ``candidate - reference`` (occlusion).
+    covered : (H, W) bool array
+        The covered pixels.
+
+    Returns
+    -------
+    (H', W', 3) uint8 array
+        The map and its colour bar (RGB).
+
     Examples
     --------
     >>> import numpy as np
@@ -257,7 +344,22 @@ def error_heatmap(error: np.ndarray, covered: np.ndarray) -> np.ndarray:
 
 def side_by_side(candidate_occlusion, reference_occlusion, covered) -> np.ndarray:
     """``(H', 3 W' + 16, 3)`` uint8: candidate, reference (both as visibility, white = open) and
-    their difference (:func:`error_heatmap`'s colours and scale, without the bar)."""
+    their difference (:func:`error_heatmap`'s colours and scale, without the bar).
+
+    Parameters
+    ----------
+    candidate_occlusion : (H, W) float array
+        The candidate's occlusion.
+    reference_occlusion : (H, W) float array
+        The reference's occlusion.
+    covered : (H, W) bool array
+        The covered pixels (the others are dark grey).
+
+    Returns
+    -------
+    (H', 3 W' + 16, 3) uint8 array
+        The three panels (RGB), enlarged to at least 160 rows.
+    """
     cand = np.asarray(candidate_occlusion, np.float64)
     ref = np.asarray(reference_occlusion, np.float64)
     err = np.where(covered, cand - ref, 0.0)
@@ -280,7 +382,27 @@ def save_comparison(comparison, candidate_occlusion, reference_occlusion, covere
     """Write ``comparison.json``, ``error_map.png`` and ``side_by_side.png`` to ``out_dir``.
 
     ``comparison.json`` is :meth:`ssao_ref.Comparison.to_dict` plus the ``extra`` entries
-    (inputs, tolerance, verdict). Returns the paths written.
+    (inputs, tolerance, verdict).
+
+    Parameters
+    ----------
+    comparison : Comparison
+        What :func:`ssao_ref.compare` returned.
+    candidate_occlusion : (H, W) float array
+        The candidate, as occlusion (NaN shown as 0).
+    reference_occlusion : (H, W) float array
+        The reference's occlusion.
+    covered : (H, W) bool array
+        The covered pixels.
+    out_dir : str or path
+        The folder written to (created if needed).
+    extra : dict, optional
+        Entries added to ``comparison.json``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     out = Path(out_dir)
     try:

@@ -147,7 +147,7 @@ MIN_BIAS_PIXELS = 256
 class Method:
     """A screen-space method the limit, the spread and the verdict know (:data:`METHODS`).
 
-    Attributes
+    Parameters
     ----------
     name : str
         Its key: the name of its effect (``"hbao"``, ``"gtao"``, ``"hbao_plus"``).
@@ -170,8 +170,21 @@ class Method:
     kernel: Callable[[GBuffer, Any], np.ndarray]
 
     def make_params(self, values: dict[str, Any], where: str):
-        """``values`` (keyword arguments of the kernel) as :attr:`params`; unknown names are
-        refused with the known ones, bad values by the dataclass' own checks."""
+        """``values`` (keyword arguments of the kernel) as ``params``; unknown names are
+        refused with the known ones, bad values by the dataclass' own checks.
+
+        Parameters
+        ----------
+        values : dict
+            Keyword arguments of the method's kernel (a subset of its parameters).
+        where : str
+            What the values are, for the error message (``"hbao_limit"``).
+
+        Returns
+        -------
+        params instance
+            The method's parameter dataclass with these values (defaults elsewhere).
+        """
         names = [f.name for f in fields(self.params)]
         unknown = [k for k in values if k not in names]
         if unknown:
@@ -202,14 +215,36 @@ METHODS: dict[str, Method] = {
 
 
 def method(name) -> Method:
-    """The :class:`Method` called ``name`` (a key of :data:`METHODS`, or a Method itself)."""
+    """The :class:`Method` called ``name`` (a key of :data:`METHODS`, or a Method itself).
+
+    Parameters
+    ----------
+    name : str or Method
+        ``"hbao"``, ``"gtao"`` or ``"hbao_plus"``; a Method is returned as it is.
+
+    Returns
+    -------
+    Method
+        The method.
+    """
     if isinstance(name, Method):
         return name
     return METHODS[check_choice(name, "method", tuple(METHODS))]
 
 
 def method_of_params(params) -> Method:
-    """The :class:`Method` whose parameter dataclass ``params`` is an instance of."""
+    """The :class:`Method` whose parameter dataclass ``params`` is an instance of.
+
+    Parameters
+    ----------
+    params : HBAOParams, GTAOParams or HBAOPlusParams
+        A method's parameters.
+
+    Returns
+    -------
+    Method
+        The method they parametrize.
+    """
     for m in METHODS.values():
         if isinstance(params, m.params):
             return m
@@ -227,7 +262,7 @@ class MethodLimit:
     """What :func:`method_limit` (:func:`hbao_limit`, :func:`gtao_limit`,
     :func:`hbao_plus_limit`) returns: a method's converged limit at some settings.
 
-    Attributes
+    Parameters
     ----------
     occlusion : (H, W) float32 or float64 (the G-buffer's dtype)
         The method at the last level (``directions`` x ``steps``); 0 on empty pixels.
@@ -318,7 +353,7 @@ def method_limit(gbuffer: GBuffer, method_name="hbao", *, tolerance=LIMIT_TOLERA
         Largest value of each count; at least twice the starting counts (one doubling).
     **params
         The method's settings (the fields of its parameter dataclass), kept as given; its two
-        counts (:attr:`Method.counts`; default the dataclass') are where the doubling starts.
+        counts (``Method.counts``; default the dataclass') are where the doubling starts.
 
     Returns
     -------
@@ -477,7 +512,7 @@ class MethodSpread:
     """What :func:`method_spread` (:func:`hbao_spread`, :func:`gtao_spread`,
     :func:`hbao_plus_spread`) returns: a method at one setting over several random patterns.
 
-    Attributes
+    Parameters
     ----------
     mean : (H, W) float32 or float64 (the G-buffer's dtype)
         Per-pixel mean occlusion over the seeds.
@@ -512,8 +547,7 @@ class MethodSpread:
         return _covered(self.gbuffer, self.params.layer)
 
     def seed_means(self, mask) -> np.ndarray:
-        """``(seeds,)`` float64: each seed's mean occlusion over ``mask`` (an ``(H, W)`` bool
-        mask on the spread's frame); NaN for an empty mask.
+        """``(seeds,)`` float64: each seed's mean occlusion over ``mask``; NaN for an empty mask.
 
         The sample standard deviation of these (``ddof=1``) is the spread of a band's mean
         over patterns. A per-pixel ``rms(spread) / sqrt(pixels)`` is not: the pixels of a
@@ -521,6 +555,16 @@ class MethodSpread:
         occluders (measured 0.7-3 times apart, :func:`same_method_verdict`). Equivalently,
         each seed's deviation from the mean of the others is ``N / (N - 1)`` times its
         deviation from the mean of all.
+
+        Parameters
+        ----------
+        mask : (H, W) bool array
+            The pixels averaged, on the spread's frame.
+
+        Returns
+        -------
+        (seeds,) float64 array
+            Each seed's mean occlusion over the mask.
         """
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != self.mean.shape:
@@ -667,7 +711,7 @@ def hbao_plus_spread(gbuffer: GBuffer, *, seeds=8, **hbao_plus_params) -> Method
 class BandVerdict:
     """The verdict's figures over one group of pixels (all covered pixels, or one band).
 
-    Attributes
+    Parameters
     ----------
     pixels : int
         Number of pixels (0: NaN figures, and the group passes: nothing to test).
@@ -740,7 +784,7 @@ class Verdict:
     """What :func:`same_method_verdict` returns: is the candidate the spread's method (HBAO,
     GTAO, HBAO+'s N.V estimator) at these settings.
 
-    Attributes
+    Parameters
     ----------
     consistent : bool
         True when every non-empty group (all pixels, each band) passes both tests.
@@ -785,6 +829,8 @@ class Verdict:
     beyond_mask : (H, W) bool
         The pixels beyond (for a picture of where the candidate departs; not in
         :meth:`to_dict`).
+    method : str
+        The spread's method (a key of :data:`METHODS`).
     """
 
     consistent: bool

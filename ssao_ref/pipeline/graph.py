@@ -48,7 +48,20 @@ __all__ = [
 
 @dataclass(frozen=True)
 class StageContext:
-    """What a stage's ``run`` receives."""
+    """What a stage's ``run`` receives.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene rendered.
+    params : dataclass instance
+        The stage's resolved parameters (its ``params`` dataclass, requests merged in).
+    inputs : mapping
+        The typed outputs of the stages this one needs, by stage name (of every stage that ran
+        before, for a stage that ``sees_all``).
+    progress : bool
+        Whether long stages may show a progress bar.
+    """
 
     scene: Any
     params: Any
@@ -80,7 +93,7 @@ def _combine_equal(stage_name: str):
 class Output:
     """One array a stage exports to the result (``result.npz``).
 
-    Attributes
+    Parameters
     ----------
     name : str
         The result name (``result["name"]``).
@@ -111,7 +124,7 @@ class Output:
 class Stage:
     """One node of the render graph.
 
-    Attributes
+    Parameters
     ----------
     name : str
         The stage (and effect) name, as used in ``[effects.NAME]`` and ``--effects``.
@@ -182,7 +195,18 @@ class Pipeline:
         return self._stages
 
     def with_stages(self, *stages: Stage) -> Pipeline:
-        """A new pipeline with these stages added, or replacing those of the same name."""
+        """A new pipeline with these stages added, or replacing those of the same name.
+
+        Parameters
+        ----------
+        *stages : Stage
+            The stages to add; one with the name of an existing stage replaces it.
+
+        Returns
+        -------
+        Pipeline
+            The new pipeline (this one is unchanged).
+        """
         table = dict(self._stages)
         for stage in stages:
             table[stage.name] = stage
@@ -197,7 +221,19 @@ class Pipeline:
             ) from None
 
     def plan(self, effects: Mapping[str, Any]) -> list[tuple[Stage, Any]]:
-        """The stages to run for the asked-for ``effects`` (name -> params), upstream first."""
+        """The stages to run for the asked-for ``effects`` (name -> params), upstream first.
+
+        Parameters
+        ----------
+        effects : mapping
+            Effect name to its parameters (a table of field values, an instance of the
+            stage's parameter dataclass, or None for the defaults).
+
+        Returns
+        -------
+        list of (Stage, params)
+            Each stage to run once, with its resolved parameters, upstream first.
+        """
         return _plan(self, effects)
 
     def render(self, scene, *, effects=None, progress: bool = False) -> Result:
@@ -255,8 +291,19 @@ def _type_name(annotation) -> str:
 def make_params(cls: type, mapping: Mapping[str, Any] | Any | None, where: str):
     """Build the parameter dataclass ``cls`` from a mapping, checking keys and types.
 
-    ``where`` names the table in error messages (``"effects.hbao"``). An instance of ``cls`` is
-    returned as is; ``None`` gives the defaults.
+    An instance of ``cls`` is returned as is; ``None`` gives the defaults.
+
+    Parameters
+    ----------
+    mapping : mapping, instance of cls, or None
+        The table of field values (lists become tuples, ints become floats for float fields).
+    where : str
+        The table's name in error messages (``"effects.hbao"``).
+
+    Returns
+    -------
+    cls instance
+        The checked parameters.
     """
     if mapping is None:
         return cls()
@@ -287,6 +334,18 @@ def make_params(cls: type, mapping: Mapping[str, Any] | Any | None, where: str):
 
 
 def params_dict(params) -> dict[str, Any]:
+    """The fields of a parameter dataclass instance as a dict (name -> value), in field order.
+
+    Parameters
+    ----------
+    params : dataclass instance
+        The parameters.
+
+    Returns
+    -------
+    dict
+        Field name to value.
+    """
     return {f.name: getattr(params, f.name) for f in dataclasses.fields(params)}
 
 
@@ -297,6 +356,19 @@ class StageRun:
 
     ``details`` holds what the stage reports beyond its wall time (a typed output's
     ``report`` mapping: sub-step times, the fraction of pixels recomputed, ...).
+
+    Parameters
+    ----------
+    name : str
+        The stage's name.
+    params : dict
+        Its resolved parameters (field name to value).
+    seconds : float
+        Its wall time (seconds).
+    outputs : tuple of str
+        The names of the arrays it declares.
+    details : dict
+        What it reports beyond its wall time (empty if nothing).
     """
 
     name: str
@@ -338,6 +410,15 @@ class Result:
     ``values["gbuffer"].gbuffer`` is the full :class:`~ssao_ref.GBuffer`, guard band
     included); ``result.report`` lists the stages that ran in order, each with its parameters
     and wall time.
+
+    Parameters
+    ----------
+    arrays : dict of str to numpy.ndarray
+        The exported arrays by name, cropped to the scene camera's view.
+    report : tuple of StageRun
+        The stages that ran, in order.
+    values : dict of str to object
+        Each stage's typed output, by stage name.
     """
 
     arrays: dict[str, np.ndarray]
@@ -432,7 +513,23 @@ def _plan(pipeline: Pipeline, effects: Mapping[str, Any], asked=None) -> list[tu
 
 
 def normalize_effects(scene_effects: Mapping[str, Any], effects, pipeline: Pipeline) -> dict[str, Any]:
-    """Turn the ``effects`` argument of :func:`render` into a name -> params mapping."""
+    """Turn the ``effects`` argument of :func:`render` into a name -> params mapping.
+
+    Parameters
+    ----------
+    scene_effects : mapping
+        The scene's own ``[effects]`` tables, by name.
+    effects : sequence of str, mapping or None
+        :func:`render`'s argument: None (the scene's effects, or just ``gbuffer``), names
+        (their tables from the scene), or ``{name: params}`` (None params: the scene's table).
+    pipeline : Pipeline
+        The pipeline whose stages the names must be.
+
+    Returns
+    -------
+    dict
+        Effect name to its parameter table (or None for the defaults).
+    """
     if effects is None:
         chosen = dict(scene_effects) if scene_effects else {"gbuffer": None}
     elif isinstance(effects, str):

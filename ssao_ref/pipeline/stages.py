@@ -84,7 +84,16 @@ __all__ = [
 # ------------------------------------------------------------------------------ typed outputs
 @dataclass(frozen=True)
 class GBufferOut:
-    """Output of the ``gbuffer`` stage."""
+    """Output of the ``gbuffer`` stage.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The depth-peeled layers, on the guard-banded camera.
+    eye_mesh : EyeSpaceMesh or None
+        The scene mesh the G-buffer was rasterized from, in eye space (what the ``reference``
+        stage traces); None when not kept.
+    """
 
     gbuffer: GBuffer  # depth-peeled layers on the guard-banded camera
     eye_mesh: EyeSpaceMesh | None = None  # the scene mesh it was rasterized from, in eye space
@@ -97,6 +106,13 @@ class OcclusionOut:
     ``occlusion`` is ``(H + 2b, W + 2b)``, guard band included; ``layer`` is the G-buffer
     layer whose surface it is the occlusion of (a downstream filter is guided by that layer's
     depth).
+
+    Parameters
+    ----------
+    occlusion : (H + 2b, W + 2b) float array
+        The occlusion in ``[0, 1]`` (0 where empty), guard band ``b`` included.
+    layer : int
+        The G-buffer layer it belongs to (>= 0).
     """
 
     occlusion: np.ndarray
@@ -106,7 +122,17 @@ class OcclusionOut:
 @dataclass(frozen=True)
 class GTAOOut:
     """Output of the ``gtao`` stage, on the G-buffer's frame: the occlusion ``(H + 2b, W + 2b)``,
-    the bent normal ``(H + 2b, W + 2b, 3)`` (unit eye-space; zeros where empty) and the layer."""
+    the bent normal ``(H + 2b, W + 2b, 3)`` (unit eye-space; zeros where empty) and the layer.
+
+    Parameters
+    ----------
+    occlusion : (H + 2b, W + 2b) float array
+        GTAO's occlusion in ``[0, 1]`` (0 where empty), guard band ``b`` included.
+    bent_normal : (H + 2b, W + 2b, 3) float array
+        The unit eye-space bent normal (zeros where empty).
+    layer : int
+        The G-buffer layer evaluated.
+    """
 
     occlusion: np.ndarray
     bent_normal: np.ndarray
@@ -116,7 +142,15 @@ class GTAOOut:
 @dataclass(frozen=True)
 class ReferenceOut:
     """Output of the ``reference`` stage: the ray-traced estimate on the G-buffer's frame, of
-    the surface of G-buffer layer ``layer``."""
+    the surface of G-buffer layer ``layer``.
+
+    Parameters
+    ----------
+    reference : ReferenceAO
+        The ray-traced estimate (occlusion, standard error, ...) on the G-buffer's frame.
+    layer : int
+        The G-buffer layer whose surface was traced (default 0, the nearest).
+    """
 
     reference: ReferenceAO
     layer: int = 0
@@ -133,7 +167,16 @@ class CompareParams:
 class CompareOut:
     """Output of the ``compare`` stage: a :class:`~ssao_ref.Comparison` per judged stage, and
     a :class:`~ssao_ref.oracle.metrics.BentComparison` (angles in degrees) per stage with
-    bent normals when the reference traced them (``[effects.reference] bent_normal = true``)."""
+    bent normals when the reference traced them (``[effects.reference] bent_normal = true``).
+
+    Parameters
+    ----------
+    comparisons : dict of str to Comparison
+        The occlusion's figures against the reference, by judged stage name.
+    bent_normals : dict of str to BentComparison
+        The bent normal's angular figures, by stage name (empty when the reference traced no
+        bent normals).
+    """
 
     comparisons: dict
     bent_normals: dict = dataclasses.field(default_factory=dict)
@@ -230,7 +273,7 @@ def _check_multilayer(own: dict, hbao_values: dict) -> None:
 
 def _multilayer_band(self) -> tuple[int, float | None]:
     """``(guard band, radius clamp)``: the guard band given, or the clamp rounded up, or
-    :data:`MULTILAYER_GUARD_BAND`; the clamp given, or the guard band (none when 0)."""
+    ``MULTILAYER_GUARD_BAND``; the clamp given, or the guard band (none when 0)."""
     clamp = self.max_radius_px
     band = self.guard_band
     if band is None:
@@ -251,11 +294,24 @@ MultilayerParams = with_hbao_fields(
 
     ``layers`` (default 3, "usually good enough") depth-peeled layers are rendered enlarged by
     ``guard_band`` pixels on each side (default: the radius clamp rounded up, else
-    :data:`MULTILAYER_GUARD_BAND`); HBAO samples every layer (``sample_layers=layers``) with its
+    ``MULTILAYER_GUARD_BAND``, 32); HBAO samples every layer (``sample_layers=layers``) with its
     projected radius clamped to ``max_radius_px`` (default: the guard band), so no sample of a
     view pixel leaves the enlarged frame; with ``blur`` the cross-bilateral blur (``BlurParams``
     defaults) filters the whole enlarged frame; the result is cropped to the view. The other
-    fields are HBAO's, with its defaults.""",
+    fields are HBAO's, with its defaults.
+
+    Parameters
+    ----------
+    layers : int
+        Depth-peeled layers rendered and sampled (>= 1, default 3).
+    guard_band : int or None
+        Pixels added on each side of the view (>= 0); None: the radius clamp rounded up, else
+        ``MULTILAYER_GUARD_BAND``.
+    blur : bool
+        Cross-bilateral blur the enlarged frame before cropping (default True).
+    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, sampling
+        As :class:`ssao_ref.HBAOParams` (same meaning, range and default); ``max_radius_px``
+        None here means the guard band.""",
     methods={"band": _multilayer_band},
 )
 
@@ -312,7 +368,19 @@ HBAOLimitParams = with_hbao_fields(
     doc="""Parameters of the ``hbao_limit`` effect (``[effects.hbao_limit]``): HBAO's own
     converged limit (:func:`ssao_ref.hbao_limit`), directions and steps doubled from the given
     ones until the RMSE change falls below ``tolerance`` (at most ``max_count`` each). The other
-    fields are HBAO's, with its defaults: set them as in ``[effects.hbao]``.""",
+    fields are HBAO's, with its defaults: set them as in ``[effects.hbao]``.
+
+    Parameters
+    ----------
+    tolerance : float
+        The RMSE change between successive doublings that counts as converged (> 0, occlusion
+        units; default ``LIMIT_TOLERANCE``, 0.005).
+    max_count : int
+        The largest count of directions (and of steps) reached (>= 2; default
+        ``LIMIT_MAX_COUNT``, 64).
+    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, layer, sampling, sample_layers
+        As :class:`ssao_ref.HBAOParams` (same meaning, range and default); ``directions`` and
+        ``steps`` are the counts the doubling starts from.""",
 )
 
 
@@ -329,7 +397,14 @@ HBAOSpreadParams = with_hbao_fields(
     ``seeds`` random patterns (:func:`ssao_ref.hbao_spread`), what a correct implementation of
     the same settings may differ by; ``ssao-ref compare --key hbao_spread`` judges a candidate
     against it. The other fields are HBAO's, with its defaults: set them as in
-    ``[effects.hbao]``.""",
+    ``[effects.hbao]``.
+
+    Parameters
+    ----------
+    seeds : int
+        The number of random patterns (seeds ``seed .. seed + seeds - 1``; >= 2, default 8).
+    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, layer, sampling, sample_layers
+        As :class:`ssao_ref.HBAOParams` (same meaning, range and default).""",
 )
 
 
@@ -342,7 +417,19 @@ def _method_params(kind: str, base: type, method_name: str, title: str, effect: 
     {title}'s own converged limit (:func:`ssao_ref.method_limit`), its counts doubled from the
     given ones until the RMSE change falls below ``tolerance`` (at most ``max_count`` each). The
     other fields are :class:`ssao_ref.{base.__name__}`'s, with its defaults: set them as in
-    ``[effects.{effect}]``.""")
+    ``[effects.{effect}]``.
+
+    Parameters
+    ----------
+    tolerance : float
+        The RMSE change between successive doublings that counts as converged (> 0, occlusion
+        units; default ``LIMIT_TOLERANCE``, 0.005).
+    max_count : int
+        The largest count reached by each doubled count (>= 2; default ``LIMIT_MAX_COUNT``,
+        64).
+    {", ".join(f.name for f in dataclasses.fields(base))}
+        As :class:`ssao_ref.{base.__name__}` (same meaning, range and default); the counts
+        are the ones the doubling starts from.""")
         check = _limit_check(base)
     else:
         own = [("seeds", int, 8)]
@@ -351,7 +438,14 @@ def _method_params(kind: str, base: type, method_name: str, title: str, effect: 
     implementation of the same settings may differ by; ``ssao-ref compare --key
     {method_name}_spread`` judges a candidate against it. The other fields are
     :class:`ssao_ref.{base.__name__}`'s, with its defaults: set them as in
-    ``[effects.{effect}]``.""")
+    ``[effects.{effect}]``.
+
+    Parameters
+    ----------
+    seeds : int
+        The number of random patterns (>= 2, default 8).
+    {", ".join(f.name for f in dataclasses.fields(base))}
+        As :class:`ssao_ref.{base.__name__}` (same meaning, range and default).""")
         check = _spread_check(base)
     name = f"{base.__name__[:-len('Params')]}{kind.capitalize()}Params"
     return with_fields(name, base, own, exclude=(), check=check, module=__name__, doc=doc)
@@ -367,7 +461,15 @@ HBAOPlusSpreadParams = _method_params("spread", HBAOPlusParams, "hbao_plus",
 
 @dataclass(frozen=True)
 class LimitOut:
-    """Output of a ``*_limit`` stage, on the G-buffer's frame (``compare`` judges it)."""
+    """Output of a ``*_limit`` stage, on the G-buffer's frame (``compare`` judges it).
+
+    Parameters
+    ----------
+    limit : MethodLimit
+        The method's converged limit, its error bar and the counts reached.
+    layer : int
+        The G-buffer layer evaluated.
+    """
 
     limit: MethodLimit
     layer: int
@@ -384,7 +486,13 @@ class LimitOut:
 
 @dataclass(frozen=True)
 class SpreadOut:
-    """Output of a ``*_spread`` stage, on the G-buffer's frame."""
+    """Output of a ``*_spread`` stage, on the G-buffer's frame.
+
+    Parameters
+    ----------
+    spread : MethodSpread
+        The method's per-pixel mean and spread over seeds.
+    """
 
     spread: MethodSpread
 
@@ -598,8 +706,18 @@ PIPELINE = Pipeline(
 def render(scene, *, effects=None, progress: bool = False) -> Result:
     """Run the built-in stages that the asked-for effects need, each at most once.
 
-    ``PIPELINE.render(scene, ...)``; see :meth:`ssao_ref.pipeline.graph.Pipeline.render` for the
-    parameters. ``effects=None`` runs the scene's own effects (or just the ``gbuffer``).
+    ``PIPELINE.render(scene, ...)`` (:meth:`ssao_ref.pipeline.graph.Pipeline.render`).
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene rendered (mesh, camera and its own ``[effects]``).
+    effects : sequence of str or mapping, optional
+        The effects to compute: names (parameters from the scene's ``[effects.NAME]``) or a
+        mapping ``{name: params}``; None runs the scene's own effects (or just the
+        ``gbuffer``).
+    progress : bool
+        Allow long stages to show a progress bar.
 
     Returns
     -------

@@ -62,8 +62,24 @@ class FarDepthWarning(UserWarning):
 def linear_depth(depth, camera: Camera, *, kind: str = "linear", empty: str = "inf") -> np.ndarray:
     """Positive linear eye depth (``inf`` where empty) from a depth buffer of the given kind.
 
-    See :func:`gbuffer_from_depth` for the kinds and ``empty``. Validates like it; returns
-    float32 unless ``depth`` is float64.
+    Validates like :func:`gbuffer_from_depth`.
+
+    Parameters
+    ----------
+    depth : (H, W) float array
+        The depth buffer, ``(H, W) = camera.shape``; NaN is refused.
+    camera : Camera
+        The camera it was rendered with (its ``near`` and ``far`` for the window kinds).
+    kind : {"linear", "eye_z", "window", "window_reversed"}
+        How the buffer stores depth (as in :func:`gbuffer_from_depth`).
+    empty : {"inf", "far"}
+        For linear kinds, what marks an empty pixel besides ``inf``: ``"far"`` also takes
+        the camera's far distance as empty.
+
+    Returns
+    -------
+    (H, W) ndarray
+        ``-z_eye`` (> 0, ``inf`` where empty), float32 unless ``depth`` is float64.
     """
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a Camera, got {type(camera).__name__}")

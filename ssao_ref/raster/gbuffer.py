@@ -16,7 +16,7 @@ __all__ = ["GBuffer"]
 class GBuffer:
     """Depth-peeled geometry buffers, front to back.
 
-    Attributes
+    Parameters
     ----------
     depth : (L, H, W) float32 (or float64)
         Positive linear eye depth ``-z_eye``; ``inf`` where the layer is empty. Layers are front
@@ -95,7 +95,18 @@ class GBuffer:
         return np.isfinite(self.depth)
 
     def layer(self, k: int) -> "GBuffer":
-        """A one-layer G-buffer holding layer ``k``."""
+        """A one-layer G-buffer holding layer ``k``.
+
+        Parameters
+        ----------
+        k : int
+            The layer, in ``[0, layers)``.
+
+        Returns
+        -------
+        GBuffer
+            One layer (views of this G-buffer's arrays), the same camera.
+        """
         k = check_int(k, "k", minimum=0, maximum=self.layers - 1)
         sl = slice(k, k + 1)
         err = None if self.depth_error is None else self.depth_error[sl]
@@ -118,7 +129,18 @@ class GBuffer:
         )
 
     def arrays(self, prefix: str = "") -> dict[str, np.ndarray]:
-        """The buffers by name, for saving: ``depth``, ``position``, ``normal``, ``face``."""
+        """The buffers by name, for saving: ``depth``, ``position``, ``normal``, ``face``.
+
+        Parameters
+        ----------
+        prefix : str
+            Put before every name (``"gbuffer_"``: ``gbuffer_depth``, ...).
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            The four arrays (not copied).
+        """
         return {
             prefix + "depth": self.depth,
             prefix + "position": self.position,

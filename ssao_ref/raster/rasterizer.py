@@ -5,14 +5,14 @@ loops are over clip planes, size classes, chunks of a size class, layers, and th
 rows of big triangles):
 
 1. ``world -> eye``; drop degenerate triangles (zero area, repeated or non-finite vertices)
-   with one warning that counts them (:mod:`~ssao_ref.raster._setup`, ``face_planes``).
-2. Clip (:mod:`~ssao_ref.raster._clip`): cull triangles wholly behind the near plane, beyond
+   with one warning that counts them (``ssao_ref.raster._setup``, ``face_planes``).
+2. Clip (``ssao_ref.raster._clip``): cull triangles wholly behind the near plane, beyond
    the far plane or outside a side plane; clip the rest against the near plane and a guard
    band (Sutherland-Hodgman, one plane at a time, each producing 0, 1 or 2 triangles).
 3. ``eye -> px``; snap the vertices to a 1/1024 pixel grid, so that edge functions are exact
    integers held in float64 and the top-left fill rule is exact: a pixel centre on an edge
    shared by two triangles belongs to exactly one of them.
-4. Set-up and stamp (:mod:`~ssao_ref.raster._setup`, :mod:`~ssao_ref.raster._stamp`): small
+4. Set-up and stamp (``ssao_ref.raster._setup``, ``ssao_ref.raster._stamp``): small
    triangles (pixel box below ``RasterTuning.dense_min_pixels``) are sorted by the size class
    of their box; for each class the candidate pixel centres of all its triangles are tested
    against the three edges (top-left rule) as one array, and the covered ones become a list
@@ -23,7 +23,7 @@ rows of big triangles):
    uint64 key ``(float32 depth bits << 32) | face``; positive float32 bit patterns sort like
    the numbers, so the minimum key is a depth test that also breaks ties by face:
    ``np.minimum.at`` for the fragment lists, one ``np.minimum`` per dense box.
-6. Peel (:mod:`~ssao_ref.raster._peel`): layer 0 is the minimum key per pixel; layer k+1 is
+6. Peel (``ssao_ref.raster._peel``): layer 0 is the minimum key per pixel; layer k+1 is
    the minimum among the keys exceeding layer k's at their pixel. The fragments and boxes are
    generated once.
 7. Fill: each layer's keys are unpacked into depth and face, and its normals (the faces'
@@ -157,7 +157,7 @@ class EyeSpaceMesh:
     resolution's half- and full-resolution buffers, or a guard band added later. The
     G-buffers are bitwise the ones of ``rasterize(mesh, camera)``.
 
-    Attributes
+    Parameters
     ----------
     eye_from_world : (4, 4) float64
         The pose (read-only).
@@ -166,6 +166,13 @@ class EyeSpaceMesh:
     n_degenerate : int
         Faces without a well-defined normal (zero area, repeated or non-finite vertices),
         dropped with a :class:`DegenerateTriangleWarning` by every :func:`rasterize` call.
+    _vertices_eye : tuple of 3 (V,) float64 arrays
+        Internal: the eye-space x, y and z of every vertex.
+    _shares : tuple
+        Internal: the drawable faces and their planes, one share per set-up thread.
+    _facing32 : (F + 1, 3) float32
+        Internal: each face's unit normal turned towards the camera, NaN at index -1 (so
+        that ``face == -1`` reads NaN).
     """
 
     eye_from_world: np.ndarray
@@ -201,6 +208,7 @@ def eye_space_mesh(mesh, camera: Camera, *, tuning: RasterTuning | None = None) 
     Returns
     -------
     EyeSpaceMesh
+        The posed mesh, usable by :func:`rasterize` with any camera of this pose.
 
     Examples
     --------
@@ -295,7 +303,7 @@ def rasterize(mesh, camera: Camera, *, layers: int = 1, tuning: RasterTuning | N
     float32) from the face's eye-space plane, ``1/depth = a x + b y + c``, so it is
     perspective-correct and agrees with a ray cast through the pixel centre to float32
     rounding. (Towards a plane's horizon the terms cancel: the float64 error of ``1/depth`` is
-    about 2^-52 (|a x| + |b y| + |c|), which stays below float32 rounding of the depth out to
+    about ``2^-52 (|a x| + |b y| + |c|)``, which stays below float32 rounding of the depth out to
     depths of about 10^8 times the plane's distance from the eye.) Triangles crossing the near
     plane are clipped; fragments beyond ``far`` (or beyond the largest float32, so that every
     stored depth is finite) are discarded. Degenerate triangles (area below 1e-12 of the
@@ -378,8 +386,12 @@ def _set_up(posed: EyeSpaceMesh, share: _Share, vc, camera: Camera, tuning: Rast
 class GBufferParams:
     """Parameters of the ``gbuffer`` stage.
 
-    layers : int    # [1, 64] depth-peeled layers
-    guard_band : int  # [0, ~] pixels added on each side (enlarged frustum, Bavoil & Sainz 2009)
+    Parameters
+    ----------
+    layers : int
+        Depth-peeled layers, in ``[1, 64]`` (default 1).
+    guard_band : int
+        Pixels added on each side (>= 0; an enlarged frustum, Bavoil & Sainz 2009).
     """
 
     layers: int = 1

@@ -4,7 +4,7 @@ The reference is what every screen-space kernel in this package is measured agai
 takes the estimand as parameters (DESIGN.md, "The reference estimands"):
 
 - ``weighting="cosine"``: ``O = (1/pi) * integral over the hemisphere of occ(w) cos(theta) dw``
-  (Lambertian AO, what GTAO estimates [3]_);
+  (Lambertian AO, what GTAO estimates [2]_);
   ``weighting="uniform"``: ``O = (1/2pi) * integral of occ(w) dw`` (what HBAO's
   ``AO = sin(theta_H) - sin(theta_T)`` integrates over directions [1]_, lecture slide
   "Calculate AO from those angles").
@@ -19,7 +19,7 @@ The defaults of :func:`reference_ao` and :func:`reference_ao_at` are the fields 
 
 Sampling
 --------
-Randomized quasi-Monte Carlo with independent replicates [4]_ (:mod:`ssao_ref.reference.qmc`). Each
+Randomized quasi-Monte Carlo with independent replicates [3]_ (:mod:`ssao_ref.reference.qmc`). Each
 point gets :data:`REPLICATES` independent Cranley-Patterson rotations (uniform random toroidal
 shifts) of one 2D Sobol' point set of ``samples // REPLICATES`` points; the shifts come from a
 counter-based hash of ``(seed, point index, replicate)``, so pixels are decorrelated, the
@@ -101,6 +101,15 @@ else: it imports no SciPy (the Sobol' points are built in, :mod:`ssao_ref.refere
 64 rays per pixel, 102k triangles (``benchmarks/bench_reference.py --cold``): of a 1.45 s first
 call, 0.09 s is the BVH build, 0.06-0.12 s the per-pixel setup, 1.21 s ray generation and
 tracing, 0.03 s the estimates.
+
+References
+----------
+.. [1] L. Bavoil, M. Sainz, R. Dimitrov. Image-space horizon-based ambient occlusion.
+   ACM SIGGRAPH 2008 Talks.
+.. [2] J. Jimenez, X. Wu, A. Pesce, A. Jarabo. Practical real-time strategies for accurate
+   indirect occlusion. SIGGRAPH 2016 Course: Physically Based Shading in Theory and Practice.
+.. [3] A. B. Owen. Monte Carlo theory, methods and examples, ch. 17 (randomized QMC,
+   replicated estimates).
 """
 
 from __future__ import annotations
@@ -171,7 +180,7 @@ _SINGLE_SAMPLE_STDERR = 0.5
 class ReferenceAO:
     """Ray-traced occlusion with its standard error.
 
-    Attributes
+    Parameters
     ----------
     occlusion : (N,) or (H, W) float64
         The estimate, 0 = open, 1 = fully blocked.
@@ -257,7 +266,31 @@ def _unit_normals(normals: np.ndarray, name: str) -> np.ndarray:
 # ------------------------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class ReferenceParams:
-    """Parameters of the ``reference`` stage, from a scene's ``[effects.reference]`` table."""
+    """Parameters of the ``reference`` stage, from a scene's ``[effects.reference]`` table.
+
+    Parameters
+    ----------
+    radius : float
+        In ``(0, inf]`` world units: a hit counts only at distance ``t < radius`` (default
+        inf).
+    samples : int
+        Rays per pixel (>= 1; the cap with ``target_stderr``; default 256).
+    weighting : {"cosine", "uniform"}
+        The estimand's hemisphere weighting (default ``"cosine"``).
+    falloff : {"none", "quadratic"}
+        A hit at ``t`` counts 1, or ``1 - (t / radius)^2`` (default ``"none"``).
+    target : {"mesh", "heightfield"}
+        The surface traced: the mesh, or layer 0's depth closed into a height field.
+    seed : int
+        The sampling pattern (>= 0).
+    target_stderr : float or None
+        Adaptive sampling: trace until each pixel's standard error is below it (> 0), at most
+        ``samples`` rays; None: exactly ``samples`` rays.
+    layer : int
+        The G-buffer layer whose surface is evaluated (>= 0; 0 for the height field).
+    bent_normal : bool
+        Also estimate the bent normal and its error bar in degrees.
+    """
 
     radius: float = math.inf  # (0, inf] world units: a hit counts only at t < radius
     samples: int = 256  # [1, ~] rays per pixel (the cap with target_stderr)
@@ -501,7 +534,7 @@ def reference_ao(
 class ReferenceRays(NamedTuple):
     """The rays :func:`reference_ao` traces, before tracing (for benchmarks and checks).
 
-    Attributes
+    Parameters
     ----------
     setup : ssao_ref.reference.rays.RaySetup
         Per-point origins, frames, ids and the estimand.

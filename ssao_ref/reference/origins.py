@@ -80,10 +80,10 @@ EMBREE_ERROR_ULPS = 32.0
 #: and 160x120) is ``1.9 u |p_eye|_inf`` (``corner``).
 GBUFFER_ERROR_ULPS = 6.0
 
-#: The facing ``v . n_i`` assumed for faces through the point that are not known (G-buffer
+#: The facing ``dot(v, n_i)`` assumed for faces through the point that are not known (G-buffer
 #: points, points with a direction towards free space): a face seen from ``v`` at
 #: ``asin(1/8) = 7.2`` degrees or more is cleared by the full bound, more grazing ones by a
-#: fraction ``8 v . n_i`` of it. The move ``d = 8 c`` stays far below any feature a G-buffer
+#: fraction ``8 dot(v, n_i)`` of it. The move ``d = 8 c`` stays far below any feature a G-buffer
 #: resolves (``2**-16`` of the scene size with ``c = 32 u S``).
 MIN_FACING = 1.0 / 8.0
 
@@ -132,6 +132,7 @@ def offset_origins(points, normals, towards, bound, facing=None):
     Returns
     -------
     (N, 3) float64
+        The ray origins ``o``, in the points' frame.
     """
     f = MIN_FACING if facing is None else np.fmax(facing, MIN_FACING)  # nan: unknown
     d = bound / f
@@ -156,7 +157,18 @@ def offset_origins(points, normals, towards, bound, facing=None):
 def max_offset(bound):
     """The largest distance ``|o - p| <= d + a <= bound (1 / MIN_FACING + 1)`` of an origin from
     its point (:func:`offset_origins`): hit distances and the point's position shift by at
-    most this."""
+    most this.
+
+    Parameters
+    ----------
+    bound : float or array
+        The error bound ``c`` (:func:`error_bound`).
+
+    Returns
+    -------
+    float or array
+        ``bound (1 / MIN_FACING + 1)``, the same shape.
+    """
     return np.asarray(bound, dtype=np.float64) * (1.0 / MIN_FACING + 1.0)
 
 
@@ -176,7 +188,9 @@ def vertex_free_directions(vertices, faces, points, normals):
     Parameters
     ----------
     vertices : (V, 3) float64
+        The mesh's vertex positions.
     faces : (F, 3) int
+        Its triangles (vertex indices, counter-clockwise on the free side).
     points : (N, 3) float64
         A point is a vertex when it equals one (as float64): pass ``mesh.vertices`` itself for
         per-vertex AO. Vertices with equal coordinates are one vertex (the faces of all of

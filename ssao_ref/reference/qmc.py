@@ -15,7 +15,7 @@ This module holds those pieces; :mod:`ssao_ref.reference.rays` assembles them in
   (cosine: Malley's method, pdf ``cos(theta) / pi``; uniform: pdf ``1 / (2 pi)``).
 - :func:`tangent_frames`: an orthonormal basis around each normal (Duff et al. [3]_).
 
-``scipy.stats.qmc`` is imported only when a point set longer than :data:`_SOBOL_BUILTIN_LOG2`
+``scipy.stats.qmc`` is imported only when a point set longer than ``_SOBOL_BUILTIN_LOG2``
 is first asked for (its import costs ~0.3 s, more than tracing a small image): shorter sets
 come from the direction numbers below, which are the first ones of the Joe-Kuo table that
 SciPy uses, so both give the same bits (tested).
@@ -46,7 +46,25 @@ __all__ = [
 
 
 def mix64(x: np.ndarray) -> np.ndarray:
-    """splitmix64 finalizer [2]_, a bijective hash, in place on a uint64 array (returned)."""
+    """The splitmix64 finalizer, a bijective hash, in place on a uint64 array (returned).
+
+    splitmix64 is Steele, Lea and Flood's generator [1]_; its finalizer mixes the bits of a
+    64-bit counter.
+
+    Parameters
+    ----------
+    x : uint64 array
+        The values hashed, overwritten.
+
+    Returns
+    -------
+    uint64 array
+        ``x`` itself, holding the hashes.
+
+    References
+    ----------
+    .. [1] Steele, Lea, Flood. Fast splittable pseudorandom number generators. OOPSLA 2014.
+    """
     t = x >> np.uint64(30)
     x ^= t
     x *= np.uint64(0xBF58476D1CE4E5B9)
@@ -163,9 +181,15 @@ def sobol_points(m: int) -> np.ndarray:
 def base_points(n: int):
     """The first ``n`` Sobol' points as the ray generator uses them.
 
+    Parameters
+    ----------
+    n : int
+        The number of points (>= 0).
+
     Returns
     -------
     u1 : (n,) float32
+        The points' first coordinates, in ``[0, 1)``.
     cos_phi, sin_phi : (n,) float32
         ``cos(2 pi u2)``, ``sin(2 pi u2)``, computed in float64 and rounded.
     """
@@ -210,7 +234,9 @@ def hemisphere_map(u1: np.ndarray, weighting: str, r: np.ndarray, z: np.ndarray)
 
 
 def tangent_frames(n: np.ndarray):
-    """Orthonormal ``t1, t2`` with ``t1 x t2 = n`` for unit normals, branchless [3]_.
+    """Orthonormal ``t1, t2`` with ``t1 x t2 = n`` for unit normals, branchless.
+
+    Duff et al.'s construction [1]_, its sign of ``n_z`` taken with ``numpy.where`` (no branch).
 
     Parameters
     ----------
@@ -221,6 +247,10 @@ def tangent_frames(n: np.ndarray):
     -------
     t1, t2 : (3, N) float
         As rows (component-major, as the ray generator reads them).
+
+    References
+    ----------
+    .. [1] Duff et al. Building an orthonormal basis, revisited. JCGT 6(1), 2017.
     """
     n0, n1, n2 = n[:, 0], n[:, 1], n[:, 2]
     sign = np.where(n2 >= 0.0, 1.0, -1.0)

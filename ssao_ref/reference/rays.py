@@ -21,11 +21,11 @@ Performance
 Embree's own time per ray is the floor (``benchmarks/bench_reference.py`` compares the whole
 call with raw embreex ``OCCLUDED`` queries on the same rays); around it:
 
-- rays are made in tasks of :attr:`RayTuning.task_rays`, laid out (replicate, sample, point)
+- rays are made in tasks of ``RayTuning.task_rays``, laid out (replicate, sample, point)
   so every NumPy pass runs over rows of points, in float32, in place into per-thread buffers
   that are reused from task to task (:class:`Workspace`); directions go to Embree as the
   transpose of a ``(3, n)`` array (no interleaving copy);
-- one thread generates at a time (:data:`_GEN_LOCK`) while the other traces: two threads
+- one thread generates at a time (``_GEN_LOCK``) while the other traces: two threads
   running NumPy at once fight over the GIL;
 - the per-(point, replicate) work (hash shifts, the azimuth rotation, in float32) is done
   per task, on the tracing threads; the per-point setup and the estimates run in blocks on
@@ -66,7 +66,7 @@ __all__ = [
 class RayTuning:
     """Speed knobs of the ray generator; no answer depends on them (tested).
 
-    Attributes
+    Parameters
     ----------
     task_rays : int
         Rays per tracing task, the unit of work a thread generates and traces at once,
@@ -97,7 +97,18 @@ DEFAULT_TUNING = RayTuning()
 # ------------------------------------------------------------------------------- row helpers
 def row_norms(x: np.ndarray) -> np.ndarray:
     """``np.linalg.norm(x, axis=1)`` of (N, 3) ``x``, bit for bit (the same sums in the same
-    order), by columns: a reduction over a length-3 axis measured 3x slower."""
+    order), by columns: a reduction over a length-3 axis measured 3x slower.
+
+    Parameters
+    ----------
+    x : (N, 3) float array
+        The rows.
+
+    Returns
+    -------
+    (N,) array of x's dtype
+        Each row's Euclidean norm.
+    """
     s = x[:, 0] * x[:, 0]
     s += x[:, 1] * x[:, 1]
     s += x[:, 2] * x[:, 2]
@@ -105,7 +116,18 @@ def row_norms(x: np.ndarray) -> np.ndarray:
 
 
 def row_absmax(x: np.ndarray) -> np.ndarray:
-    """``np.max(np.abs(x), axis=1)`` of (N, 3) ``x`` by columns (measured 8x faster)."""
+    """``np.max(np.abs(x), axis=1)`` of (N, 3) ``x`` by columns (measured 8x faster).
+
+    Parameters
+    ----------
+    x : (N, 3) float array
+        The rows.
+
+    Returns
+    -------
+    (N,) array of x's dtype
+        Each row's largest absolute component.
+    """
     m = np.abs(x[:, 0])
     np.maximum(m, np.abs(x[:, 1]), out=m)
     np.maximum(m, np.abs(x[:, 2]), out=m)
@@ -114,7 +136,20 @@ def row_absmax(x: np.ndarray) -> np.ndarray:
 
 def rotate(rot: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``x @ rot.T`` for (N, 3) ``x``, as three axpys per output column (BLAS matmul on (N, 3)
-    measured 7x slower here, on a busy 2-core machine; (N, 1) x (3,) broadcasts 3x slower)."""
+    measured 7x slower here, on a busy 2-core machine; (N, 1) x (3,) broadcasts 3x slower).
+
+    Parameters
+    ----------
+    rot : (3, 3) float array
+        The rotation (or any 3x3 matrix) applied to each row.
+    x : (N, 3) float array
+        The rows.
+
+    Returns
+    -------
+    (N, 3) array
+        ``x @ rot.T``, in the common dtype of ``x`` and ``rot``.
+    """
     out = np.empty(x.shape, dtype=np.result_type(x, rot))
     for i in range(3):
         col = x[:, 0] * rot[i, 0]
@@ -130,6 +165,20 @@ def by_blocks(fn, n: int, tuning: RayTuning = DEFAULT_TUNING) -> list:
     For the per-point passes before and after tracing (setup, estimates): every point's
     values depend on that point alone, so blocking changes no bits, and the blocks' arrays
     stay in cache. Blocks have ``tuning.block_points`` points.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(a, b)``, the work on points ``a:b``.
+    n : int
+        The number of points (>= 0).
+    tuning : RayTuning
+        Gives the block size.
+
+    Returns
+    -------
+    list
+        ``fn``'s results, in block order.
     """
     step = tuning.block_points
     bounds = [(a, min(a + step, n)) for a in range(0, n, step)]
@@ -141,19 +190,26 @@ def by_blocks(fn, n: int, tuning: RayTuning = DEFAULT_TUNING) -> list:
 class RaySetup:
     """Everything a tracing task needs, precomputed per point (float32 for Embree).
 
-    Attributes
+    Parameters
     ----------
     scene : ssao_ref.reference.raytrace.TraceScene
+        The Embree scene the rays are traced on.
     origin : (N, 3) float32
         Ray origins in the Embree frame (``scene.shift`` subtracted).
     frame : (3, 3, N) float32
         ``t1, t2, normal`` (first axis), components (second axis).
     ids : (N,) int64
         Point ids seeding the Cranley-Patterson shifts.
-    seed, replicates : int
+    seed : int
+        The reference's seed (>= 0).
+    replicates : int
+        ``M``, the randomized-QMC replicates per point (>= 1).
     weighting : {"cosine", "uniform"}
+        The hemisphere's sampling density.
     falloff : {"none", "quadratic"}
+        The hit weight: 1, or ``1 - (t / radius)^2``.
     radius : float
+        The occlusion radius (world units, > 0; Embree's ``tfar``).
     bent_normal : bool
         Also sum each ray's unoccluded vector (:func:`bent_vectors`).
     """
@@ -177,6 +233,7 @@ def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff
     Parameters
     ----------
     scene : ssao_ref.reference.raytrace.TraceScene
+        The Embree scene the rays will be traced on.
     origins_local : (N, 3) float
         Ray origins in the Embree frame (``scene.shift`` already subtracted), rounded to
         float32 here.
@@ -187,12 +244,14 @@ def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff
     radius, weighting, falloff, seed, replicates
         The estimand and the sampling (:mod:`ssao_ref.reference.estimator`).
     tuning : RayTuning
+        The block size of the per-point pass (no answer depends on it).
     bent_normal : bool
         Also sum the rays' unoccluded vectors (:func:`trace_task`).
 
     Returns
     -------
     RaySetup
+        The float32 per-point inputs.
     """
     n_points = len(origins_local)
     origin = np.empty((n_points, 3), dtype=np.float32)
@@ -234,7 +293,22 @@ class Workspace(threading.local):
         self.buffers: dict = {}
 
     def get(self, name: str, shape: tuple, dtype) -> np.ndarray:
-        """A ``shape`` view of the thread's buffer ``name`` (contents undefined)."""
+        """A ``shape`` view of the thread's buffer ``name`` (contents undefined).
+
+        Parameters
+        ----------
+        name : str
+            The buffer's name (one buffer per name and thread).
+        shape : tuple of int
+            The view's shape.
+        dtype : numpy dtype
+            Its dtype (a buffer of another dtype is replaced).
+
+        Returns
+        -------
+        numpy.ndarray
+            The view, valid until the next request of ``name`` in this thread.
+        """
         size = math.prod(shape)
         buf = self.buffers.get(name)
         if buf is None or buf.size < size or buf.dtype != dtype:
@@ -259,6 +333,7 @@ def task_rays(s: RaySetup, pts: np.ndarray, k0: int, k1: int, ws: Workspace | No
     Parameters
     ----------
     s : RaySetup
+        The per-point inputs (:func:`make_setup`).
     pts : (P,) int
         Indices into the setup's points.
     k0, k1 : int
@@ -350,7 +425,7 @@ def _task_rays_kernel(s, pts, k0, k1, ws, own):
 #: Fixed-point quantum of the bent-normal sums: each ray's unoccluded vector (components in
 #: [-1, 1]) is rounded to a multiple of 2**-38, far below the float32 rounding of its direction
 #: (2**-24). The rounded values are integers times the quantum, so their sums are exact in
-#: float64 (up to 2**15 rays per run: :data:`_BENT_RUN`) and in int64: the same in any order.
+#: float64 (up to 2**15 rays per run: ``_BENT_RUN``) and in int64: the same in any order.
 BENT_QUANTUM = 2.0**-38
 
 #: Sobol' points per (replicate, point) summed in float64 at once: ``2**15 * 2**38 = 2**53``,
@@ -442,6 +517,7 @@ def trace_task(s: RaySetup, task):
     Parameters
     ----------
     s : RaySetup
+        The per-point inputs (:func:`make_setup`).
     task : (pts, k0, k1)
         As made by :func:`tasks`.
 
@@ -491,9 +567,11 @@ def tasks(active: np.ndarray, replicates: int, k0: int, k1: int,
     active : (P,) int
         The points to trace, in order.
     replicates : int
+        ``M``, the replicates per point (each traces the same Sobol' range).
     k0, k1 : int
         Sobol' points ``k0:k1`` of each replicate.
     tuning : RayTuning
+        Gives the task size ``task_rays`` (no answer depends on it).
 
     Yields
     ------
@@ -516,14 +594,17 @@ def trace_sums(s: RaySetup, active: np.ndarray, k0: int, k1: int, sums: np.ndarr
     Parameters
     ----------
     s : RaySetup
+        The per-point inputs (:func:`make_setup`).
     active : (P,) int
         Points to trace.
     k0, k1 : int
+        The Sobol' point range of each replicate, ``0 <= k0 < k1``.
     sums : (N, M) float64
         Per (point, replicate) sums, updated in place, in task order (deterministic).
     bar : tqdm progress bar, optional
         Updated with the rays traced.
     tuning : RayTuning
+        The task size (no answer depends on it).
     bent_sums : (N, M, 3) int64, optional
         With ``s.bent_normal`` (then required): the bent-vector sums, updated in place.
     """

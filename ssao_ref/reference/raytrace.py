@@ -84,7 +84,7 @@ def _pool() -> ThreadPoolExecutor:
 class TraceScene:
     """A committed Embree scene of one triangle mesh.
 
-    Attributes
+    Parameters
     ----------
     embree : embreex.rtcore_scene.EmbreeScene
         The scene; its vertices are ``vertices - shift`` in float32.
@@ -104,7 +104,7 @@ class TraceScene:
 class Hits(NamedTuple):
     """First hits of a batch of rays.
 
-    Attributes
+    Parameters
     ----------
     t : (n,) float64
         Hit distance along the (not necessarily unit) direction, in units of ``|direction|``;
@@ -134,6 +134,7 @@ def build_scene(vertices, faces, *, shift=None) -> TraceScene:
     Returns
     -------
     TraceScene
+        The committed scene, with its shift and extent.
     """
     from embreex import mesh_construction, rtcore_scene
 
@@ -200,7 +201,7 @@ def cached_scene(vertices, faces, *, shift=None) -> TraceScene:
     -----
     The key is the content (vertex and face values, shift), not the identity of the mesh
     object: a mesh edited in place gets a new scene, and two equal meshes share one. The last
-    :data:`_CACHE_SIZE` scenes are kept (least recently used first out).
+    ``_CACHE_SIZE`` scenes are kept (least recently used first out).
     """
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces)
@@ -269,6 +270,20 @@ def map_ordered(fn, tasks, *, window: int | None = None):
     At most ``window`` tasks (default ``4 * THREADS``) are in flight, so memory is bounded by a
     few tasks' worth of rays however many tasks there are. Results come back in submission
     order, which keeps any accumulation over them deterministic.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(task)``, run on the pool's threads.
+    tasks : iterable
+        The tasks, consumed lazily.
+    window : int, optional
+        The most tasks in flight at once (>= 1; default ``4 * THREADS``).
+
+    Yields
+    ------
+    object
+        ``fn(task)``, in task order.
     """
     from collections import deque
 
@@ -293,6 +308,7 @@ def first_hits(scene: TraceScene, origins, dirs, tfar=None) -> Hits:
     Parameters
     ----------
     scene : TraceScene
+        The Embree scene (:func:`build_scene`).
     origins : (n, 3) float
         Ray origins in the caller's (unshifted) coordinates.
     dirs : (n, 3) float

@@ -25,7 +25,7 @@ pixel's direction scaled to ``z = -1``, ``s`` the pixel size at depth 1).
 
 A pixel whose depth matches no hit (the buffer shows a surface the mesh does not have there,
 or the mesh a surface in front of the buffer's beyond the bound) is a *mismatch*: it is
-reported (:attr:`MeshSurface.matched`, :attr:`MeshSurface.offset`), never traced from the
+reported (``MeshSurface.matched``, ``MeshSurface.offset``), never traced from the
 buffer's own point. The reference traces it from the hit nearest to the buffer's depth, or
 not at all when the ray misses the mesh, and says so.
 """
@@ -43,7 +43,7 @@ __all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "VERTEX_ULPS", "MAX_HITS"]
 
 #: The bound's factor on the depth gradient, in pixels. Rounding a vertex to a 1/256 px grid
 #: moves it by at most 1/512 px per axis, which moves the depth plane at a pixel centre by at
-#: most (|dz/dx| + |dz/dy|) / 512 to first order; a GPU's float32 plane set-up adds to that, so
+#: most ``(|dz/dx| + |dz/dy|) / 512`` to first order; a GPU's float32 plane set-up adds to that, so
 #: the bound is two whole steps (four times the first-order bound).
 SNAP_PX = 2.0 / 256.0
 
@@ -72,7 +72,7 @@ _F32_REL = 4.0 * 2.0**-24
 class MeshSurface:
     """The mesh surface under each covered pixel of one G-buffer layer.
 
-    Attributes
+    Parameters
     ----------
     pixels : (N,) int64
         Flat indices ``y * W + x`` of the covered pixels.
@@ -104,7 +104,20 @@ class MeshSurface:
     shape: tuple[int, int]
 
     def image(self, values, fill) -> np.ndarray:
-        """``(H, W)`` image of per-pixel ``values`` (N,), ``fill`` where not covered."""
+        """``(H, W)`` image of per-pixel ``values`` (N,), ``fill`` where not covered.
+
+        Parameters
+        ----------
+        values : (N,) array
+            One value per covered pixel, in the order of ``pixels``.
+        fill : scalar
+            The value of the pixels not covered.
+
+        Returns
+        -------
+        (H, W) array
+            The image, in ``values``' dtype.
+        """
         values = np.asarray(values)
         out = np.full(self.shape[0] * self.shape[1], fill, dtype=values.dtype)
         out[self.pixels] = values

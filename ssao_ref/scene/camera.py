@@ -199,6 +199,18 @@ class Camera:
         it is a read-only array shared by every camera of the same size and field of view
         (cached: the directions do not depend on where the camera is), for callers that only
         read it.
+
+        Parameters
+        ----------
+        dtype : numpy dtype
+            float64 (default) or float32 (the float64 directions rounded).
+        writeable : bool
+            Return a fresh array (True) or the shared read-only one (False).
+
+        Returns
+        -------
+        (H, W, 3) array
+            The directions ``(u, v, -1)``.
         """
         dirs = _pixel_directions(self, np.dtype(dtype).str)
         return dirs.copy() if writeable else dirs
@@ -215,6 +227,16 @@ class Camera:
 
         ``inf`` (empty) depth gives NaN positions. The dtype follows ``depth`` (float32 unless
         float64).
+
+        Parameters
+        ----------
+        depth : (..., H, W) array
+            Linear depth ``-z_eye`` (inf: empty), e.g. a stack of layers.
+
+        Returns
+        -------
+        (..., H, W, 3) array
+            The eye-space positions.
         """
         depth = np.asarray(depth)
         if depth.shape[-2:] != self.shape:
@@ -227,7 +249,19 @@ class Camera:
         return pos
 
     def project_eye(self, position_eye) -> np.ndarray:
-        """Pixel coordinates ``(..., 2)`` as ``(x, y)`` of eye-space points ``(..., 3)``."""
+        """Pixel coordinates ``(..., 2)`` as ``(x, y)`` of eye-space points ``(..., 3)``.
+
+        Parameters
+        ----------
+        position_eye : (..., 3) array_like
+            Eye-space points in front of the eye (``z < 0``).
+
+        Returns
+        -------
+        (..., 2) float64 array
+            ``(x, y)`` in pixels (x right, y down; pixel ``(y, x)`` centred at
+            ``(x + 0.5, y + 0.5)``).
+        """
         p = np.asarray(position_eye, dtype=np.float64)
         depth = -p[..., 2]
         f = self.focal_px
@@ -242,6 +276,16 @@ class Camera:
         Its central ``W x H`` pixels are this camera's pixels (same centres, same size, up to
         float rounding of the field of view, ~1e-15 relative); the lecture's "(W+B) x (H+B)"
         counts both sides, so ``B = 2b``.
+
+        Parameters
+        ----------
+        b : int
+            Pixels added on each side (>= 0; 0 returns this camera).
+
+        Returns
+        -------
+        Camera
+            The enlarged camera (its ``guard_band`` grows by ``b``).
         """
         b = check_int(b, "b", minimum=0)
         if b == 0:
@@ -266,6 +310,16 @@ class Camera:
         images map onto each other about the common image centre; see the ``scale`` argument
         of :func:`ssao_ref.joint_bilateral_upsample`). Defined for a camera without a guard
         band; add one to the result with :meth:`with_guard_band`.
+
+        Parameters
+        ----------
+        factor : int
+            The downsampling factor (>= 1; 1 returns this camera).
+
+        Returns
+        -------
+        Camera
+            The low-resolution camera.
         """
         factor = check_int(factor, "factor", minimum=1)
         if self.guard_band:
@@ -301,5 +355,16 @@ class Camera:
         )
 
     def resized(self, width: int, height: int) -> "Camera":
-        """The same view at another resolution (the vertical field of view is kept)."""
+        """The same view at another resolution (the vertical field of view is kept).
+
+        Parameters
+        ----------
+        width, height : int
+            The new image size in pixels.
+
+        Returns
+        -------
+        Camera
+            The resized camera.
+        """
         return replace(self, width=width, height=height)

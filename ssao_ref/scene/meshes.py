@@ -48,8 +48,9 @@ def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
     Returns
     -------
     vertices : (V, 3) float64
+        The vertex positions.
     faces : (F, 3) int64
-        Every index in ``[0, V)``; ``F`` may be 0.
+        Vertex indices of each triangle, every one in ``[0, V)``; ``F`` may be 0.
 
     Raises
     ------
@@ -83,7 +84,18 @@ def mesh_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
 
 def concatenate(parts) -> trimesh.Trimesh:
     """Join meshes without any processing: each part's faces keep their order, offset by the
-    vertices of the parts before it (``trimesh.util.concatenate`` may merge or reorder)."""
+    vertices of the parts before it (``trimesh.util.concatenate`` may merge or reorder).
+
+    Parameters
+    ----------
+    parts : iterable of trimesh.Trimesh
+        The meshes, in order (at least one).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        One mesh with every part's vertices and faces (not processed).
+    """
     vertices, faces, offset = [], [], 0
     for m in parts:
         vertices.append(np.asarray(m.vertices, dtype=np.float64))
@@ -93,7 +105,18 @@ def concatenate(parts) -> trimesh.Trimesh:
 
 
 def plane(size=(1.0, 1.0)) -> trimesh.Trimesh:
-    """A ``size[0] x size[1]`` quad in the XZ plane facing +Y (two triangles)."""
+    """A ``size[0] x size[1]`` quad in the XZ plane facing +Y (two triangles).
+
+    Parameters
+    ----------
+    size : (float, float)
+        Its full extents along X and Z (world units), centred on the origin.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The quad.
+    """
     sx, sz = size[0] / 2.0, size[1] / 2.0
     vertices = np.array([[-sx, 0, -sz], [sx, 0, -sz], [sx, 0, sz], [-sx, 0, sz]], dtype=float)
     faces = np.array([[0, 2, 1], [0, 3, 2]])  # counter-clockwise seen from +Y
@@ -101,12 +124,36 @@ def plane(size=(1.0, 1.0)) -> trimesh.Trimesh:
 
 
 def box(extents=(1.0, 1.0, 1.0)) -> trimesh.Trimesh:
-    """An axis-aligned box with the given full extents (12 triangles)."""
+    """An axis-aligned box with the given full extents (12 triangles).
+
+    Parameters
+    ----------
+    extents : (float, float, float)
+        Its full sizes along X, Y and Z (world units), centred on the origin.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The box.
+    """
     return trimesh.creation.box(extents=extents)
 
 
 def sphere(radius=1.0, subdivisions=3) -> trimesh.Trimesh:
-    """An icosphere (``20 * 4**subdivisions`` triangles)."""
+    """An icosphere (``20 * 4**subdivisions`` triangles).
+
+    Parameters
+    ----------
+    radius : float
+        Its radius (world units), centred on the origin.
+    subdivisions : int
+        Subdivisions of the icosahedron (>= 0).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The sphere.
+    """
     return trimesh.creation.icosphere(subdivisions=subdivisions, radius=radius)
 
 
@@ -116,17 +163,62 @@ def _y_up(m: trimesh.Trimesh) -> trimesh.Trimesh:
 
 
 def cylinder(radius=0.5, height=1.0, sections=32) -> trimesh.Trimesh:
-    """A closed cylinder along Y, centred on the origin."""
+    """A closed cylinder along Y, centred on the origin.
+
+    Parameters
+    ----------
+    radius : float
+        Its radius (world units).
+    height : float
+        Its length along Y (world units).
+    sections : int
+        Segments of its circumference.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The cylinder.
+    """
     return _y_up(trimesh.creation.cylinder(radius=radius, height=height, sections=sections))
 
 
 def capsule(radius=0.5, height=1.0) -> trimesh.Trimesh:
-    """A capsule along Y; ``height`` is the distance between the cap centres."""
+    """A capsule along Y; ``height`` is the distance between the cap centres.
+
+    Parameters
+    ----------
+    radius : float
+        The radius of its body and caps (world units).
+    height : float
+        The distance between the cap centres (world units).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The capsule, centred on the origin.
+    """
     return _y_up(trimesh.creation.capsule(height=height, radius=radius))
 
 
 def torus(major_radius=1.0, minor_radius=0.25, major_sections=32, minor_sections=16):
-    """A torus lying in the XZ plane."""
+    """A torus lying in the XZ plane.
+
+    Parameters
+    ----------
+    major_radius : float
+        The radius of the ring's centre circle (world units).
+    minor_radius : float
+        The radius of the tube (world units).
+    major_sections : int
+        Segments around the ring.
+    minor_sections : int
+        Segments around the tube.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The torus, centred on the origin.
+    """
     return _y_up(
         trimesh.creation.torus(
             major_radius=major_radius,

@@ -58,7 +58,21 @@ __all__ = ["Scene", "load_scene", "parse_scene", "builtin_scene", "builtin_scene
 
 @dataclass(frozen=True)
 class Scene:
-    """A world-space mesh, a camera and the effects (name -> parameter table) it calls for."""
+    """A world-space mesh, a camera and the effects (name -> parameter table) it calls for.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        The scene's geometry, in world space.
+    camera : Camera
+        The view rendered.
+    effects : dict of str to dict
+        The effects the scene calls for, each with its parameter table (``[effects.NAME]``).
+    name : str
+        The scene's name (a scene file's stem unless it sets one).
+    description : str
+        One line about the scene.
+    """
 
     mesh: trimesh.Trimesh
     camera: Camera
@@ -67,7 +81,18 @@ class Scene:
     description: str = ""
 
     def with_size(self, width: int, height: int) -> "Scene":
-        """The same scene rendered at another resolution."""
+        """The same scene rendered at another resolution.
+
+        Parameters
+        ----------
+        width, height : int
+            The new image size in pixels (the vertical field of view is kept).
+
+        Returns
+        -------
+        Scene
+            The scene with the resized camera.
+        """
         return replace(self, camera=self.camera.resized(width, height))
 
 
@@ -226,7 +251,23 @@ def _camera(table: Any) -> Camera:
 
 
 def parse_scene(data: dict, *, base_dir: str | Path | None = None, where: str = "scene") -> Scene:
-    """Build a :class:`Scene` from parsed TOML data (mesh files relative to ``base_dir``)."""
+    """Build a :class:`Scene` from parsed TOML data (mesh files relative to ``base_dir``).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed scene file: ``name``, ``description``, ``[camera]``, ``[[mesh]]`` and
+        ``[effects.NAME]`` tables.
+    base_dir : str or path, optional
+        The folder mesh files are relative to.
+    where : str
+        What the data is, for error messages (the file's path).
+
+    Returns
+    -------
+    Scene
+        The scene, its effects' parameters checked.
+    """
     if not isinstance(data, dict):
         raise ValueError(f"{where} must be a table, got {type(data).__name__}")
     for key in data:
@@ -279,6 +320,16 @@ def parse_scene(data: dict, *, base_dir: str | Path | None = None, where: str = 
 def load_scene(path) -> Scene:
     """Read a TOML scene file. Mesh files are relative to the scene file's folder.
 
+    Parameters
+    ----------
+    path : str or path
+        The ``.toml`` scene file.
+
+    Returns
+    -------
+    Scene
+        The scene (named after the file's stem unless it names itself).
+
     Raises
     ------
     ValueError
@@ -311,7 +362,18 @@ def builtin_scene_names() -> list[str]:
 
 
 def builtin_scene(name: str = "default") -> Scene:
-    """A scene that ships with the package (see :func:`builtin_scene_names`)."""
+    """A scene that ships with the package (see :func:`builtin_scene_names`).
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`builtin_scene_names`.
+
+    Returns
+    -------
+    Scene
+        The scene.
+    """
     names = builtin_scene_names()
     if name not in names:
         raise ValueError(f"unknown built-in scene {name!r}; built-in scenes: {', '.join(names)}")

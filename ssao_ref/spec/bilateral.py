@@ -77,14 +77,40 @@ def g_d(dy, dx, sigma_spatial: float) -> float:
     """Slide "Bilateral Filtering": "g_d [...] is the usual Gaussian filter coefficients",
     ``exp(-|p' - p|^2 / (2 sigma_s^2))`` of the offset ``p' - p = (dy, dx)`` (in pixels; may be
     fractional). Its normalising constant is left out: it cancels in ``1 / k(p)``.
-    ``sigma_spatial = inf`` gives 1 (a box)."""
+    ``sigma_spatial = inf`` gives 1 (a box).
+
+    Parameters
+    ----------
+    dy, dx : float
+        The offset ``p' - p`` (pixels, row and column).
+    sigma_spatial : float
+        The Gaussian's standard deviation ``sigma_s`` (pixels, > 0; ``inf`` allowed).
+
+    Returns
+    -------
+    float
+        The weight, in ``(0, 1]``.
+    """
     return math.exp(-(dy * dy + dx * dx) / (2.0 * sigma_spatial * sigma_spatial))
 
 
 def g_r(a_p: float, a_q: float, sigma_range: float) -> float:
     """Slide "Bilateral Filtering": ``g_r(A_p - A_p')``, "based on the distance between the pixel
     values": the Gaussian ``exp(-(A_p - A_p')^2 / (2 sigma_r^2))`` (Tomasi and Manduchi).
-    ``sigma_range = inf`` gives 1."""
+    ``sigma_range = inf`` gives 1.
+
+    Parameters
+    ----------
+    a_p, a_q : float
+        The centre's value ``A_p`` and the neighbour's ``A_p'``.
+    sigma_range : float
+        The Gaussian's standard deviation ``sigma_r`` (image units, > 0; ``inf`` allowed).
+
+    Returns
+    -------
+    float
+        The weight, in ``[0, 1]``.
+    """
     diff = a_p - a_q
     return math.exp(-diff * diff / (2.0 * sigma_range * sigma_range))
 
@@ -98,7 +124,18 @@ def is_empty(z) -> bool:
 def empty_pixels_give_no_weight(z_p, z_q) -> bool:
     """Deviation: a neighbour or a centre without a surface takes part in no sum, whatever
     ``g_r`` would say: ``g_r = 0`` when ``Z_p`` or ``Z_p'`` is empty. So an empty centre has
-    ``k(p) = 0`` (:func:`normalise`)."""
+    ``k(p) = 0`` (:func:`normalise`).
+
+    Parameters
+    ----------
+    z_p, z_q : float
+        The depths of the centre ``Z_p`` and of the neighbour ``Z_p'`` (inf: empty).
+
+    Returns
+    -------
+    bool
+        True when either is empty (the pair's weight is then 0).
+    """
     return is_empty(z_p) or is_empty(z_q)
 
 
@@ -117,6 +154,21 @@ def step_range(z_p, z_q, depth_threshold: float, relative: bool) -> float:
       ``z_p`` and ``z_q`` are numpy scalars of that dtype (the guide is converted to it), the
       threshold is rounded to it, ``Z_p - Z_p'`` and ``threshold * Z_p`` are rounded to it.
       The decision is then a property of the stored numbers, not of a precision chosen here.
+
+    Parameters
+    ----------
+    z_p, z_q : numpy floating scalar
+        The depths of the centre ``Z_p`` (> 0) and of the neighbour ``Z_p'``, in the image's
+        dtype.
+    depth_threshold : float
+        The threshold: a depth difference (``relative=False``) or a fraction of ``Z_p``.
+    relative : bool
+        Measure the difference relative to ``Z_p``.
+
+    Returns
+    -------
+    float
+        1.0 when the pixels mix, else 0.0.
     """
     dtype = type(z_p)
     limit = dtype(depth_threshold) * z_p if relative else dtype(depth_threshold)
@@ -126,7 +178,23 @@ def step_range(z_p, z_q, depth_threshold: float, relative: bool) -> float:
 def gaussian_depth_range(z_p, z_q, sigma_range: float, relative: bool) -> float:
     """Deviation (opt-in, ``range="gaussian"``): the Gaussian ``g_r`` of the bilateral slide
     applied to the depth difference instead of the step, ``exp(-d^2 / (2 sigma_r^2))`` with
-    ``d = Z_p - Z_p'`` or, if ``relative``, ``d = (Z_p - Z_p') / Z_p``."""
+    ``d = Z_p - Z_p'`` or, if ``relative``, ``d = (Z_p - Z_p') / Z_p``.
+
+    Parameters
+    ----------
+    z_p, z_q : float
+        The depths of the centre ``Z_p`` (> 0) and of the neighbour ``Z_p'``.
+    sigma_range : float
+        The Gaussian's standard deviation, in depth units or (``relative``) as a fraction of
+        ``Z_p``.
+    relative : bool
+        Measure the difference relative to ``Z_p``.
+
+    Returns
+    -------
+    float
+        The weight, in ``[0, 1]``.
+    """
     d = float(z_p) - float(z_q)
     if relative:
         d /= float(z_p)
@@ -150,7 +218,22 @@ def border_index(i: int, n: int, border: str) -> int:
     pixels when ``i`` is outside ``[0, n)``; both the value and the guide are read there.
     ``numpy.pad``'s modes: ``"reflect"`` mirrors about the edge pixel without repeating it
     (d c b | a b c d | c b a), ``"symmetric"`` repeats it (c b a | a b c d | d c b), ``"edge"``
-    clamps, ``"wrap"`` is periodic; far outside, the mirror images repeat periodically."""
+    clamps, ``"wrap"`` is periodic; far outside, the mirror images repeat periodically.
+
+    Parameters
+    ----------
+    i : int
+        The index along the axis (any integer).
+    n : int
+        The axis' number of pixels (>= 1).
+    border : {"reflect", "symmetric", "edge", "wrap"}
+        The rule.
+
+    Returns
+    -------
+    int
+        The index in ``[0, n)`` read.
+    """
     if 0 <= i < n:
         return i
     if border == "edge":
@@ -169,7 +252,20 @@ def border_index(i: int, n: int, border: str) -> int:
 def window_offsets(radius: int, window: str) -> list[tuple[int, int]]:
     """``Omega``: the offsets ``p' - p`` with ``max(|dy|, |dx|) <= radius`` (``"square"``) or,
     a deviation that OpenCV's filters make, only those with ``dy^2 + dx^2 <= radius^2``
-    (``"disk"``)."""
+    (``"disk"``).
+
+    Parameters
+    ----------
+    radius : int
+        The window's half-size (pixels, >= 0).
+    window : {"square", "disk"}
+        Its shape.
+
+    Returns
+    -------
+    list of tuple of 2 ints
+        The offsets ``(dy, dx)``, row by row.
+    """
     return [(dy, dx) for dy in range(-radius, radius + 1) for dx in range(-radius, radius + 1)
             if window == "square" or dy * dy + dx * dx <= radius * radius]
 
@@ -177,7 +273,22 @@ def window_offsets(radius: int, window: str) -> list[tuple[int, int]]:
 def normalise(total: float, k: float, fallback: float) -> float:
     """``(1 / k(p)) sum ...``; deviation: where ``k(p) = 0`` (nothing took part, e.g. an empty
     centre) the slide's quotient is undefined and ``fallback`` is returned instead: the centre's
-    own value for the filters, the nearest low-resolution value for the upsampler."""
+    own value for the filters, the nearest low-resolution value for the upsampler.
+
+    Parameters
+    ----------
+    total : float
+        The weighted sum of the values.
+    k : float
+        ``k(p)``, the sum of the weights (>= 0).
+    fallback : float
+        The value returned when ``k(p) = 0``.
+
+    Returns
+    -------
+    float
+        The filtered value.
+    """
     return total / k if k > 0 else fallback
 
 
@@ -188,14 +299,50 @@ def separable_approximation(filter_pass, image, radius: int):
     A horizontal 1-D pass over ``image``, then a vertical 1-D pass over its output:
     ``filter_pass(values, offsets)`` is the cross filter of ``values`` over the window
     ``offsets`` (the same guide and ``g_r`` in both passes, each pixel of each pass its own
-    ``k(p)``; where it is 0 the pixel keeps its value from the previous pass)."""
+    ``k(p)``; where it is 0 the pixel keeps its value from the previous pass).
+
+    Parameters
+    ----------
+    filter_pass : callable
+        ``filter_pass(values, offsets) -> (H, W) float64 array``, one pass of the cross filter.
+    image : (H, W) array
+        The image filtered.
+    radius : int
+        The window's half-size (pixels) along each axis.
+
+    Returns
+    -------
+    (H, W) float64 array
+        The image after both passes.
+    """
     horizontal = filter_pass(image, [(0, d) for d in range(-radius, radius + 1)])
     return filter_pass(horizontal, [(d, 0) for d in range(-radius, radius + 1)])
 
 
 # ============================================================================ the filters
 def bilateral_pixel(A, y: int, x: int, offsets, sigma_spatial, sigma_range, border) -> float:
-    """``A_p`` at ``p = (y, x)``: the slide's double sum, term by term."""
+    """``A_p`` at ``p = (y, x)``: the slide's double sum, term by term.
+
+    Parameters
+    ----------
+    A : (H, W) float array
+        The image.
+    y, x : int
+        The output pixel ``p``.
+    offsets : list of tuple of 2 ints
+        The window ``Omega`` (:func:`window_offsets`).
+    sigma_spatial : float
+        :func:`g_d`'s standard deviation (pixels).
+    sigma_range : float
+        :func:`g_r`'s standard deviation (image units).
+    border : {"reflect", "symmetric", "edge", "wrap"}
+        :func:`border_index`'s rule.
+
+    Returns
+    -------
+    float
+        The filtered value (float64).
+    """
     H, W = A.shape
     A_p = float(A[y, x])
     total = k = 0.0
@@ -208,7 +355,32 @@ def bilateral_pixel(A, y: int, x: int, offsets, sigma_spatial, sigma_range, bord
 
 
 def cross_bilateral_pixel(A, Z, y: int, x: int, offsets, sigma_spatial, rule, border) -> float:
-    """``A_p`` at ``p = (y, x)`` with ``g_r`` on the depth ``Z`` (:func:`depth_range`)."""
+    """``A_p`` at ``p = (y, x)`` with ``g_r`` on the depth ``Z`` (``depth_range``).
+
+    Parameters
+    ----------
+    A : (H, W) float array
+        The image filtered.
+    Z : (H, W) float array
+        The depth guide, in ``A``'s dtype (inf: empty).
+    y, x : int
+        The output pixel ``p``.
+    offsets : list of tuple of 2 ints
+        The window ``Omega`` (:func:`window_offsets`).
+    sigma_spatial : float
+        :func:`g_d`'s standard deviation (pixels).
+    rule : tuple
+        ``(kind, parameter, relative)``: ``kind`` ``"step"`` (:func:`step_range`, the
+        parameter the depth threshold) or ``"gaussian"`` (:func:`gaussian_depth_range`, the
+        parameter ``sigma_range``).
+    border : {"reflect", "symmetric", "edge", "wrap"}
+        :func:`border_index`'s rule.
+
+    Returns
+    -------
+    float
+        The filtered value (float64); ``A_p`` itself when ``k(p) = 0``.
+    """
     H, W = A.shape
     Z_p = Z[y, x]
     total = k = 0.0
@@ -243,12 +415,14 @@ def bilateral_spec(image, *, radius, sigma_spatial, sigma_range, window="square"
         Standard deviations of :func:`g_d` (pixels) and :func:`g_r` (image units); ``inf``
         allowed.
     window : {"square", "disk"}
+        The shape of ``Omega`` (:func:`window_offsets`).
     border : {"reflect", "symmetric", "edge", "wrap"}
         :func:`border_index`.
 
     Returns
     -------
-    (H, W) ndarray of the image's dtype.
+    (H, W) ndarray
+        The filtered image, in the image's dtype.
     """
     A = as_float_array(image, "image")
     _check(A, radius, window, border)
@@ -274,6 +448,11 @@ def cross_bilateral_spec(occlusion, depth, *, radius, sigma_spatial, range="step
     range : {"step", "gaussian"}
         :func:`step_range` with ``depth_threshold``, or :func:`gaussian_depth_range` with
         ``sigma_range``.
+    depth_threshold : float
+        The step's threshold (``range="step"``): a depth difference, or with ``relative`` a
+        fraction of ``Z_p``.
+    sigma_range : float
+        The Gaussian's standard deviation (``range="gaussian"``), in the same units.
     relative : bool
         Measure ``Z_p - Z_p'`` relative to ``Z_p``.
     separable : bool
@@ -281,7 +460,8 @@ def cross_bilateral_spec(occlusion, depth, *, radius, sigma_spatial, range="step
 
     Returns
     -------
-    (H, W) ndarray of ``occlusion``'s dtype.
+    (H, W) ndarray
+        The filtered occlusion, in ``occlusion``'s dtype.
     """
     A = as_float_array(occlusion, "occlusion")
     Z = as_float_array(depth, "depth", dtype=A.dtype)
@@ -306,7 +486,24 @@ def low_resolution_position(i: int, n_high: int, n_low: int, scale) -> Fraction:
     ``N`` output and ``n`` low-resolution pixels, ``s = scale`` (low-resolution pixels per
     output pixel, about the common image centre) or, for ``scale=None``, ``s = n / N`` (both
     images span the same frame: ``(i + 1/2) n / N - 1/2``). Low-resolution pixel ``q`` has its
-    centre at coordinate ``q``."""
+    centre at coordinate ``q``.
+
+    Parameters
+    ----------
+    i : int
+        The output pixel's index along the axis.
+    n_high : int
+        ``N``, the output's pixels along the axis.
+    n_low : int
+        ``n``, the low-resolution pixels along the axis.
+    scale : float or None
+        ``s``, low-resolution pixels per output pixel; None for ``n / N``.
+
+    Returns
+    -------
+    fractions.Fraction
+        ``p_down`` along the axis.
+    """
     s = Fraction(n_low, n_high) if scale is None else Fraction(scale)
     return (i + Fraction(1, 2) - Fraction(n_high, 2)) * s + Fraction(n_low, 2) - Fraction(1, 2)
 
@@ -315,7 +512,20 @@ def nearest_low_resolution_index(u: Fraction, n_low: int) -> int:
     """``round(p_down)`` along one axis, the centre of the window: ``floor(u + 1/2)``, ties
     (exactly half-way between two low-resolution centres) rounding up. Deviation (borders): a
     position beyond the low-resolution image (only possible with an explicit ``scale``) is
-    clamped to its first or last pixel."""
+    clamped to its first or last pixel.
+
+    Parameters
+    ----------
+    u : fractions.Fraction
+        ``p_down`` along the axis (:func:`low_resolution_position`).
+    n_low : int
+        The low-resolution pixels along the axis.
+
+    Returns
+    -------
+    int
+        The window's centre index, in ``[0, n_low)``.
+    """
     return min(max(math.floor(u + Fraction(1, 2)), 0), n_low - 1)
 
 
@@ -334,7 +544,34 @@ def joint_bilateral_upsample_pixel(S, I_low, I_high, y: int, x: int, radius: int
 
     ``S`` the low-resolution image, ``I_low`` its guide, ``I_high`` the full-resolution guide
     (``I~``), ``f`` the Gaussian :func:`g_d` of the fractional distance, ``g`` the cross
-    filter's :func:`depth_range` with the full-resolution depth at the centre."""
+    filter's ``depth_range`` with the full-resolution depth at the centre.
+
+    Parameters
+    ----------
+    S : (h, w) float array
+        The low-resolution image.
+    I_low : (h, w) float array
+        Its depth guide, in ``S``'s dtype (inf: empty).
+    I_high : (H, W) float array
+        The output-resolution depth guide (inf: empty).
+    y, x : int
+        The output pixel ``p``.
+    radius : int
+        The window's half-size in low-resolution pixels.
+    sigma_spatial : float
+        ``f``'s standard deviation in low-resolution pixels.
+    rule : tuple
+        ``(kind, parameter, relative)``, as in :func:`cross_bilateral_pixel`.
+    border : {"reflect", "symmetric", "edge", "wrap"}
+        :func:`border_index`'s rule on the low-resolution image and guide.
+    scale : float or None
+        :func:`low_resolution_position`'s ``scale``.
+
+    Returns
+    -------
+    float
+        The upsampled value (float64); 0 for an empty output pixel.
+    """
     h, w = S.shape
     H, W = I_high.shape
     I_p = I_high[y, x]
@@ -382,7 +619,8 @@ def joint_bilateral_upsample_spec(low, guide_low, guide_high, *, radius=2, sigma
 
     Returns
     -------
-    (H, W) ndarray of ``low``'s dtype.
+    (H, W) ndarray
+        The upsampled image, in ``low``'s dtype.
     """
     S = as_float_array(low, "low")
     I_low = as_float_array(guide_low, "guide_low", dtype=S.dtype)

@@ -83,11 +83,14 @@ def spread_spec(half_occlusion, kernel: int = 3) -> np.ndarray:
     Parameters
     ----------
     half_occlusion : (h, w) float32 or float64
+        The half-resolution AO (guard band included).
     kernel : {3, 5}
+        Side of the window (beyond the border the edge pixels repeat, ``spread_pixel``).
 
     Returns
     -------
-    (h, w) ndarray of ``half_occlusion``'s dtype.
+    (h, w) ndarray
+        The spread of each pixel's window, in ``half_occlusion``'s dtype.
     """
     ao = as_float_array(half_occlusion, "half_occlusion")
     if kernel not in KERNELS or ao.ndim != 2:
@@ -106,7 +109,22 @@ def containing_half_pixel(i: int, n_full: int, n_half: int) -> int:
     so the centre ``i + 1/2`` lies at half-resolution coordinate ``(i + 1/2 - N/2) / 2 + n/2``
     (pixel ``k`` spans ``[k, k + 1)``). A centre exactly on the edge between two half-resolution
     pixels (odd sides: the half-resolution frame is half a full pixel wider on each side)
-    belongs to the one after the edge (the half-open span; a choice of this specification)."""
+    belongs to the one after the edge (the half-open span; a choice of this specification).
+
+    Parameters
+    ----------
+    i : int
+        The full-resolution pixel's index along the axis.
+    n_full : int
+        ``N``, the full-resolution pixels along the axis.
+    n_half : int
+        ``n``, the half-resolution pixels along the axis (``ceil(N / 2)`` plus guard bands).
+
+    Returns
+    -------
+    int
+        The half-resolution pixel's index.
+    """
     k = math.floor((i + Fraction(1, 2) - Fraction(n_full, 2)) / 2 + Fraction(n_half, 2))
     if not 0 <= k < n_half:
         raise ValueError(f"full pixel {i} of {n_full} falls outside the {n_half} half pixels")
@@ -116,7 +134,20 @@ def containing_half_pixel(i: int, n_full: int, n_half: int) -> int:
 def above_threshold(spread, threshold: float) -> bool:
     """Slide: "if variance is above a certain threshold, compute at full resolution": strictly
     above, compared in the AO's dtype (``spread`` is a numpy scalar; the threshold is rounded to
-    its dtype, as a shader's float constant is)."""
+    its dtype, as a shader's float constant is).
+
+    Parameters
+    ----------
+    spread : numpy floating scalar
+        The pixel's half-resolution window spread (:func:`spread_spec`).
+    threshold : float
+        The threshold, in ``[0, 1]``.
+
+    Returns
+    -------
+    bool
+        Whether the pixel is recomputed at full resolution.
+    """
     return bool(spread > type(spread)(threshold))
 
 
@@ -161,7 +192,8 @@ def recompute_mask_spec(half_occlusion, full_depth, *, threshold=0.1, kernel=3,
 
     Returns
     -------
-    (H, W) bool, over the whole full-resolution frame.
+    (H, W) bool array
+        The recomputed pixels, over the whole full-resolution frame.
     """
     spread = spread_spec(half_occlusion, kernel)
     depth = np.asarray(full_depth)
@@ -195,13 +227,31 @@ def dual_resolution_spec(mesh, camera, *, threshold=0.1, kernel=3, layers=1, gua
 
     1. Rasterize the half-resolution G-buffer (``camera.downsampled(2)``, guard band ``b``) and
        run :func:`ssao_ref.hbao` on it (the half-resolution clamp of
-       :func:`hbao_radius_clamps`, all ``layers`` sampled).
+       ``hbao_radius_clamps``, all ``layers`` sampled).
     2. :func:`spread_spec` over it.
     3. Rasterize the full-resolution G-buffer (guard band ``2b``); upsample the half-resolution
-       AO with :func:`~ssao_ref.spec.bilateral.joint_bilateral_upsample_spec` (:data:`UPSAMPLE`)
+       AO with :func:`~ssao_ref.spec.bilateral.joint_bilateral_upsample_spec` (``UPSAMPLE``)
        guided by the full-resolution depth.
     4. :func:`recompute_mask_spec`; full-resolution HBAO of every pixel, taken where recomputed
-       (:func:`dual_resolution_pixel`); the guard bands cropped.
+       (``dual_resolution_pixel``); the guard bands cropped.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        The world-space scene.
+    camera : Camera
+        The view, without a guard band.
+    threshold : float
+        In ``[0, 1]``: the spread above which a pixel is recomputed.
+    kernel : {3, 5}
+        Side of the spread's half-resolution window.
+    layers : int
+        Depth-peeled layers rasterized at both resolutions, all sampled.
+    guard_band : int
+        Guard band in half-resolution pixels on each side (``2 guard_band`` at full
+        resolution).
+    **hbao_params
+        Parameters of :func:`ssao_ref.hbao`, used at both resolutions.
 
     Returns
     -------

@@ -5,7 +5,7 @@ definition; ``tests/spec/test_gtao_spec.py`` proves the two equal at every pixel
 built-in scenes and of generated G-buffers. This module is written from Algorithm 1 and Eq. 10
 of Jimenez, Wu, Pesce & Jarabo 2016 [1]_ and, for ``variant="xegtao"``, from the published
 choices of Intel's XeGTAO [2]_ (each its own named function below). For one pixel ``P`` (core:
-:func:`_pixel`):
+``_pixel``):
 
 1. ``R_eff = R * radius_multiplier`` (:func:`effective_radius`); P's depth, scaled toward the
    eye by ``centre_depth_scale`` (:func:`centre_pull`); ``R_px = R_eff f / z_P``, clamped to
@@ -136,7 +136,43 @@ Vec3 = tuple[float, float, float]
 # ---------------------------------------------------------------------------- the trace
 @dataclass(frozen=True)
 class GTAOSampleTrace:
-    """One sample of one side of one slice. Undefined quantities are ``None``."""
+    """One sample of one side of one slice. Undefined quantities are ``None``.
+
+    Parameters
+    ----------
+    side : int
+        +1: along ``+d`` (``theta > 0``, toward ``t``); -1: along ``-d``.
+    j : int
+        The step, ``0 .. steps - 1``.
+    t_px : float
+        Screen distance (pixels) of the sample from P's pixel centre
+        (:func:`gtao_sample_distance`).
+    point_px : tuple of 2 floats
+        The exact screen point ``(x, y)`` of the sample (pixels, y down).
+    pixel : tuple of 2 ints or None
+        ``(y, x)`` of the nearest pixel; None outside the image.
+    depth_read : float or None
+        The depth read at that pixel (inf: empty); None outside the image.
+    depth : float or None
+        ``z_S``: the read depth moved to the exact point along P's tangent plane (or as read,
+        with ``snap_samples``).
+    S : tuple of 3 floats or None
+        The sample's eye-space point.
+    r : float or None
+        ``|S - P| / R_eff``, the sample's distance in units of the effective radius.
+    cos_h : float or None
+        The sample's horizon cosine ``(S - P) . V / |S - P|`` in ``[-1, 1]``.
+    weight : float or None
+        The falloff weight in ``[0, 1]`` (1 without falloff); None if the sample is ignored.
+    cos_used : float or None
+        The cosine that raised the side's maximum (after :func:`falloff_lerp`); None if
+        ignored.
+    ignored : str or None
+        None when the sample counts, else why not: one of ``IGNORED`` of
+        :mod:`ssao_ref.spec.hbao`, or ``"at_centre"`` (the sample is P itself).
+    horizon_cos : float
+        The side's running maximum horizon cosine after this sample.
+    """
 
     side: int  # +1: along +d (theta > 0, toward t), -1: along -d
     j: int  # 0..steps-1
@@ -156,7 +192,41 @@ class GTAOSampleTrace:
 
 @dataclass(frozen=True)
 class SliceTrace:
-    """One slice ``k`` of the pixel."""
+    """One slice ``k`` of the pixel.
+
+    Parameters
+    ----------
+    k : int
+        The slice, ``0 .. slices - 1``.
+    phi_rad : float
+        Its angle ``pi k / slices + rotation`` (radians).
+    t : tuple of 3 floats
+        The slice's unit eye-space direction, perpendicular to ``V``.
+    d : tuple of 2 floats
+        The unit screen direction of the slice's line through P's pixel (x right, y down).
+    n_rad : float
+        ``gamma``: the angle (radians) of the normal projected into the slice, from ``V``
+        toward ``t``.
+    n_p_length : float
+        ``|n_p|``, the length of the projected normal, in ``[0, 1]``.
+    n_p_weight : float
+        The slice's weight: ``|n_p|`` after :func:`normal_length_lerp`.
+    horizon_cos_init : tuple of 2 floats
+        The starting maximum horizon cosines of the sides ``(-, +)``.
+    samples : tuple of GTAOSampleTrace
+        Every sample of both sides, in the order taken.
+    horizon_cos : tuple of 2 floats
+        ``(c_-, c_+)``: the sides' maximum horizon cosines after all samples.
+    h0_rad : float
+        ``-acos(c_-)`` after :func:`clamp_horizon` (radians, ``<= 0`` before the clamp).
+    h1_rad : float
+        ``acos(c_+)`` after :func:`clamp_horizon` (radians).
+    visibility : float
+        The slice's visibility ``n_p_weight (a(h0) + a(h1))`` (:func:`inner_integral`).
+    bent : tuple of 3 floats
+        The slice's unnormalized bent-normal contribution ``n_p_weight (b_V V + b_t t)``
+        (:func:`bent_integral`), eye space.
+    """
 
     k: int  # 0..slices-1
     phi_rad: float  # pi k / slices + rotation
@@ -182,6 +252,49 @@ class GTAOPixelTrace:
     empty). ``visibility_mean`` is the mean of the slices' visibility (with the fade);
     ``visibility`` after :func:`final_power` and :func:`clip_visibility`; ``value`` the
     occlusion ``1 - visibility``.
+
+    Parameters
+    ----------
+    y, x : int
+        The pixel (row 0 at the top).
+    params : dict
+        The resolved GTAO parameters (the fields of :class:`ssao_ref.GTAOParams`).
+    rotation_rad : float
+        The pixel's slice rotation from HBAO's 4x4 tile, in ``[0, pi / slices)`` (radians).
+    jitter : float
+        The pixel's step jitter from the same tile, in ``[0, 1)``.
+    z_P : float
+        The pixel's depth (inf: empty), after :func:`centre_pull`.
+    dir_P : tuple of 3 floats
+        The eye ray through the pixel's centre, ``(u, v, -1)`` (so ``P = z_P dir_P``).
+    P : tuple of 3 floats or None
+        The pixel's eye-space point; None for an empty pixel.
+    V : tuple of 3 floats or None
+        The unit view vector ``-P / |P|``; None for an empty pixel.
+    N : tuple of 3 floats or None
+        The pixel's unit geometric normal (eye space); None for an empty pixel.
+    N_plane : tuple of 3 floats or None
+        The normal of the tangent plane samples are moved along
+        (:func:`~ssao_ref.spec.hbao.edge_on_clamp`); None when the pixel is skipped.
+    R_eff : float
+        The effective eye-space radius (:func:`effective_radius`).
+    R_px : float or None
+        The projected radius in pixels (clamped to ``max_radius_px``); None for an empty pixel.
+    skipped : str or None
+        None for a sampled pixel, else one of :data:`SKIPPED`.
+    slices : tuple of SliceTrace
+        Every slice (empty when skipped).
+    fade : float
+        :func:`small_radius_fade`'s term added to the slices' sum (0 when off).
+    visibility_mean : float
+        The mean visibility over the slices, with the fade.
+    visibility : float
+        The visibility after :func:`final_power` and :func:`clip_visibility`, in ``[0, 1]``.
+    value : float
+        The occlusion ``1 - visibility``, in ``[0, 1]``.
+    bent_normal : tuple of 3 floats
+        The unit bent normal (eye space); ``N`` when nothing is unoccluded, zero for an empty
+        pixel.
     """
 
     y: int
@@ -267,8 +380,23 @@ def gtao_spec(gbuffer: GBuffer, *, pixels=None, **params):
     """GTAO of every pixel by :func:`gtao_pixel`: ``(occlusion (H, W), bent_normal (H, W, 3))``,
     float64 whatever the G-buffer's dtype (the specification's value, not rounded).
 
-    ``pixels``: an optional ``(H, W)`` bool mask of the pixels computed (the others are 0).
     Slow (a Python loop over pixels, slices and steps): for tests at small sizes.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        float32 or float64; its values are read exactly and computed with in float64.
+    pixels : (H, W) bool array, optional
+        The pixels computed (the others are 0); default all.
+    **params
+        :func:`ssao_ref.gtao`'s keyword arguments (validated by :class:`ssao_ref.GTAOParams`).
+
+    Returns
+    -------
+    occlusion : (H, W) float64 array
+        The occlusion of every pixel, in ``[0, 1]``.
+    bent_normal : (H, W, 3) float64 array
+        The unit eye-space bent normal of every pixel (zero where empty or not computed).
     """
     p = _checked(gbuffer, params)
     if pixels is not None:
@@ -450,20 +578,57 @@ def _unit(a: Vec3) -> Vec3:
 def effective_radius(radius: float, radius_multiplier: float) -> float:
     """*Deviation* (XeGTAO, ``XE_GTAO_DEFAULT_RADIUS_MULTIPLIER = 1.457``, "to counter inherent
     screen space biases"): the sphere's radius is ``R * radius_multiplier`` (1 for the exact
-    variant)."""
+    variant).
+
+    Parameters
+    ----------
+    radius : float
+        ``R``, the eye-space radius of the sampled sphere (> 0).
+    radius_multiplier : float
+        The factor applied to it (XeGTAO 1.457; 1 for the exact variant).
+
+    Returns
+    -------
+    float
+        ``R_eff``, the eye-space radius actually used.
+    """
     return radius * radius_multiplier
 
 
 def centre_pull(z_P: float, scale: float) -> float:
     """*Deviation* (XeGTAO: ``viewspaceZ *= 0.99999`` for a float32 depth buffer, "to avoid
     imprecision artifacts"): P's depth scaled toward the eye by ``scale`` (1: unchanged). P, V
-    and the projected radius use the scaled depth."""
+    and the projected radius use the scaled depth.
+
+    Parameters
+    ----------
+    z_P : float
+        The depth read at P's pixel (positive, eye-space units).
+    scale : float
+        The factor toward the eye (XeGTAO 0.99999; 1 for the exact variant).
+
+    Returns
+    -------
+    float
+        The depth used for P.
+    """
     return z_P * scale
 
 
 def view_vector(dir_P: Vec3) -> Vec3:
     """Algorithm 1, line 3: ``V = -P / |P|``, from the eye ray ``dir_P`` through P's centre
-    (``P = z_P dir_P``): ``V = -dir_P / |dir_P|``."""
+    (``P = z_P dir_P``): ``V = -dir_P / |dir_P|``.
+
+    Parameters
+    ----------
+    dir_P : tuple of 3 floats
+        The eye ray through P's pixel centre, ``(u, v, -1)``.
+
+    Returns
+    -------
+    tuple of 3 floats
+        The unit view vector, pointing from P toward the eye.
+    """
     m = _norm(dir_P)
     return (-dir_P[0] / m, -dir_P[1] / m, -dir_P[2] / m)
 
@@ -471,7 +636,20 @@ def view_vector(dir_P: Vec3) -> Vec3:
 def slice_angles(slices: int, rotation_rad: float) -> list[float]:
     """Algorithm 1, lines 4-5: ``phi_k = pi k / slices + rotation``, ``k = 0..slices-1``, the
     rotation (HBAO's tile, drawn for ``2 slices`` directions) in ``[0, pi / slices)``: the
-    slices are uniformly spaced over the half turn (a slice holds both sides)."""
+    slices are uniformly spaced over the half turn (a slice holds both sides).
+
+    Parameters
+    ----------
+    slices : int
+        The number of slices (>= 1).
+    rotation_rad : float
+        The pixel's rotation in ``[0, pi / slices)`` (radians).
+
+    Returns
+    -------
+    list of float
+        The ``slices`` angles ``phi_k`` (radians).
+    """
     return [math.pi * k / slices + rotation_rad for k in range(slices)]
 
 
@@ -481,7 +659,20 @@ def slice_direction_view(phi: float, V: Vec3) -> Vec3:
     in rotation about the view vector: ``t = cos(phi) e1 + sin(phi) e2`` with ``e1`` the eye's x
     axis made perpendicular to V, ``e1 = normalize(X - (X . V) V)``, and ``e2 = e1 x V`` (at
     the image centre ``e1`` is screen right and ``e2`` screen down, as HBAO's
-    ``(cos phi, sin phi)``)."""
+    ``(cos phi, sin phi)``).
+
+    Parameters
+    ----------
+    phi : float
+        The slice angle about V (radians).
+    V : tuple of 3 floats
+        The unit view vector.
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``t``, unit, perpendicular to V.
+    """
     e1 = _unit((1.0 - V[0] * V[0], -V[0] * V[1], -V[0] * V[2]))
     e2 = (e1[1] * V[2] - e1[2] * V[1], e1[2] * V[0] - e1[0] * V[2], e1[0] * V[1] - e1[1] * V[0])
     c, s = math.cos(phi), math.sin(phi)
@@ -494,7 +685,20 @@ def slice_direction_screen(phi: float, V: Vec3) -> Vec3:
     ``w = (cos phi, sin phi, 0)`` (eye space, y up; the screen direction is
     ``(cos phi, -sin phi)``, y down). Off the view axis these slices are not uniform in
     rotation about V, and an unoccluded plane seen off axis is not open: the cosine-weighted
-    integral of Eq. 10 needs uniform rotation about V."""
+    integral of Eq. 10 needs uniform rotation about V.
+
+    Parameters
+    ----------
+    phi : float
+        The slice's screen angle (radians, counter-clockwise from screen right, y up).
+    V : tuple of 3 floats
+        The unit view vector.
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``t``, unit, perpendicular to V.
+    """
     c, s = math.cos(phi), math.sin(phi)
     wv = c * V[0] + s * V[1]
     return _unit((c - wv * V[0], s - wv * V[1], -wv * V[2]))
@@ -505,7 +709,20 @@ def screen_direction(t: Vec3, dir_P: Vec3) -> tuple[float, float]:
     pixel: the slice plane (through P, spanned by V and ``t``) holds the eye, so it projects
     to a line; its direction is the derivative of the projection at P along ``t``:
     ``(t_x + u t_z, -(t_y + v t_z))`` normalized, ``dir_P = (u, v, -1)`` (never 0: ``t`` is not
-    parallel to the view ray)."""
+    parallel to the view ray).
+
+    Parameters
+    ----------
+    t : tuple of 3 floats
+        The slice's unit eye-space direction, perpendicular to V.
+    dir_P : tuple of 3 floats
+        The eye ray through P's pixel centre, ``(u, v, -1)``.
+
+    Returns
+    -------
+    tuple of 2 floats
+        ``d``, the unit screen direction ``(dx, dy)``.
+    """
     dx = t[0] + dir_P[0] * t[2]
     dy = -(t[1] + dir_P[1] * t[2])
     length = math.sqrt(dx * dx + dy * dy)
@@ -513,10 +730,29 @@ def screen_direction(t: Vec3, dir_P: Vec3) -> tuple[float, float]:
 
 
 def projected_normal(N: Vec3, V: Vec3, t: Vec3) -> tuple[float, float]:
-    """Lines 10-13: the normal projected into the slice plane, ``n_p = (N . V) V + (N . t) t``;
-    its angle from V toward t, ``gamma = n = atan2(N . t, N . V)``, and its length
+    """Lines 10-13: the normal projected into the slice plane, its angle and its length.
+
+    ``n_p = (N . V) V + (N . t) t``; its angle from V toward t,
+    ``gamma = n = atan2(N . t, N . V)``, and its length
     ``|n_p| = sqrt((N . V)^2 + (N . t)^2)``. (XeGTAO's ``sign(d . n_p) acos(saturate(cos))``
-    is the same angle for a normal that faces the eye, ``N . V >= 0``.)"""
+    is the same angle for a normal that faces the eye, ``N . V >= 0``.)
+
+    Parameters
+    ----------
+    N : tuple of 3 floats
+        The pixel's unit geometric normal (eye space).
+    V : tuple of 3 floats
+        The unit view vector.
+    t : tuple of 3 floats
+        The slice's unit direction, perpendicular to V.
+
+    Returns
+    -------
+    n : float
+        The projected normal's angle ``gamma`` in ``[-pi, pi]`` (radians).
+    n_p_length : float
+        Its length ``|n_p|`` in ``[0, 1]``.
+    """
     nv, nt = _dot(N, V), _dot(N, t)
     return math.atan2(nt, nv), math.sqrt(nv * nv + nt * nt)
 
@@ -532,7 +768,28 @@ def gtao_sample_distance(j: int, noise: float, R_px: float, steps: int, power: f
     sample distribution power (2: "small crevices more important than big surfaces") and the
     1.3-pixel centre skip (``minS = 1.3 / screenspaceRadius``: "avoid sampling center
     pixel"). XeGTAO's offset can exceed ``R_px`` by the skip; such samples fall outside the
-    sphere."""
+    sphere.
+
+    Parameters
+    ----------
+    j : int
+        The step, ``0 .. steps - 1``.
+    noise : float
+        The step's noise in ``[0, 1)`` (the pixel's jitter, or :func:`step_noise_r1`).
+    R_px : float
+        The projected radius in pixels (>= 1).
+    steps : int
+        The number of steps per side (>= 1).
+    power : float
+        XeGTAO's sample distribution power (1 for the exact variant).
+    min_skip_px : float
+        XeGTAO's centre skip in pixels (0 for the exact variant).
+
+    Returns
+    -------
+    float
+        The screen distance ``t_j`` from P's pixel centre (pixels).
+    """
     if power == 1.0 and min_skip_px == 0.0:
         return sample_distance(j + 1, noise, R_px / steps)
     return R_px * (((j + noise) / steps) ** power + min_skip_px / R_px)
@@ -540,7 +797,24 @@ def gtao_sample_distance(j: int, noise: float, R_px: float, steps: int, power: f
 
 def step_noise_r1(jitter: float, k: int, j: int, steps: int) -> float:
     """*Deviation* (XeGTAO): step ``j`` of slice ``k`` has its own noise from the R1 sequence,
-    ``frac(noise + (k + j steps) GOLDEN)``, the pixel's ``noise`` its tile jitter."""
+    ``frac(noise + (k + j steps) GOLDEN)``, the pixel's ``noise`` its tile jitter.
+
+    Parameters
+    ----------
+    jitter : float
+        The pixel's tile jitter in ``[0, 1)``.
+    k : int
+        The slice, ``0 .. slices - 1``.
+    j : int
+        The step, ``0 .. steps - 1``.
+    steps : int
+        The number of steps per side.
+
+    Returns
+    -------
+    float
+        The step's noise in ``[0, 1)``.
+    """
     v = jitter + (k + j * steps) * GOLDEN
     return v - math.floor(v)
 
@@ -548,19 +822,62 @@ def step_noise_r1(jitter: float, k: int, j: int, steps: int) -> float:
 def snapped_sample(camera, q: tuple[int, int], z_read: float):
     """*Deviation* (XeGTAO: "snap to pixel center", ``round(sampleOffset)``): the sample is the
     point seen at the nearest pixel's centre, ``S = z_read eye_ray(q's centre)``, not moved to
-    the exact point (so it lies up to half a pixel off the slice). Returns ``(z_S, S)``."""
+    the exact point (so it lies up to half a pixel off the slice).
+
+    Parameters
+    ----------
+    camera : Camera
+        The G-buffer's camera.
+    q : tuple of 2 ints
+        ``(y, x)`` of the nearest pixel.
+    z_read : float
+        The (finite, positive) depth read at ``q``.
+
+    Returns
+    -------
+    z_S : float
+        The sample's depth, ``z_read``.
+    S : tuple of 3 floats
+        The sample's eye-space point.
+    """
     return z_read, _scaled(eye_ray(camera, q[1] + 0.5, q[0] + 0.5), z_read)
 
 
 def horizon_cosine(H: Vec3, V: Vec3) -> float:
-    """Lines 19-21: the horizon cosine of a sample, ``cos h = H . V / |H|``, ``H = S - P``."""
+    """Lines 19-21: the horizon cosine of a sample.
+
+    ``cos h = H . V / |H|``, ``H = S - P``.
+
+    Parameters
+    ----------
+    H : tuple of 3 floats
+        ``S - P``, nonzero (eye space).
+    V : tuple of 3 floats
+        The unit view vector.
+
+    Returns
+    -------
+    float
+        The cosine of the angle between ``H`` and ``V``, in ``[-1, 1]``.
+    """
     return _dot(H, V) / _norm(H)
 
 
 def low_horizon_cosines(n: float) -> tuple[float, float]:
     """The cosines of the tangent directions of the slice, ``(cos(n - pi/2), cos(n + pi/2))``
     for the sides ``(-, +)``: the lowest horizons the clamp (:func:`clamp_horizon`) lets
-    through (XeGTAO's ``lowHorizonCos1, lowHorizonCos0``)."""
+    through (XeGTAO's ``lowHorizonCos1, lowHorizonCos0``).
+
+    Parameters
+    ----------
+    n : float
+        The projected normal's angle ``gamma`` (radians).
+
+    Returns
+    -------
+    tuple of 2 floats
+        The low horizon cosines of the sides ``(-, +)``.
+    """
     return math.cos(n - math.pi / 2.0), math.cos(n + math.pi / 2.0)
 
 
@@ -569,7 +886,26 @@ def falloff_lerp(cos_h: float, low: float, r: float, falloff_range: float):
     range for smooth transitions"): the sample's weight ``w = saturate((1 - r) /
     falloff_range)`` (1 up to ``(1 - falloff_range) R_eff``, 0 at ``R_eff``), and its horizon
     cosine lerped toward the side's low horizon, ``low + w (cos_h - low)``: applied to the
-    cosine, not to the angle. Returns ``(w, cosine)``."""
+    cosine, not to the angle.
+
+    Parameters
+    ----------
+    cos_h : float
+        The sample's horizon cosine.
+    low : float
+        The side's low horizon cosine (:func:`low_horizon_cosines`).
+    r : float
+        The sample's distance ``|S - P| / R_eff``.
+    falloff_range : float
+        The falloff's width as a fraction of ``R_eff``, in ``(0, 1]``.
+
+    Returns
+    -------
+    w : float
+        The sample's weight in ``[0, 1]``.
+    cosine : float
+        The lerped horizon cosine.
+    """
     w = min(1.0, max(0.0, (1.0 - r) / falloff_range))
     return w, low + w * (cos_h - low)
 
@@ -577,14 +913,40 @@ def falloff_lerp(cos_h: float, low: float, r: float, falloff_range: float):
 def clamp_horizon(h: float, n: float) -> float:
     """Lines 24-25: the horizon clamped to the normal's hemisphere,
     ``h = n + clamp(h - n, -pi/2, pi/2)``. (XeGTAO skips it; its low starting horizons make
-    it a no-op there.)"""
+    it a no-op there.)
+
+    Parameters
+    ----------
+    h : float
+        The horizon angle from V (radians; negative on the ``-`` side).
+    n : float
+        The projected normal's angle ``gamma`` (radians).
+
+    Returns
+    -------
+    float
+        The clamped horizon angle, within ``pi/2`` of ``n``.
+    """
     return n + min(math.pi / 2.0, max(-math.pi / 2.0, h - n))
 
 
 def inner_integral(h: float, n: float) -> float:
     """Line 26, Eq. 10's inner integral for one side, in closed form:
     ``a(h) = (-cos(2h - n) + cos n + 2 h sin n) / 4 = int_0^h cos(theta - n) |sin theta|
-    dtheta`` (signed: for ``h < 0`` the integral from ``h`` to 0)."""
+    dtheta`` (signed: for ``h < 0`` the integral from ``h`` to 0).
+
+    Parameters
+    ----------
+    h : float
+        The side's (clamped) horizon angle from V (radians).
+    n : float
+        The projected normal's angle ``gamma`` (radians).
+
+    Returns
+    -------
+    float
+        ``a(h)``, the side's share of the slice's cosine-weighted visibility.
+    """
     return (-math.cos(2.0 * h - n) + math.cos(n) + 2.0 * h * math.sin(n)) / 4.0
 
 
@@ -598,6 +960,20 @@ def bent_integral(h0: float, h1: float, n: float) -> tuple[float, float]:
     ``b = F(h1) + F(h0) - 2 F(0)``, ``F_V(0) = -cos n / 3``, ``F_t(0) = -2 sin n / 3``.
     Times ``|n_p|`` and summed over the slices (``dw = |sin theta| dtheta dphi``,
     ``N . w = |n_p| cos(theta - n)``) it is ``int over the unoccluded set of w (N . w) dw``.
+
+    Parameters
+    ----------
+    h0 : float
+        The ``-`` side's clamped horizon angle (radians, ``<= 0``).
+    h1 : float
+        The ``+`` side's clamped horizon angle (radians, ``>= 0``).
+    n : float
+        The projected normal's angle ``gamma`` (radians).
+
+    Returns
+    -------
+    b_V, b_t : float
+        The components along ``V`` and ``t``.
     """
     cn, sn = math.cos(n), math.sin(n)
 
@@ -613,20 +989,57 @@ def bent_integral(h0: float, h1: float, n: float) -> tuple[float, float]:
 def normal_length_lerp(n_p: float, amount: float) -> float:
     """*Deviation* (XeGTAO: ``lerp(projectedNormalVecLength, 1, 0.05)``, "I can't figure out
     the slight overdarkening on high slopes, so I'm adding this fudge"): the slice's weight
-    ``|n_p| + amount (1 - |n_p|)`` (``amount = 0``: the paper's ``|n_p|``)."""
+    ``|n_p| + amount (1 - |n_p|)`` (``amount = 0``: the paper's ``|n_p|``).
+
+    Parameters
+    ----------
+    n_p : float
+        ``|n_p|``, the projected normal's length in ``[0, 1]``.
+    amount : float
+        The lerp amount toward 1, in ``[0, 1]`` (XeGTAO 0.05).
+
+    Returns
+    -------
+    float
+        The slice's weight.
+    """
     return n_p + amount * (1.0 - n_p)
 
 
 def small_radius_fade(R_px: float) -> float:
     """*Deviation* (XeGTAO, "fade out for small screen radii"): ``saturate((10 - R_px) / 100)
     / 2`` added to the sum of the slices' visibility before the mean (so up to ``0.045 /
-    slices`` more visibility under 10 px)."""
+    slices`` more visibility under 10 px).
+
+    Parameters
+    ----------
+    R_px : float
+        The projected radius in pixels.
+
+    Returns
+    -------
+    float
+        The visibility added to the slices' sum, in ``[0, 0.045]``.
+    """
     return min(1.0, max(0.0, (10.0 - R_px) / 100.0)) * 0.5
 
 
 def final_power(visibility: float, power: float) -> float:
     """*Deviation* (XeGTAO: ``max(0, pow(visibility, FinalValuePower))``, 2.2): the visibility
-    raised to ``power`` (1: unchanged)."""
+    raised to ``power`` (1: unchanged).
+
+    Parameters
+    ----------
+    visibility : float
+        The mean visibility over the slices.
+    power : float
+        The exponent (XeGTAO 2.2; 1 for the exact variant).
+
+    Returns
+    -------
+    float
+        The powered visibility (>= 0 unless ``power`` is 1).
+    """
     if power == 1.0:
         return visibility
     return max(0.0, visibility) ** power
@@ -636,13 +1049,37 @@ def clip_visibility(visibility: float) -> float:
     """*Deviation* (as XeGTAO's final denoise pass, "visibility for a single slice can be
     higher than 1"): the visibility clipped to [0, 1]. Eq. 10 integrates to 1 over an open
     hemisphere only in the limit of many slices; with a few, a slice whose normal leans toward
-    it weighs more than 1 (an open plane 70 degrees off V gives 0.993-1.007 with 4 slices)."""
+    it weighs more than 1 (an open plane 70 degrees off V gives 0.993-1.007 with 4 slices).
+
+    Parameters
+    ----------
+    visibility : float
+        The visibility after :func:`final_power`.
+
+    Returns
+    -------
+    float
+        The visibility in ``[0, 1]``.
+    """
     return min(1.0, max(0.0, visibility))
 
 
 def bent_normal(bent_sum: Vec3, N: Vec3) -> Vec3:
     """The bent normal: the slices' summed ``|n_p| (b_V V + b_t t)`` normalized, the cosine
-    weighted mean unoccluded direction. ``N`` where the sum is 0 (no unoccluded direction)."""
+    weighted mean unoccluded direction. ``N`` where the sum is 0 (no unoccluded direction).
+
+    Parameters
+    ----------
+    bent_sum : tuple of 3 floats
+        The slices' summed contributions (eye space).
+    N : tuple of 3 floats
+        The pixel's unit geometric normal, the fallback.
+
+    Returns
+    -------
+    tuple of 3 floats
+        The unit bent normal (eye space).
+    """
     length = _norm(bent_sum)
     if not length > 0.0:
         return N

@@ -5,7 +5,7 @@ this definition; ``tests/spec/test_hbao_spec.py`` proves the two equal at every 
 built-in scenes and of generated G-buffers. This module is written from the lecture's
 "Horizon-Based AO" slides (VGP353 week 9; Bavoil, Sainz & Dimitrov 2008 [1]_) and from the
 documented statement of the algorithm: the Notes of :func:`ssao_ref.hbao` and the docstring of
-:func:`ssao_ref.methods.hbao.rotation_tile`. For one pixel ``P`` (core: :func:`_pixel`):
+:func:`ssao_ref.methods.hbao.rotation_tile`. For one pixel ``P`` (core: ``_pixel``):
 
 1. ``R_px = R f / z_P`` (``f`` the focal length in pixels), clamped to ``max_radius_px``;
    ``R_px < 1`` gives 0; ``step = R_px / steps`` (slide "project that sphere into screen space").
@@ -103,9 +103,10 @@ IGNORED = ("outside_image", "empty", "behind_eye", "outside_sphere")
 #: projected radius is under one pixel.
 SKIPPED = ("empty", "radius_under_1px")
 
+#: How near to edge-on a normal may be before its tangent plane is tilted (:func:`edge_on_clamp`).
 #: ``N . dir_P`` of a normal that is (within this, relative to ``|dir_P|``) edge-on to its view
-#: ray is clamped to ``-EDGE_ON |dir_P|`` (:func:`edge_on_clamp`); the value of the fast
-#: kernel's ``EDGE_ON`` (a test checks they are equal).
+#: ray is clamped to ``-EDGE_ON |dir_P|``; the value of the fast kernel's ``EDGE_ON`` (a test
+#: checks they are equal).
 EDGE_ON = 1e-6
 
 _P = HBAOParams  # the defaults are HBAOParams' fields, written once there
@@ -116,7 +117,49 @@ _P = HBAOParams  # the defaults are HBAOParams' fields, written once there
 class SampleTrace:
     """One sample ``k`` of one direction. Undefined quantities are ``None``; ``AO`` and the
     quantities before it are also given for a sample ignored as ``"outside_sphere"`` (what it
-    would have added)."""
+    would have added).
+
+    Parameters
+    ----------
+    k : int
+        The step, ``1 .. steps``.
+    t_px : float
+        ``t_k = (k - 1 + jitter) step``, the screen distance from P's centre (pixels).
+    point_px : tuple of 2 floats
+        The exact screen point ``(x, y)`` (pixels, y down).
+    pixel : tuple of 2 ints or None
+        ``(y, x)`` of the nearest pixel read; None outside the image.
+    depth_read : float or None
+        The depth at that pixel (inf: empty).
+    depth : float or None
+        ``z_S``: ``depth_read`` moved to the exact point (:func:`subpixel_correction`).
+    S : tuple of 3 floats or None
+        The sample's eye-space point ``z_S eye_ray(point)``.
+    H : tuple of 3 floats or None
+        ``S - P``.
+    sin_theta_H : float or None
+        ``H_z / |H|``, the sine of the sample's elevation angle.
+    sin_theta_T_bias : float
+        The direction's ``sin(theta_T + bias)``, capped at the zenith.
+    r : float or None
+        ``|S - P| / R``.
+    W : float or None
+        The attenuation ``W(r) = 1 - r^2``, or 1 without attenuation.
+    AO : float or None
+        ``sin(theta_H) - sin(theta_T + bias)``.
+    ignored : str or None
+        None when the sample counts, else one of :data:`IGNORED`.
+    horizon_rose : bool
+        The sample counts and ``AO > AO_prev``.
+    rise : float
+        ``AO - AO_prev`` where the horizon rose, else 0.
+    WAO_added : float
+        ``W(r) rise``, what this sample adds to the direction's ``WAO``.
+    AO_prev : float
+        The direction's horizon ``AO`` after this sample.
+    WAO : float
+        The direction's running weighted occlusion after this sample.
+    """
 
     k: int  # 1..steps
     t_px: float  # t_k = (k - 1 + jitter) step, screen distance from P's centre (px)
@@ -141,7 +184,29 @@ class SampleTrace:
 
 @dataclass(frozen=True)
 class DirectionTrace:
-    """One direction ``i`` of the pixel."""
+    """One direction ``i`` of the pixel.
+
+    Parameters
+    ----------
+    i : int
+        The direction, ``0 .. directions - 1``.
+    phi_rad : float
+        Its angle ``2 pi i / directions + rotation`` (radians).
+    d : tuple of 2 floats
+        The unit screen direction ``(cos phi, sin phi)`` (x right, y down).
+    D : tuple of 3 floats
+        The eye ray's change per pixel along ``d``.
+    T : tuple of 3 floats
+        The tangent of P's (edge-on clamped) plane in the slice (:func:`tangent_in_slice`).
+    sin_theta_T : float
+        ``T_z / |T|``, the sine of the tangent angle.
+    sin_theta_T_bias : float
+        ``sin(min(theta_T + bias, 90 deg))`` (:func:`biased_tangent_sine`).
+    samples : tuple of SampleTrace
+        The direction's samples, nearest first.
+    WAO : float
+        The direction's weighted occlusion.
+    """
 
     i: int  # 0..directions-1
     phi_rad: float  # 2 pi i / directions + rotation
@@ -161,6 +226,39 @@ class PixelTrace:
     ``skipped`` is None for a sampled pixel, else one of :data:`SKIPPED` (then ``value`` is 0
     and ``directions`` is empty; ``P``, ``N`` ... are given where defined). ``value`` is
     ``clip_mean`` of the directions' ``WAO``: ``mean_WAO`` clipped to [0, 1].
+
+    Parameters
+    ----------
+    y, x : int
+        The pixel (row 0 at the top).
+    params : dict
+        The HBAO parameters used (the fields of :class:`ssao_ref.HBAOParams`).
+    rotation_rad : float
+        The pixel's rotation of the direction set (:func:`pixel_pattern`), radians.
+    jitter : float
+        The pixel's first-step jitter, in ``(0, 1]``.
+    z_P : float
+        The pixel's depth (inf: empty).
+    dir_P : tuple of 3 floats
+        The eye ray through P's centre, ``(u, v, -1)``.
+    P : tuple of 3 floats or None
+        ``z_P dir_P``; None when empty.
+    N : tuple of 3 floats or None
+        The G-buffer's unit normal; None when empty.
+    N_plane : tuple of 3 floats or None
+        The tangent plane's normal (:func:`edge_on_clamp`); None when skipped.
+    R_px : float or None
+        The projected radius in pixels, clamped to ``max_radius_px``; None when empty.
+    step_px : float or None
+        ``R_px / steps``; None when skipped.
+    skipped : str or None
+        None for a sampled pixel, else one of :data:`SKIPPED`.
+    directions : tuple of DirectionTrace
+        Every direction (empty when skipped).
+    mean_WAO : float
+        The mean of the directions' ``WAO`` before clipping (0 if skipped).
+    value : float
+        The occlusion, in ``[0, 1]``.
     """
 
     y: int
@@ -248,10 +346,23 @@ def hbao_pixel(gbuffer: GBuffer, y: int, x: int, *, radius=_P.radius, directions
 def hbao_spec(gbuffer: GBuffer, *, pixels=None, **params) -> np.ndarray:
     """HBAO of every pixel by :func:`hbao_pixel`: ``(H, W)`` float64 occlusion.
 
-    ``params`` are :func:`ssao_ref.hbao`'s keyword arguments; ``pixels`` an optional ``(H, W)``
-    bool mask of the pixels computed (the others are 0), as there. Slow (a Python loop over
-    pixels, directions and steps): for tests at small sizes. The result is float64 whatever the
-    G-buffer's dtype: the specification's value, not rounded to the fast kernel's dtype.
+    Slow (a Python loop over pixels, directions and steps): for tests at small sizes. The
+    result is float64 whatever the G-buffer's dtype: the specification's value, not rounded
+    to the fast kernel's dtype.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        float32 or float64; its values are read exactly and computed with in float64.
+    pixels : (H, W) bool array, optional
+        The pixels computed (the others are 0), as in :func:`ssao_ref.hbao`; default all.
+    **params
+        :func:`ssao_ref.hbao`'s keyword arguments.
+
+    Returns
+    -------
+    occlusion : (H, W) float64 array
+        In ``[0, 1]``, 0 where empty or not computed.
     """
     p = _checked(gbuffer, params)
     if pixels is not None:
@@ -448,8 +559,20 @@ def eye_ray(camera: Camera, x_px: float, y_px: float) -> Vec3:
     """The eye ray ``(u, v, -1)`` through the screen point ``(x_px, y_px)`` (pixels, row 0 at
     the top): the camera's pixel-ray formula ``((x - W/2) s, -(y - H/2) s, -1)``, ``s`` the
     pixel size, at any point (a pixel's centre is ``(x + 0.5, y + 0.5)``). The point at depth
-    ``z`` on it is ``z`` times it. ``camera``: a :class:`Camera` (or anything with its
-    ``width``, ``height`` and ``pixel_size``)."""
+    ``z`` on it is ``z`` times it.
+
+    Parameters
+    ----------
+    camera : Camera
+        The camera (or anything with its ``width``, ``height`` and ``pixel_size``).
+    x_px, y_px : float
+        The screen point (pixels, x right, y down).
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``(u, v, -1)``, eye space.
+    """
     s = camera.pixel_size
     return ((x_px - camera.width / 2.0) * s, -(y_px - camera.height / 2.0) * s, -1.0)
 
@@ -458,7 +581,24 @@ def projected_radius_px(radius: float, z_P: float, focal_px: float,
                         max_radius_px: float | None) -> float:
     """Slide "calculate a sphere in eye space, project that sphere into screen space, use this
     to set the filter radius": ``R_px = R f / z_P``; *deviation* (Notes, "Per pixel"): clamped
-    to ``max_radius_px`` when given. (The caller gives 0 where it is under one pixel.)"""
+    to ``max_radius_px`` when given. (The caller gives 0 where it is under one pixel.)
+
+    Parameters
+    ----------
+    radius : float
+        ``R``, the eye-space radius (> 0).
+    z_P : float
+        P's depth (> 0).
+    focal_px : float
+        The camera's focal length in pixels.
+    max_radius_px : float or None
+        The clamp in pixels, or None for none.
+
+    Returns
+    -------
+    float
+        ``R_px`` (pixels).
+    """
     R_px = radius * focal_px / z_P
     return R_px if max_radius_px is None else min(R_px, max_radius_px)
 
@@ -470,7 +610,28 @@ def pixel_pattern(camera: Camera, y: int, x: int, directions: int, *, jitter: bo
     :func:`~ssao_ref.methods.hbao.rotation_tile` (Bavoil et al.'s 4x4 tile). The entry is
     counted in the view's coordinates (``rotation_tile``: "a guard band continues the pattern
     outwards"): ``g`` is the camera's guard band, so a view pixel keeps its pattern whatever
-    the guard band."""
+    the guard band.
+
+    Parameters
+    ----------
+    camera : Camera
+        The G-buffer's camera (its ``guard_band`` is read).
+    y, x : int
+        The pixel.
+    directions : int
+        The number of directions (the rotations lie in ``[0, 2 pi / directions)``).
+    jitter : bool
+        Jitter the first step (False: every jitter is 1/2).
+    seed : int
+        The tile's seed.
+
+    Returns
+    -------
+    rotation_rad : float
+        The pixel's rotation (radians).
+    jitter : float
+        The pixel's first-step jitter, in ``(0, 1]``.
+    """
     rotation, jitters = rotation_tile(directions, jitter=jitter, seed=seed)
     g = camera.guard_band
     entry = ((y - g) % TILE, (x - g) % TILE)
@@ -479,14 +640,42 @@ def pixel_pattern(camera: Camera, y: int, x: int, directions: int, *, jitter: bo
 
 def direction_angles(directions: int, rotation_rad: float) -> list[float]:
     """Slide "sample from the point in a few uniformly spaced directions ... rotate sampling
-    directions" (Notes, "Directions"): ``phi_i = 2 pi i / directions + rotation``."""
+    directions" (Notes, "Directions"): ``phi_i = 2 pi i / directions + rotation``.
+
+    Parameters
+    ----------
+    directions : int
+        The number of directions (>= 1).
+    rotation_rad : float
+        The pixel's rotation (radians).
+
+    Returns
+    -------
+    list of float
+        The ``directions`` angles ``phi_i`` (radians).
+    """
     return [2.0 * math.pi * i / directions + rotation_rad for i in range(directions)]
 
 
 def sample_distance(k: int, jitter: float, step: float) -> float:
     """Slide "sample linearly out from the point ... jitter samples" (Notes, "Directions"):
     sample ``k = 1..steps`` lies at the screen distance ``t_k = (k - 1 + jitter) step`` from P's
-    centre, ``jitter`` in ``(0, 1]``: Bavoil et al.'s jittered first step."""
+    centre, ``jitter`` in ``(0, 1]``: Bavoil et al.'s jittered first step.
+
+    Parameters
+    ----------
+    k : int
+        The step, ``1 .. steps``.
+    jitter : float
+        The pixel's jitter, in ``(0, 1]``.
+    step : float
+        The step length ``R_px / steps`` (pixels).
+
+    Returns
+    -------
+    float
+        ``t_k`` (pixels).
+    """
     return (k - 1 + jitter) * step
 
 
@@ -497,7 +686,22 @@ def nearest_pixel(y: int, x: int, offset: tuple[float, float],
     offset`` (``offset = (dx, dy)`` px) is P's pixel moved by the offset rounded to whole
     pixels; an exact half (the point on a pixel border) rounds to the even offset, as
     :func:`numpy.rint` (and Python's ``round``). ``None`` where that pixel is outside the
-    image (of ``shape``, a guard band included)."""
+    image (of ``shape``, a guard band included).
+
+    Parameters
+    ----------
+    y, x : int
+        P's pixel.
+    offset : tuple of 2 floats
+        ``(dx, dy)``, the screen offset (pixels, y down).
+    shape : tuple of 2 ints
+        The image's ``(H, W)``.
+
+    Returns
+    -------
+    tuple of 2 ints or None
+        ``(y, x)`` of the pixel read, or None outside the image.
+    """
     qy, qx = y + round(offset[1]), x + round(offset[0])
     h, w = shape
     return (qy, qx) if 0 <= qy < h and 0 <= qx < w else None
@@ -512,6 +716,20 @@ def tangent_in_slice(N: Vec3, dir_P: Vec3, D: Vec3) -> Vec3:
     ``T = D - (N . D / N . dir_P) dir_P``: the step ``D`` projected onto the tangent plane
     along the view ray (``N . T = 0``), so that ``T`` points the way the samples go. Its
     length is that of the tangent plane's point per pixel, over ``z_P``.
+
+    Parameters
+    ----------
+    N : tuple of 3 floats
+        The tangent plane's normal (after :func:`edge_on_clamp`).
+    dir_P : tuple of 3 floats
+        The eye ray through P's centre, ``(u, v, -1)``.
+    D : tuple of 3 floats
+        The eye ray's change per pixel along the direction.
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``T``.
     """
     return _minus(D, _scaled(dir_P, _dot(N, D) / _dot(N, dir_P)))
 
@@ -522,7 +740,20 @@ def edge_on_clamp(N: Vec3, dir_P: Vec3) -> Vec3:
     to its view ray (``N . dir_P > -EDGE_ON |dir_P|``; the rasterizer turns normals toward the
     camera, so only exactly edge-on triangles get there) has no tangent plane that the samples
     could be moved along. Its z component is changed so that ``N . dir_P = -EDGE_ON |dir_P|``:
-    the plane is tilted to just off edge-on. Every other normal is returned as it is."""
+    the plane is tilted to just off edge-on. Every other normal is returned as it is.
+
+    Parameters
+    ----------
+    N : tuple of 3 floats
+        The pixel's unit normal.
+    dir_P : tuple of 3 floats
+        The eye ray through P's centre, ``(u, v, -1)``.
+
+    Returns
+    -------
+    tuple of 3 floats
+        The normal of the tangent plane (not renormalized).
+    """
     limit = -EDGE_ON * _norm(dir_P)
     if _dot(N, dir_P) <= limit:
         return N
@@ -542,6 +773,24 @@ def subpixel_correction(z_read: float, dir_point: Vec3, dir_pixel: Vec3, P: Vec3
     sub-pixel correction elsewhere. Without it the nearest-pixel reads put samples up to half a
     pixel off the slice and a tilted plane shows occlusion. Returns ``z_S``; not a depth
     (``inf`` or negative) where the moved inverse depth is not > 0 (:func:`sample_is_ignored`).
+
+    Parameters
+    ----------
+    z_read : float
+        The depth read at the nearest pixel (finite, > 0).
+    dir_point : tuple of 3 floats
+        The eye ray through the exact screen point.
+    dir_pixel : tuple of 3 floats
+        The eye ray through the nearest pixel's centre.
+    P : tuple of 3 floats
+        P's eye-space point.
+    N_plane : tuple of 3 floats
+        The tangent plane's normal (:func:`edge_on_clamp`).
+
+    Returns
+    -------
+    float
+        ``z_S``.
     """
     inv_z = 1.0 / z_read + _dot(N_plane, _minus(dir_point, dir_pixel)) / _dot(N_plane, P)
     return 1.0 / inv_z if inv_z != 0.0 else math.inf
@@ -565,6 +814,22 @@ def sample_is_ignored(pixel, z_read, z_S, r) -> str | None:
     - ``"outside_sphere"``: ``r = |S - P| / R >= 1``. The slide's ``W(r) = 1 - r^2`` is
       negative beyond the sphere; Bavoil et al. ignore those samples (with or without
       attenuation).
+
+    Parameters
+    ----------
+    pixel : tuple of 2 ints or None
+        The pixel read (:func:`nearest_pixel`); None outside the image.
+    z_read : float or None
+        Its depth (inf: empty).
+    z_S : float or None
+        The moved depth (:func:`subpixel_correction`).
+    r : float or None
+        ``|S - P| / R``.
+
+    Returns
+    -------
+    str or None
+        The reason, or None when the sample counts.
     """
     if pixel is None:
         return "outside_image"
@@ -579,7 +844,18 @@ def sample_is_ignored(pixel, z_read, z_S, r) -> str | None:
 
 def attenuation_weight(r: float) -> float:
     """Slide "use a per-sample attenuation factor": ``W(r) = 1 - r^2`` (for ``r < 1``; beyond,
-    the sample is ignored)."""
+    the sample is ignored).
+
+    Parameters
+    ----------
+    r : float
+        ``|S - P| / R``, in ``[0, 1)``.
+
+    Returns
+    -------
+    float
+        ``W(r)``, in ``(0, 1]``.
+    """
     return 1.0 - r * r
 
 
@@ -587,7 +863,20 @@ def biased_tangent_sine(T: Vec3, bias_rad: float) -> float:
     """Slide "fix this by setting an angle bias on theta_T": ``sin(theta_T + theta_bias)``
     with ``theta_T = atan(T_z / |T_xy|)`` (slide "Calculate two angles"); *deviation* (Notes,
     "Angles"): capped at the zenith, ``sin(min(theta_T + theta_bias, 90 deg))``, so that a
-    bias never turns the tangent back down. Without bias it is ``T_z / |T|``."""
+    bias never turns the tangent back down. Without bias it is ``T_z / |T|``.
+
+    Parameters
+    ----------
+    T : tuple of 3 floats
+        The tangent in the slice (:func:`tangent_in_slice`).
+    bias_rad : float
+        The angle bias (radians, >= 0).
+
+    Returns
+    -------
+    float
+        ``sin(theta_T + theta_bias)``, in ``[-1, 1]``.
+    """
     if bias_rad == 0.0:
         return T[2] / _norm(T)
     theta_T = math.atan2(T[2], math.hypot(T[0], T[1]))
@@ -598,7 +887,20 @@ def horizon_rises(AO: float, AO_prev: float) -> bool:
     """*Interpretation* (Notes, "Update") of the slide's ``If (horizon > horizon_prev)`` with
     ``horizon_prev = 0; AO_prev = 0``: with ``AO_prev = 0`` the matching horizon is the biased
     tangent angle (``AO = 0`` there), which is where Bavoil et al. start it, and ``AO`` rises
-    with the horizon, so the horizon rises exactly when ``AO > AO_prev``."""
+    with the horizon, so the horizon rises exactly when ``AO > AO_prev``.
+
+    Parameters
+    ----------
+    AO : float
+        The sample's ``sin(theta_H) - sin(theta_T + bias)``.
+    AO_prev : float
+        The direction's horizon so far (0 at the start).
+
+    Returns
+    -------
+    bool
+        Whether the horizon rises.
+    """
     return AO > AO_prev
 
 
@@ -606,6 +908,17 @@ def clip_mean(WAO_of_directions) -> float:
     """The pixel's occlusion: the mean over directions of ``WAO``; *deviation* (Notes,
     "Update"): clipped to [0, 1]. With an even number of directions opposite ones pair up and
     the mean stays in [0, 1]; with an odd number one direction on a steep slope
-    (``sin(theta_H) - sin(theta_T)`` up to 2) has no partner and could push it above 1."""
+    (``sin(theta_H) - sin(theta_T)`` up to 2) has no partner and could push it above 1.
+
+    Parameters
+    ----------
+    WAO_of_directions : sequence of float
+        Every direction's ``WAO`` (not empty).
+
+    Returns
+    -------
+    float
+        The occlusion, in ``[0, 1]``.
+    """
     mean = sum(WAO_of_directions) / len(WAO_of_directions)
     return min(1.0, max(0.0, mean))

@@ -5,7 +5,7 @@
 scenes and of generated G-buffers. The estimator is the one of ``nvpro-samples/gl_ssao`` [1]_
 (``hbao.frag.glsl``, its "classic" full-resolution path, and the uniforms ``ssao.cpp`` sets;
 the shader says it is based on L. Bavoil's DeinterleavedTexturing sample), NVIDIA's public
-sample of the N.V estimator of HBAO+ [2]_. For one pixel ``P`` (core: :func:`_pixel`):
+sample of the N.V estimator of HBAO+ [2]_. For one pixel ``P`` (core: ``_pixel``):
 
 1. ``RadiusPixels = RadiusToScreen / z_P`` with ``RadiusToScreen = R * 0.5 * projScale``:
    the radius projected at *half* size (:func:`disc_radius_px`); ``StepSizePixels =
@@ -109,7 +109,35 @@ _P = HBAOPlusParams  # the defaults are HBAOPlusParams' fields, written once the
 # ---------------------------------------------------------------------------- the trace
 @dataclass(frozen=True)
 class SampleTrace:
-    """One sample ``k`` of one direction; ``None`` where undefined (an ignored sample)."""
+    """One sample ``k`` of one direction; ``None`` where undefined (an ignored sample).
+
+    Parameters
+    ----------
+    k : int
+        The step, ``0 .. steps - 1``.
+    t_px : float
+        ``RayPixels = 1 + (jitter + k) StepSizePixels``, the distance from P's centre (pixels).
+    offset_px : tuple of 2 floats
+        The exact screen offset ``t d = (dx, dy)`` (pixels, y down).
+    texel : tuple of 2 ints or None
+        ``(y, x)`` of the snapped texel; None outside the image.
+    depth_read : float or None
+        That texel's depth (inf: empty).
+    S : tuple of 3 floats or None
+        The texel's eye-space point.
+    V_length : float or None
+        ``|V| = |S - P|`` (eye-space units).
+    NdotV : float or None
+        ``N . V / |V|``, in ``[-1, 1]``.
+    ndotv_clamped : float or None
+        ``clamp(N.V / |V| - bias, 0, 1)``.
+    falloff_clamped : float or None
+        ``clamp(1 - |V|^2 / R^2, 0, 1)``.
+    term : float
+        The product of the two clamps, in ``[0, 1]``; 0 for an ignored sample.
+    ignored : str or None
+        None when the term is computed, else one of :data:`IGNORED`.
+    """
 
     k: int  # 0..steps-1
     t_px: float  # RayPixels = 1 + (jitter + k) StepSizePixels
@@ -127,7 +155,21 @@ class SampleTrace:
 
 @dataclass(frozen=True)
 class DirectionTrace:
-    """One direction ``i`` of the pixel."""
+    """One direction ``i`` of the pixel.
+
+    Parameters
+    ----------
+    i : int
+        The direction, ``0 .. directions - 1``.
+    phi_rad : float
+        Its angle ``2 pi i / directions + rotation`` (radians).
+    d : tuple of 2 floats
+        The unit screen direction ``(cos phi, sin phi)`` (x right, y down).
+    samples : tuple of SampleTrace
+        The direction's samples, nearest first.
+    sum : float
+        The direction's sum of terms.
+    """
 
     i: int  # 0..directions-1
     phi_rad: float  # 2 pi i / directions + rotation
@@ -141,6 +183,44 @@ class PixelTrace:
     """Everything :func:`hbao_plus_pixel` computed for pixel ``(y, x)``.
 
     ``skipped`` is ``"empty"`` for an empty pixel (``value`` 0, no directions), else None.
+
+    Parameters
+    ----------
+    y, x : int
+        The pixel (row 0 at the top).
+    params : dict
+        The parameters (the fields of :class:`~ssao_ref.methods.hbao_plus.HBAOPlusParams`).
+    rotation_rad : float
+        The pixel's rotation of the direction set, in ``[0, 2 pi / directions)`` (radians).
+    jitter : float
+        gl_ssao's ``Rand.z`` in ``[0, 1)`` (:func:`first_jitter`).
+    z_P : float
+        The pixel's depth (inf: empty).
+    P : tuple of 3 floats or None
+        The pixel's eye-space point; None when empty.
+    N : tuple of 3 floats or None
+        The G-buffer's unit normal (:func:`geometric_normal`); None when empty.
+    R_px : float or None
+        ``RadiusPixels``, the half-size projected radius (pixels), clamped to
+        ``max_radius_px``; None when empty.
+    step_px : float or None
+        ``StepSizePixels = R_px / (steps + 1)``; None when empty.
+    skipped : str or None
+        ``"empty"`` or None.
+    directions : tuple of DirectionTrace
+        Every direction (empty when skipped).
+    sum : float
+        The sum of terms over directions and steps.
+    scale : float
+        ``AOMultiplier / (directions steps)``.
+    AO : float
+        ``sum * scale``.
+    visibility : float
+        ``clamp(1 - 2 AO, 0, 1)``.
+    visibility_pow : float
+        ``visibility ** power``.
+    value : float
+        The occlusion ``1 - visibility_pow``, in ``[0, 1]``.
     """
 
     y: int
@@ -226,10 +306,22 @@ def hbao_plus_pixel(gbuffer: GBuffer, y: int, x: int, *, radius=_P.radius,
 def hbao_plus_spec(gbuffer: GBuffer, *, pixels=None, **params) -> np.ndarray:
     """:func:`hbao_plus_pixel` at every pixel: ``(H, W)`` float64 occlusion.
 
-    ``params`` are :func:`~ssao_ref.methods.hbao_plus.hbao_plus`'s keyword arguments;
-    ``pixels`` an optional ``(H, W)`` bool mask of the pixels computed (the others are 0).
     Slow (a Python loop over pixels, directions and steps): for tests at small sizes. float64
     whatever the G-buffer's dtype (the specification's value, not rounded).
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        float32 or float64; its values are read exactly and computed with in float64.
+    pixels : (H, W) bool array, optional
+        The pixels computed (the others are 0); default all.
+    **params
+        :func:`~ssao_ref.methods.hbao_plus.hbao_plus`'s keyword arguments.
+
+    Returns
+    -------
+    occlusion : (H, W) float64 array
+        In ``[0, 1]``, 0 where empty or not computed.
     """
     p = _checked(gbuffer, params)
     pixels = _checked_mask(gbuffer, pixels)
@@ -250,6 +342,7 @@ def hbao_plus_exact_limit(gbuffer: GBuffer, *, radius=_P.radius, ndotv_bias=_P.n
     Parameters
     ----------
     gbuffer : GBuffer
+        float32 or float64; its values are read exactly and computed with in float64.
     radius, ndotv_bias, power, layer, max_radius_px
         As :func:`~ssao_ref.methods.hbao_plus.hbao_plus` (the limit does not depend on
         ``directions``, ``steps``, ``jitter`` or ``seed``).
@@ -259,6 +352,7 @@ def hbao_plus_exact_limit(gbuffer: GBuffer, *, radius=_P.radius, ndotv_bias=_P.n
     Returns
     -------
     occlusion : (H, W) float64
+        The limit occlusion in ``[0, 1]``, 0 where empty or not computed.
 
     Notes
     -----
@@ -297,7 +391,28 @@ def texel_term(gbuffer: GBuffer, y: int, x: int, qy: int, qx: int, *, radius=_P.
                ndotv_bias=_P.ndotv_bias, layer=_P.layer) -> float:
     """The term of pixel ``(y, x)``'s sample at texel ``(qy, qx)`` (:func:`ao_term`; 0 for a
     texel outside the image or empty, :func:`sample_is_ignored`); ``(y, x)`` must be covered.
-    What :func:`hbao_plus_exact_limit` weighs; public for the convergence tests."""
+    What :func:`hbao_plus_exact_limit` weighs; public for the convergence tests.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The G-buffer (float32 or float64).
+    y, x : int
+        The pixel, covered in ``layer``.
+    qy, qx : int
+        The texel read (may lie outside the image: the term is then 0).
+    radius : float
+        ``R``, the eye-space radius (> 0).
+    ndotv_bias : float
+        gl_ssao's ``NDotVBias``, in ``[0, 1)``.
+    layer : int
+        The G-buffer layer evaluated.
+
+    Returns
+    -------
+    float
+        The sample's term in ``[0, 1]``.
+    """
     p = _checked(gbuffer, dict(radius=radius, ndotv_bias=ndotv_bias, layer=layer))
     y, x = _checked_pixel(gbuffer, y, x)
     view = _View.of(gbuffer, p.layer)
@@ -439,14 +554,44 @@ def disc_radius_px(radius: float, z_P: float, focal_px: float,
     projScale`` (``ssao.cpp``, ``prepareHbaoData``; ``projScale = height / (2 tan(fov / 2))``,
     our ``focal_px``): the sphere of radius ``R`` projected at **half** its size,
     ``0.5 R f / z_P``. *Option*: clamped to ``max_radius_px`` when given (gl_ssao does not
-    clamp). There is no early-out: gl_ssao samples from 1 px on whatever the radius."""
+    clamp). There is no early-out: gl_ssao samples from 1 px on whatever the radius.
+
+    Parameters
+    ----------
+    radius : float
+        ``R``, the eye-space radius (> 0).
+    z_P : float
+        P's depth (> 0).
+    focal_px : float
+        The camera's focal length in pixels (``projScale``).
+    max_radius_px : float or None
+        The clamp in pixels, or None for none.
+
+    Returns
+    -------
+    float
+        ``RadiusPixels`` (pixels).
+    """
     R_px = 0.5 * radius * focal_px / z_P
     return R_px if max_radius_px is None else min(R_px, max_radius_px)
 
 
 def step_size_px(R_px: float, steps: int) -> float:
     """``StepSizePixels = RadiusPixels / (NUM_STEPS + 1)`` (``ComputeCoarseAO``: "so that the
-    farthest samples are not fully attenuated")."""
+    farthest samples are not fully attenuated").
+
+    Parameters
+    ----------
+    R_px : float
+        ``RadiusPixels`` (:func:`disc_radius_px`).
+    steps : int
+        ``NUM_STEPS``, the samples per direction (>= 1).
+
+    Returns
+    -------
+    float
+        ``StepSizePixels`` (pixels).
+    """
     return R_px / (steps + 1)
 
 
@@ -456,7 +601,18 @@ def first_jitter(hbao_jitter: float) -> float:
     entry's jitter of :func:`~ssao_ref.methods.hbao.rotation_tile` (a seeded, stratified 4x4
     tile, values in ``(0, 1]``, 1/2 without jitter) mapped to ``1 - jitter`` in ``[0, 1)``
     (1/2 stays 1/2). The rotations are that tile's too, in ``[0, 2 pi / directions)`` as
-    gl_ssao draws them."""
+    gl_ssao draws them.
+
+    Parameters
+    ----------
+    hbao_jitter : float
+        The tile entry's jitter in ``(0, 1]`` (:func:`~ssao_ref.spec.hbao.pixel_pattern`).
+
+    Returns
+    -------
+    float
+        ``Rand.z`` in ``[0, 1)``.
+    """
     return 1.0 - hbao_jitter
 
 
@@ -464,7 +620,22 @@ def ray_distance_px(k: int, jitter: float, step: float) -> float:
     """Sample ``k = 0..steps-1`` at ``RayPixels = 1 + (jitter + k) StepSizePixels`` from P's
     centre (``ComputeCoarseAO``: "Jitter starting sample within the first step",
     ``RayPixels = Rand.z * StepSizePixels + 1.0``, then ``RayPixels += StepSizePixels``;
-    written here in closed form, which the fast kernel computes in the same operations)."""
+    written here in closed form, which the fast kernel computes in the same operations).
+
+    Parameters
+    ----------
+    k : int
+        The step, ``0 .. steps - 1``.
+    jitter : float
+        ``Rand.z`` in ``[0, 1)`` (:func:`first_jitter`).
+    step : float
+        ``StepSizePixels`` (:func:`step_size_px`).
+
+    Returns
+    -------
+    float
+        ``RayPixels`` (pixels, >= 1).
+    """
     return 1.0 + (jitter + k) * step
 
 
@@ -473,14 +644,44 @@ def snapped_texel(y: int, x: int, offset: tuple[float, float],
     """``SnappedUV = round(RayPixels * Direction) * InvFullResolution + FullResUV``: the texel
     at P's pixel plus the offset rounded to whole pixels (an exact half to the even one, as
     :func:`numpy.rint`; GLSL leaves the direction of a half open). ``None`` when that texel is
-    outside the image. As ``t >= 1``, the offset never rounds to P's own texel."""
+    outside the image. As ``t >= 1``, the offset never rounds to P's own texel.
+
+    Parameters
+    ----------
+    y, x : int
+        P's pixel.
+    offset : tuple of 2 floats
+        The screen offset ``(dx, dy)`` (pixels, y down).
+    shape : tuple of 2 ints
+        The image's ``(H, W)``.
+
+    Returns
+    -------
+    tuple of 2 ints or None
+        ``(y, x)`` of the texel, or None outside the image.
+    """
     return nearest_pixel(y, x, offset, shape)
 
 
 def sample_point(camera: Camera, q: tuple[int, int], z_read: float):
     """``S = FetchViewPos(SnappedUV)``: the point of texel ``q`` at its depth, on the ray
     through the texel's centre (the snapped UV is that centre, so the read is exact: no
-    sub-pixel correction is needed, unlike :mod:`ssao_ref.spec.hbao`)."""
+    sub-pixel correction is needed, unlike :mod:`ssao_ref.spec.hbao`).
+
+    Parameters
+    ----------
+    camera : Camera
+        The G-buffer's camera.
+    q : tuple of 2 ints
+        ``(y, x)`` of the texel.
+    z_read : float
+        Its (finite, positive) depth.
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``S``, eye space.
+    """
     ray = eye_ray(camera, q[1] + 0.5, q[0] + 0.5)
     return (ray[0] * z_read, ray[1] * z_read, ray[2] * z_read)
 
@@ -490,7 +691,20 @@ def geometric_normal(normal: np.ndarray, y: int, x: int):
     classic path reconstructs it from depth (``ReconstructNormal``: the cross product of the
     shorter one-sided differences to the four neighbours), its cache-aware path reads a view
     normal texture; the project's convention is the geometric normal of the G-buffer, which
-    the reconstruction approximates (equal on a plane, off across creases and silhouettes)."""
+    the reconstruction approximates (equal on a plane, off across creases and silhouettes).
+
+    Parameters
+    ----------
+    normal : (H, W, 3) array
+        The evaluated layer's unit eye-space normals.
+    y, x : int
+        The pixel.
+
+    Returns
+    -------
+    tuple of 3 floats
+        ``N``, as float64.
+    """
     return tuple(float(c) for c in normal[y, x])
 
 
@@ -509,6 +723,18 @@ def sample_is_ignored(texel, z_read) -> str | None:
 
     A sample behind the eye does not arise: every sample is a texel's own point at its own
     depth (> 0), and the sphere may hold the eye (``R > z_P``) without harm to ``N.V / |V|``.
+
+    Parameters
+    ----------
+    texel : tuple of 2 ints or None
+        The snapped texel (:func:`snapped_texel`), None outside the image.
+    z_read : float or None
+        Its depth (inf: empty); None outside the image.
+
+    Returns
+    -------
+    str or None
+        The reason, or None when the term is computed.
     """
     if texel is None:
         return "outside_image"
@@ -522,7 +748,27 @@ def ao_term(P, N, S, bias: float, neg_inv_R2: float):
     1 / sqrt(V.V)``, written ``N.V / sqrt(V.V)``), the term ``clamp(N.V / |V| - bias, 0, 1) *
     clamp(1 + V.V NegInvR2, 0, 1)`` with ``NegInvR2 = -1 / R^2`` (the falloff ``1 - |V|^2 /
     R^2``). Returns ``(|V|, N.V / |V|, the first clamp, the second, the term)``; the fast
-    kernel does the same float64 operations in the same order."""
+    kernel does the same float64 operations in the same order.
+
+    Parameters
+    ----------
+    P : tuple of 3 floats
+        The pixel's eye-space point.
+    N : tuple of 3 floats
+        Its unit normal.
+    S : tuple of 3 floats
+        The sample's eye-space point (``S != P``).
+    bias : float
+        ``NDotVBias``, in ``[0, 1)``.
+    neg_inv_R2 : float
+        ``NegInvR2 = -1 / R^2``.
+
+    Returns
+    -------
+    tuple of 5 floats
+        ``(|V|, N.V / |V|, clamp(N.V / |V| - bias, 0, 1), clamp(1 + V.V NegInvR2, 0, 1),
+        term)``.
+    """
     Vx, Vy, Vz = S[0] - P[0], S[1] - P[1], S[2] - P[2]
     VdotV = Vx * Vx + Vy * Vy + Vz * Vz
     V_length = math.sqrt(VdotV)
@@ -534,18 +780,55 @@ def ao_term(P, N, S, bias: float, neg_inv_R2: float):
 
 def ao_multiplier(bias: float) -> float:
     """``AOMultiplier = 1 / (1 - NDotVBias)`` (``ssao.cpp``, ``prepareHbaoData``): a sample
-    straight along ``N`` then adds 1 whatever the bias."""
+    straight along ``N`` then adds 1 whatever the bias.
+
+    Parameters
+    ----------
+    bias : float
+        ``NDotVBias``, in ``[0, 1)``.
+
+    Returns
+    -------
+    float
+        ``AOMultiplier`` (>= 1).
+    """
     return 1.0 / (1.0 - bias)
 
 
 def visibility_map(AO: float) -> float:
-    """``clamp(1.0 - AO * 2.0, 0, 1)`` (``ComputeCoarseAO``'s return): gl_ssao's visibility."""
+    """``clamp(1.0 - AO * 2.0, 0, 1)`` (``ComputeCoarseAO``'s return): gl_ssao's visibility.
+
+    Parameters
+    ----------
+    AO : float
+        The scaled sum of terms (>= 0).
+
+    Returns
+    -------
+    float
+        The visibility in ``[0, 1]``.
+    """
     return min(max(1.0 - AO * 2.0, 0.0), 1.0)
 
 
 def occlusion_from_visibility(visibility: float, power: float) -> tuple[float, float]:
     """``pow(AO, PowExponent)`` of gl_ssao's ``main`` (its ``AO`` is the visibility), and our
-    convention's occlusion ``1 - visibility^power``: returns both. ``0 ** 0`` is 1."""
+    convention's occlusion ``1 - visibility^power``: returns both. ``0 ** 0`` is 1.
+
+    Parameters
+    ----------
+    visibility : float
+        gl_ssao's visibility in ``[0, 1]`` (:func:`visibility_map`).
+    power : float
+        ``PowExponent`` (>= 0).
+
+    Returns
+    -------
+    visibility_pow : float
+        ``visibility ** power``.
+    occlusion : float
+        ``1 - visibility_pow``.
+    """
     vis_pow = visibility ** power
     return vis_pow, 1.0 - vis_pow
 
@@ -568,6 +851,16 @@ def circle_arcs(t: float):
     boundary, the last arc ending at the first boundary plus ``2 pi``; a kind is
     ``(family, c, branch)``: the angle where ``t cos phi`` (family ``"x"``) or ``t sin phi``
     (``"y"``) equals ``c = n + 1/2``, on the branch ``+`` or ``-`` (see :func:`texel_weights`).
+
+    Parameters
+    ----------
+    t : float
+        The circle's radius (pixels, > 1/2).
+
+    Returns
+    -------
+    list of tuple
+        The arcs, as described above.
     """
     bounds = []
     n_max = int(math.floor(t - 0.5))
@@ -621,7 +914,19 @@ def texel_weights(R_px: float):
     Computed exactly: between consecutive radii where the arcs change (the circle touches a
     line ``x or y = n + 1/2``, ``t = |n + 1/2|``, or passes a corner, ``t = |(n + 1/2, m +
     1/2)|``), each arc is bounded by angles ``acos(c / t)``, ``asin(c / t)`` (and their
-    reflections), whose integrals in ``t`` have closed forms (:func:`_acos_antiderivative`).
+    reflections), whose integrals in ``t`` have closed forms (``_acos_antiderivative``).
+
+    Parameters
+    ----------
+    R_px : float
+        The disc's radius ``RadiusPixels`` (pixels, > 0).
+
+    Returns
+    -------
+    dy, dx : (n,) int64 arrays
+        The texel offsets from P's pixel.
+    w : (n,) float64 array
+        Their weights, summing to 1.
 
     Examples
     --------

@@ -12,8 +12,9 @@ without a sample at a location are one choice there), runs the slide's plain upd
 keeps the largest ``WAO``. It is exponential in ``steps``: a specification for small cases
 (``steps <= 5``, ``K <= 3``), not a renderer.
 
-Per pixel ``P`` (the one-layer geometry of :func:`ssao_ref.hbao`'s Notes, written here on its
-own; the slide each line implements is cited where it is used):
+Per pixel ``P`` (the one-layer geometry of :func:`ssao_ref.hbao`'s Notes, Bavoil, Sainz &
+Dimitrov 2008 [1]_, written here on its own; the slide each line implements is cited where it
+is used):
 
 1. ``R_px = R f / z_P`` (clamped to ``max_radius_px``), 0 below one pixel; ``step = R_px / steps``.
 2. Directions ``phi_i = 2 pi i / directions + rotation``, sample ``k = 1..steps`` at the screen
@@ -85,6 +86,22 @@ class Sample(NamedTuple):
     ``r`` and ``ao`` are NaN where there is no sample: the layer's pixel is empty or outside
     the image, or the moved point is not in front of the eye. A sample *counts* when
     ``r < 1`` (inside the sphere); ``weight`` is ``W(r)`` (1 without attenuation).
+
+    Parameters
+    ----------
+    layer : int
+        Index of the sampled layer (0 = the evaluated layer).
+    depth_read : float
+        ``z_q``: the layer's depth at the nearest pixel (inf: empty; NaN: outside the image).
+    depth : float
+        ``z_S``, moved to the exact point along P's tangent plane; NaN where nothing was read,
+        ``<= 0`` or inf where the move carried it behind the eye (no sample).
+    r : float
+        ``|S - P| / R``.
+    ao : float
+        ``sin(theta_H) - sin(theta_T + bias)``.
+    weight : float
+        ``W(r) = 1 - r^2``, or 1 without attenuation.
     """
 
     layer: int  # index of the sampled layer (0 = the evaluated layer)
@@ -101,7 +118,19 @@ class Sample(NamedTuple):
 
 
 class Location(NamedTuple):
-    """One sample location of a direction: the exact screen point and its candidates."""
+    """One sample location of a direction: the exact screen point and its candidates.
+
+    Parameters
+    ----------
+    t_px : float
+        The screen distance from P's centre (pixels).
+    offset_px : tuple of 2 floats
+        ``(dx, dy)`` of the exact point ``f`` from P's centre (pixels, y down).
+    pixel : tuple of 2 ints
+        ``(y, x)`` of the nearest pixel ``q`` (may be outside the image).
+    samples : tuple of Sample
+        One candidate per sampled layer.
+    """
 
     t_px: float  # screen distance from P's centre
     offset_px: tuple[float, float]  # (dx, dy) of the exact point f from P's centre
@@ -111,7 +140,21 @@ class Location(NamedTuple):
 
 @dataclass(frozen=True)
 class DirectionTrace:
-    """One direction: its samples and the best choice of layers."""
+    """One direction: its samples and the best choice of layers.
+
+    Parameters
+    ----------
+    phi_rad : float
+        The direction's angle ``2 pi i / directions + rotation`` (radians).
+    sin_tangent : float
+        ``sin(theta_T + bias)``, capped at the zenith.
+    locations : tuple of Location
+        The direction's sample locations, nearest first.
+    best_layers : tuple of int
+        Per step, the index of the chosen layer (0 = ``layer``).
+    wao : float
+        The largest ``WAO`` over every choice.
+    """
 
     phi_rad: float
     sin_tangent: float  # sin(theta_T + bias), capped at the zenith
@@ -122,7 +165,19 @@ class DirectionTrace:
 
 @dataclass(frozen=True)
 class PixelTrace:
-    """One pixel: its occlusion and every direction's trace (for ``explain``-style output)."""
+    """One pixel: its occlusion and every direction's trace (for ``explain``-style output).
+
+    Parameters
+    ----------
+    y, x : int
+        The pixel (row 0 at the top).
+    occlusion : float
+        Its multi-layer occlusion, in ``[0, 1]``.
+    r_px : float
+        The projected radius in pixels (0 for an empty pixel).
+    directions : tuple of DirectionTrace
+        Every direction (empty where nothing is sampled).
+    """
 
     y: int
     x: int
@@ -178,7 +233,24 @@ def multilayer_pixel(gbuffer: GBuffer, y: int, x: int, *, sample_layers: int,
                      jitter=_P.jitter, seed=_P.seed, max_radius_px=_P.max_radius_px,
                      layer=_P.layer, sampling=_P.sampling) -> float:
     """The occlusion of pixel ``(y, x)`` with ``sample_layers`` layers, by brute force
-    (:func:`multilayer_trace`'s ``occlusion``; parameters as there)."""
+    (:func:`multilayer_trace`'s ``occlusion``).
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        At least ``layer + sample_layers`` layers.
+    y, x : int
+        The pixel.
+    sample_layers : int
+        ``K``, the layers sampled from ``layer`` on.
+    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, layer, sampling
+        As :func:`ssao_ref.hbao` (validated by :class:`ssao_ref.HBAOParams`).
+
+    Returns
+    -------
+    float
+        The occlusion, in ``[0, 1]``.
+    """
     return multilayer_trace(
         gbuffer, y, x, sample_layers=sample_layers, radius=radius, directions=directions,
         steps=steps, angle_bias_deg=angle_bias_deg, attenuation=attenuation, jitter=jitter,
@@ -188,8 +260,22 @@ def multilayer_pixel(gbuffer: GBuffer, y: int, x: int, *, sample_layers: int,
 def multilayer_spec(gbuffer: GBuffer, *, sample_layers: int, **params) -> np.ndarray:
     """Multi-layer HBAO of every pixel by brute force: ``(H, W)`` in the G-buffer's dtype.
 
-    ``params`` are :func:`ssao_ref.hbao`'s keyword arguments (not ``pixels``); the result is
-    meant to equal ``hbao(gbuffer, sample_layers=sample_layers, **params)`` to rounding.
+    The result is meant to equal ``hbao(gbuffer, sample_layers=sample_layers, **params)`` to
+    rounding.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        At least ``layer + sample_layers`` layers.
+    sample_layers : int
+        ``K``, the layers sampled from ``layer`` on.
+    **params
+        :func:`ssao_ref.hbao`'s keyword arguments (not ``pixels``).
+
+    Returns
+    -------
+    (H, W) ndarray
+        The occlusion, float64 for a float64 G-buffer, else float32.
     """
     p = _checked(gbuffer, sample_layers, params)
     out = np.zeros(gbuffer.shape, dtype=gbuffer.dtype if gbuffer.dtype == np.float64
@@ -314,7 +400,18 @@ def _sample(gb, layer, index, q, residual, offset, dir_f, P: _Point, sin_tangent
 def choice_wao(chosen: list[Sample | None]) -> float:
     """Slide "Modify update algorithm using per-sample attenuation factor", on one choice:
     ``WAO = 0; AO_prev = 0; for all samples: if (horizon > horizon_prev) { AO = ...;
-    WAO += W(S) (AO - AO_prev); AO_prev = AO }``."""
+    WAO += W(S) (AO - AO_prev); AO_prev = AO }``.
+
+    Parameters
+    ----------
+    chosen : list of Sample or None
+        One choice per location, nearest first (None: no sample there).
+
+    Returns
+    -------
+    float
+        The choice's ``WAO``.
+    """
     wao = 0.0
     ao_prev = 0.0
     for sample in chosen:
@@ -439,8 +536,21 @@ def best_choice(locations) -> tuple[float, tuple[int, ...]]:
     "Multi-layer sampling"): every choice of a layer per location is run through the slide's
     update and the largest ``WAO`` is kept. A layer without a sample at a location (empty,
     outside the image, beyond R) leaves the location without one; the layers that do so are
-    one choice there, listed once (:func:`_choices_at`). Ties go to the first choice in the
-    order of the layers' indices."""
+    one choice there, listed once (``_choices_at``). Ties go to the first choice in the
+    order of the layers' indices.
+
+    Parameters
+    ----------
+    locations : sequence of Location
+        The direction's sample locations.
+
+    Returns
+    -------
+    wao : float
+        The largest ``WAO``.
+    layers : tuple of int
+        The chosen layer index per location.
+    """
     best_wao, best = -math.inf, ()
     for choice in itertools.product(*(_choices_at(loc) for loc in locations)):
         wao = choice_wao([sample for _, sample in choice])
@@ -466,5 +576,16 @@ def _choices_at(location) -> list[tuple[int, Sample | None]]:
 def clipped_mean(waos) -> float:
     """The mean over directions, [deviation] clipped to [0, 1]: with an odd number of
     directions one direction on a steep slope has no opposite partner and the mean could
-    exceed 1 (hbao Notes, "Update")."""
+    exceed 1 (hbao Notes, "Update").
+
+    Parameters
+    ----------
+    waos : sequence of float
+        Each direction's ``WAO`` (not empty).
+
+    Returns
+    -------
+    float
+        The occlusion, in ``[0, 1]``.
+    """
     return min(1.0, max(0.0, sum(waos) / len(waos)))

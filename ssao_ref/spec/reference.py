@@ -49,11 +49,11 @@ the ray's. Two things of trimesh's are replaced, each for a stated reason:
 - its broad phase is an r-tree (``rtree``, not a dependency here): instead each ray is given
   the triangles whose bounding box, padded by ``2**-30 (max |vertex| + |o|)`` (more than
   float64's rounding of the slab test), its segment ``[0, radius]`` crosses
-  (:func:`_candidates`): a superset of the triangles it meets, so this changes no hit;
+  (``_candidates``): a superset of the triangles it meets, so this changes no hit;
 - its ray-plane test calls a ray parallel to a plane when ``|d . n| <= 1e-5``, so a ray within
   1e-5 rad of grazing a face would miss it (~1e-5 of the hemisphere per face, far more than
   Embree's float32 rounding): the plane normals given to it are scaled by
-  :data:`_NORMAL_SCALE`, which moves the cut to ``|cos| <= 1e-11``.
+  ``_NORMAL_SCALE``, which moves the cut to ``|cos| <= 1e-11``.
 
 Public: :func:`reference_point_spec` (a point), :func:`reference_pixel_spec` (a G-buffer
 pixel, the same point, normal, free direction and seed index as :func:`ssao_ref.reference_ao`),
@@ -110,7 +110,7 @@ _SINGLE_SAMPLE_STDERR = 0.5
 class RayTrace:
     """One point's rays and what they met, in ray order (replicate, then Sobol' index).
 
-    Attributes
+    Parameters
     ----------
     point, normal, towards : (3,) float64
         World-space point, unit normal (the hemisphere's) and unit free direction ``v``.
@@ -181,6 +181,18 @@ def embree_frame(vertices):
     ``shift`` is the centre of the vertices' bounding box; ``extent`` the largest absolute
     coordinate of the shifted vertices rounded to float32. Only the origin's error bound uses
     them (rounding errors scale with the coordinates Embree sees).
+
+    Parameters
+    ----------
+    vertices : (V, 3) float
+        The mesh's world-space vertices.
+
+    Returns
+    -------
+    shift : (3,) float64
+        The bounding box's centre.
+    extent : float
+        The largest absolute shifted coordinate, as float32 rounds it.
     """
     v = np.asarray(vertices, dtype=np.float64)
     shift = 0.5 * (v.min(axis=0) + v.max(axis=0))
@@ -193,6 +205,22 @@ def origin_bound(point, shift, extent, point_error=0.0):
 
     :func:`ssao_ref.reference.origins.error_bound`: the distance from a face plane within which
     Embree's float32 may put a point on the wrong side of it, plus the point's own error.
+
+    Parameters
+    ----------
+    point : (3,) float64
+        The world-space point.
+    shift : (3,) float64
+        Embree's frame shift (:func:`embree_frame`).
+    extent : float
+        The scene's largest shifted coordinate (:func:`embree_frame`).
+    point_error : float
+        The point's own error bound ``e_p`` (world units, >= 0).
+
+    Returns
+    -------
+    float
+        ``c`` (world units).
     """
     scale = max(float(np.max(np.abs(point - shift))), extent)
     return origins.UNIT_ROUNDOFF * origins.EMBREE_ERROR_ULPS * scale + point_error
@@ -204,6 +232,24 @@ def ray_origin(point, normal, towards, c, facing=None):
     ``d = c / max(facing, MIN_FACING)`` clears by ``c`` every face through ``p`` that ``v``
     sees at ``v . n_i >= facing`` (``MIN_FACING = 1/8`` when the faces are unknown,
     ``facing=None`` or nan); ``a = max(0, c - d v . n)`` clears the point's own plane.
+
+    Parameters
+    ----------
+    point : (3,) float64
+        ``p``, the world-space point.
+    normal : (3,) float64
+        ``n``, its unit normal.
+    towards : (3,) float64
+        ``v``, a unit direction into free space.
+    c : float
+        The error bound (:func:`origin_bound`).
+    facing : float, optional
+        The smallest ``v . n_i`` over the faces through ``p``; None or nan when unknown.
+
+    Returns
+    -------
+    (3,) float64
+        The ray origin ``o``.
     """
     f = origins.MIN_FACING if facing is None or not facing >= origins.MIN_FACING else facing
     d = c / f
@@ -213,7 +259,18 @@ def ray_origin(point, normal, towards, c, facing=None):
 
 def tangent_frame(n):
     """``t1, t2`` with ``t1 x t2 = n`` (Duff et al. 2017, "Building an orthonormal basis,
-    revisited"), as :func:`ssao_ref.reference.qmc.tangent_frames` for one unit normal."""
+    revisited"), as :func:`ssao_ref.reference.qmc.tangent_frames` for one unit normal.
+
+    Parameters
+    ----------
+    n : (3,) float64
+        The unit normal.
+
+    Returns
+    -------
+    t1, t2 : (3,) float64
+        Unit tangents, orthogonal to each other and to ``n``.
+    """
     sign = 1.0 if n[2] >= 0.0 else -1.0
     a = -1.0 / (sign + n[2])
     b = n[0] * n[1] * a
@@ -225,11 +282,24 @@ def tangent_frame(n):
 def shifted_points(seed, index, replicates, n):
     """Each replicate's shifted Sobol' set: ``u1' = frac(u1 + s1_j)``, ``phi = 2 pi u2 + phi_j``.
 
+    Parameters
+    ----------
+    seed : int
+        The reference's seed (>= 0).
+    index : int
+        The point's id, seeding its shifts.
+    replicates : int
+        ``M``, the number of replicates (>= 1).
+    n : int
+        The Sobol' points per replicate (>= 1).
+
     Returns
     -------
     replicate, sobol_index : (M n,) int64
+        Each ray's replicate ``j`` and Sobol' index ``i``.
     u1, phi : (M n,) float64
-        Replicate-major (``j * n + i``), the fast code's order for one point.
+        The shifted first coordinate in ``[0, 1)`` and the azimuth (radians). Replicate-major
+        (``j * n + i``), the fast code's order for one point.
     """
     m = max(0, math.ceil(math.log2(max(n, 1))))
     sobol = qmc.sobol_points(m)[:n]  # (n, 2): the first n points of the sequence
@@ -247,6 +317,24 @@ def hemisphere_direction(u1, phi, weighting, t1, t2, n):
     ``"cosine"``: ``r = sqrt(u1)``, ``z = sqrt(1 - u1)`` (Malley's method: pdf
     ``cos(theta) / pi``); ``"uniform"``: ``z = 1 - u1``, ``r = sqrt(u1 (2 - u1))`` (pdf
     ``1 / (2 pi)``). Either way ``r^2 + z^2 = 1``.
+
+    Parameters
+    ----------
+    u1 : (K,) float64
+        The shifted first coordinates, in ``[0, 1)``.
+    phi : (K,) float64
+        The azimuths (radians).
+    weighting : {"cosine", "uniform"}
+        The hemisphere's density.
+    t1, t2 : (3,) float64
+        The tangent frame (:func:`tangent_frame`).
+    n : (3,) float64
+        The unit normal.
+
+    Returns
+    -------
+    (K, 3) float64
+        The unit directions ``w``.
     """
     if weighting == "cosine":
         r, z = np.sqrt(u1), np.sqrt(1.0 - u1)
@@ -291,8 +379,11 @@ def first_hits(vertices, faces, ray_origins, ray_directions, t_max=math.inf):
     Parameters
     ----------
     vertices : (V, 3) float
+        The mesh's world-space vertices.
     faces : (F, 3) int
+        Its triangles (vertex indices); degenerate ones are never hit.
     ray_origins : (K, 3) float
+        The rays' world-space origins.
     ray_directions : (K, 3) float
         Unit directions.
     t_max : float
@@ -341,7 +432,24 @@ def first_hits(vertices, faces, ray_origins, ray_directions, t_max=math.inf):
 
 def hit_weight(t, radius, falloff):
     """``occ(w) W(t)``: ``[t < radius]`` times 1 (``"none"``) or ``1 - (t / radius)^2``
-    (``"quadratic"``; 1 for ``radius = inf``)."""
+    (``"quadratic"``; 1 for ``radius = inf``).
+
+    Parameters
+    ----------
+    t : (K,) float64
+        The first-hit distances (inf on a miss).
+    radius : float
+        The occlusion radius (> 0, inf allowed).
+    falloff : {"none", "quadratic"}
+        The hit weight ``W``.
+
+    Returns
+    -------
+    occluded : (K,) bool
+        ``t < radius``.
+    weight : (K,) float64
+        Each ray's estimator, in ``[0, 1]``.
+    """
     occluded = t < radius
     if falloff == "none":
         return occluded, occluded.astype(np.float64)
@@ -355,10 +463,21 @@ def replicate_estimate(weight, replicates, n):
     ``std(means, ddof=1) / sqrt(M)``, at least :func:`stderr_floor` ``(n, M)`` for an estimate
     strictly between 0 and 1; 0.5 for a single sample (``M = 1``).
 
+    Parameters
+    ----------
+    weight : (M n,) float64
+        Each ray's estimator, replicate-major.
+    replicates : int
+        ``M`` (>= 1).
+    n : int
+        The rays per replicate (>= 1).
+
     Returns
     -------
     estimate, stderr : float
+        The mean of the replicate means, in ``[0, 1]``, and its standard error.
     means : (M,) float64
+        Each replicate's mean.
     """
     means = weight.reshape(replicates, n).mean(axis=1)
     estimate = float(means.mean())
@@ -371,16 +490,30 @@ def replicate_estimate(weight, replicates, n):
 
 
 def unoccluded_vector(direction, weight, weighting, normal):
-    """Each ray's unoccluded vector: ``(1 - weight) w``, times ``w . n`` for ``"uniform"``.
+    """Each ray's unoccluded vector, ``(1 - weight) w``, times the cosine for uniform rays.
+
+    The cosine factor is ``w . n``, for ``weighting="uniform"``.
 
     ``1 - weight`` is 1 on a miss, 0 on a counted hit and ``(t / radius)^2`` on a hit with the
     quadratic falloff: what the hit leaves open. A cosine-distributed ray's mean of
     ``(1 - weight) w`` estimates ``(1/pi) integral of (1 - occ W) w (n . w) dw``; a uniform
     ray (density ``1 / (2 pi)``) needs the cosine as a factor.
 
+    Parameters
+    ----------
+    direction : (K, 3) float64
+        The rays' unit directions ``w``.
+    weight : (K,) float64
+        Their estimators ``occ(w) W(t)``.
+    weighting : {"cosine", "uniform"}
+        The rays' hemisphere density.
+    normal : (3,) float64
+        The unit normal ``n``.
+
     Returns
     -------
     (K, 3) float64
+        The rays' unoccluded vectors.
     """
     u = 1.0 - np.asarray(weight, dtype=np.float64)
     if weighting == "uniform":
@@ -395,6 +528,18 @@ def bent_normal_from_replicates(replicate_bent):
     (M (M - 1))) / |V|)``, ``P = I - b b^T``, at most 180. Where ``V = 0`` (no ray got
     through): ``b = 0`` and 180; where fewer than two ``V_j`` are non-zero (``M = 1``, or one
     replicate's rays alone got through) or the spread is 0: 180 (nothing to estimate it from).
+
+    Parameters
+    ----------
+    replicate_bent : (M, 3) float
+        ``V_j``, each replicate's mean unoccluded vector.
+
+    Returns
+    -------
+    b : (3,) float64
+        The unit bent normal (zero where ``V = 0``).
+    stderr_deg : float
+        Its standard error in degrees, in ``[0, 180]``.
     """
     v_j = np.asarray(replicate_bent, dtype=np.float64)
     m = len(v_j)
@@ -470,8 +615,11 @@ def reference_point_spec(mesh, point, normal, towards, *, radius=_P.radius, samp
     Returns
     -------
     estimate : float
+        The occlusion estimate, in ``[0, 1]``.
     stderr : float
+        Its standard error.
     trace : RayTrace
+        Every ray and what it met.
     """
     vertices, faces = _mesh(mesh)
     radius = check_real(radius, "radius", positive=True, allow_inf=True)
@@ -526,6 +674,7 @@ def reference_pixel_spec(mesh, gbuffer, y, x, *, layer=_P.layer, radius=_P.radiu
     mesh : trimesh.Trimesh
         The world-space scene.
     gbuffer : GBuffer
+        The scene's G-buffer (its camera gives the world frame).
     y, x : int
         The pixel.
     layer, radius, samples, weighting, falloff, seed
@@ -533,6 +682,10 @@ def reference_pixel_spec(mesh, gbuffer, y, x, *, layer=_P.layer, radius=_P.radiu
         None: adaptive stages are not specified here), so
         ``reference_pixel_spec(mesh, gb, y, x, **dataclasses.asdict(params))`` runs a scene's
         ``[effects.reference]`` table with the mesh target.
+    target : {"mesh"}
+        The surface traced: only the mesh is specified here.
+    target_stderr : None
+        Must be None (adaptive stages are not specified here).
     bent_normal : bool
         Accepted for the table; the trace always carries the bent normal, in world space
         (:func:`bent_normal_eye` gives the fast code's eye-space one).
@@ -590,5 +743,18 @@ def reference_pixel_spec(mesh, gbuffer, y, x, *, layer=_P.layer, radius=_P.radiu
 
 def bent_normal_eye(trace, camera):
     """The trace's world-space bent normal in ``camera``'s eye space, as
-    :func:`ssao_ref.reference_ao` reports it: ``eye_from_world[:3, :3] @ b``."""
+    :func:`ssao_ref.reference_ao` reports it: ``eye_from_world[:3, :3] @ b``.
+
+    Parameters
+    ----------
+    trace : RayTrace
+        A trace of :func:`reference_point_spec` or :func:`reference_pixel_spec`.
+    camera : Camera
+        The camera whose eye space is wanted.
+
+    Returns
+    -------
+    (3,) float64
+        The unit eye-space bent normal (zero where no ray got through).
+    """
     return camera.eye_from_world[:3, :3] @ trace.bent_normal

@@ -102,6 +102,9 @@ def pareto_figure(study: dict) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
+        One log-log panel per scene: each run's RMSE against its estimand's mesh reference
+        over its median time, by family (attenuation off hollow), the reference's own points
+        by rays per pixel, and the Pareto front as a step line.
     """
     scenes = list(study["scenes"])
     fig, axes = _panels(len(scenes))
@@ -156,7 +159,22 @@ def pareto_figure(study: dict) -> Figure:
 
 def diagonal_rows(rows: list[dict], attenuation: bool, sampling=None) -> list[dict]:
     """The study's HBAO rows with bias 0, ``directions == steps`` and this attenuation (and
-    sampling), by cost: the convergence figure's points."""
+    sampling), by cost: the convergence figure's points.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The study's rows of one scene.
+    attenuation : bool
+        The HBAO attenuation kept.
+    sampling : str, optional
+        The HBAO sampling kept; None keeps every sampling.
+
+    Returns
+    -------
+    list of dict
+        The rows kept, by ``directions * steps``.
+    """
     out = [r for r in rows if r["family"] == "hbao" and r["attenuation"] == attenuation
            and r["angle_bias_deg"] == 0 and r["directions"] == r["steps"]
            and (sampling is None or r["sampling"] == sampling)]
@@ -174,6 +192,9 @@ def convergence_figure(study: dict) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
+        One panel per scene: the RMSE against HBAO's own limit, the height field and the mesh
+        over samples per pixel, attenuation on and off, with the converged level and the
+        reference's mean standard error as lines.
     """
     scenes = list(study["scenes"])
     sampling = study["samplings"][0]
@@ -222,6 +243,7 @@ def grid_heatmap_figure(study: dict) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
+        One heat map per scene, directions by steps.
     """
     scenes = list(study["scenes"])
     sampling = study["samplings"][0]
@@ -316,7 +338,24 @@ FIGURES = {
 
 
 def save_figure(fig: Figure, stem: Path, *, formats=("png", "svg"), dpi=120) -> list[Path]:
-    """Write ``stem.png`` and ``stem.svg`` (Agg), each atomically; returns the paths."""
+    """Write ``stem.png`` and ``stem.svg`` (Agg), each atomically; returns the paths.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    stem : Path
+        The files' path without suffix (its folder must exist).
+    formats : sequence of str
+        The formats written, one file each (``stem.FORMAT``).
+    dpi : int
+        The raster formats' resolution.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     stem = Path(stem)
     FigureCanvasAgg(fig)
     paths = []
@@ -330,7 +369,22 @@ def save_figure(fig: Figure, stem: Path, *, formats=("png", "svg"), dpi=120) -> 
 
 
 def write_figures(study: dict, out: Path) -> list[Path]:
-    """Every figure of :data:`FIGURES` into ``out`` as PNG and SVG; returns the paths."""
+    """Every figure of :data:`FIGURES` into ``out`` as PNG and SVG; returns the paths.
+
+    The error maps are skipped when the study kept no limit arrays.
+
+    Parameters
+    ----------
+    study : dict
+        What :func:`ssao_ref.study.run.run_study` returns (or ``study.json``).
+    out : Path
+        The folder written to (it must exist).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
     paths = []
     for stem, fn in FIGURES.items():
         if stem == "error_maps" and not any(a and "limit" in a for a in study.get("arrays", {}).values()):

@@ -5,7 +5,7 @@ whole, nothing else in the way, radius infinite), the occlusion of each estimand
 :func:`ssao_ref.reference_ao` is exact:
 
 - ``weighting="uniform"``: the polygon's solid angle over ``2 pi``, from the Van Oosterom and
-  Strackee formula for a triangle's solid angle, summed over a fan;
+  Strackee formula for a triangle's solid angle [1]_, summed over a fan;
 - ``weighting="cosine"``: Lambert's polygon form factor,
   ``(1 / 2 pi) |sum_i gamma_i n . (v_i x v_{i+1}) / |v_i x v_{i+1}||``.
 
@@ -37,7 +37,19 @@ __all__ = ["polygon_form_factor", "polygon_occlusion", "polygon_solid_angle"]
 
 
 def polygon_solid_angle(vertices_rel) -> float:
-    """Solid angle of a convex planar polygon, vertices ``(k, 3)`` relative to the point."""
+    """Solid angle of a convex planar polygon, vertices ``(k, 3)`` relative to the point.
+
+    Parameters
+    ----------
+    vertices_rel : (k, 3) array_like
+        The polygon's vertices in order (``k >= 3``), minus the point.
+
+    Returns
+    -------
+    float
+        The solid angle in steradians, in ``[0, 2 pi]`` for a polygon on one side of a plane
+        through the point.
+    """
     v = np.asarray(vertices_rel, float)
     total = 0.0
     for i in range(1, len(v) - 1):
@@ -51,7 +63,20 @@ def polygon_solid_angle(vertices_rel) -> float:
 
 def polygon_form_factor(vertices_rel, normal) -> float:
     """Lambert's form factor ``(1/pi) * integral of cos`` of a polygon above the tangent plane
-    of the unit ``normal``."""
+    of the unit ``normal``.
+
+    Parameters
+    ----------
+    vertices_rel : (k, 3) array_like
+        The polygon's vertices in order (``k >= 3``), minus the point.
+    normal : (3,) array_like
+        The point's unit normal.
+
+    Returns
+    -------
+    float
+        The form factor, in ``[0, 1]``.
+    """
     v = np.asarray(vertices_rel, float)
     normal = np.asarray(normal, float)
     total = 0.0
@@ -64,7 +89,22 @@ def polygon_form_factor(vertices_rel, normal) -> float:
 
 
 def polygon_occlusion(vertices_rel, weighting: str, normal) -> float:
-    """The exact occlusion of the polygon for ``weighting`` ("uniform" or "cosine"), R = inf."""
+    """The exact occlusion of the polygon for ``weighting`` ("uniform" or "cosine"), R = inf.
+
+    Parameters
+    ----------
+    vertices_rel : (k, 3) array_like
+        The polygon's vertices in order (``k >= 3``), minus the point; above the tangent plane.
+    weighting : {"uniform", "cosine"}
+        The estimand (as :func:`ssao_ref.reference_ao`'s ``weighting``).
+    normal : (3,) array_like
+        The point's unit normal.
+
+    Returns
+    -------
+    float
+        The occlusion, in ``[0, 1]``.
+    """
     if weighting == "uniform":
         return polygon_solid_angle(vertices_rel) / (2.0 * math.pi)
     if weighting == "cosine":

@@ -58,7 +58,7 @@ moment of length ``|B|`` by at most ``asin(pi m / |B|)``.
 
 - Step: only the wall occludes (the box's other faces hide behind it), and the finite wall
   ``|z| <= L`` misses only directions with ``|w_z| >= c = L / sqrt(L^2 + d^2 + H^2)`` on the
-  wall's side (``w_x > 0``): by Malley's projection onto the tangent disk, cosine measure at most
+  wall's side (``w_x > 0``): by Malley's projection onto the tangent disk [2]_, cosine measure at most
   ``(acos(c) - c sqrt(1 - c^2)) / pi``.
 - Groove: face B is a rectangle reaching ``L`` from the crease. A ray from the point towards
   face B's side misses it only if it crosses face B's plane farther than ``L - s`` away (``s``
@@ -132,7 +132,7 @@ _UP = (0.0, 0.0, -1.0)  # camera up hint: perpendicular to every view direction 
 class ClosedForm:
     """An analytic scene and its exact answers at one point.
 
-    Attributes
+    Parameters
     ----------
     name : str
         A short label, e.g. ``"step(d=1, H=1)"``.
@@ -181,11 +181,33 @@ class ClosedForm:
     def occlusion_tolerance(self, shift: float = 0.0) -> float:
         """``occlusion_bound + occlusion_slope * shift``: the mesh's occlusion from a point at
         most ``shift`` (small against the scene) off ``point`` is within this of
-        ``occlusion``."""
+        ``occlusion``.
+
+        Parameters
+        ----------
+        shift : float
+            How far the evaluated point may lie off ``point`` (world units, >= 0).
+
+        Returns
+        -------
+        float
+            The occlusion tolerance.
+        """
         return self.occlusion_bound + self.occlusion_slope * shift
 
     def bent_normal_tolerance_deg(self, shift: float = 0.0) -> float:
-        """``bent_normal_bound_deg + bent_normal_slope_deg * shift``, in degrees."""
+        """``bent_normal_bound_deg + bent_normal_slope_deg * shift``, in degrees.
+
+        Parameters
+        ----------
+        shift : float
+            How far the evaluated point may lie off ``point`` (world units, >= 0).
+
+        Returns
+        -------
+        float
+            The bent normal's angular tolerance in degrees.
+        """
         return self.bent_normal_bound_deg + self.bent_normal_slope_deg * shift
 
     @property
@@ -216,7 +238,18 @@ class ClosedForm:
         return m[:3, :3] @ self.point + m[:3, 3]
 
     def gbuffer(self, layers: int = 1) -> GBuffer:
-        """The scene rasterized by :func:`ssao_ref.rasterize` with its camera."""
+        """The scene rasterized by :func:`ssao_ref.rasterize` with its camera.
+
+        Parameters
+        ----------
+        layers : int
+            Depth-peeled layers (>= 1).
+
+        Returns
+        -------
+        GBuffer
+            The G-buffer (float32).
+        """
         return rasterize(self.mesh, self.camera, layers=layers)
 
 
@@ -246,6 +279,7 @@ def step_visibility(distance: float, height: float) -> float:
     Returns
     -------
     float
+        The visibility, in ``(1/2, 1)``.
 
     Examples
     --------
@@ -302,6 +336,7 @@ def groove_visibility(alpha_deg: float) -> float:
     Returns
     -------
     float
+        The visibility, in ``(0, 1]``.
 
     Examples
     --------
@@ -353,6 +388,7 @@ def sphere_occlusion(radius: float, distance: float) -> float:
     Returns
     -------
     float
+        The occlusion, in ``(0, 1)``.
 
     Examples
     --------

@@ -18,19 +18,54 @@ SIZE = 4.0
 
 def quad(p0, p1, p2, p3) -> trimesh.Trimesh:
     """Two triangles ``(p0, p1, p2)`` and ``(p0, p2, p3)``, counter-clockwise seen from the side
-    the winding normal points to."""
+    the winding normal points to.
+
+    Parameters
+    ----------
+    p0, p1, p2, p3 : (3,) array_like
+        The quad's corners in order (world space, coplanar).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The two triangles (not processed).
+    """
     return trimesh.Trimesh(np.array([p0, p1, p2, p3], float), [[0, 1, 2], [0, 2, 3]],
                            process=False)
 
 
 def union(*meshes) -> trimesh.Trimesh:
-    """The meshes joined, faces in order (no merging, no reordering)."""
+    """The meshes joined, faces in order (no merging, no reordering).
+
+    Parameters
+    ----------
+    *meshes : trimesh.Trimesh
+        The parts, in order.
+
+    Returns
+    -------
+    trimesh.Trimesh
+        One mesh.
+    """
     return trimesh.util.concatenate(list(meshes))
 
 
 def crease_mesh(size: float = SIZE, *, split: bool = False) -> trimesh.Trimesh:
     """Floor ``y = 0`` (``x <= 0``, normal +y) and wall ``x = 0`` (``y >= 0``, normal -x), the
-    crease along z; ``split=True`` splits both at ``z = 0`` so that the origin is a vertex."""
+    crease along z; ``split=True`` splits both at ``z = 0`` so that the origin is a vertex.
+
+    Parameters
+    ----------
+    size : float
+        Side of the floor's and the wall's faces (world units).
+    split : bool
+        Split both faces at ``z = 0`` (the origin becomes a vertex).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The floor and the wall.
+    """
     L = size
     if split:
         floor = union(quad([0, 0, -L], [-L, 0, -L], [-L, 0, 0], [0, 0, 0]),
@@ -45,7 +80,18 @@ def crease_mesh(size: float = SIZE, *, split: bool = False) -> trimesh.Trimesh:
 
 def corner_mesh(size: float = SIZE) -> trimesh.Trimesh:
     """Floor ``y = 0`` and walls ``x = 0``, ``z = 0`` of the room ``x <= 0, z <= 0``; every quad
-    starts at the corner."""
+    starts at the corner.
+
+    Parameters
+    ----------
+    size : float
+        Side of the floor's and the walls' faces (world units).
+
+    Returns
+    -------
+    trimesh.Trimesh
+        The floor and the two walls.
+    """
     L = size
     floor = quad([0, 0, 0], [0, 0, -L], [-L, 0, -L], [-L, 0, 0])
     wall_x = quad([0, 0, 0], [0, L, 0], [0, L, -L], [0, 0, -L])

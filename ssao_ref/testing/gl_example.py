@@ -101,6 +101,19 @@ def write_example(out, *, scene: str = "default", size=None, shader_params=None,
 
 
 def main(argv=None) -> int:
+    """The command line: write the example files to ``OUT`` (the module docstring).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default ``sys.argv[1:]``): ``OUT [--scene NAME] [--size WxH]
+        [--shader-params k=v,...]``.
+
+    Returns
+    -------
+    int
+        The exit status, 0 (bad arguments exit through argparse with status 2).
+    """
     ap = argparse.ArgumentParser(prog="python -m ssao_ref.testing.gl_example",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("out")

@@ -158,7 +158,17 @@ void main() {
 
 
 class GLHBAO(NamedTuple):
-    """What the shader's two passes leave, read back bottom row first."""
+    """What the shader's two passes leave, read back bottom row first.
+
+    Parameters
+    ----------
+    depth : (H, W) float32
+        The 24-bit window depth (1 where empty).
+    normal : (H, W, 3) float32
+        Eye-space face normals (0 where empty).
+    occlusion : (H, W) float32
+        The shader's HBAO occlusion.
+    """
 
     depth: np.ndarray
     """(H, W) float32: the 24-bit window depth (1 where empty)."""
@@ -175,7 +185,9 @@ def gl_hbao(mesh, camera: Camera, *, radius=0.5, directions=8, steps=8, angle_bi
     Parameters
     ----------
     mesh : trimesh.Trimesh
+        The world-space scene.
     camera : Camera
+        The view (its projection and pose set the shader's uniforms).
     radius, directions, steps, angle_bias_deg, attenuation, max_radius_px
         As in :func:`ssao_ref.hbao` (same meanings and units).
     seed : int
@@ -184,6 +196,7 @@ def gl_hbao(mesh, camera: Camera, *, radius=0.5, directions=8, steps=8, angle_bi
     Returns
     -------
     GLHBAO
+        The read-back buffers, bottom row first (as ``glReadPixels`` returns them).
     """
     vertices, faces = mesh_arrays(mesh)
     tri = np.ascontiguousarray(np.asarray(vertices, dtype=np.float32)[faces].reshape(-1, 3))

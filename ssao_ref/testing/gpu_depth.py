@@ -53,7 +53,17 @@ FORMATS = {
 
 
 class GPUDepth(NamedTuple):
-    """A depth buffer as a GPU writes it, and how to read it."""
+    """A depth buffer as a GPU writes it, and how to read it.
+
+    Parameters
+    ----------
+    depth : (H, W) array
+        The buffer, in the format's dtype (UNORM values as their float64 quotient).
+    kind : str
+        The ``kind`` of :func:`ssao_ref.gbuffer_from_depth` that reads it.
+    depth_bits : int or None
+        Its ``depth_bits`` (the UNORM width), or None for a float format.
+    """
 
     depth: np.ndarray
     """(H, W), in the format's dtype (UNORM values as their float64 quotient)."""
@@ -135,7 +145,20 @@ def _clip_near(tri, near):
 
 def window_depth(depth, camera: Camera) -> np.ndarray:
     """OpenGL window depth in [0, 1] (``glDepthRange(0, 1)``) of linear depth, float64; 1 where
-    empty. ``d = f (z - n) / (z (f - n))``, ``1 - n / z`` for ``far = inf``."""
+    empty. ``d = f (z - n) / (z (f - n))``, ``1 - n / z`` for ``far = inf``.
+
+    Parameters
+    ----------
+    depth : (H, W) float array
+        Linear depth ``-z_eye`` (inf: empty).
+    camera : Camera
+        Gives ``near`` (``n``) and ``far`` (``f``).
+
+    Returns
+    -------
+    (H, W) float64 array
+        The window depth.
+    """
     z = np.asarray(depth, dtype=np.float64)
     n, f = camera.near, camera.far
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -150,7 +173,9 @@ def gpu_depth(mesh, camera: Camera, fmt: str, *, subpixel: int = GPU_SUBPIXEL,
     Parameters
     ----------
     mesh : trimesh.Trimesh
+        The world-space scene.
     camera : Camera
+        The view (its near and far planes set the window depth).
     fmt : str
         One of :data:`FORMATS`.
     subpixel : int
@@ -161,6 +186,7 @@ def gpu_depth(mesh, camera: Camera, fmt: str, *, subpixel: int = GPU_SUBPIXEL,
     Returns
     -------
     GPUDepth
+        The buffer and how :func:`ssao_ref.gbuffer_from_depth` reads it.
     """
     if fmt not in FORMATS:
         raise ValueError(f"fmt must be one of {', '.join(FORMATS)}, got {fmt!r}")
@@ -186,6 +212,20 @@ def silhouette_mask(depth, *, px: int = 1, rel: float = 0.01) -> np.ndarray:
     A silhouette lies between 4-neighbours of which one is empty (``inf``) or whose depths
     differ by more than ``rel`` of the nearer one; both sides are marked, then dilated by
     ``px`` (``px=0``: just the pixels on either side).
+
+    Parameters
+    ----------
+    depth : (H, W) float array
+        Linear depth (inf: empty).
+    px : int
+        The dilation in pixels (>= 0).
+    rel : float
+        The relative depth step that makes a silhouette.
+
+    Returns
+    -------
+    (H, W) bool array
+        The pixels near a silhouette.
     """
     from scipy import ndimage
 
@@ -210,6 +250,18 @@ def max_silhouette_flips(depth, snap_px: float) -> float:
     (:func:`silhouette_mask` with ``px=0``) the count is at most Poisson with mean
     ``2 snap_px m``: the bound is that mean plus 3 of its standard deviations, plus 3 for the
     small-count regime.
+
+    Parameters
+    ----------
+    depth : (H, W) float array
+        Linear depth (inf: empty).
+    snap_px : float
+        The largest vertex move in pixels.
+
+    Returns
+    -------
+    float
+        The bound on the number of pixels that change sides.
     """
     mean = 2.0 * snap_px * float(silhouette_mask(depth, px=0).sum())
     return mean + 3.0 * mean**0.5 + 3.0

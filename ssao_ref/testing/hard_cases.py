@@ -33,7 +33,17 @@ __all__ = ["HardCase", "CATALOGUE", "by_name"]
 
 @dataclass(frozen=True)
 class HardCase:
-    """One hard input: a name, what makes it hard, and a builder of ``(mesh, camera)``."""
+    """One hard input: a name, what makes it hard, and a builder of ``(mesh, camera)``.
+
+    Parameters
+    ----------
+    name : str
+        The case's short name (a test id).
+    why : str
+        What makes it hard, one line.
+    build : callable
+        ``build() -> (mesh, camera)``: the world-space mesh and the camera that sees it.
+    """
 
     name: str
     why: str
@@ -138,6 +148,18 @@ CATALOGUE: tuple[HardCase, ...] = (
 
 
 def by_name(name: str) -> HardCase:
+    """The case of :data:`CATALOGUE` called ``name``.
+
+    Parameters
+    ----------
+    name : str
+        A case's name.
+
+    Returns
+    -------
+    HardCase
+        The case; a ValueError lists the known names for an unknown one.
+    """
     for case in CATALOGUE:
         if case.name == name:
             return case

@@ -43,6 +43,18 @@ def check_gbuffer(gbuffer, *, normal_tol: float = 1e-5) -> None:
     - normals are unit and face the camera (``n . -position >= 0``);
     - layers are front to back: ``depth[k] <= depth[k+1]`` where both are covered, and a pixel
       empty in layer k is empty in every later layer.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The G-buffer checked (any number of layers).
+    normal_tol : float
+        Allowed deviation of a normal's length from 1, and of ``n . -direction`` below 0.
+
+    Raises
+    ------
+    AssertionError
+        Naming the first convention broken.
     """
     d, p, n, f = gbuffer.depth, gbuffer.position, gbuffer.normal, gbuffer.face
     covered = np.isfinite(d)
@@ -80,6 +92,7 @@ def check_ao_range(occlusion, depth) -> None:
     Parameters
     ----------
     occlusion : (H, W) array
+        The AO image checked (occlusion: 0 open, 1 blocked).
     depth : (H, W) or (L, H, W) array
         ``inf`` marks the empty pixels (layer 0 of a stack).
 
@@ -112,6 +125,22 @@ def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, 
     the far plane (100 ``distance``) are empty. Normals from :func:`ssao_ref.gbuffer_from_depth`
     (exact on a plane).
 
+    Parameters
+    ----------
+    tilt_deg : float
+        The plane's tilt about the eye's x axis, degrees (0: facing the camera).
+    width, height : int
+        The image size in pixels.
+    distance : float
+        The plane's distance from the eye along the view axis (eye-space units, > 0).
+    fov_y_deg : float
+        The camera's vertical field of view, degrees.
+
+    Returns
+    -------
+    GBuffer
+        One float32 layer.
+
     Examples
     --------
     >>> gb = plane_gbuffer(0.0, width=8, height=6)
@@ -133,6 +162,18 @@ def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, 
 
 def scaled_gbuffer(gbuffer, scale: float):
     """The G-buffer of the scene scaled by ``scale`` about the eye (depths, positions, near, far).
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        The G-buffer scaled.
+    scale : float
+        The factor (> 0; a power of two keeps every value exact).
+
+    Returns
+    -------
+    GBuffer
+        The scaled G-buffer, in the same dtype; normals and faces unchanged.
 
     Examples
     --------
@@ -162,6 +203,7 @@ def check_plane_unoccluded(kernel, *, radius: float = 0.5, tilts_deg=(0.0, 45.0,
     Parameters
     ----------
     kernel : callable ``(gbuffer, radius, seed) -> (H, W) occlusion``
+        The AO implementation (the module's kernel protocol).
     radius : float
         Eye-space radius (the plane lies 3 units from the eye).
     tilts_deg : sequence of float
@@ -169,6 +211,8 @@ def check_plane_unoccluded(kernel, *, radius: float = 0.5, tilts_deg=(0.0, 45.0,
     atol : float
         Allowed occlusion: float32 depths put the samples of a tilted plane up to ~1e-7
         relative above or below it; 1e-3 leaves room for that and catches any real occluder.
+    width, height : int
+        The image size of the plane's G-buffer (:func:`plane_gbuffer`).
 
     Examples
     --------
@@ -199,6 +243,19 @@ def check_scale_invariance(kernel, gbuffer, *, radius: float, scale: float = 4.0
     and positions are exact in floating point and a kernel free of absolute epsilons agrees
     to rounding; ``atol`` bounds the largest difference on covered pixels.
 
+    Parameters
+    ----------
+    kernel : callable ``(gbuffer, radius, seed) -> (H, W) occlusion``
+        The AO implementation (the module's kernel protocol).
+    gbuffer : GBuffer
+        The scene's G-buffer.
+    radius : float
+        The eye-space radius at scale 1.
+    scale : float
+        The factor applied to the scene and the radius (> 0).
+    atol : float
+        The largest occlusion difference allowed on a covered pixel.
+
     Examples
     --------
     >>> from ssao_ref import hbao
@@ -219,6 +276,17 @@ def check_scale_invariance(kernel, gbuffer, *, radius: float, scale: float = 4.0
 
 def check_deterministic(kernel, gbuffer, *, radius: float, seed: int = 0) -> None:
     """Assert two calls with the same inputs and seed give bit-identical occlusion.
+
+    Parameters
+    ----------
+    kernel : callable ``(gbuffer, radius, seed) -> (H, W) occlusion``
+        The AO implementation (the module's kernel protocol).
+    gbuffer : GBuffer
+        The input of both calls.
+    radius : float
+        The eye-space radius.
+    seed : int
+        The seed of both calls.
 
     Examples
     --------
@@ -242,6 +310,17 @@ def check_more_layers_more_occlusion(kernel, gbuffer, *, radius: float, atol: fl
     The kernel is called on the first ``k`` depth-peeled layers of ``gbuffer`` for ``k = 1 ..
     L``; the lecture's multi-layer AO is the maximum over the layers, so a pixel's occlusion
     may only grow with ``k`` (by more than ``-atol``).
+
+    Parameters
+    ----------
+    kernel : callable ``(gbuffer, radius, seed) -> (H, W) occlusion``
+        The multi-layer AO implementation (it uses every layer it is given).
+    gbuffer : GBuffer
+        The depth-peeled G-buffer (``L`` layers).
+    radius : float
+        The eye-space radius.
+    atol : float
+        The largest drop of a pixel's occlusion allowed when a layer is added.
 
     Examples
     --------

@@ -27,7 +27,19 @@ def _floats(lo, hi):
 
 @st.composite
 def unit_vectors(draw, *, z_min: float = -1.0):
-    """A unit 3-vector with ``z >= z_min``."""
+    """A unit 3-vector with ``z >= z_min``.
+
+    Parameters
+    ----------
+    z_min : float
+        The smallest z component, in ``[-1, 1]`` (-1: the whole sphere, 0: the upper
+        hemisphere).
+
+    Returns
+    -------
+    strategy of numpy.ndarray
+        (3,) float64 unit vectors, uniform in ``z`` and azimuth.
+    """
     z = draw(_floats(z_min, 1.0))
     phi = draw(_floats(0.0, 2 * np.pi))
     r = np.sqrt(max(0.0, 1.0 - z * z))
@@ -44,7 +56,24 @@ def cameras(
     distance=_floats(0.5, 20.0),
     target=st.tuples(_floats(-2, 2), _floats(-2, 2), _floats(-2, 2)),
 ):
-    """A camera at ``distance`` from ``target``, looking at it from a random direction."""
+    """A camera at ``distance`` from ``target``, looking at it from a random direction.
+
+    Parameters
+    ----------
+    width, height : strategy of int
+        The image size in pixels.
+    fov_y_deg : strategy of float
+        The vertical field of view, degrees.
+    distance : strategy of float
+        The eye's distance from the target (world units, > 0).
+    target : strategy of tuple of 3 floats
+        The point looked at (world space).
+
+    Returns
+    -------
+    strategy of Camera
+        The cameras.
+    """
     tgt = np.array(draw(target))
     direction = draw(unit_vectors())
     # keep away from the up axis so that the up vector is well defined
@@ -72,6 +101,20 @@ def planar_triangulations(draw, *, camera=cameras(fov_y_deg=_floats(20.0, 90.0))
     from its four corners plus random interior points, some of them placed on the rays through
     pixel centres, so that vertices and edges fall exactly on sample positions: the hard cases
     of a fill rule. Every pixel must be covered exactly once.
+
+    Parameters
+    ----------
+    camera : strategy of Camera
+        The camera (the plane passes through its target).
+    points : strategy of int
+        The number of random interior points.
+    tilt_deg : strategy of float
+        The largest tilt from facing the camera, degrees (capped so the plane fills the view).
+
+    Returns
+    -------
+    strategy of (trimesh.Trimesh, Camera)
+        The plane's mesh and the camera.
     """
     cam = draw(camera)
     eye_from_world = cam.eye_from_world
@@ -122,7 +165,22 @@ def planar_triangulations(draw, *, camera=cameras(fov_y_deg=_floats(20.0, 90.0))
 
 @st.composite
 def triangle_soups(draw, *, count=st.integers(1, 60), extent=_floats(0.5, 4.0), seed=st.integers(0, 2**32 - 1)):
-    """A mesh of random (possibly intersecting) triangles inside a cube of half-size ``extent``."""
+    """A mesh of random (possibly intersecting) triangles inside a cube of half-size ``extent``.
+
+    Parameters
+    ----------
+    count : strategy of int
+        The number of triangles.
+    extent : strategy of float
+        The cube's half-size (world units).
+    seed : strategy of int
+        The seed of the vertices' random positions.
+
+    Returns
+    -------
+    strategy of trimesh.Trimesh
+        The meshes.
+    """
     n = draw(count)
     rng = np.random.default_rng(draw(seed))
     e = draw(extent)
@@ -135,7 +193,22 @@ def triangle_soups(draw, *, count=st.integers(1, 60), extent=_floats(0.5, 4.0), 
 
 @st.composite
 def images(draw, *, height=st.integers(1, 24), width=st.integers(1, 24), dtype=st.sampled_from([np.float32, np.float64]), lo=0.0, hi=1.0):
-    """A random ``(H, W)`` image with values in ``[lo, hi]`` (occlusion-like by default)."""
+    """A random ``(H, W)`` image with values in ``[lo, hi]`` (occlusion-like by default).
+
+    Parameters
+    ----------
+    height, width : strategy of int
+        The image size in pixels.
+    dtype : strategy of numpy dtype
+        The image's dtype.
+    lo, hi : float
+        The range of the values.
+
+    Returns
+    -------
+    strategy of numpy.ndarray
+        Noise, constant or stepped images.
+    """
     h, w = draw(height), draw(width)
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
@@ -152,7 +225,20 @@ def images(draw, *, height=st.integers(1, 24), width=st.integers(1, 24), dtype=s
 @st.composite
 def depth_images(draw, *, height=st.integers(2, 24), width=st.integers(2, 24), empty_fraction=_floats(0.0, 0.3)):
     """A positive linear depth image ``(H, W)`` float32 of a few fronto-parallel slabs, some
-    pixels empty (``inf``): depth edges of every size next to each other."""
+    pixels empty (``inf``): depth edges of every size next to each other.
+
+    Parameters
+    ----------
+    height, width : strategy of int
+        The image size in pixels.
+    empty_fraction : strategy of float
+        The expected fraction of empty pixels, in ``[0, 1]``.
+
+    Returns
+    -------
+    strategy of numpy.ndarray
+        The depth images.
+    """
     h, w = draw(height), draw(width)
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     levels = rng.uniform(0.5, 20.0, size=draw(st.integers(1, 4)))
