@@ -18,6 +18,11 @@ proven equal to it at every pixel of the built-in scenes and of generated G-buff
 per-pixel rounding bound (``tests/spec/test_hbao_spec.py``): the parameters
 (:class:`HBAOParams`), their validation, the one kernel (``_exact_kernel``; the Notes of
 :func:`hbao` state what it computes and each deviation) and the render stage.
+
+References
+----------
+.. [1] L. Bavoil, M. Sainz, R. Dimitrov. Image-space horizon-based ambient occlusion. ACM
+   SIGGRAPH 2008 Talks.
 """
 
 from __future__ import annotations
@@ -108,6 +113,32 @@ class HBAOParams:
 
     The fields are the keyword arguments of :func:`hbao`; their defaults are written here only,
     :func:`hbao` takes them from this class.
+
+    Parameters
+    ----------
+    radius : float
+        Eye/world-space radius ``R`` of the occlusion sphere, in ``(0, inf)``; default 0.5.
+    directions : int
+        Directions per pixel, uniformly spaced and rotated per pixel, >= 1; default 8.
+    steps : int
+        Samples per direction, >= 1; default 8.
+    angle_bias_deg : float
+        Degrees added to the tangent angle, in ``[0, 90)``; default 30.
+    attenuation : bool
+        The per-sample ``W(r) = 1 - r^2`` with the incremental update; default True.
+    jitter : bool
+        Per-pixel rotation and jittered first step from the seeded 4x4 tile; default True.
+    seed : int
+        Seed of the rotation/jitter tile, >= 0; default 0.
+    max_radius_px : float or None
+        Clamp of the projected radius in pixels, > 0, or None (no clamp, the default).
+    layer : int
+        The G-buffer layer evaluated (and sampled), in ``[0, layers)``; default 0.
+    sampling : str
+        One of :data:`SAMPLINGS`: ``"exact"``, the lecture's sampling (the default).
+    sample_layers : int or None
+        Layers sampled from ``layer`` on, the maximal AO over them chosen per direction, in
+        ``[1, layers - layer]``, or None for all; default 1 (plain HBAO).
     """
 
     radius: float = 0.5  # (0, inf) eye/world units: radius R of the occlusion sphere
@@ -160,6 +191,11 @@ def rotation_tile(directions: int, *, jitter: bool = True, seed: int = 0):
     direction spacing and the jitter ``(j + b) / 16`` for another permutation ``j``, with one
     random offset ``a, b`` each, so that every 4x4 block sees 16 distinct rotations and 16
     distinct jitters (an *N*-rooks pattern) instead of clumps.
+
+    References
+    ----------
+    .. [1] L. Bavoil, M. Sainz, R. Dimitrov. Image-space horizon-based ambient occlusion. ACM
+       SIGGRAPH 2008 Talks.
     """
     rot, jit = _rotation_tile(directions, jitter, seed)
     return rot.copy(), jit.copy()
@@ -342,7 +378,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     was removed. ``sampling`` stays the place where a faster, documented variant would be
     selected.
 
-    **Implementation.** The pixels are processed in contiguous blocks of :data:`BLOCK`
+    **Implementation.** The pixels are processed in contiguous blocks of ``BLOCK``
     pixels, each with its entry of the 4x4 rotation tile. A whole block is read and written
     by slicing, with one tile pattern for all whole blocks; the pixels of other blocks (image
     edges, empty pixels, a sparse ``pixels`` mask) are gathered in image order into chunks of
@@ -352,7 +388,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     21 ufuncs on the block, all in the G-buffer's float dtype. The directions ``phi + {0, 90,
     180, 270} deg`` (``directions % 4 == 0``; else the opposite pair, or one) share the index
     and correction arithmetic of a step: 14 ufuncs per step, about 4 per sample (beyond
-    :data:`GATHERED_STEPS` steps also two small gathers; ``_exact_kernel``). The kernel is
+    ``GATHERED_STEPS`` steps also two small gathers; ``_exact_kernel``). The kernel is
     bound by memory traffic, not by the count of ufuncs: a chunk's work arrays pass through
     the cache at every step, so it works in place where it can, per-pixel operands are single
     rows that the work arrays broadcast against, and a quantity that is no longer needed gives

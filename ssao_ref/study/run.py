@@ -124,6 +124,14 @@ __all__ = [
     "error_split",
     "estimand",
     "FAMILIES",
+    "RADIUS",
+    "TARGET_STDERR",
+    "QUICK_TARGET_STDERR",
+    "REFERENCE_SAMPLES_CAP",
+    "LIMIT_LEVEL",
+    "LIMIT_CHECK_LEVEL",
+    "LIMIT_BOUND",
+    "MULTILAYER_LIMIT_LEVEL",
 ]
 
 #: Eye-space AO radius of every configuration and reference, in world units (the built-in
@@ -136,8 +144,9 @@ QUICK_TARGET_STDERR = 0.01
 #: Cap of rays per pixel of the adaptive reference; at 160x120 the built-in scenes reach
 #: 0.005 everywhere with 50-320 rays per pixel on average (measured).
 REFERENCE_SAMPLES_CAP = 16384
-#: Directions and steps of a kernel's converged limit, and the level its change is checked from.
+#: Directions and steps (GTAO: slices and steps) of a kernel's converged limit.
 LIMIT_LEVEL = 64
+#: The level the limit's RMSE change is measured from (to :data:`LIMIT_LEVEL`).
 LIMIT_CHECK_LEVEL = 32
 #: Bound on the RMSE change of the limit from LIMIT_CHECK_LEVEL^2 to LIMIT_LEVEL^2: with the
 #: ~1/N convergence measured here, it is also about the limit's own RMSE (measured on the
@@ -165,6 +174,18 @@ def estimand(family: str, attenuation: bool = True) -> tuple[str, str]:
     """``(weighting, falloff)`` of the reference a family's configurations are measured
     against (radius :data:`RADIUS`, the mesh; module docstring, "The estimands").
 
+    Parameters
+    ----------
+    family : str
+        One of :data:`FAMILIES`.
+    attenuation : bool
+        For the HBAO families: whether HBAO's attenuation is on (quadratic falloff) or off.
+
+    Returns
+    -------
+    (str, str)
+        The ``weighting`` and ``falloff`` of :func:`ssao_ref.reference_ao`.
+
     Examples
     --------
     >>> estimand("hbao", attenuation=False), estimand("gtao")
@@ -189,7 +210,7 @@ def _estimand_text(est: tuple[str, str]) -> str:
 class Plan:
     """The configurations and inputs of one study run.
 
-    Attributes
+    Parameters
     ----------
     scenes : tuple of str
         Built-in scene names.
@@ -266,6 +287,16 @@ class Plan:
 def plan(**changes) -> Plan:
     """The full study: 4 scenes at 160x120, the whole grid, 5 runs per timing.
 
+    Parameters
+    ----------
+    **changes
+        Fields of :class:`Plan` to set instead of its defaults.
+
+    Returns
+    -------
+    Plan
+        The plan.
+
     Examples
     --------
     >>> p = plan(scenes=("corner",))
@@ -280,6 +311,16 @@ def quick_plan(**changes) -> Plan:
 
     The reference is sampled to :data:`QUICK_TARGET_STDERR`, timings are medians of 3 runs
     (2 for the reference family).
+
+    Parameters
+    ----------
+    **changes
+        Fields of :class:`Plan` to set instead of the quick plan's.
+
+    Returns
+    -------
+    Plan
+        The reduced plan (``quick=True``).
 
     Examples
     --------
@@ -346,10 +387,28 @@ def error_figures(candidate, reference, covered) -> dict:
 
 
 def error_split(candidate, limit, hf, mesh, covered) -> dict:
-    """Mean and RMSE of the three parts of ``candidate - mesh`` (module docstring, "split"):
-    discretization ``candidate - limit``, horizon model ``limit - hf``, missing information
-    ``hf - mesh``; a dict of :data:`PARTS` to ``{"mean", "rmse"}``. The means add up to the
-    bias against the mesh; the RMSEs do not add."""
+    """Mean and RMSE of the three parts of ``candidate - mesh`` (module docstring, "split").
+
+    Parameters
+    ----------
+    candidate : (H, W) float
+        The configuration's occlusion.
+    limit : (H, W) float
+        The kernel's converged limit.
+    hf : (H, W) float
+        The ray-traced height-field reference (the same estimand).
+    mesh : (H, W) float
+        The ray-traced mesh reference.
+    covered : (H, W) bool
+        The pixels that see a surface.
+
+    Returns
+    -------
+    dict
+        :data:`PARTS` to ``{"mean", "rmse"}``: discretization ``candidate - limit``, horizon
+        model ``limit - hf``, missing information ``hf - mesh``. The means add up to the bias
+        against the mesh; the RMSEs do not add.
+    """
     out = {}
     for name, (a, b) in zip(PARTS, ((candidate, limit), (limit, hf), (hf, mesh))):
         e = error_figures(a, b, covered)
@@ -1056,6 +1115,11 @@ def knob_effects(study: dict) -> list[dict]:
     """What each knob buys: the median change of RMSE and the median time ratio over the
     pairs of configurations of a scene that differ by that knob alone.
 
+    Parameters
+    ----------
+    study : dict
+        What :func:`run_study` returns (or :func:`load_study`).
+
     Returns
     -------
     list of dict
@@ -1106,8 +1170,19 @@ def to_json(study: dict) -> str:
 
 
 def load_study(folder) -> dict:
-    """A study written by :func:`write_outputs`, read back: ``study.json`` with its per-pixel
-    ``arrays`` from ``study.npz`` (``{}`` if that file is missing)."""
+    """A study written by :func:`write_outputs`, read back.
+
+    Parameters
+    ----------
+    folder : str or Path
+        The folder holding ``study.json`` (and ``study.npz``).
+
+    Returns
+    -------
+    dict
+        ``study.json`` with its per-pixel ``arrays`` from ``study.npz`` (``{}`` if that file is
+        missing) and this version's definitions.
+    """
     folder = Path(folder)
     path = folder / "study.json"
     if not path.is_file():
@@ -1133,6 +1208,15 @@ def write_outputs(study: dict, out: Path, *, figures: bool = True) -> list[Path]
 
     Every file is written under a temporary name and renamed into place. Figures need
     matplotlib (the ``plot`` extra); without it they are skipped with a note on stderr.
+
+    Parameters
+    ----------
+    study : dict
+        What :func:`run_study` returns.
+    out : Path
+        The output folder (it must exist).
+    figures : bool
+        Also write the figures of :mod:`ssao_ref.study.figures`.
 
     Returns
     -------
@@ -1208,7 +1292,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """``ssao-ref study [--scenes a,b] [--quick] [--out DIR] [--size WxH] [--repeats N]
-    [--no-figures] [--replot] [--quiet]``; returns the exit status (0, or 2 on bad input).
+    [--no-figures] [--replot] [--quiet]``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0, or 2 on bad input.
 
     Examples
     --------
