@@ -4,7 +4,8 @@ Both take 64 samples per pixel. Input: a built-in scene (``--scene``, default ``
 rasterized once at ``--size`` (default 1024x1024, one layer). ``gtao(gb, slices=4, steps=8)``
 (``variant="exact"`` unless ``--variant``) and ``hbao(gb, directions=8, steps=8)``, both with
 radius 0.5 and their other defaults, one thread each, ``--repeats`` rounds alternated so that
-the shared machine's load hits both alike. Printed: the median time of each, the median of
+the shared machine's load hits all alike; GTAO twice: with its bent normals (the default) and
+occlusion only (``bent_normal=False``: the same occlusion; HBAO computes occlusion only). Printed: the median time of each, the median of
 the per-round ratios GTAO / HBAO and the ratio of the medians, and the load average before
 and after. The target: ratio <= 1.
 
@@ -26,6 +27,11 @@ normals (degrees, pixels where the reference traced rays).
 ``(T(.., 8) - T(.., 1)) / 7``, of one more slice with its one step (GTAO ``(T(4, 1) - T(1,
 1)) / 3``; HBAO ``T(8, 1) - T(4, 1)``, a group of 4 directions) and the rest (fixed).
 
+``--acos``: instead, the error of :func:`ssao_ref.methods.gtao.acos_float32` over every
+float32 in [-1, 1] (about 2.1e9 values, in blocks; a few minutes), against float64
+``np.arccos`` of the same input (itself within 1 float64 ulp): the largest ``|error| / (2**-24
+acos(c))``, which :data:`ssao_ref.methods.gtao.ACOS_FLOAT32_ERROR` must bound.
+
 Run: ``python benchmarks/bench_gtao.py [--size 1024] [--repeats 7] [--scene default]
 [--variant exact] [--split]`` or ``python benchmarks/bench_gtao.py --accuracy --size 128
 [--scenes default,corner,cornell-box] [--samples 512]``
@@ -41,7 +47,7 @@ import time
 import numpy as np
 
 from ssao_ref import builtin_scene, gbuffer_from_depth, rasterize, reference_ao
-from ssao_ref.methods.gtao import gtao
+from ssao_ref.methods.gtao import ACOS_FLOAT32_ERROR, acos_float32, gtao
 from ssao_ref.methods.hbao import hbao
 from ssao_ref.scene.camera import Camera
 
@@ -92,6 +98,30 @@ def accuracy(n: int, names: list[str], samples: int) -> None:
                   f"{np.percentile(ang, 90):12.2f}")
 
 
+def acos_exhaustive(block: int = 1 << 22) -> None:
+    """The error of ``acos_float32`` over every float32 in [-1, 1] (module docstring)."""
+    top = int(np.float32(1.0).view(np.uint32))  # bit patterns 0 .. top: [0, 1]
+    work = tuple(np.empty(block, np.float32) for _ in range(4))
+    out = np.empty(block, np.float32)
+    worst, at = 0.0, None
+    for sign in (0, 1 << 31):
+        for b0 in range(0, top + 1, block):
+            bits = np.arange(b0, min(b0 + block, top + 1), dtype=np.uint32) | np.uint32(sign)
+            c = bits.view(np.float32)
+            k = len(c)
+            r = acos_float32(c, out=out[:k], work=tuple(w[:k] for w in work))
+            exact = np.arccos(c.astype(np.float64))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rel = np.abs(r - exact) / (2.0**-24 * exact)
+            rel[exact == 0] = np.where(r[exact == 0] == 0, 0.0, np.inf)
+            i = int(np.argmax(rel))
+            if rel[i] > worst:
+                worst, at = float(rel[i]), float(c[i])
+    print(f"acos_float32 over every float32 in [-1, 1]: largest error {worst:.3f} * 2**-24 "
+          f"* acos(c) (at c = {at!r}); the bound ACOS_FLOAT32_ERROR = {ACOS_FLOAT32_ERROR}")
+    assert worst <= ACOS_FLOAT32_ERROR
+
+
 def split(gb, variant: str, repeats: int) -> None:
     """Where the time goes (module docstring, ``--split``)."""
     runs = {"g48": lambda: gtao(gb, radius=0.5, slices=4, steps=8, variant=variant),
@@ -126,8 +156,13 @@ def main():
     ap.add_argument("--scenes", default="default,corner,cornell-box")
     ap.add_argument("--samples", type=int, default=512)
     ap.add_argument("--split", action="store_true", help="where the time goes (docstring)")
+    ap.add_argument("--acos", action="store_true",
+                    help="acos_float32's error over every float32 in [-1, 1] instead")
     args = ap.parse_args()
     n = args.size
+    if args.acos:
+        acos_exhaustive()
+        return
     if args.accuracy:
         accuracy(n, args.scenes.split(","), args.samples)
         return
@@ -141,10 +176,15 @@ def main():
     gb = rasterize(scene.mesh, dataclasses.replace(scene.camera, width=n, height=n), layers=1)
     res = gtao(gb, radius=0.5, slices=4, steps=8, variant=args.variant)
     check(gb, res)
+    only = gtao(gb, radius=0.5, slices=4, steps=8, variant=args.variant, bent_normal=False)
+    assert only.bent_normal is None and np.array_equal(only.occlusion, res.occlusion)
     occ_h = hbao(gb, radius=0.5, directions=8, steps=8)
 
     def run_gtao():
         gtao(gb, radius=0.5, slices=4, steps=8, variant=args.variant)
+
+    def run_gtao_occ():
+        gtao(gb, radius=0.5, slices=4, steps=8, variant=args.variant, bent_normal=False)
 
     def run_hbao():
         hbao(gb, radius=0.5, directions=8, steps=8)
@@ -154,21 +194,26 @@ def main():
         print("load average after: %.2f %.2f %.2f" % os.getloadavg())
         return
 
-    t_g, t_h = [], []
-    for _ in range(args.repeats):  # alternate, so load changes hit both
+    t_g, t_o, t_h = [], [], []
+    for _ in range(args.repeats):  # alternate, so load changes hit all alike
         t_g.append(seconds(run_gtao))
+        t_o.append(seconds(run_gtao_occ))
         t_h.append(seconds(run_hbao))
-    mg, mh = float(np.median(t_g)), float(np.median(t_h))
+    mg, mo, mh = float(np.median(t_g)), float(np.median(t_o)), float(np.median(t_h))
     per_round = float(np.median(np.array(t_g) / np.array(t_h)))
+    per_round_o = float(np.median(np.array(t_o) / np.array(t_h)))
     covered = np.isfinite(gb.depth[0])
     print(f"{args.scene} rasterized at {n}x{n} ({covered.mean():.2f} covered), radius 0.5, one "
           f"thread, {args.repeats} alternated rounds")
     print(f"gtao(slices=4, steps=8, variant={args.variant!r}): median {mg:.3f} s, "
           f"mean occlusion {res.occlusion[covered].mean():.4f}")
+    print(f"  occlusion only (bent_normal=False):         median {mo:.3f} s")
     print(f"hbao(directions=8, steps=8):                 median {mh:.3f} s, "
           f"mean occlusion {occ_h[covered].mean():.4f}")
-    print(f"ratio gtao / hbao: {per_round:.2f}x (median of rounds), {mg / mh:.2f}x (ratio of "
-          f"medians); target <= 1")
+    print(f"ratio gtao / hbao, with bent normals: {per_round:.2f}x (median of rounds), "
+          f"{mg / mh:.2f}x (ratio of medians); target <= 1")
+    print(f"ratio gtao / hbao, occlusion only:    {per_round_o:.2f}x (median of rounds), "
+          f"{mo / mh:.2f}x (ratio of medians); target <= 1")
     print("load average after: %.2f %.2f %.2f" % os.getloadavg())
 
 

@@ -249,6 +249,22 @@ def test_gtao_pixels_mask_changes_no_value():
     assert np.all(part.occlusion[~mask] == 0) and np.all(part.bent_normal[~mask] == 0)
 
 
+@pytest.mark.parametrize("variant", ["exact", "xegtao"])
+def test_gtao_occlusion_only_is_the_same_occlusion(variant):
+    """``bent_normal=False`` skips only the bent-normal integrals: the occlusion is the
+    default's bit for bit (also with a pixel mask and unsampled pixels), the bent normal None."""
+    gb = _scene("corner", 40, 30)
+    mask = np.zeros(gb.shape, bool)
+    mask[1::2, ::3] = True
+    for kw in (dict(), dict(pixels=mask), dict(radius=0.05)):  # last: no pixel sampled
+        full = gtao(gb, variant=variant, **kw)
+        only = gtao(gb, variant=variant, bent_normal=False, **kw)
+        assert only.bent_normal is None and full.bent_normal is not None
+        assert only.occlusion.dtype == full.occlusion.dtype
+        assert np.array_equal(only.occlusion, full.occlusion)
+    assert np.any(gtao(gb, variant=variant, bent_normal=False).occlusion > 0)  # not vacuous
+
+
 # ---------------------------------------------------------------------------- the variants
 def test_gtao_xegtao_is_exact_plus_its_knobs():
     """``variant`` only selects the knobs' defaults: xegtao with every knob at the exact
@@ -293,6 +309,7 @@ def test_gtao_defaults_come_from_gtaoparams():
     (dict(max_radius_px=0.0), "max_radius_px must be > 0"),
     (dict(layer=2), "layer must be < 1"),
     (dict(pixels=np.ones((2, 2), bool)), "pixels must be a"),
+    (dict(bent_normal=1), "bent_normal must be True or False"),
 ])
 def test_gtao_bad_input(kwargs, match):
     gb = _scene("default", 12, 9)

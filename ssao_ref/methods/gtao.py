@@ -38,7 +38,7 @@ from ..raster.gbuffer import GBuffer
 from .hbao import EDGE_ON, TILE, rotation_tile
 
 __all__ = ["gtao", "GTAOParams", "GTAOResult", "VARIANTS", "VARIANT_DEFAULTS", "KNOBS",
-           "GOLDEN"]
+           "GOLDEN", "acos_float32", "ACOS_FLOAT32_ERROR"]
 
 #: The values of ``gtao(..., variant=...)``.
 VARIANTS = ("exact", "xegtao")
@@ -166,8 +166,9 @@ class GTAOResult(NamedTuple):
 
     #: (H, W) occlusion, 1 - visibility; 0 at empty pixels.
     occlusion: np.ndarray
-    #: (H, W, 3) unit eye-space bent normals; zeros at empty pixels.
-    bent_normal: np.ndarray
+    #: (H, W, 3) unit eye-space bent normals; zeros at empty pixels. None when
+    #: ``gtao(..., bent_normal=False)``.
+    bent_normal: np.ndarray | None
 
 
 #: Pixels per work chunk (measured fastest of 8192 to 65536 at 1024x1024 on `default`, 4 x 8:
@@ -187,7 +188,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
          layer=_P.layer, radius_multiplier=None, falloff_range=None,
          sample_distribution_power=None, min_skip_px=None, normal_length_lerp=None,
          final_value_power=None, slice_angles=None, snap_samples=None, step_noise=None,
-         centre_depth_scale=None, small_radius_fade=None, pixels=None) -> GTAOResult:
+         centre_depth_scale=None, small_radius_fade=None, pixels=None,
+         bent_normal=True) -> GTAOResult:
     """Ground-truth ambient occlusion (GTAO) and bent normals of one G-buffer layer.
 
     Parameters
@@ -227,6 +229,10 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     pixels : (H, W) bool, optional
         Compute only these pixels (the others are 0); a pixel's value does not depend on
         which others are computed.
+    bent_normal : bool
+        Compute the bent normal (default). ``False``: occlusion only (the same occlusion, bit
+        for bit; the bent-normal integrals and their normalisation are skipped) and
+        ``bent_normal=None`` in the result.
 
     Returns
     -------
@@ -234,7 +240,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
         ``occlusion`` : (H, W) float32 or float64 (the G-buffer's dtype), ``1 - visibility``,
         0 at empty pixels and where the projected radius is under one pixel;
         ``bent_normal`` : (H, W, 3), same dtype, unit eye-space vectors, zeros at empty
-        pixels (the normal itself where nothing was sampled).
+        pixels (the normal itself where nothing was sampled); None if ``bent_normal=False``.
 
     Notes
     -----
@@ -284,7 +290,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     ``saturate((10 - R_px) / 100) / 2`` added to the slices' sum; the visibility raised to 2.2
     and saturated (as XeGTAO's final denoise pass). *Left out:* XeGTAO's depth MIP chain
     (samples read the full-resolution depth), its thin-occluder compensation (0 by default),
-    its ``fast_acos`` approximation (exact ``acos``), its edge-clamped sampler (HBAO's ignore
+    its ``fast_acos`` approximation (``acos`` to the dtype's accuracy instead), its edge-clamped sampler (HBAO's ignore
     rules instead: a sample outside the image or on an empty pixel is ignored), its spatial
     denoiser and temporal noise. XeGTAO computes in float16/float32; here the G-buffer's
     dtype (Precision).
@@ -313,15 +319,18 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     z_S|^2 = e^2 + t^2 (s^2 - eps^2 / m)`` (``_kernel``'s notation, HBAO's): 12 operations per
     sample, about 15 more per step for both sides; an ignored sample becomes NaN or at most -1
     and ``fmax`` passes over it. No transcendental function runs per sample, and per slice
-    only ``acos`` of the two horizons: ``n`` enters through ``|n_p| cos n = N.V``, ``|n_p| sin
+    only ``acos`` of the two horizons (float32: :func:`acos_float32`, branch-free Cephes, within
+    ``3 u acos(c)`` and twice as fast as ``np.arccos``; float64: ``np.arccos``); a slice's
+    bent-normal integrals are skipped with ``bent_normal=False``: ``n`` enters through ``|n_p| cos n = N.V``, ``|n_p| sin
     n = N.t``, the clamp is applied to the cosines (``c_+ >= -sin n``, ``c_- >= sin n``: the
     horizons start there), ``sin h = sqrt((1 - c)(1 + c))`` and ``cos(2h - n)`` is expanded;
     the slice's screen line, ``N . t`` and ``eps`` are linear in ``(cos phi, sin phi)`` with
     per-pixel coefficients. Time against HBAO 8 x 8: ``benchmarks/bench_gtao.py`` (4 x 8 at
-    1024 x 1024 on ``default``, one thread: 1.2-1.4x HBAO's time on the shared machine; a step
-    of the four slices costs what a step of HBAO's eight directions costs, ``--split``; the
-    rest is the per-slice work, the slice geometry, ``acos``, Eq. 10 and the bent-normal
-    integrals, and the per-pixel constants).
+    1024 x 1024 on ``default``, one thread, on the shared machine: 1.23-1.26x HBAO's time with
+    the bent normal, 1.15-1.19x occlusion only; a step of the four slices costs what a step of
+    HBAO's eight directions costs, ``--split``; the rest is the per-slice work, 0.03 s a slice
+    (the slice geometry, ``acos``, Eq. 10 and the bent-normal integrals; HBAO 0.024 s a group
+    of four directions), and the float64 per-pixel constants, 0.10 s (HBAO 0.03 s)).
 
     References
     ----------
@@ -352,6 +361,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
                    slice_angles=slice_angles, snap_samples=snap_samples, step_noise=step_noise,
                    centre_depth_scale=centre_depth_scale,
                    small_radius_fade=small_radius_fade).resolved()
+    want_bent = check_bool(bent_normal, "bent_normal")
     if p.layer >= gbuffer.layers:
         raise ValueError(f"layer must be < {gbuffer.layers} (the G-buffer's layers), got {p.layer}")
     if pixels is not None:
@@ -363,14 +373,13 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     dtype = depth.dtype
     h, w = depth.shape
     occlusion = np.zeros((h, w), dtype=dtype)
-    bent = np.zeros((h, w, 3), dtype=dtype)
+    bent = np.zeros((h, w, 3), dtype=dtype) if want_bent else None
     depth = depth.astype(np.float64)
     normal = np.asarray(gbuffer.normal[p.layer])
     if normal.dtype not in (np.float32, np.float64):
         normal = normal.astype(np.float64)
-    covered = np.isfinite(depth) & (depth > 0)
-    if pixels is not None:
-        covered &= pixels
+    all_covered = np.isfinite(depth) & (depth > 0)
+    covered = all_covered & pixels if pixels is not None else all_covered
     if not covered.any():
         return GTAOResult(occlusion, bent)
     with np.errstate(invalid="ignore", over="ignore"):
@@ -388,7 +397,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
         np.minimum(r_px, p.max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)
     unsampled = covered & ~active
-    if unsampled.any():
+    if want_bent and unsampled.any():
         bent[unsampled] = normal[unsampled]  # nothing sampled: the open hemisphere
     if not active.any():
         return GTAOResult(occlusion, bent)
@@ -400,7 +409,6 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     clip = float(pad - 1) if reach > pad - 1 else None
     wp = w + 2 * pad
     field = np.full((h + 2 * pad, wp), np.nan, dtype=dtype)
-    all_covered = np.isfinite(depth) & (depth > 0)
     with np.errstate(divide="ignore"):
         g_field = (R_eff / depth).astype(dtype)
     lam = _mask_scale(float(np.max(g_field, where=all_covered, initial=0.0)), dtype)
@@ -413,11 +421,13 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     dirs = cam.pixel_directions_eye(np.float64, writeable=False)
     u_of_x, v_of_y = dirs[0, :, 0], dirs[:, 0, 1]
     index_dtype = np.int32 if field.size < 2**31 else np.intp
-    occ_flat, bent_flat = occlusion.reshape(-1), bent.reshape(-1, 3)
+    occ_flat = occlusion.reshape(-1)
+    bent_flat = bent.reshape(-1, 3) if want_bent else None
     normal_flat, z_flat, r_flat = normal.reshape(-1, 3), z_P.ravel(), r_px.ravel()
     active_flat = active.ravel()
     ws = _Workspace(min(CHUNK, int(np.count_nonzero(active_flat))), dtype)
-    consts = dict(s=cam.pixel_size, R_eff=R_eff, lam=lam, wp=wp, pad=pad, clip=clip)
+    consts = dict(s=cam.pixel_size, R_eff=R_eff, lam=lam, wp=wp, pad=pad, clip=clip,
+                  want_bent=want_bent)
 
     def compute(f):
         """The pixels of flat indices ``f`` (an array, or a slice of whole active pixels)."""
@@ -426,10 +436,11 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
         entry = ((y - g) & (TILE - 1)) * TILE + ((x - g) & (TILE - 1))  # (y - g) % TILE ...
         base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
         occ, bn = _kernel(p, field, base, entry, u_of_x.take(x), v_of_y.take(y),
-                          normal_flat[f].astype(np.float64), z_flat[f], r_flat[f], tables, ws,
+                          np.array(normal_flat[f].T, np.float64, order="C"), z_flat[f], r_flat[f], tables, ws,
                           **consts)
         occ_flat[f] = occ
-        bent_flat[f] = bn
+        if want_bent:
+            bent_flat[f] = bn
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         # contiguous runs of CHUNK pixels in image order; a run that is not wholly active
@@ -485,6 +496,94 @@ def _pattern_tables(p: GTAOParams, dtype) -> dict:
         hbao_rule=hbao_rule, a_is_j_plus_jitter=hbao_rule and p.step_noise == "jitter")
 
 
+#: The minimax coefficients of Cephes' ``asinf`` (S. L. Moshier): ``asin(x) = x + x z (((( P0 z + P1) z
+#: + P2) z + P3) z + P4)``, ``z = x^2``, for ``|x| <= 1/2``.
+_ASIN_P = tuple(np.float32(c) for c in (4.2163199048e-2, 2.4181311049e-2, 4.5470025998e-2,
+                                         7.4953002686e-2, 1.6666752422e-1))
+
+#: The bound of :func:`acos_float32`: ``|acos_float32(c) - acos(c)| <= ACOS_FLOAT32_ERROR *
+#: 2**-24 * acos(c)`` for every float32 ``c`` in [-1, 1] (measured over all of them:
+#: ``benchmarks/bench_gtao.py --acos``: largest 2.41, at c = -0.50088; rounded up).
+ACOS_FLOAT32_ERROR = 3.0
+
+
+def acos_float32(c: np.ndarray, *, out: np.ndarray | None = None, work=None) -> np.ndarray:
+    """``arccos`` of a float32 array in [-1, 1], branch-free, without a masked operation.
+
+    Parameters
+    ----------
+    c : float32 array
+        Values in [-1, 1] (outside: undefined; NaN gives NaN).
+    out : float32 array, optional
+        The result, the shape of ``c`` (not ``c`` itself).
+    work : tuple of 4 float32 arrays, optional
+        Work arrays of ``c``'s shape (allocated if ``None``).
+
+    Returns
+    -------
+    float32 array
+        ``acos(c)`` in [0, pi], within ``ACOS_FLOAT32_ERROR * 2**-24 * acos(c)``.
+
+    Notes
+    -----
+    Cephes' ``acosf`` [1]_ without its branches: with ``a = |c|``, ``z = min(a^2, (1 - a) /
+    2)`` and ``x = min(a, sqrt((1 - a) / 2))`` (both pick ``a^2, a`` for ``a <= 1/2`` and ``(1 -
+    a) / 2`` and its root above, exactly), ``r = asin(x)`` by the minimax polynomial of
+    ``asinf``; then ``acos(c) = pi/2 - sign(c) r`` for ``a <= 1/2`` and ``2 sign(c) r + (pi if
+    c < 0)`` above (``acos(a) = 2 asin(sqrt((1 - a) / 2))``). The two candidates are multiplied
+    by ``1 - k`` and ``k`` (``k = [a > 1/2]``, exact products) and added (one is zero: exact).
+    About 2x faster than ``np.arccos`` on float32 (which has no SIMD loop on most CPUs); its
+    error bound is measured over every float32 in [-1, 1] (:data:`ACOS_FLOAT32_ERROR`).
+
+    References
+    ----------
+    .. [1] S. L. Moshier. Cephes Math Library, ``asinf.c`` and ``acosf.c`` (single precision).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ssao_ref.methods.gtao import acos_float32
+    >>> c = np.array([1.0, 0.5, 0.0, -0.5, -1.0], np.float32)
+    >>> bool(np.allclose(acos_float32(c), np.arccos(c.astype(np.float64)), rtol=2e-7, atol=0))
+    True
+    """
+    c = np.asarray(c)
+    if c.dtype != np.float32:
+        raise TypeError(f"c must be a float32 array, got {c.dtype}")
+    if out is None:
+        out = np.empty_like(c)
+    w1, w2, w3, w4 = work if work is not None else (np.empty_like(c) for _ in range(4))
+    p0, p1, p2, p3, p4 = _ASIN_P
+    a = np.abs(c, out=w1)
+    np.subtract(1.0, a, out=w2)
+    np.multiply(w2, 0.5, out=w2)  # (1 - a) / 2: exact for a >= 1/4 (Sterbenz)
+    np.sqrt(w2, out=w3)
+    np.minimum(a, w3, out=w3)  # x
+    np.greater(a, 0.5, out=w4)  # k (0 or 1)
+    np.multiply(a, a, out=w1)
+    np.minimum(w1, w2, out=w1)  # z
+    np.multiply(w1, p0, out=w2)
+    for q in (p1, p2, p3):
+        np.add(w2, q, out=w2)
+        np.multiply(w2, w1, out=w2)
+    np.add(w2, p4, out=w2)
+    np.multiply(w2, w1, out=w2)
+    np.multiply(w2, w3, out=w2)
+    np.add(w2, w3, out=w3)  # r = asin(x)
+    np.less(c, 0.0, out=w1)  # [c < 0] (0 or 1)
+    np.add(w1, w1, out=w2)
+    np.subtract(1.0, w2, out=w2)  # sign(c) (+-1; +1 at 0, where r = 0)
+    np.multiply(w3, w2, out=w3)  # sign(c) r
+    np.subtract(np.float32(math.pi / 2), w3, out=out)
+    np.multiply(out, np.subtract(1.0, w4, out=w2), out=out)  # (1 - k) (pi/2 - sign(c) r)
+    np.multiply(w1, np.float32(math.pi), out=w1)
+    np.add(w3, w3, out=w3)
+    np.add(w3, w1, out=w3)
+    np.multiply(w3, w4, out=w3)  # k (2 sign(c) r + (pi if c < 0))
+    np.add(out, w3, out=out)
+    return out
+
+
 def _mask_scale(g_max: float, dtype) -> float:
     """The power of two ``lam`` the height field is scaled by, so that ``lam (g_S - |H / z_S|)``
     is the sample's mask (``_kernel``): the largest with
@@ -514,12 +613,13 @@ class _Workspace:
 
 
 def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, ws, *, s,
-            R_eff, lam, wp, pad, clip):
-    """GTAO of ``n`` pixels: their occlusion ``(n,)`` and bent normal ``(n, 3)`` (float64).
+            R_eff, lam, wp, pad, clip, want_bent=True):
+    """GTAO of ``n`` pixels: their occlusion ``(n,)`` and bent normal ``(n, 3)`` (float64; None
+    unless ``want_bent``).
 
     Per pixel (float64 inputs): ``base`` its flat index in ``field`` (``g = R_eff / depth`` in
     the working dtype ``ws.dtype``, the G-buffer's), ``entry`` its tile entry, ``(u, v, -1) =
-    dir_P`` its eye ray, ``normal`` ``(n, 3)``, ``z_P`` its (pulled) depth, ``r_px`` its
+    dir_P`` its eye ray, ``normal`` ``(3, n)`` (float64), ``z_P`` its (pulled) depth, ``r_px`` its
     projected radius; ``field`` holds ``lam g`` (:func:`_mask_scale`), and so do ``g_P``, the
     correction, ``e`` and ``|H / z_S|`` here (ratios are unchanged). Per-pixel constants are formed in float64 and rounded once to the
     working dtype; per slice and per sample everything is in the working dtype; the mean over
@@ -547,7 +647,7 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     snap, falloff, view = p.snap_samples, p.falloff_range, p.slice_angles == "view"
     hbao_rule = tables["hbao_rule"]
     # -- per pixel, float64, then rounded once
-    N0, N1, N2 = (normal[:, i] for i in range(3))
+    N0, N1, N2 = normal  # contiguous rows
     m = (u * u + v * v) + 1.0
     sm = np.sqrt(m)
     V0, V1, V2 = -u / sm, -v / sm, 1.0 / sm  # line 3: V = -dir_P / |dir_P|
@@ -556,7 +656,7 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     # g += R_eff s (N_x r_x - N_y r_y) / N_plane . P for the residual r (px, y down)
     nu = N0 * u + N1 * v
     limit = -EDGE_ON * sm
-    NpP = z_P * np.where(nu - N2 <= limit, nu - N2, limit)  # N_plane . P
+    NpP = z_P * np.minimum(nu - N2, limit)  # N_plane . P: N . dir_P, at most -EDGE_ON sqrt(m)
     g_P64 = R_eff / z_P
 
     def row(name, values):
@@ -575,15 +675,17 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     su, sv = (s * u).astype(dt), (s * v).astype(dt)
     inv_sm = (lam / sm).astype(dt)  # lam / sqrt(m)
     nv_d, nv2 = nv.astype(dt), (nv * nv).astype(dt)
-    N0d, N1d, N2d = N0.astype(dt), N1.astype(dt), N2.astype(dt)
-    Vd = (V0.astype(dt), V1.astype(dt), V2.astype(dt))
+    if not view:  # (the screen slices)
+        N0d, N1d, N2d = N0.astype(dt), N1.astype(dt), N2.astype(dt)
+    Vd = (V0.astype(dt), V1.astype(dt), V2.astype(dt)) if want_bent or not view else None
     if view:  # e1 = normalize(X - (X . V) V) = (1 - V_x^2, -V_x V_y, -V_x V_z) / l with
         # l = sqrt(1 - V_x^2) (|V| = 1), and e2 = e1 x V = (0, -V_z, V_y) / l
         length = np.sqrt(1.0 - V0 * V0)
         E1_64 = (length, -V0 * V1 / length, -V0 * V2 / length)
         E2_64 = (None, -V2 / length, V1 / length)
-        E1 = tuple(c.astype(dt) for c in E1_64)
-        E2 = (None, E2_64[1].astype(dt), E2_64[2].astype(dt))
+        if want_bent:  # (the bent normal's frame)
+            E1 = tuple(c.astype(dt) for c in E1_64)
+            E2 = (None, E2_64[1].astype(dt), E2_64[2].astype(dt))
         # t = cos phi e1 + sin phi e2 projects to the screen direction (t_x + u t_z, -(t_y +
         # v t_z)) = (cos phi - sin phi u v / sqrt(m), sin phi (1 + v^2) / sqrt(m)) / l; its
         # N . t = cos phi (N . e1) + sin phi (N . e2), and lam eps / sqrt(m) of the unnormalized
@@ -619,6 +721,9 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     K2 = ws.array("K2", 1, n)[0]  # s^2 - eps^2 / m, or step^2 times it
     if falloff > 0.0:
         fw = ws.array("fw", 2, n)
+    # after a slice's steps, the steps' work arrays serve its Eq. 10 and bent normal
+    x_w, w_w, bv_w = corr, ck, t2K
+    acos_work = (gS, e, hh, pix)
     vis_sum, bV_sum = np.zeros(n, dt), np.zeros(n, dt)
     bt_sum = [np.zeros(n, dt) for _ in range(2 if view else 3)]
     for k in range(p.slices):
@@ -746,7 +851,10 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
         np.minimum(hc, 1.0, out=hc)  # (fmax with low: the start)
         # line 23: h_+ = acos(c_+) = H[0], h_- = -acos(c_-) = -H[1]; sin h_+ = S[0], sin h_- =
         # -S[1] with S = sqrt((1 - c)(1 + c)) (accurate near c = +-1)
-        H = np.arccos(hc, out=gv)
+        if dt == np.float32:  # (the bound: acos_float32)
+            H = acos_float32(hc, out=gv, work=acos_work)
+        else:
+            H = np.arccos(hc, out=gv)
         q = np.subtract(1.0, hc, out=gS)
         np.multiply(q, np.add(hc, 1.0, out=e), out=q)  # S^2
         S = np.sqrt(q, out=hh)
@@ -754,37 +862,51 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
         # (2c^2 - 1) cos n + 2 s c sin n) A = cos n (S_+^2 + S_-^2) - sin n (S_+ c_+ - S_- c_-
         # - H_+ + H_-)
         Sc = np.multiply(S, hc, out=e)
-        X = (Sc[0] - Sc[1]) - (H[0] - H[1])
+        X = np.subtract(Sc[0], Sc[1], out=x_w)
+        np.subtract(X, np.subtract(H[0], H[1], out=tmp), out=X)
         # the slice's weight |n_p| times cos n and sin n: N . V and N . t (lerp 0)
         if p.normal_length_lerp == 0.0:
             wc, wsn = nv_d, nt
         else:
             weight = n_p + fdt(p.normal_length_lerp) * (1.0 - n_p)
             wc, wsn = weight * (nv_d / n_p), weight * sin_n
-        wA = wc * (q[0] + q[1]) - wsn * X
+        wA = np.add(q[0], q[1], out=w_w)  # wc (S_+^2 + S_-^2) - wsn X
+        np.multiply(wc, wA, out=wA)
+        np.subtract(wA, np.multiply(wsn, X, out=tmp), out=wA)
+        vis_sum += wA
+        if not want_bent:
+            continue
         # the bent-normal integral, times 3: b_V = cos n (2 - C3) + sin n S3, b_t = cos n S3 +
         # sin n (C3 - 3 C1 + 4), C3 = c_+^3 + c_-^3, S3 = S_+^3 - S_-^3, C1 = c_+ + c_-
         s3 = np.multiply(S, q, out=gS)
-        S3 = s3[0] - s3[1]
+        S3 = np.subtract(s3[0], s3[1], out=x_w)
         c3 = np.multiply(hc, hc, out=e)
         np.multiply(c3, hc, out=c3)
-        C3 = c3[0] + c3[1]
-        C1 = hc[0] + hc[1]
-        vis_sum += wA
-        bV_sum += wc * (2.0 - C3) + wsn * S3
-        wt = wc * S3 + wsn * ((C3 - 3.0 * C1) + 4.0)
+        C3 = np.add(c3[0], c3[1], out=w_w)
+        C1 = np.add(hc[0], hc[1], out=tmp)
+        bV = np.subtract(2.0, C3, out=bv_w)  # wc (2 - C3) + wsn S3
+        np.multiply(wc, bV, out=bV)
+        np.add(bV, np.multiply(wsn, S3, out=c3[0]), out=bV)
+        bV_sum += bV
+        wt = np.multiply(C1, 3.0, out=C1)  # wc S3 + wsn ((C3 - 3 C1) + 4)
+        np.subtract(C3, wt, out=wt)
+        np.add(wt, 4.0, out=wt)
+        np.multiply(wsn, wt, out=wt)
+        np.add(np.multiply(wc, S3, out=c3[0]), wt, out=wt)
         if view:  # t = cos phi e1 + sin phi e2
-            bt_sum[0] += wt * c
-            bt_sum[1] += wt * sn
+            bt_sum[0] += np.multiply(wt, c, out=c3[0])
+            bt_sum[1] += np.multiply(wt, sn, out=c3[0])
         else:
-            bt_sum[0] += wt * t0
-            bt_sum[1] += wt * t1
-            bt_sum[2] += wt * t2
+            bt_sum[0] += np.multiply(wt, t0, out=c3[0])
+            bt_sum[1] += np.multiply(wt, t1, out=c3[0])
+            bt_sum[2] += np.multiply(wt, t2, out=c3[0])
     fade = np.clip((10.0 - r_px) / 100.0, 0.0, 1.0) * 0.5 if p.small_radius_fade else 0.0
     mean = (fade + 0.5 * vis_sum.astype(np.float64)) / p.slices  # line 27
     if p.final_value_power != 1.0:
         mean = np.maximum(mean, 0.0) ** p.final_value_power
     vis = np.minimum(np.maximum(mean, 0.0), 1.0)
+    if not want_bent:
+        return 1.0 - vis, None
     bent = np.empty((3, n))  # the components in the dtype, then normalized in float64
     for i in range(3):
         if view:
@@ -800,5 +922,5 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     good = length > 0.0
     bent /= length
     if not good.all():
-        bent[:, ~good] = normal[~good].T
+        bent[:, ~good] = normal[:, ~good]
     return 1.0 - vis, bent.T

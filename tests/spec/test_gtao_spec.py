@@ -35,8 +35,11 @@ it is tuned. Its derivation:
    and the bent-normal integrals ``F_V, F_t`` have ``|dF / dc| = |c or s| |cos(h - n)| <= 1``,
    so the slice's visibility moves by at most ``|n_p| (Dc_- + Dc_+)`` and each bent component
    by at most ``2 |n_p| (Dc_- + Dc_+)`` (``|V_i|, |t_i| <= 1``) for the error of ``c``; the
-   kernel's own evaluation at its ``c`` (``acos`` within NumPy's tested 3 ulp for float32,
-   1 for float64: ``numpy/_core/tests/data/umath-validation-set-arccos.csv``) and its
+   kernel's own evaluation at its ``c`` (``acos`` within ``K u acos(c)``: for float32 the
+   kernel's :func:`ssao_ref.methods.gtao.acos_float32`, ``K =`` its ``ACOS_FLOAT32_ERROR`` = 3,
+   measured over every float32 in [-1, 1] by ``benchmarks/bench_gtao.py --acos`` and checked
+   on a sample below; for float64 ``np.arccos``, within 1 ulp, ``<= 2 u acos(c)``: NumPy's
+   ``numpy/_core/tests/data/umath-validation-set-arccos.csv``) and its
    ``cos n``, ``sin n``, ``|n_p|``, ``t`` errors are replayed by :class:`Err`.
 5. **Per pixel.** The mean over slices is formed in float64 (``(slices + 2) 2**-53`` of the
    sum), the power ``x^p`` (XeGTAO's 2.2) is ``p max(1, x)^(p - 1)``-Lipschitz, the clip
@@ -73,7 +76,7 @@ from ssao_ref.testing import strategies as sst
 U32 = 2.0**-24
 U64 = 2.0**-53
 C_SPEC = 64  # part 5 of the module docstring
-ACOS_ULP = {np.float32: 3, np.float64: 1}  # part 4
+ACOS_REL = {np.float32: fast_module.ACOS_FLOAT32_ERROR, np.float64: 2.0}  # part 4
 
 
 def as_float64(gb: GBuffer) -> GBuffer:
@@ -142,10 +145,10 @@ class Err:
             e = np.where(v > 0, self.e / v, np.sqrt(self.e))
         return self._r(v, e)
 
-    def acos(self, ulp):
-        """``acos`` of an input taken as exact (part 4), within ``ulp`` ulp (``<= 2 ulp u``)."""
+    def acos(self, k):
+        """``acos`` of an input taken as exact (part 4), within ``k u acos``."""
         v = np.arccos(np.clip(self.v, -1.0, 1.0))
-        return Err(v, 2 * ulp * self.u * v, self.u)
+        return Err(v, k * self.u * v, self.u)
 
 
 def _lift(x, u) -> Err:
@@ -350,7 +353,7 @@ def _kernel_replay(a, p, cam, u, g_max):
     Dc = np.maximum(np.maximum(U - c_spec, c_spec - L), 0.0)  # (n, K, 1, 2)
     # part 4: the kernel's slice chain at the specification's cosines (taken as exact)
     ce = Err(c_spec, 0.0, u)
-    H = ce.acos(ACOS_ULP[np.float32 if u == U32 else np.float64])
+    H = ce.acos(ACOS_REL[np.float32 if u == U32 else np.float64])
     q = (1.0 - ce) * (1.0 + ce)
     S = q.sqrt()
     Sc = S * ce
@@ -594,3 +597,24 @@ def test_gtao_spec_mask_and_errors():
         gtao_pixel(gb, 0, 0, layer=3)
     with pytest.raises(ValueError, match="x must be <="):
         gtao_pixel(gb, 0, 99)
+
+
+def test_acos_float32_within_its_bound():
+    """Part 4's ``acos`` bound for float32 (``ACOS_FLOAT32_ERROR u acos(c)``, established over
+    every float32 in [-1, 1] by ``benchmarks/bench_gtao.py --acos``), checked here on every
+    float32 of [0.4995, 0.5005] and of [1 - 2**-13, 1] and their negatives (the branch switch
+    and the end where ``acos`` goes to 0) and on 2**20 random ones; and that it is not loose
+    (Cephes' polynomial alone is ~2 u: a bound of 1 u must fail somewhere)."""
+    f32 = np.float32
+    ranges = [(f32(0.4995), f32(0.5005)), (f32(1.0 - 2.0**-13), f32(1.0))]
+    parts = [np.arange(lo.view(np.uint32), hi.view(np.uint32) + 1, dtype=np.uint32).view(f32)
+             for lo, hi in ranges]
+    parts.append(np.random.default_rng(0).uniform(-1.0, 1.0, 2**20).astype(f32))
+    parts.append(np.array([0.0, -0.0, 0.5, -0.5, 1.0, -1.0], f32))
+    c = np.concatenate(parts + [-x for x in parts[:2]])
+    got = fast_module.acos_float32(c).astype(np.float64)
+    exact = np.arccos(c.astype(np.float64))
+    err = np.abs(got - exact)
+    assert np.all(err <= fast_module.ACOS_FLOAT32_ERROR * U32 * exact)
+    assert np.any(err > 1.0 * U32 * exact)
+    assert got[exact == 0].tolist() == [0.0] * int(np.sum(exact == 0))
