@@ -15,23 +15,9 @@ NUMPYDOC_EXCLUDE: set[str] = {
     r"^ssao_ref\.oracle\.verdict\.HBAOLimit$",
     # PR01 (alias): as HBAOLimit, for HBAOSpread = MethodSpread
     r"^ssao_ref\.oracle\.verdict\.HBAOSpread$",
-    # PR01: Parameters {'slices', 'radius_multiplier', 'step_noise', 'layer', 'jitter', 'max_radius_px', 'normal_length_lerp', 'slice_angles', 'sample_distribution_power', 'variant', 'centre_depth_scale', 'seed', 'steps', 'snap_samples', 'radius', 'final_value_power', 'min_skip_px', 'small_radius_fade', 'falloff_range'} not documented
-    r"^ssao_ref\.GTAOParams$",
-    # PR01: Parameters {'occlusion', 'bent_normal'} not documented
-    r"^ssao_ref\.GTAOResult$",
-    # PR01: Parameters {'slices', 'radius_multiplier', 'step_noise', 'layer', 'jitter', 'max_radius_px', 'normal_length_lerp', 'slice_angles', 'sample_distribution_power', 'variant', 'centre_depth_scale', 'seed', 'steps', 'snap_samples', 'radius', 'final_value_power', 'min_skip_px', 'small_radius_fade', 'falloff_range'} not documented
-    r"^ssao_ref\.methods\.gtao\.GTAOParams$",
-    # PR01: Parameters {'occlusion', 'bent_normal'} not documented
-    r"^ssao_ref\.methods\.gtao\.GTAOResult$",
 }
 
 #: Warnings the build drops: ``(location regex, message regex, the fix)``. The location is
 #: the ``path:line`` Sphinx prints (for a docstring, ``docstring of dotted.name``).
 KNOWN_WARNINGS: list[tuple[str, str, str]] = [
-    ('api/ssao_ref\\.methods\\.gtao\\.rst:\\d+',
-     'Citation \\[R[0-9a-f]+-\\d+\\] is not referenced\\.',
-     "ssao_ref.methods.gtao: the module docstring's References entry is never cited: cite it with [1]_ where the text uses it"),
-    ('docstring\\ of\\ ssao_ref\\.methods\\.gtao\\.gtao:',
-     'py:data\\ reference\\ target\\ not\\ found:\\ CHUNK',
-     "ssao_ref.methods.gtao.gtao: refers to CHUNK, which has no API page (not in its module's __all__): add it to __all__ with a docstring, or write it as ``CHUNK``"),
 ]

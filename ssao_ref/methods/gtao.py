@@ -3,7 +3,8 @@ exactly (``variant="exact"``) or as Intel's XeGTAO ships it (``variant="xegtao"`
 
 The definition is the specification :func:`ssao_ref.spec.gtao.gtao_pixel`: one pixel in the
 paper's names (Algorithm 1 of Jimenez, Wu, Pesce & Jarabo 2016 [1]_, line by line), each
-deviation a named function. This module is its schedule, for speed (chunks of pixels, work
+deviation a named function; ``variant="xegtao"`` makes the choices of Intel's XeGTAO [2]_.
+This module is its schedule, for speed (chunks of pixels, work
 arrays reused, the two sides of a slice sharing their index arithmetic), proven equal to it at
 every pixel of the built-in scenes and of generated G-buffers to a per-pixel rounding bound
 (``tests/spec/test_gtao_spec.py``): the parameters (:class:`GTAOParams`, with each variant's
@@ -106,7 +107,54 @@ class GTAOParams:
 
     The fields are the keyword arguments of :func:`gtao`; their defaults are written here only,
     :func:`gtao` takes them from this class. A knob left ``None`` takes the variant's value
-    (:data:`VARIANT_DEFAULTS`; :meth:`resolved` fills them in).
+    (:data:`VARIANT_DEFAULTS`, given below as exact / xegtao; :meth:`resolved` fills them in).
+
+    Parameters
+    ----------
+    radius : float
+        Eye/world-space radius ``R`` of the occlusion sphere, in ``(0, inf)``; default 0.5.
+    slices : int
+        Slices per pixel (half-circles about the view vector), >= 1; default 4.
+    steps : int
+        Samples per side of each slice, >= 1; default 8.
+    variant : str
+        One of :data:`VARIANTS`: ``"exact"`` (the paper, the default) or ``"xegtao"``
+        (XeGTAO's choices as the knobs' defaults).
+    jitter : bool
+        Per-pixel slice rotation and first-step jitter from the seeded 4x4 tile; default True.
+    seed : int
+        Seed of the rotation/jitter tile, >= 0; default 0.
+    max_radius_px : float or None
+        Clamp of the projected radius in pixels, > 0, or None (no clamp, the default).
+    layer : int
+        The G-buffer layer evaluated (and sampled), in ``[0, layers)``; default 0.
+    radius_multiplier : float or None
+        ``R_eff = R`` times this, > 0 (1 / 1.457).
+    falloff_range : float or None
+        Fraction of ``R_eff``, in ``[0, 1]``, over which a sample's horizon cosine fades
+        linearly to the low horizon (0 / 0.615); 0: samples beyond ``R_eff`` are ignored.
+    sample_distribution_power : float or None
+        Sample distances ``((j + noise) / steps)^p`` of the projected radius, ``p > 0``
+        (1 / 2).
+    min_skip_px : float or None
+        Pixels added to every sample distance, >= 0 (0 / 1.3).
+    normal_length_lerp : float or None
+        ``|n_p|`` lerped toward 1 by this, in ``[0, 1]`` (0 / 0.05).
+    final_value_power : float or None
+        The visibility raised to this, > 0 (1 / 2.2).
+    slice_angles : str or None
+        ``"view"``: slices uniform in rotation about the view vector; ``"screen"``: uniform
+        screen angles ("view" / "screen").
+    snap_samples : bool or None
+        Read the pixel centres unmoved instead of moving the depth to the sample point
+        (False / True).
+    step_noise : str or None
+        ``"jitter"``: HBAO's jittered first step; ``"r1"``: XeGTAO's R1 sequence per step
+        ("jitter" / "r1").
+    centre_depth_scale : float or None
+        P's depth scaled toward the eye by this, in ``(0, 1]`` (1 / 0.99999).
+    small_radius_fade : bool or None
+        XeGTAO's visibility fade where the projected radius is under 10 px (False / True).
     """
 
     radius: float = 0.5  # (0, inf) eye/world units: radius R of the occlusion sphere
@@ -162,7 +210,16 @@ def _check_gtao_args(radius, slices, steps, variant, jitter, seed, max_radius_px
 
 
 class GTAOResult(NamedTuple):
-    """What :func:`gtao` returns."""
+    """What :func:`gtao` returns.
+
+    Parameters
+    ----------
+    occlusion : (H, W) float32 or float64
+        ``1 - visibility``; 0 at empty pixels.
+    bent_normal : (H, W, 3) float32 or float64, or None
+        Unit eye-space bent normals, zeros at empty pixels; None with
+        ``gtao(..., bent_normal=False)``.
+    """
 
     #: (H, W) occlusion, 1 - visibility; 0 at empty pixels.
     occlusion: np.ndarray
@@ -308,7 +365,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     the largest by 0.18, each within its bound). A float64 answer differs by float64
     rounding.
 
-    **Implementation.** Pixels are processed in chunks of :data:`CHUNK`: contiguous runs in
+    **Implementation.** Pixels are processed in chunks of ``CHUNK`` pixels: contiguous runs in
     image order when every pixel of a run is sampled, else gathered over runs. The height
     field is stored as ``lam R_eff / z`` (inverse depth: HBAO's correction is affine in it; a
     power of two ``lam`` makes ``lam (g_S - |H / z_S|)`` the sample's mask without a
