@@ -88,6 +88,7 @@ from .hbao import (
     eye_ray,
     nearest_pixel,
     pixel_pattern,
+    plain_data,
     projected_radius_px,
     sample_distance,
     sample_is_ignored,
@@ -320,32 +321,14 @@ class GTAOPixelTrace:
 
     def to_dict(self) -> dict:
         """The trace as plain JSON-able data (non-finite floats as ``None``)."""
-        return _plain(self)
+        return plain_data(self)
 
     plain = to_dict
 
     def rows(self) -> list[dict]:
         """One flat dict per sample (the slice's ``k``, ``phi_rad`` first), for a table."""
-        return [{"k": sl.k, "phi_rad": sl.phi_rad, **_plain(s)}
+        return [{"k": sl.k, "phi_rad": sl.phi_rad, **plain_data(s)}
                 for sl in self.slices for s in sl.samples]
-
-
-def _plain(value):
-    """``value`` with dataclasses as dicts, tuples as lists, NumPy scalars as Python ones and
-    non-finite floats as ``None``."""
-    if hasattr(value, "__dataclass_fields__"):
-        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (tuple, list, np.ndarray)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 # ---------------------------------------------------------------------------- public

@@ -74,6 +74,7 @@ from ..scene.camera import Camera
 __all__ = [
     "hbao_pixel",
     "hbao_spec",
+    "plain_data",
     "PixelTrace",
     "DirectionTrace",
     "SampleTrace",
@@ -281,23 +282,41 @@ class PixelTrace:
     def to_dict(self) -> dict:
         """The trace as plain JSON-able data: dicts, lists, ints, floats, bools, strings and
         ``None`` (also for NaN and infinite values: an empty pixel's depth is ``None``)."""
-        return _plain(self)
+        return plain_data(self)
 
     def rows(self) -> list[dict]:
         """One flat dict per sample (the direction's ``i``, ``phi_rad`` first), for a table."""
-        return [{"i": dt.i, "phi_rad": dt.phi_rad, **_plain(s)}
+        return [{"i": dt.i, "phi_rad": dt.phi_rad, **plain_data(s)}
                 for dt in self.directions for s in dt.samples]
 
 
-def _plain(value):
-    """``value`` with dataclasses as dicts, tuples as lists, NumPy scalars as Python ones and
-    non-finite floats as ``None``."""
+def plain_data(value):
+    """``value`` as plain JSON-able data: dataclasses as dicts, tuples and arrays as lists,
+    NumPy scalars as Python ones and non-finite floats as ``None`` (what the specifications'
+    traces' ``to_dict`` return).
+
+    Parameters
+    ----------
+    value : object
+        A trace, or any nesting of dataclasses, dicts, sequences, arrays and numbers.
+
+    Returns
+    -------
+    object
+        The same structure made of dicts, lists, ints, floats, bools, strings and ``None``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> plain_data({"a": (np.float32(0.5), np.inf), "b": np.int64(3)})
+    {'a': [0.5, None], 'b': 3}
+    """
     if hasattr(value, "__dataclass_fields__"):
-        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
+        return {f.name: plain_data(getattr(value, f.name)) for f in fields(value)}
     if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
+        return {k: plain_data(v) for k, v in value.items()}
     if isinstance(value, (tuple, list, np.ndarray)):
-        return [_plain(v) for v in value]
+        return [plain_data(v) for v in value]
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, (int, np.integer)):

@@ -73,7 +73,7 @@ from .._validation import check_int
 from ..methods.hbao_plus import HBAOPlusParams, check_hbao_plus_params
 from ..raster.gbuffer import GBuffer
 from ..scene.camera import Camera
-from .hbao import direction_angles, eye_ray, nearest_pixel, pixel_pattern
+from .hbao import direction_angles, eye_ray, nearest_pixel, pixel_pattern, plain_data
 
 __all__ = [
     "hbao_plus_pixel",
@@ -245,30 +245,12 @@ class PixelTrace:
     def to_dict(self) -> dict:
         """The trace as plain JSON-able data (dicts, lists, numbers, strings, ``None``; also
         ``None`` for a non-finite float)."""
-        return _plain(self)
+        return plain_data(self)
 
     def rows(self) -> list[dict]:
         """One flat dict per sample (the direction's ``i``, ``phi_rad`` first), for a table."""
-        return [{"i": dt.i, "phi_rad": dt.phi_rad, **_plain(s)}
+        return [{"i": dt.i, "phi_rad": dt.phi_rad, **plain_data(s)}
                 for dt in self.directions for s in dt.samples]
-
-
-def _plain(value):
-    """``value`` with dataclasses as dicts, tuples as lists, NumPy scalars as Python ones and
-    non-finite floats as ``None``."""
-    if hasattr(value, "__dataclass_fields__"):
-        return {f.name: _plain(getattr(value, f.name)) for f in fields(value)}
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (tuple, list, np.ndarray)):
-        return [_plain(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 # ---------------------------------------------------------------------------- public
