@@ -798,6 +798,31 @@ def matching_reference(hbao_params=None, **overrides):
 
 
 # ------------------------------------------------------------------------------ the compare stage
+def _render_inputs(values, layer):
+    """What :func:`compare_result` and :func:`compare_bent_result` take from a render's values:
+    the mapping, the G-buffer, the reference, its layer (checked), the view's camera and the
+    crop of an image on the G-buffer's frame to the view."""
+    if not isinstance(values, Mapping):
+        values = getattr(values, "values", values)  # a Result
+    if not isinstance(values, Mapping):
+        raise ValueError(f"values must be a Result or a mapping of stage outputs, got {type(values).__name__}")
+    for need, attr in (("gbuffer", "gbuffer"), ("reference", "reference")):
+        if not hasattr(values.get(need), attr):
+            raise ValueError(f"compare needs the {need!r} stage's output; the values hold: {', '.join(sorted(values))}")
+    gbuffer = values["gbuffer"].gbuffer
+    ref = values["reference"].reference
+    if layer is None:
+        layer = getattr(values["reference"], "layer", 0)
+    layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
+    rows, cols = gbuffer.camera.inner
+
+    def crop(a):
+        a = np.asarray(a)
+        return a[rows, cols] if a.shape[:2] == gbuffer.shape else a
+
+    return values, gbuffer, ref, layer, gbuffer.camera.without_guard_band(), crop
+
+
 def compare_result(values, *, layer: int | None = None) -> dict[str, Comparison]:
     """Compare every occlusion output of a render with its reference (the ``compare`` stage).
 
@@ -830,24 +855,8 @@ def compare_result(values, *, layer: int | None = None) -> dict[str, Comparison]
     >>> sorted(compare_result(r))
     ['hbao']
     """
-    if not isinstance(values, Mapping):
-        values = getattr(values, "values", values)  # a Result
-    if not isinstance(values, Mapping):
-        raise ValueError(f"values must be a Result or a mapping of stage outputs, got {type(values).__name__}")
-    for need, attr in (("gbuffer", "gbuffer"), ("reference", "reference")):
-        if not hasattr(values.get(need), attr):
-            raise ValueError(f"compare needs the {need!r} stage's output; the values hold: {', '.join(sorted(values))}")
-    gbuffer = values["gbuffer"].gbuffer
-    ref = values["reference"].reference
-    if layer is None:
-        layer = getattr(values["reference"], "layer", 0)
-    layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
+    values, gbuffer, ref, layer, view_cam, crop = _render_inputs(values, layer)
     rows, cols = gbuffer.camera.inner
-    view_cam = gbuffer.camera.without_guard_band()
-
-    def crop(a):
-        a = np.asarray(a)
-        return a[rows, cols] if a.shape[:2] == gbuffer.shape else a
 
     ref_occ, ref_se = crop(ref.occlusion), crop(ref.stderr)
     depth = gbuffer.depth[layer][rows, cols]
@@ -1181,24 +1190,8 @@ def compare_bent_result(values, *, layer: int | None = None) -> dict[str, BentCo
     >>> c.max_deg, c.beyond_3se
     (0.0, 0.0)
     """
-    if not isinstance(values, Mapping):
-        values = getattr(values, "values", values)  # a Result
-    if not isinstance(values, Mapping):
-        raise ValueError(f"values must be a Result or a mapping of stage outputs, got {type(values).__name__}")
-    for need, attr in (("gbuffer", "gbuffer"), ("reference", "reference")):
-        if not hasattr(values.get(need), attr):
-            raise ValueError(f"compare needs the {need!r} stage's output; the values hold: {', '.join(sorted(values))}")
-    gbuffer = values["gbuffer"].gbuffer
-    ref = values["reference"].reference
-    if layer is None:
-        layer = getattr(values["reference"], "layer", 0)
-    layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
+    values, gbuffer, ref, layer, view_cam, crop = _render_inputs(values, layer)
     rows, cols = gbuffer.camera.inner
-    view_cam = gbuffer.camera.without_guard_band()
-
-    def crop(a):
-        a = np.asarray(a)
-        return a[rows, cols] if a.shape[:2] == gbuffer.shape else a
 
     candidates = {name: getattr(v, "bent_normal", None) for name, v in values.items()
                   if name not in ("gbuffer", "reference")}
