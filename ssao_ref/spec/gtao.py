@@ -94,6 +94,13 @@ from .hbao import (
     sample_is_ignored,
     subpixel_correction,
 )
+from .vec3 import Vec3
+from .vec3 import dot as _dot
+from .vec3 import minus as _minus
+from .vec3 import norm as _norm
+from .vec3 import plus as _plus
+from .vec3 import scaled as _scaled
+from .vec3 import unit as _unit
 
 __all__ = [
     "gtao_pixel",
@@ -131,7 +138,6 @@ __all__ = [
 SKIPPED = ("empty", "radius_under_1px")
 
 _P = GTAOParams  # the defaults are GTAOParams' fields, written once there
-Vec3 = tuple[float, float, float]
 
 
 # ---------------------------------------------------------------------------- the trace
@@ -529,32 +535,6 @@ def _skipped(pixel: dict, reason: str, bent) -> GTAOPixelTrace:
     return GTAOPixelTrace(**{**defaults, **pixel}, skipped=reason, slices=(), fade=0.0,
                           visibility_mean=1.0, visibility=1.0, value=0.0,
                           bent_normal=tuple(bent))
-
-
-# 3-vectors are tuples of Python floats (float64)
-def _dot(a: Vec3, b: Vec3) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _norm(a: Vec3) -> float:
-    return math.sqrt(_dot(a, a))
-
-
-def _scaled(a: Vec3, c: float) -> Vec3:
-    return (a[0] * c, a[1] * c, a[2] * c)
-
-
-def _minus(a: Vec3, b: Vec3) -> Vec3:
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-def _plus(a: Vec3, b: Vec3) -> Vec3:
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
-def _unit(a: Vec3) -> Vec3:
-    length = _norm(a)
-    return (a[0] / length, a[1] / length, a[2] / length)
 
 
 # ---------------------------------------------------------------------------- the steps

@@ -70,6 +70,11 @@ from .._validation import check_int
 from ..methods.hbao import TILE, HBAOParams, rotation_tile
 from ..raster.gbuffer import GBuffer
 from ..scene.camera import Camera
+from .vec3 import Vec3
+from .vec3 import dot as _dot
+from .vec3 import minus as _minus
+from .vec3 import norm as _norm
+from .vec3 import scaled as _scaled
 
 __all__ = [
     "hbao_pixel",
@@ -546,27 +551,6 @@ def _skipped(trace: bool, pixel: dict, reason: str):
 def _is_depth(z) -> bool:
     """A depth of a point in front of the eye: finite and > 0 (inf marks an empty pixel)."""
     return math.isfinite(z) and z > 0.0
-
-
-# 3-vectors are tuples of Python floats (float64): a NumPy array of 3 costs more per operation
-# than the arithmetic
-Vec3 = tuple[float, float, float]
-
-
-def _dot(a: Vec3, b: Vec3) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _norm(a: Vec3) -> float:
-    return math.sqrt(_dot(a, a))
-
-
-def _scaled(a: Vec3, c: float) -> Vec3:
-    return (a[0] * c, a[1] * c, a[2] * c)
-
-
-def _minus(a: Vec3, b: Vec3) -> Vec3:
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 def _params_dict(p: HBAOParams) -> dict:

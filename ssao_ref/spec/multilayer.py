@@ -62,6 +62,7 @@ import numpy as np
 from .._validation import check_int
 from ..methods.hbao import TILE, HBAOParams, rotation_tile
 from ..raster.gbuffer import GBuffer
+from .vec3 import dot as _dot
 
 __all__ = ["multilayer_pixel", "multilayer_trace", "multilayer_spec", "PixelTrace",
            "DirectionTrace", "Location", "Sample", "MAX_CHOICES", "best_choice", "choice_wao",
@@ -429,10 +430,6 @@ def _ray_eye(cam, fx: float, fy: float) -> tuple[float, float, float]:
     the top): the camera's pixel-ray formula at any point, ``((fx - W/2) s, -(fy - H/2) s, -1)``."""
     s = cam.pixel_size
     return ((fx - cam.width / 2.0) * s, -(fy - cam.height / 2.0) * s, -1.0)
-
-
-def _dot(a, b) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _tangent_sine(P: _Point, D) -> float:
