@@ -527,8 +527,6 @@ def _spread_runner(method_name: str):
     return run
 
 
-_run_limit = _limit_runner("hbao")
-_run_spread = _spread_runner("hbao")
 
 
 # ------------------------------------------------------------------------------ gtao, hbao_plus
@@ -544,15 +542,17 @@ def _run_hbao_plus(ctx: StageContext) -> OcclusionOut:
                         layer=p.layer)
 
 
-def _method_stages(name: str, params, limit_params, spread_params, run, outputs, doc, title):
-    """The method's stage and its ``_limit`` and ``_spread`` stages."""
+def _method_stages(name: str, params, limit_params, spread_params, run, outputs, doc, title,
+                   needs=_one_layer):
+    """The method's stage and its ``_limit`` and ``_spread`` stages, all three with the same
+    ``needs`` of the G-buffer."""
     return [
-        Stage(name=name, params=params, run=run, needs=_one_layer, outputs=outputs, doc=doc),
+        Stage(name=name, params=params, run=run, needs=needs, outputs=outputs, doc=doc),
         Stage(
             name=f"{name}_limit",
             params=limit_params,
             run=_limit_runner(name),
-            needs=_one_layer,
+            needs=needs,
             outputs=(Output(f"{name}_limit_occlusion", lambda o: o.limit.occlusion),
                      Output(f"{name}_limit_error", lambda o: o.limit.error)),
             doc=f"{title}'s own converged limit at these settings (its counts doubled until it "
@@ -562,7 +562,7 @@ def _method_stages(name: str, params, limit_params, spread_params, run, outputs,
             name=f"{name}_spread",
             params=spread_params,
             run=_spread_runner(name),
-            needs=_one_layer,
+            needs=needs,
             outputs=(Output(f"{name}_spread_mean", lambda o: o.spread.mean),
                      Output(f"{name}_spread_spread", lambda o: o.spread.spread),
                      Output(f"{name}_spread_samples", lambda o: o.spread.samples)),
@@ -614,35 +614,12 @@ PIPELINE = Pipeline(
             doc="Ray-traced ground-truth AO (Embree) with its standard error (and, with "
             "bent_normal = true, the bent normal with its error bar in degrees).",
         ),
-        Stage(
-            name="hbao",
-            params=HBAOParams,
-            run=_run_hbao,
-            # layer k sampling K layers reads layers k .. k + K - 1
-            needs=_hbao_layers,
-            outputs=(Output("hbao_occlusion", lambda o: o.occlusion),),
-            doc="Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
-        ),
-        Stage(
-            name="hbao_limit",
-            params=HBAOLimitParams,
-            run=_run_limit,
-            needs=_hbao_layers,
-            outputs=(Output("hbao_limit_occlusion", lambda o: o.limit.occlusion),
-                     Output("hbao_limit_error", lambda o: o.limit.error)),
-            doc="HBAO's own converged limit at these settings (directions and steps doubled "
-            "until it stops changing), with the last change as its error bar.",
-        ),
-        Stage(
-            name="hbao_spread",
-            params=HBAOSpreadParams,
-            run=_run_spread,
-            needs=_hbao_layers,
-            outputs=(Output("hbao_spread_mean", lambda o: o.spread.mean),
-                     Output("hbao_spread_spread", lambda o: o.spread.spread),
-                     Output("hbao_spread_samples", lambda o: o.spread.samples)),
-            doc="HBAO over several random patterns (seeds): what a correct implementation of "
-            "the same settings may differ by (compare --key hbao_spread).",
+        # layer k sampling K layers reads layers k .. k + K - 1
+        *_method_stages(
+            "hbao", HBAOParams, HBAOLimitParams, HBAOSpreadParams, _run_hbao,
+            (Output("hbao_occlusion", lambda o: o.occlusion),),
+            "Horizon-based AO (Bavoil et al. 2008) of the G-buffer, per the lecture.",
+            "HBAO", needs=_hbao_layers,
         ),
         Stage(
             name="blur",
