@@ -356,59 +356,7 @@ def _spread_check(base: type):
     return check
 
 
-_check_limit = _limit_check(HBAOParams)
-
-
-HBAOLimitParams = with_hbao_fields(
-    "HBAOLimitParams",
-    [("tolerance", float, LIMIT_TOLERANCE), ("max_count", int, LIMIT_MAX_COUNT)],
-    exclude=(),
-    check=_check_limit,
-    module=__name__,
-    doc="""Parameters of the ``hbao_limit`` effect (``[effects.hbao_limit]``): HBAO's own
-    converged limit (:func:`ssao_ref.hbao_limit`), directions and steps doubled from the given
-    ones until the RMSE change falls below ``tolerance`` (at most ``max_count`` each). The other
-    fields are HBAO's, with its defaults: set them as in ``[effects.hbao]``.
-
-    Parameters
-    ----------
-    tolerance : float
-        The RMSE change between successive doublings that counts as converged (> 0, occlusion
-        units; default ``LIMIT_TOLERANCE``, 0.005).
-    max_count : int
-        The largest count of directions (and of steps) reached (>= 2; default
-        ``LIMIT_MAX_COUNT``, 64).
-    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, layer, sampling, sample_layers
-        As :class:`ssao_ref.HBAOParams` (same meaning, range and default); ``directions`` and
-        ``steps`` are the counts the doubling starts from.""",
-)
-
-
-_check_spread = _spread_check(HBAOParams)
-
-
-HBAOSpreadParams = with_hbao_fields(
-    "HBAOSpreadParams",
-    [("seeds", int, 8)],
-    exclude=(),
-    check=_check_spread,
-    module=__name__,
-    doc="""Parameters of the ``hbao_spread`` effect (``[effects.hbao_spread]``): HBAO over
-    ``seeds`` random patterns (:func:`ssao_ref.hbao_spread`), what a correct implementation of
-    the same settings may differ by; ``ssao-ref compare --key hbao_spread`` judges a candidate
-    against it. The other fields are HBAO's, with its defaults: set them as in
-    ``[effects.hbao]``.
-
-    Parameters
-    ----------
-    seeds : int
-        The number of random patterns (seeds ``seed .. seed + seeds - 1``; >= 2, default 8).
-    radius, directions, steps, angle_bias_deg, attenuation, jitter, seed, max_radius_px, layer, sampling, sample_layers
-        As :class:`ssao_ref.HBAOParams` (same meaning, range and default).""",
-)
-
-
-def _method_params(kind: str, base: type, method_name: str, title: str, effect: str):
+def _method_params(kind: str, base: type, method_name: str, title: str):
     """``{Method}LimitParams`` / ``{Method}SpreadParams``: the method's fields after the
     limit's (``tolerance``, ``max_count``) or the spread's (``seeds``)."""
     if kind == "limit":
@@ -417,7 +365,7 @@ def _method_params(kind: str, base: type, method_name: str, title: str, effect: 
     {title}'s own converged limit (:func:`ssao_ref.method_limit`), its counts doubled from the
     given ones until the RMSE change falls below ``tolerance`` (at most ``max_count`` each). The
     other fields are :class:`ssao_ref.{base.__name__}`'s, with its defaults: set them as in
-    ``[effects.{effect}]``.
+    ``[effects.{method_name}]``.
 
     Parameters
     ----------
@@ -438,7 +386,7 @@ def _method_params(kind: str, base: type, method_name: str, title: str, effect: 
     implementation of the same settings may differ by; ``ssao-ref compare --key
     {method_name}_spread`` judges a candidate against it. The other fields are
     :class:`ssao_ref.{base.__name__}`'s, with its defaults: set them as in
-    ``[effects.{effect}]``.
+    ``[effects.{method_name}]``.
 
     Parameters
     ----------
@@ -451,12 +399,13 @@ def _method_params(kind: str, base: type, method_name: str, title: str, effect: 
     return with_fields(name, base, own, exclude=(), check=check, module=__name__, doc=doc)
 
 
-GTAOLimitParams = _method_params("limit", GTAOParams, "gtao", "GTAO", "gtao")
-GTAOSpreadParams = _method_params("spread", GTAOParams, "gtao", "GTAO", "gtao")
-HBAOPlusLimitParams = _method_params("limit", HBAOPlusParams, "hbao_plus", "HBAO+'s N.V estimator",
-                                     "hbao_plus")
+HBAOLimitParams = _method_params("limit", HBAOParams, "hbao", "HBAO")
+HBAOSpreadParams = _method_params("spread", HBAOParams, "hbao", "HBAO")
+GTAOLimitParams = _method_params("limit", GTAOParams, "gtao", "GTAO")
+GTAOSpreadParams = _method_params("spread", GTAOParams, "gtao", "GTAO")
+HBAOPlusLimitParams = _method_params("limit", HBAOPlusParams, "hbao_plus", "HBAO+'s N.V estimator")
 HBAOPlusSpreadParams = _method_params("spread", HBAOPlusParams, "hbao_plus",
-                                      "HBAO+'s N.V estimator", "hbao_plus")
+                                      "HBAO+'s N.V estimator")
 
 
 @dataclass(frozen=True)
