@@ -394,8 +394,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     rows that the work arrays broadcast against, and a quantity that is no longer needed gives
     its array to the next (each sharing is commented where the arrays are made). Memory is
     ``O(H W)`` and does not grow with ``directions * steps``.
-    Time against 64 ``np.take`` gathers of the image size: ``benchmarks/bench_hbao.py`` and
-    the README.
+    Time against 64 ``np.take`` gathers of the image size: ``benchmarks/bench_hbao.py`` (its
+    figures on the manual's benchmarks page, from ``benchmarks/results.json``).
 
     References
     ----------

@@ -95,7 +95,7 @@ def write_example(out, *, scene: str = "default", size=None, shader_params=None,
         f"world_from_eye = {_matrix(cam.world_from_eye)}\n").encode())
     write_atomic(paths["mesh.ply"], sc.mesh.export(file_type="ply"))
     write_atomic(paths["params.toml"], (
-        "# the shader's settings, in ssao-ref's names (README: shader knobs)\n[effects.hbao]\n"
+        "# the shader's settings, in ssao-ref's names (the manual's tutorial: your shader's knobs)\n[effects.hbao]\n"
         + "".join(f"{k} = {_toml_value(v)}\n" for k, v in SHADER_PARAMS.items())).encode())
     return paths
 
