@@ -3,7 +3,8 @@
 The per-pixel specifications (:mod:`ssao_ref.spec.hbao`, :mod:`ssao_ref.spec.gtao`,
 :mod:`ssao_ref.spec.multilayer`) compute one pixel at a time; a NumPy array of 3 costs more per
 operation than the arithmetic, so their points and directions are tuples and these are their
-operations, each the plain formula in one rounding order.
+operations, each the plain formula in one rounding order. ``Vec3`` (``tuple[float, float,
+float]``) is the type they are annotated with.
 
 Examples
 --------
@@ -17,14 +18,14 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["Vec3", "dot", "norm", "scaled", "minus", "plus", "unit"]
+__all__ = ["dot", "norm", "scaled", "minus", "plus", "unit"]
 
-#: A 3-vector: ``(x, y, z)`` as Python floats.
+# a 3-vector: (x, y, z) as Python floats (the type the specifications annotate with)
 Vec3 = tuple[float, float, float]
 
 
 def dot(a: Vec3, b: Vec3) -> float:
-    """``a . b``, summed left to right.
+    """The dot product of ``a`` and ``b``, summed left to right.
 
     Parameters
     ----------
@@ -40,7 +41,7 @@ def dot(a: Vec3, b: Vec3) -> float:
 
 
 def norm(a: Vec3) -> float:
-    """``|a|``.
+    """The length of ``a``.
 
     Parameters
     ----------
@@ -56,7 +57,7 @@ def norm(a: Vec3) -> float:
 
 
 def scaled(a: Vec3, c: float) -> Vec3:
-    """``c a``.
+    """``a`` scaled by ``c``.
 
     Parameters
     ----------
@@ -74,7 +75,7 @@ def scaled(a: Vec3, c: float) -> Vec3:
 
 
 def minus(a: Vec3, b: Vec3) -> Vec3:
-    """``a - b``.
+    """The difference ``a - b``.
 
     Parameters
     ----------
@@ -90,7 +91,7 @@ def minus(a: Vec3, b: Vec3) -> Vec3:
 
 
 def plus(a: Vec3, b: Vec3) -> Vec3:
-    """``a + b``.
+    """The sum ``a + b``.
 
     Parameters
     ----------
@@ -106,7 +107,8 @@ def plus(a: Vec3, b: Vec3) -> Vec3:
 
 
 def unit(a: Vec3) -> Vec3:
-    """``a / |a|`` (each component divided by the length, not multiplied by its inverse).
+    """The unit vector along ``a`` (each component divided by the length, not multiplied by
+    its inverse).
 
     Parameters
     ----------
