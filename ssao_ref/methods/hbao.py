@@ -775,7 +775,9 @@ def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
         ao_l, W_l = (ws.array(k, layers * sides, n).reshape(layers, sides, n)
                      for k in ("ao_l", "W_l"))
         ao_lanes, W_lanes = ao_l.reshape(layers, sides * n), W_l.reshape(layers, sides * n)
-        front = _Front(ws, sides, n, min(1 + steps * layers, 16))
+        # room for every state of 8 steps of 3 layers (1 + steps layers at most) from the start:
+        # allocated, not touched (rows are set when first used: _Front.ready)
+        front = _Front(ws, sides, n, min(1 + steps * layers, 32))
         index_l, index_j = (ws.array(k, sides, n, index_dtype) for k in ("index_l", "index_j"))
 
     def read_sample(index, sigma, e=e):
@@ -949,7 +951,11 @@ class _Front:
     ``count`` where they are read. :attr:`hmin` is each lane's lowest horizon and :attr:`vmax`
     its largest ``WAO``. The arrays live in the kernel's workspace and grow (doubling their slots) when a
     lane needs more states; ``ws.front_slots`` keeps the size for the next chunk of the same
-    :func:`hbao` call.
+    :func:`hbao` call. A row of :attr:`h` is set to ``inf`` only when a lane's count first
+    reaches it (:meth:`ready`): a stale ``h`` is then a state of an earlier location, a value
+    written for a state that went, or that fill, never the workspace's garbage (a stale ``h``
+    of ``-inf`` would turn a masked ``WAO`` of ``-inf`` into NaN and then ``+inf``); a stale
+    ``v`` is never read unmasked.
     """
 
     def __init__(self, ws, sides: int, n: int, slots: int):
@@ -957,27 +963,35 @@ class _Front:
         self.count = ws.array("front_count", 1, self.lanes, np.intp)[0]
         self.hmin, self.vmax = (ws.array(k, 1, self.lanes)[0]
                                 for k in ("front_hmin", "front_vmax"))
-        self.slots, self.used = 0, 0
+        self.slots, self.used, self.filled = 0, 0, 0
         self.grow(max(getattr(ws, "front_slots", 0), slots))
 
     def grow(self, slots: int) -> None:
-        """Room for at least ``slots`` states per lane, the states kept."""
+        """Room for at least ``slots`` states per lane, the rows set so far kept."""
         if slots <= self.slots:
             return
         slots = max(slots, 2 * self.slots)
-        kept = (self.h[:self.used].copy(), self.v[:self.used].copy()) if self.used else ()
+        f = self.filled
+        kept = (self.h[:f].copy(), self.v[:f].copy()) if f else ()  # (v: what was written)
         n = self.ws.n_max
         self.h, self.v = (self.ws.array(k, -(-slots * self.lanes // n), n).reshape(-1)
                           [:slots * self.lanes].reshape(slots, self.lanes)
                           for k in ("front_h", "front_v"))
-        self.h[...], self.v[...] = np.inf, -np.inf
         self.slots = self.ws.front_slots = slots
         if kept:
-            self.h[:self.used], self.v[:self.used] = kept
+            self.h[:f], self.v[:f] = kept
+
+    def ready(self, rows: int) -> None:
+        """Rows ``[0, rows)`` of :attr:`h` set for every lane (the class docstring), before
+        they are read."""
+        if rows > self.filled:
+            self.h[self.filled:rows] = np.inf
+            self.filled = rows
 
     def reset(self) -> None:
         """One state per lane: the horizon at the biased tangent (AO 0) with ``WAO = 0``."""
         self.h[0], self.v[0] = 0.0, 0.0
+        self.filled = max(self.filled, 1)
         self.count[...], self.hmin[...], self.vmax[...] = 1, 0.0, 0.0
         self.used = 1
 
@@ -1105,6 +1119,7 @@ def _update_lanes(front: _Front, lanes, c: int, ao, W, attenuation: bool) -> Non
     count = slot[-1].copy()
     width = int(count.max())
     front.grow(width + 1)
+    front.ready(width)  # the rows of the kept states (row `width`: written, never read)
     front.used = max(front.used, width)
     # kept: slot - 1; the others all to slot `width`, above every count (stale)
     slot -= width + 1
