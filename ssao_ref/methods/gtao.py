@@ -453,10 +453,10 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     if p.max_radius_px is not None:
         np.minimum(r_px, p.max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)
-    unsampled = covered & ~active
-    if want_bent and unsampled.any():
-        bent[unsampled] = normal[unsampled]  # nothing sampled: the open hemisphere
+    unsampled = covered & ~active  # nothing sampled: the bent normal is the normal
     if not active.any():
+        if want_bent:
+            bent[unsampled] = normal[unsampled]
         return GTAOResult(occlusion, bent)
 
     # the height field lam R_eff / depth (divided in float64, rounded once to the working
@@ -477,27 +477,54 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     g = cam.guard_band
     dirs = cam.pixel_directions_eye(np.float64, writeable=False)
     u_of_x, v_of_y = dirs[0, :, 0], dirs[:, 0, 1]
+    # np.take converts other index dtypes to intp on every call
     index_dtype = np.int32 if field.size < 2**31 else np.intp
     occ_flat = occlusion.reshape(-1)
-    bent_flat = bent.reshape(-1, 3) if want_bent else None
-    normal_flat, z_flat, r_flat = normal.reshape(-1, 3), z_P.ravel(), r_px.ravel()
+    # the bent normals as (3, H W) rows (the kernel's layout), transposed once at the end
+    bent_rows = np.zeros((3, h * w), dtype) if want_bent else None
+    if want_bent and unsampled.any():
+        bent_rows[:, unsampled.ravel()] = normal.reshape(-1, 3)[unsampled.ravel()].T
+    z_flat, r_flat = z_P.ravel(), r_px.ravel()
     active_flat = active.ravel()
-    ws = _Workspace(min(CHUNK, int(np.count_nonzero(active_flat))), dtype)
+    n_active = int(np.count_nonzero(active_flat))
+    ws = _Workspace(min(CHUNK, n_active), dtype)
     consts = dict(s=cam.pixel_size, R_eff=R_eff, lam=lam, wp=wp, pad=pad, clip=clip,
                   want_bent=want_bent)
+    # each pixel's tile entry, field index, eye ray and normal (float64 rows): formed for the
+    # whole image at once when most of it is computed, else per chunk (the same values)
+    whole = 4 * n_active >= h * w
+    if whole:
+        ys, xs = np.arange(h)[:, None], np.arange(w)[None, :]
+        entry_all = (((ys - g) & (TILE - 1)) * TILE + ((xs - g) & (TILE - 1))).ravel()
+        base_all = ((ys + pad) * wp + (xs + pad)).astype(index_dtype).ravel()
+        u_all = np.broadcast_to(u_of_x, (h, w)).ravel()
+        v_all = np.broadcast_to(v_of_y[:, None], (h, w)).ravel()
+        normal_rows = np.empty((3, h * w))
+        normal_rows[...] = normal.reshape(-1, 3).T
+    else:
+        normal_flat = normal.reshape(-1, 3)
 
     def compute(f):
         """The pixels of flat indices ``f`` (an array, or a slice of whole active pixels)."""
-        fi = np.arange(f.start, f.stop) if isinstance(f, slice) else f
-        y, x = np.divmod(fi, w)
-        entry = ((y - g) & (TILE - 1)) * TILE + ((x - g) & (TILE - 1))  # (y - g) % TILE ...
-        base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
-        occ, bn = _kernel(p, field, base, entry, u_of_x.take(x), v_of_y.take(y),
-                          np.array(normal_flat[f].T, np.float64, order="C"), z_flat[f], r_flat[f], tables, ws,
+        if whole:
+            if isinstance(f, slice):
+                entry, base, u, v = entry_all[f], base_all[f], u_all[f], v_all[f]
+                nrm = normal_rows[:, f]
+            else:
+                entry, base, u, v = entry_all.take(f), base_all.take(f), u_all.take(f), v_all.take(f)
+                nrm = normal_rows.take(f, axis=1)
+        else:
+            fi = np.arange(f.start, f.stop) if isinstance(f, slice) else f
+            y, x = np.divmod(fi, w)
+            entry = ((y - g) & (TILE - 1)) * TILE + ((x - g) & (TILE - 1))  # (y - g) % TILE ...
+            base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
+            u, v = u_of_x.take(x), v_of_y.take(y)
+            nrm = np.array(normal_flat[f].T, np.float64, order="C")
+        occ, bn = _kernel(p, field, base, entry, u, v, nrm, z_flat[f], r_flat[f], tables, ws,
                           **consts)
         occ_flat[f] = occ
         if want_bent:
-            bent_flat[f] = bn
+            bent_rows[:, f] = bn
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         # contiguous runs of CHUNK pixels in image order; a run that is not wholly active
@@ -519,6 +546,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
                 pending, n_pending = [together[CHUNK:]], n_pending - CHUNK
         if n_pending:
             compute(np.concatenate(pending))
+    if want_bent:
+        bent[...] = bent_rows.T.reshape(h, w, 3)
     return GTAOResult(occlusion, bent)
 
 
@@ -980,4 +1009,4 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     bent /= length
     if not good.all():
         bent[:, ~good] = normal[:, ~good]
-    return 1.0 - vis, bent.T
+    return 1.0 - vis, bent
