@@ -224,6 +224,8 @@ def _check_mesh(mesh):
     vertices, faces = mesh_arrays(mesh)
     if faces.size == 0:
         raise ValueError(f"mesh has no faces (vertices {vertices.shape}, faces {faces.shape})")
+    if np.isfinite(vertices).all():  # the usual case: nothing to drop
+        return vertices, faces
     finite = np.isfinite(vertices).all(axis=1)
     bad = ~finite[faces].all(axis=1)
     if bad.all():
@@ -645,10 +647,12 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
         bound = origins.error_bound(np.maximum(rays.row_absmax(local), scene.extent))
     elif target == "mesh":
         scene = raytrace.cached_scene(vertices, faces)
-        prepared = _mesh_points(gbuffer, layer, flat, scene, tuning)
-        if prepared is None:  # a non-finite value or a zero normal: raise the full message
+        s = _mesh_setup(gbuffer, layer, flat, scene, radius=radius, samples=samples,
+                        weighting=weighting, falloff=falloff, seed=seed, tuning=tuning,
+                        bent_normal=bent_normal)
+        if s is None:  # a non-finite value or a zero normal: raise the full message
             _check_layer(gbuffer, layer, covered)
-        local, normals, towards, bound = prepared
+        return _Prepared(s, samples, target_stderr, tuning, flat, surface)
     else:
         pos_eye, nrm_eye = _check_layer(gbuffer, layer, covered)
         towards = -pos_eye / rays.row_norms(pos_eye)[:, None]  # towards the eye: free space
@@ -709,25 +713,36 @@ def _check_layer(gbuffer, layer, covered):
     return pos_eye, _unit_normals(nrm_eye, f"gbuffer.normal[{layer}]")
 
 
-def _mesh_points(gbuffer, layer, flat, scene, tuning):
-    """World-space inputs of the mesh target's rays, by blocks of points on the tracing threads:
-    ``(local points, unit normals, unit directions to the eye, error bounds)``, each (N, 3) or
-    (N,) float64 (points in Embree's frame), or None when a position or normal is not finite
-    or a normal is zero. Every value is a function of its own pixel: blocking changes no bit."""
+def _mesh_setup(gbuffer, layer, flat, scene, *, radius, samples, weighting, falloff, seed,
+                tuning, bent_normal) -> rays.RaySetup | None:
+    """The mesh target's ray setup of a G-buffer layer (:func:`_make_setup`), or None when a
+    position or normal is not finite or a normal is zero.
+
+    One pass over blocks of points on the tracing threads: the points and unit normals taken to
+    world space (points in Embree's frame), the unit directions to the eye, the error bounds,
+    the origins (:func:`ssao_ref.reference.origins.offset_origins`) and the float32 setup rows
+    (:func:`ssao_ref.reference.rays.setup_rows`). These are the operations of unpacking all
+    points first and setting them up after, on the same values, so the same bits: every value
+    is a function of its own pixel, and blocking changes none. The block arrays are
+    component-major ``(3, B)`` (the helpers get their (B, 3) transposes), so every pass runs
+    over contiguous rows, and no (N, 3) float64 array of the whole layer is made.
+    """
     n = len(flat)
     pos_all = gbuffer.position[layer].reshape(-1, 3)
     nrm_all = gbuffer.normal[layer].reshape(-1, 3)
     m = gbuffer.camera.world_from_eye
     rot, eye = m[:3, :3], m[:3, 3]
-    local = np.empty((n, 3))
-    normals = np.empty((n, 3))
-    towards = np.empty((n, 3))
-    bound = np.empty(n)
+    move = (eye - scene.shift)[None, :]
+    origin = np.empty((n, 3), dtype=np.float32)
+    frame = np.empty((3, 3, n), dtype=np.float32)
+
+    def rows(x):  # (B, 3) float64, the transpose of a C-contiguous (3, B) array
+        return np.ascontiguousarray(x.T, dtype=np.float64).T
 
     def block(a, b):
         idx = flat[a:b]
-        pos = pos_all[idx].astype(np.float64)
-        nrm = nrm_all[idx].astype(np.float64)
+        pos = rows(pos_all[idx])
+        nrm = rows(nrm_all[idx])
         if not (np.isfinite(pos).all() and np.isfinite(nrm).all()):
             return False
         norm = rays.row_norms(nrm)
@@ -737,19 +752,24 @@ def _mesh_points(gbuffer, layer, flat, scene, tuning):
         # free space: towards the eye (at the eye-space origin); the point is visible
         tw = pos / rays.row_norms(pos)[:, None]
         np.negative(tw, out=tw)
-        lc = rays.rotate(rot, pos)
-        lc += eye - scene.shift
-        local[a:b] = lc
-        normals[a:b] = rays.rotate(rot, nrm)
-        towards[a:b] = rays.rotate(rot, tw)
+        lc = rays.rotate(rot, pos, out=np.empty_like(pos))  # empty_like keeps the layout
+        lc += move
+        normals = rays.rotate(rot, nrm, out=np.empty_like(nrm))
+        towards = rays.rotate(rot, tw, out=np.empty_like(tw))
         # the G-buffer position's own float32 error is part of the bound
-        bound[a:b] = origins.error_bound(np.maximum(rays.row_absmax(lc), scene.extent),
-                                         rays.row_absmax(pos))
+        bound = origins.error_bound(np.maximum(rays.row_absmax(lc), scene.extent),
+                                    rays.row_absmax(pos))
+        o = origins.offset_origins(lc, normals, towards, bound, out=pos)  # pos is used up
+        rays.setup_rows(origin, frame, a, o, normals)
         return True
 
     if not all(rays.by_blocks(block, n, tuning)):
         return None
-    return local, normals, towards, bound
+    return rays.RaySetup(
+        scene=scene, origin=origin, frame=frame, ids=flat.astype(np.int64, copy=False), seed=seed,
+        replicates=min(REPLICATES, samples), weighting=weighting, falloff=falloff,
+        radius=radius, bent_normal=bool(bent_normal),
+    )
 
 
 def _reference_ao(
@@ -938,17 +958,51 @@ def stderr_floor(n: np.ndarray, replicates: int) -> np.ndarray:
     return math.sqrt(2.0 / ((replicates + 2) * (replicates + 3))) / np.asarray(n, dtype=np.float64)
 
 
+def _pairwise_sum(cols: list) -> np.ndarray:
+    """``np.add.reduce`` of the rows of the (N, M) array with columns ``cols``, bit for bit, for
+    ``M <= 8``: NumPy sums each contiguous row pairwise, which for fewer than 8 values is the
+    sum from left to right and for 8 is ``((c0 + c1) + (c2 + c3)) + ((c4 + c5) + (c6 + c7))``
+    (the values are >= 0 here, so the reduction's initial 0.0 changes none). By columns, the
+    estimates of 254k points took 6 ms instead of 18 (``means.mean(axis=1)`` and ``std``)."""
+    if len(cols) == 8:
+        left = cols[0] + cols[1]
+        left += cols[2] + cols[3]
+        right = cols[4] + cols[5]
+        right += cols[6] + cols[7]
+        left += right
+        return left
+    acc = cols[0] + 0.0
+    for c in cols[1:]:
+        acc += c
+    return acc
+
+
 def _estimate_block(sums: np.ndarray, count: np.ndarray, replicates: int):
+    """``means = sums / count``, then ``means.mean(axis=1)`` and
+    ``means.std(axis=1, ddof=1) / sqrt(M)`` as NumPy computes them (the same operations in the
+    same order, by columns: :func:`_pairwise_sum`), floored (module doc, "Standard error
+    floor")."""
     if len(sums) == 0:
         return np.zeros(0), np.zeros(0)
-    means = sums / np.maximum(count, 1)[:, None]
-    occ = means.mean(axis=1)
-    if replicates == 1:
-        err = np.full(len(sums), _SINGLE_SAMPLE_STDERR)
-    else:
+    if replicates > 8:  # pragma: no cover - REPLICATES is 8; NumPy's own order beyond 8
+        means = sums / np.maximum(count, 1)[:, None]
+        occ = means.mean(axis=1)
         err = means.std(axis=1, ddof=1) / math.sqrt(replicates)
-        inside = (occ > 0.0) & (occ < 1.0)  # module doc, "Standard error floor"
-        err[inside] = np.maximum(err[inside], stderr_floor(count[inside], replicates))
+    else:
+        div = np.maximum(count, 1).astype(np.float64)
+        means = [sums[:, j] / div for j in range(replicates)]
+        occ = _pairwise_sum(means)
+        occ /= replicates
+        if replicates == 1:
+            return occ, np.full(len(sums), _SINGLE_SAMPLE_STDERR)
+        for m in means:  # squared deviations, in place
+            m -= occ
+            m *= m
+        err = _pairwise_sum(means)
+        err /= replicates - 1
+        np.sqrt(err, out=err)
+        err /= math.sqrt(replicates)
+    inside = (occ > 0.0) & (occ < 1.0)  # module doc, "Standard error floor"
+    # a point inside has count >= 1 (count 0 gives occ = 0): the floor of max(count, 1) there
+    np.maximum(err, stderr_floor(np.maximum(count, 1), replicates), out=err, where=inside)
     return occ, err
-
-

@@ -112,7 +112,7 @@ def error_bound(scale_embree, scale_point=0.0, point_ulps=GBUFFER_ERROR_ULPS):
     )
 
 
-def offset_origins(points, normals, towards, bound, facing=None):
+def offset_origins(points, normals, towards, bound, facing=None, out=None):
     """``o = p + d v + a n`` (module docstring): origins that clear every face through ``p``.
 
     Parameters
@@ -128,11 +128,13 @@ def offset_origins(points, normals, towards, bound, facing=None):
     facing : (N,) float64, optional
         The smallest ``v . n_i`` over the faces through the point when they are known;
         :data:`MIN_FACING` where not given or smaller.
+    out : (N, 3) float64, optional
+        Where to write the origins (any strides, e.g. the transpose of a ``(3, N)`` array).
 
     Returns
     -------
     (N, 3) float64
-        The ray origins ``o``, in the points' frame.
+        The ray origins ``o``, in the points' frame (``out`` when given).
     """
     f = MIN_FACING if facing is None else np.fmax(facing, MIN_FACING)  # nan: unknown
     d = bound / f
@@ -144,7 +146,7 @@ def offset_origins(points, normals, towards, bound, facing=None):
     np.maximum(0.0, a, out=a)
     # p + d v + a n by columns, (p + d v) + a n as written (IEEE sums commute: the same bits
     # as the (N, 3) expression, whose (N, 1) x (N, 3) broadcasts measured 2x slower)
-    out = np.empty((len(d), 3))
+    out = np.empty((len(d), 3)) if out is None else out
     col = np.empty(len(d))
     for c in range(3):
         np.multiply(d, towards[:, c], out=col)

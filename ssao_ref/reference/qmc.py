@@ -102,22 +102,52 @@ def cranley_patterson_shifts(seed: int, ids: np.ndarray, replicates: int):
     straight from the integer (the same correctly rounded value as through float64: scaling by
     2**-53 is exact).
     """
-    golden = np.uint64(0x9E3779B97F4A7C15)
-    with np.errstate(over="ignore"):
-        s = mix64(np.array([seed], dtype=np.uint64) * golden + np.uint64(1))
-        k = mix64(np.asarray(ids).astype(np.uint64) ^ s)  # (N,)
-        rep = np.arange(1, replicates + 1, dtype=np.uint64)[:, None] * golden  # (M, 1)
-        k = mix64(k[None, :] + rep)  # (M, N)
-        k2 = mix64(k ^ golden)
-    to_unit = 2.0**-53
+    golden = np.uint64(_GOLDEN)
+    s = np.uint64(_seed_hash(int(seed)))
+    k = mix64(np.asarray(ids).astype(np.uint64) ^ s)  # (N,)
+    k = mix64(np.add(k[None, :], _replicate_offsets(int(replicates))))  # (M, N)
+    k2 = mix64(k ^ golden)
+    # u = (k >> 11) 2**-53; k >> 11 < 2**53 is the same value as an int64, whose conversions
+    # (correctly rounded, as from uint64) are faster
     k >>= np.uint64(11)
-    u1 = k.astype(np.float32)
-    u1 *= np.float32(to_unit)
+    u1 = np.empty(k.shape, dtype=np.float32)
+    np.copyto(u1, k.view(np.int64), casting="unsafe")
+    u1 *= np.float32(2.0**-53)
     k2 >>= np.uint64(11)
-    u2 = k2.astype(np.float64)
-    u2 *= to_unit
-    u2 *= 2.0 * np.pi
-    return u1, u2.astype(np.float32)
+    u2 = np.empty(k2.shape)
+    np.copyto(u2, k2.view(np.int64), casting="unsafe")
+    # (x 2**-53) 2 pi in one product: scaling by a power of two is exact, so
+    # x (2 pi 2**-53) rounds to the same double
+    u2 *= (2.0 * np.pi) * 2.0**-53
+    phi = np.empty(k2.shape, dtype=np.float32)
+    np.copyto(phi, u2, casting="same_kind")
+    return u1, phi
+
+
+#: splitmix64's increment (the golden ratio in 64 bits).
+_GOLDEN = 0x9E3779B97F4A7C15
+_MASK64 = (1 << 64) - 1
+
+
+@functools.lru_cache(maxsize=16)
+def _seed_hash(seed: int) -> int:
+    """``mix64(seed * golden + 1)`` (mod 2**64), in Python integers: the seed's part of every
+    point's hash."""
+    x = (int(np.uint64(seed)) * _GOLDEN + 1) & _MASK64  # a seed beyond uint64 raises
+    x ^= x >> 30
+    x = (x * 0xBF58476D1CE4E5B9) & _MASK64
+    x ^= x >> 27
+    x = (x * 0x94D049BB133111EB) & _MASK64
+    x ^= x >> 31
+    return x
+
+
+@functools.lru_cache(maxsize=16)
+def _replicate_offsets(replicates: int) -> np.ndarray:
+    """``(j + 1) golden`` (mod 2**64) for replicates ``j``, (M, 1) uint64, read-only."""
+    rep = np.arange(1, replicates + 1, dtype=np.uint64)[:, None] * np.uint64(_GOLDEN)
+    rep.setflags(write=False)
+    return rep
 
 
 #: Point sets up to 2**_SOBOL_BUILTIN_LOG2 points are made here, without importing SciPy.
@@ -233,7 +263,7 @@ def hemisphere_map(u1: np.ndarray, weighting: str, r: np.ndarray, z: np.ndarray)
         np.sqrt(r, out=r)
 
 
-def tangent_frames(n: np.ndarray):
+def tangent_frames(n: np.ndarray, out: np.ndarray | None = None):
     """Orthonormal ``t1, t2`` with ``t1 x t2 = n`` for unit normals, branchless.
 
     Duff et al.'s construction [1]_, its sign of ``n_z`` taken with ``numpy.where`` (no branch).
@@ -242,11 +272,16 @@ def tangent_frames(n: np.ndarray):
     ----------
     n : (N, 3) float
         Unit normals.
+    out : (2, 3, N) float array, optional
+        Where to write ``t1, t2`` (e.g. float32 rows of the ray generator's frames): each value
+        is computed in float64 and rounded once on the store, so the bits are those of the
+        float64 result converted.
 
     Returns
     -------
     t1, t2 : (3, N) float
-        As rows (component-major, as the ray generator reads them).
+        As rows (component-major, as the ray generator reads them); float64, or views of
+        ``out``.
 
     References
     ----------
@@ -256,6 +291,18 @@ def tangent_frames(n: np.ndarray):
     sign = np.where(n2 >= 0.0, 1.0, -1.0)
     a = -1.0 / (sign + n2)
     b = n0 * n1 * a
-    t1 = np.stack([1.0 + sign * n0**2 * a, sign * b, -sign * n0])
-    t2 = np.stack([b, sign + n1**2 * a, -n1])
+    t1, t2 = np.empty((2, 3, len(n))) if out is None else out
+    # t1 = (1 + sign n0^2 a, sign b, -sign n0), t2 = (b, sign + n1^2 a, -n1), each evaluated
+    # left to right as written, one rounding per operation
+    tmp = sign * n0**2
+    tmp *= a
+    np.add(1.0, tmp, out=t1[0])
+    np.multiply(sign, b, out=t1[1])
+    np.negative(sign, out=sign)
+    np.multiply(sign, n0, out=t1[2])
+    t2[0] = b
+    np.multiply(n1**2, a, out=tmp)
+    np.negative(sign, out=sign)
+    np.add(sign, tmp, out=t2[1])
+    np.negative(n1, out=t2[2])
     return t1, t2

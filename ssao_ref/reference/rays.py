@@ -10,7 +10,8 @@ Public pieces (the benchmark feeds :func:`task_rays` to raw Embree; tests check 
 
 - :class:`RayTuning`: the speed knobs (task and block sizes). They never change an answer
   (tested): a point's rays depend on its id and the seed alone.
-- :class:`RaySetup` and :func:`make_setup`: everything a task needs, per point, in float32.
+- :class:`RaySetup` and :func:`make_setup` (:func:`setup_rows` block by block): everything a
+  task needs, per point, in float32.
 - :func:`tasks`, :func:`task_rays`, :func:`trace_task`, :func:`trace_sums`.
 - With ``RaySetup.bent_normal``, :func:`trace_task` also sums each ray's unoccluded vector
   (:func:`bent_vectors`) in fixed point (:data:`BENT_QUANTUM`), so those sums are exact
@@ -49,6 +50,7 @@ __all__ = [
     "RaySetup",
     "Workspace",
     "make_setup",
+    "setup_rows",
     "tasks",
     "task_rays",
     "trace_task",
@@ -134,7 +136,7 @@ def row_absmax(x: np.ndarray) -> np.ndarray:
     return m
 
 
-def rotate(rot: np.ndarray, x: np.ndarray) -> np.ndarray:
+def rotate(rot: np.ndarray, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``x @ rot.T`` for (N, 3) ``x``, as three axpys per output column (BLAS matmul on (N, 3)
     measured 7x slower here, on a busy 2-core machine; (N, 1) x (3,) broadcasts 3x slower).
 
@@ -144,18 +146,29 @@ def rotate(rot: np.ndarray, x: np.ndarray) -> np.ndarray:
         The rotation (or any 3x3 matrix) applied to each row.
     x : (N, 3) float array
         The rows.
+    out : (N, 3) array, optional
+        Where to write the result (any strides: the transpose of a ``(3, N)`` array keeps every
+        pass contiguous); not ``x`` itself.
 
     Returns
     -------
     (N, 3) array
-        ``x @ rot.T``, in the common dtype of ``x`` and ``rot``.
+        ``x @ rot.T``, in the common dtype of ``x`` and ``rot`` (``out`` when given).
     """
-    out = np.empty(x.shape, dtype=np.result_type(x, rot))
+    if out is None:
+        out = np.empty(x.shape, dtype=np.result_type(x, rot))
+    direct = out.strides[0] == out.itemsize  # columns contiguous: sum into them
+    col = None if direct else np.empty(len(x), dtype=out.dtype)
+    tmp = np.empty(len(x), dtype=out.dtype)
     for i in range(3):
-        col = x[:, 0] * rot[i, 0]
-        col += x[:, 1] * rot[i, 1]
-        col += x[:, 2] * rot[i, 2]
-        out[:, i] = col
+        c = out[:, i] if direct else col
+        np.multiply(x[:, 0], rot[i, 0], out=c)
+        np.multiply(x[:, 1], rot[i, 1], out=tmp)
+        c += tmp
+        np.multiply(x[:, 2], rot[i, 2], out=tmp)
+        c += tmp
+        if not direct:
+            out[:, i] = c
     return out
 
 
@@ -256,14 +269,8 @@ def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff
     n_points = len(origins_local)
     origin = np.empty((n_points, 3), dtype=np.float32)
     frame = np.empty((3, 3, n_points), dtype=np.float32)
-
-    def block(a, b):
-        nrm = normals[a:b]
-        origin[a:b] = origins_local[a:b]
-        t1, t2 = qmc.tangent_frames(nrm)
-        frame[0, :, a:b], frame[1, :, a:b], frame[2, :, a:b] = t1, t2, nrm.T  # to float32
-
-    by_blocks(block, n_points, tuning)
+    by_blocks(lambda a, b: setup_rows(origin, frame, a, origins_local[a:b], normals[a:b]),
+              n_points, tuning)
     return RaySetup(
         scene=scene,
         origin=origin,
@@ -276,6 +283,33 @@ def make_setup(scene, origins_local, normals, ids, *, radius, weighting, falloff
         radius=radius,
         bent_normal=bool(bent_normal),
     )
+
+
+def setup_rows(origin: np.ndarray, frame: np.ndarray, a: int, origins_local: np.ndarray,
+               normals: np.ndarray) -> None:
+    """Write points ``a:a + len(normals)`` of a :class:`RaySetup`'s ``origin`` and ``frame``.
+
+    :func:`make_setup` runs it over blocks of points; a caller that computes its origins block
+    by block (the G-buffer path of :mod:`ssao_ref.reference.estimator`) runs it on each block
+    as it goes. Every value depends on its own point alone.
+
+    Parameters
+    ----------
+    origin : (N, 3) float32
+        The setup's origins, written in rows ``a:a + B``.
+    frame : (3, 3, N) float32
+        The setup's frames, written in columns ``a:a + B``.
+    a : int
+        The block's first point.
+    origins_local : (B, 3) float
+        Its ray origins in the Embree frame, rounded to float32 here.
+    normals : (B, 3) float
+        Its unit normals (any strides).
+    """
+    b = a + len(normals)
+    origin[a:b] = origins_local
+    qmc.tangent_frames(normals, out=frame[:2, :, a:b])  # t1, t2, rounded to float32
+    frame[2, :, a:b] = normals.T
 
 
 # ------------------------------------------------------------------------------- rays
@@ -511,6 +545,22 @@ def _bent_task_sums(directions, unoccluded, weighting, normal, ws) -> np.ndarray
     return out.transpose(2, 1, 0)
 
 
+def _hit_counts(ids: np.ndarray) -> np.ndarray:
+    """Hits per (replicate, point) of OCCLUDED results ``ids`` (M, n, P) int32, 0 on a hit and
+    -1 on a miss (embreex's values, whatever the geometry): ``n + sum`` over the sample axis,
+    exact integers. Short axes are summed as rows of (M, P) (a reduction over the middle axis,
+    or ``count_nonzero`` of ``ids >= 0``, measured 1.3x and 1.8x slower)."""
+    n = ids.shape[1]
+    if n > 64:
+        acc = np.add.reduce(ids, axis=1)
+        acc += n
+    else:
+        acc = ids[:, 0] + n
+        for j in range(1, n):
+            acc += ids[:, j]
+    return acc
+
+
 def trace_task(s: RaySetup, task):
     """Sum of hit weights per (point, replicate) for one task.
 
@@ -539,11 +589,11 @@ def trace_task(s: RaySetup, task):
     tfar.fill(s.radius)  # refilled every task: INTERSECT overwrites it
     shape = (s.replicates, k1 - k0, len(pts))
     if s.falloff == "none":
-        hit = embree.run(o, d, dists=tfar, query="OCCLUDED") >= 0
-        sums = np.count_nonzero(hit.reshape(shape), axis=1).T.astype(np.float64)
+        ids = embree.run(o, d, dists=tfar, query="OCCLUDED")  # int32: 0 on a hit, -1 on a miss
+        sums = _hit_counts(ids.reshape(shape)).T.astype(np.float64)
         if not s.bent_normal:
             return sums
-        unoccluded = ~hit.reshape(shape)
+        unoccluded = ids.reshape(shape) < 0
     else:
         res = embree.run(o, d, dists=tfar, query="INTERSECT", output=1)
         t = res["tfar"].astype(np.float64)
