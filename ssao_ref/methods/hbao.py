@@ -348,15 +348,18 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     every location, the multi-layer height field's horizon. ``sample_layers=1`` runs the
     plain update. Cost (8 x 8, 3 peeled layers, on default, colonnade, grazing-floor and
     cornell-box at 160x120 and default at 640x480; ``benchmarks/bench_hbao.py --multilayer``,
-    load average ~3.5 on 2 cores): 2.1-2.9x the single-layer time for 2 layers, 2.1-4.3x for 3
-    (colonnade the most; keeping every state, 4.3-9.6x and 7.0-14.3x). Reading the layers alone
-    costs ~2.2x for 3; the rest is the choice, about proportional to the kept states, whose
-    count grows with the steps (more locations, more horizons that no other dominates): the
-    cost is not flat in steps (3 layers at 4, 8, 16 steps: 2.4x, 3.8x, 4.3x on default,
-    3.0x, 4.0x, 7.9x on cornell-box; ``--steps``). Without attenuation a state hardly ever
-    dominates another (a choice's WAO is its horizon, up to rounding), so up to every state
-    that can still stay is kept (``1 + k layers``); with the default bias few samples rise and
-    the cost is about the same (default: 2.4x, 4.1x, 4.6x).
+    medians of 9 alternated rounds, 2 at 640x480, on a quiet machine): 2.0-2.8x the
+    single-layer time for 2 layers, 2.9-3.9x for 3 (cornell-box the most, 3.3-3.9x over five
+    runs; keeping every state, 4.3-9.6x and 7.0-14.3x). Reading the layers alone costs ~2.2x
+    for 3; the rest is the choice, about proportional to the kept states. Their count grows
+    with the steps: every location can add up to ``layers`` states that no other dominates
+    (``1 + steps layers`` at most; on cornell-box at 4, 8, 16 steps a lane keeps 1.19, 1.32,
+    1.59 states on average and up to 8, 15, 29), so the cost cannot be flat in steps (3 layers
+    at 4, 8, 16 steps: 2.3x, 2.9x, 4.2x on default, 3.0x, 3.8x, 5.7x on cornell-box;
+    ``--steps``). Without attenuation a state hardly ever dominates another (a choice's WAO
+    is its horizon, up to rounding), so up to every state that can still stay is kept (``1 +
+    k layers``); with the default bias few samples rise and the cost is about the same
+    (default: 2.8x, 2.6x, 3.7x; ``--no-attenuation``).
 
     **What it converges to.** With bias 0, no attenuation and many directions and steps, the
     mean of ``sin(theta_H) - sin(theta_T)`` over directions is ``(1/2 pi)`` times the solid
