@@ -453,10 +453,10 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     if p.max_radius_px is not None:
         np.minimum(r_px, p.max_radius_px, out=r_px)
     active = covered & (r_px >= 1.0)
-    unsampled = covered & ~active  # nothing sampled: the bent normal is the normal
+    unsampled = covered & ~active
+    if want_bent and unsampled.any():
+        bent[unsampled] = normal[unsampled]  # nothing sampled: the open hemisphere
     if not active.any():
-        if want_bent:
-            bent[unsampled] = normal[unsampled]
         return GTAOResult(occlusion, bent)
 
     # the height field lam R_eff / depth (divided in float64, rounded once to the working
@@ -477,13 +477,11 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     g = cam.guard_band
     dirs = cam.pixel_directions_eye(np.float64, writeable=False)
     u_of_x, v_of_y = dirs[0, :, 0], dirs[:, 0, 1]
-    # np.take converts other index dtypes to intp on every call
+    # int32 where the field allows (intp indices measured 3-4% slower in all: twice the memory
+    # of the index arithmetic outweighs np.take's conversion of int32 indices)
     index_dtype = np.int32 if field.size < 2**31 else np.intp
     occ_flat = occlusion.reshape(-1)
-    # the bent normals as (3, H W) rows (the kernel's layout), transposed once at the end
-    bent_rows = np.zeros((3, h * w), dtype) if want_bent else None
-    if want_bent and unsampled.any():
-        bent_rows[:, unsampled.ravel()] = normal.reshape(-1, 3)[unsampled.ravel()].T
+    bent_flat = bent.reshape(-1, 3) if want_bent else None
     z_flat, r_flat = z_P.ravel(), r_px.ravel()
     active_flat = active.ravel()
     n_active = int(np.count_nonzero(active_flat))
@@ -524,7 +522,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
                           **consts)
         occ_flat[f] = occ
         if want_bent:
-            bent_rows[:, f] = bn
+            bent_flat[f] = bn.T  # (the kernel's (3, n) rows, written while in cache)
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         # contiguous runs of CHUNK pixels in image order; a run that is not wholly active
@@ -546,8 +544,6 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
                 pending, n_pending = [together[CHUNK:]], n_pending - CHUNK
         if n_pending:
             compute(np.concatenate(pending))
-    if want_bent:
-        bent[...] = bent_rows.T.reshape(h, w, 3)
     return GTAOResult(occlusion, bent)
 
 
