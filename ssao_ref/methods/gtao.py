@@ -383,8 +383,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     horizons start there), ``sin h = sqrt((1 - c)(1 + c))`` and ``cos(2h - n)`` is expanded;
     the slice's screen line, ``N . t`` and ``eps`` are linear in ``(cos phi, sin phi)`` with
     per-pixel coefficients. Time against HBAO 8 x 8: ``benchmarks/bench_gtao.py`` (4 x 8 at
-    1024 x 1024 on ``default``, one thread, on the shared machine: 1.23-1.26x HBAO's time with
-    the bent normal, 1.15-1.19x occlusion only; a step of the four slices costs what a step of
+    1024 x 1024 on ``default``, one thread, on the shared machine: 1.23-1.35x HBAO's time with
+    the bent normal, 1.15-1.25x occlusion only, over many runs; a step of the four slices costs what a step of
     HBAO's eight directions costs, ``--split``; the rest is the per-slice work, 0.03 s a slice
     (the slice geometry, ``acos``, Eq. 10 and the bent-normal integrals; HBAO 0.024 s a group
     of four directions), and the float64 per-pixel constants, 0.10 s (HBAO 0.03 s)).
