@@ -383,8 +383,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     horizons start there), ``sin h = sqrt((1 - c)(1 + c))`` and ``cos(2h - n)`` is expanded;
     the slice's screen line, ``N . t`` and ``eps`` are linear in ``(cos phi, sin phi)`` with
     per-pixel coefficients. Time against HBAO 8 x 8: ``benchmarks/bench_gtao.py`` (4 x 8 at
-    1024 x 1024 on ``default``, one thread, on the shared machine: 1.23-1.35x HBAO's time with
-    the bent normal, 1.15-1.25x occlusion only, over many runs; a step of the four slices costs what a step of
+    1024 x 1024 on ``default``, one thread, on the shared machine, over many runs: 1.23-1.35x
+    HBAO's time with the bent normal, 1.15-1.25x occlusion only; a step of the four slices costs what a step of
     HBAO's eight directions costs, ``--split``; the rest is the per-slice work, 0.03 s a slice
     (the slice geometry, ``acos``, Eq. 10 and the bent-normal integrals; HBAO 0.024 s a group
     of four directions), and the float64 per-pixel constants, 0.10 s (HBAO 0.03 s)).
@@ -482,47 +482,24 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     index_dtype = np.int32 if field.size < 2**31 else np.intp
     occ_flat = occlusion.reshape(-1)
     bent_flat = bent.reshape(-1, 3) if want_bent else None
-    z_flat, r_flat = z_P.ravel(), r_px.ravel()
+    normal_flat, z_flat, r_flat = normal.reshape(-1, 3), z_P.ravel(), r_px.ravel()
     active_flat = active.ravel()
-    n_active = int(np.count_nonzero(active_flat))
-    ws = _Workspace(min(CHUNK, n_active), dtype)
+    ws = _Workspace(min(CHUNK, int(np.count_nonzero(active_flat))), dtype)
     consts = dict(s=cam.pixel_size, R_eff=R_eff, lam=lam, wp=wp, pad=pad, clip=clip,
                   want_bent=want_bent)
-    # each pixel's tile entry, field index, eye ray and normal (float64 rows): formed for the
-    # whole image at once when most of it is computed, else per chunk (the same values)
-    whole = 4 * n_active >= h * w
-    if whole:
-        ys, xs = np.arange(h)[:, None], np.arange(w)[None, :]
-        entry_all = (((ys - g) & (TILE - 1)) * TILE + ((xs - g) & (TILE - 1))).ravel()
-        base_all = ((ys + pad) * wp + (xs + pad)).astype(index_dtype).ravel()
-        u_all = np.broadcast_to(u_of_x, (h, w)).ravel()
-        v_all = np.broadcast_to(v_of_y[:, None], (h, w)).ravel()
-        normal_rows = np.empty((3, h * w))
-        normal_rows[...] = normal.reshape(-1, 3).T
-    else:
-        normal_flat = normal.reshape(-1, 3)
 
     def compute(f):
         """The pixels of flat indices ``f`` (an array, or a slice of whole active pixels)."""
-        if whole:
-            if isinstance(f, slice):
-                entry, base, u, v = entry_all[f], base_all[f], u_all[f], v_all[f]
-                nrm = normal_rows[:, f]
-            else:
-                entry, base, u, v = entry_all.take(f), base_all.take(f), u_all.take(f), v_all.take(f)
-                nrm = normal_rows.take(f, axis=1)
-        else:
-            fi = np.arange(f.start, f.stop) if isinstance(f, slice) else f
-            y, x = np.divmod(fi, w)
-            entry = ((y - g) & (TILE - 1)) * TILE + ((x - g) & (TILE - 1))  # (y - g) % TILE ...
-            base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
-            u, v = u_of_x.take(x), v_of_y.take(y)
-            nrm = np.array(normal_flat[f].T, np.float64, order="C")
-        occ, bn = _kernel(p, field, base, entry, u, v, nrm, z_flat[f], r_flat[f], tables, ws,
+        fi = np.arange(f.start, f.stop) if isinstance(f, slice) else f
+        y, x = np.divmod(fi, w)
+        entry = ((y - g) & (TILE - 1)) * TILE + ((x - g) & (TILE - 1))  # (y - g) % TILE ...
+        base = ((y + pad) * wp + (x + pad)).astype(index_dtype)
+        occ, bn = _kernel(p, field, base, entry, u_of_x.take(x), v_of_y.take(y),
+                          np.array(normal_flat[f].T, np.float64, order="C"), z_flat[f], r_flat[f], tables, ws,
                           **consts)
         occ_flat[f] = occ
         if want_bent:
-            bent_flat[f] = bn.T  # (the kernel's (3, n) rows, written while in cache)
+            bent_flat[f] = bn
 
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         # contiguous runs of CHUNK pixels in image order; a run that is not wholly active
@@ -1005,4 +982,4 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     bent /= length
     if not good.all():
         bent[:, ~good] = normal[:, ~good]
-    return 1.0 - vis, bent
+    return 1.0 - vis, bent.T
