@@ -966,6 +966,8 @@ def _pairwise_sum(cols: list) -> np.ndarray:
     sum from left to right and for 8 is ``((c0 + c1) + (c2 + c3)) + ((c4 + c5) + (c6 + c7))``
     (the values are >= 0 here, so the reduction's initial 0.0 changes none). By columns, the
     estimates of 254k points took 6 ms instead of 18 (``means.mean(axis=1)`` and ``std``)."""
+    if len(cols) > 8:
+        raise ValueError(f"at most 8 replicates are summed in NumPy's order, got {len(cols)}")
     if len(cols) == 8:
         left = cols[0] + cols[1]
         left += cols[2] + cols[3]
@@ -986,24 +988,19 @@ def _estimate_block(sums: np.ndarray, count: np.ndarray, replicates: int):
     floor")."""
     if len(sums) == 0:
         return np.zeros(0), np.zeros(0)
-    if replicates > 8:  # pragma: no cover - REPLICATES is 8; NumPy's own order beyond 8
-        means = sums / np.maximum(count, 1)[:, None]
-        occ = means.mean(axis=1)
-        err = means.std(axis=1, ddof=1) / math.sqrt(replicates)
-    else:
-        div = np.maximum(count, 1).astype(np.float64)
-        means = [sums[:, j] / div for j in range(replicates)]
-        occ = _pairwise_sum(means)
-        occ /= replicates
-        if replicates == 1:
-            return occ, np.full(len(sums), _SINGLE_SAMPLE_STDERR)
-        for m in means:  # squared deviations, in place
-            m -= occ
-            m *= m
-        err = _pairwise_sum(means)
-        err /= replicates - 1
-        np.sqrt(err, out=err)
-        err /= math.sqrt(replicates)
+    div = np.maximum(count, 1).astype(np.float64)
+    means = [sums[:, j] / div for j in range(replicates)]  # replicates <= REPLICATES = 8
+    occ = _pairwise_sum(means)
+    occ /= replicates
+    if replicates == 1:
+        return occ, np.full(len(sums), _SINGLE_SAMPLE_STDERR)
+    for m in means:  # squared deviations, in place
+        m -= occ
+        m *= m
+    err = _pairwise_sum(means)
+    err /= replicates - 1
+    np.sqrt(err, out=err)
+    err /= math.sqrt(replicates)
     inside = (occ > 0.0) & (occ < 1.0)  # module doc, "Standard error floor"
     # a point inside has count >= 1 (count 0 gives occ = 0): the floor of max(count, 1) there
     np.maximum(err, stderr_floor(np.maximum(count, 1), replicates), out=err, where=inside)
