@@ -5,8 +5,9 @@ configuration's own parameters at ``level x level`` directions x steps, checked 
 that level: the RMSE change between the two must stay below ``LIMIT_BOUND``. For multi-layer
 configurations (the ``layers`` family: ``sample_layers`` 2, 3, 4, each with no guard band and
 with the plan's guard band, which is also the radius clamp) the level is
-``MULTILAYER_LIMIT_LEVEL``. This script runs that computation (the study's own ``_limit`` on
-the study's own inputs: the plan's size, the layered G-buffers ``run_study`` rasterizes) for
+``MULTILAYER_LIMIT_LEVEL``. This script runs that computation (the study's own
+``ssao_ref.study.run.configuration_limit`` on the study's own inputs: the plan's size, the
+layered G-buffers ``run_study`` rasterizes) for
 each built-in scene and prints, per scene, the level, the largest RMSE change over its
 multi-layer configurations, whether every one is below the bound, and the seconds the scene's
 multi-layer limits took (the sum over its six configurations, both levels each; wall and CPU
@@ -45,9 +46,8 @@ def scene_limits(name: str, layers_list, p, verbose: bool = False) -> list[dict]
             # the key of the layers family's configurations (run._scene_configs)
             key = ("hbao", SAMPLINGS[0], True, 0.0, layers, guard, float(b))
             t0, c0 = time.perf_counter(), time.process_time()
-            _, change = run._limit(key, inputs)
+            _, change, level, check = run.configuration_limit(key, inputs)
             seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
-            level, check = run._limit_levels(layers)
             rows.append(dict(layers=layers, guard=guard, level=level, check=check,
                              change=change, seconds=seconds, cpu=cpu))
             if verbose:
@@ -65,7 +65,7 @@ def main():
     ap.add_argument("--verbose", action="store_true", help="one line per configuration too")
     args = ap.parse_args()
     if args.level is not None:
-        run.MULTILAYER_LIMIT_LEVEL = args.level  # what _limit_levels reads
+        run.MULTILAYER_LIMIT_LEVEL = args.level  # what limit_levels reads
     p = run.plan()
     layers_list = [int(k) for k in args.layers.split(",")]
     level = run.MULTILAYER_LIMIT_LEVEL

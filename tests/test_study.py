@@ -249,6 +249,35 @@ def test_quick_discretization_falls_towards_zero(quick):
     assert checked == 2 * 2 * 2
 
 
+def test_a_limit_is_doubled_while_its_change_is_not_below_the_bound(monkeypatch):
+    """``configuration_limit`` starts at ``LIMIT_LEVEL`` checked from ``LIMIT_CHECK_LEVEL``
+    and doubles both while the change is not below ``LIMIT_BOUND``, up to ``LIMIT_MAX_LEVEL``:
+    with a bound no change meets it ends at the largest level, its change the one from the
+    level before; with a bound every change meets it stays at the first."""
+    from ssao_ref import builtin_scene, rasterize
+    from ssao_ref.methods.gtao import gtao
+
+    scene = builtin_scene("cornell-box").with_size(24, 18)
+    gb = rasterize(scene.mesh, scene.camera, layers=1)
+    inputs = {"gbuffer": gb, "covered": gb.covered[0], "layered": {}}
+    monkeypatch.setattr(study, "LIMIT_LEVEL", 4)
+    monkeypatch.setattr(study, "LIMIT_CHECK_LEVEL", 2)
+    monkeypatch.setattr(study, "LIMIT_MAX_LEVEL", 16)
+
+    def occ(n):
+        return gtao(gb, radius=study.RADIUS, slices=n, steps=n, seed=study.SEED).occlusion
+
+    monkeypatch.setattr(study, "LIMIT_BOUND", 0.0)  # never met
+    limit, change, level, check = study.configuration_limit(("gtao", "exact"), inputs)
+    assert (level, check) == (16, 8)
+    assert np.array_equal(limit, occ(16).astype(np.float64))
+    assert change == error_figures(occ(8), occ(16), inputs["covered"])["rmse"] > 0.0
+    monkeypatch.setattr(study, "LIMIT_BOUND", 1.0)  # always met
+    limit, change, level, check = study.configuration_limit(("gtao", "exact"), inputs)
+    assert (level, check) == (4, 2)
+    assert change == error_figures(occ(2), occ(4), inputs["covered"])["rmse"] < 1.0
+
+
 @pytest.mark.slow
 def test_quick_limits_pass_their_check(quick):
     # every limit is at LIMIT_LEVEL, checked from LIMIT_CHECK_LEVEL (multi-layer HBAO's exact
@@ -258,9 +287,14 @@ def test_quick_limits_pass_their_check(quick):
     for scene in data["scenes"].values():
         assert scene["limits"]
         for lim in scene["limits"]:
-            assert lim["directions"] == study.LIMIT_LEVEL, lim
-            assert lim["check_from"] == study.LIMIT_CHECK_LEVEL, lim
+            layers = 2 if "layers 2" in lim["key"] else 1  # (2, 3, 4 share their levels)
+            level, check, top = study.limit_levels(layers)
+            doublings = round(math.log2(lim["directions"] / level))
+            assert lim["directions"] == level * 2**doublings <= top, lim
+            assert lim["check_from"] == check * 2**doublings, lim
             assert lim["converged"] == (lim["rmse_change"] < study.LIMIT_BOUND), lim
+            # doubled only while not converged
+            assert lim["converged"] or lim["directions"] == top, lim
             if not lim["key"].startswith(("gtao", "hbao_plus")):
                 assert lim["converged"], lim
         assert any("layers 2" in lim["key"] for lim in scene["limits"])

@@ -64,7 +64,9 @@ parameters at :data:`LIMIT_LEVEL` x :data:`LIMIT_LEVEL` directions x steps (jitt
 as every configuration): the RMSE change from :data:`LIMIT_CHECK_LEVEL` squared to it is
 printed and stored, and must stay below :data:`LIMIT_BOUND` (the change estimates the limit's
 own error: HBAO's discretization error falls like ``1 / N`` here, measured, so the error of
-the 64 x 64 run is about the 32 -> 64 change). For the blur and dual-resolution families the
+the 64 x 64 run is about the 32 -> 64 change). Where it does not, both levels are doubled,
+up to :data:`LIMIT_MAX_LEVEL` (the limit is then the last level; its check, the change from
+the one before, is reported with both levels). For the blur and dual-resolution families the
 limit is that of the HBAO they start from, so their "discretization" includes the filter's and
 the upsampling's effect; for multi-layer configurations it is multi-layer HBAO at
 :data:`MULTILAYER_LIMIT_LEVEL` x :data:`MULTILAYER_LIMIT_LEVEL` (checked from half of it, the
@@ -131,6 +133,9 @@ __all__ = [
     "LIMIT_LEVEL",
     "LIMIT_CHECK_LEVEL",
     "LIMIT_BOUND",
+    "LIMIT_MAX_LEVEL",
+    "configuration_limit",
+    "limit_levels",
     "MULTILAYER_LIMIT_LEVEL",
 ]
 
@@ -152,6 +157,11 @@ LIMIT_CHECK_LEVEL = 32
 #: ~1/N convergence measured here, it is also about the limit's own RMSE (measured on the
 #: built-in scenes at 64x48 and 160x120: 0.002-0.007).
 LIMIT_BOUND = 0.01
+#: The largest level a limit is doubled to while its change is not below :data:`LIMIT_BOUND`
+#: (one-layer configurations; multi-layer ones stay at :data:`MULTILAYER_LIMIT_LEVEL`). At
+#: 160x120 on cornell-box, GTAO exact's change is 0.0152 from 32 to 64 and 0.0074 from 64 to
+#: 128, XeGTAO's 0.0115 and 0.0028; a 128 x 128 GTAO takes 4-6 s there.
+LIMIT_MAX_LEVEL = 128
 #: The limit level of multi-layer configurations (checked from half of it). 16 x 16 (checked
 #: from 8 x 8) did not converge; 32 x 32 neither (cornell-box: 0.018-0.019 from 16 x 16); at
 #: 64 x 64 the change from 32 x 32 is 0.003-0.009 on the built-in scenes (cornell-box the
@@ -588,16 +598,48 @@ def _scene_configs(p: Plan, scene, inputs: dict, notes: list) -> list[_Config]:
     return configs
 
 
-def _limit_levels(layers: int) -> tuple[int, int]:
-    """``(level, check level)`` of the converged limit of a configuration sampling ``layers``."""
+def limit_levels(layers: int) -> tuple[int, int, int]:
+    """The levels of a configuration's converged limit (module docstring).
+
+    Parameters
+    ----------
+    layers : int
+        The layers the configuration samples (1 for GTAO and the N.V estimator).
+
+    Returns
+    -------
+    tuple of int
+        ``(level, check level, largest level)``: the limit starts at ``level x level``,
+        checked from ``check level x check level``, and is doubled up to the largest.
+    """
     if layers > 1:
-        return MULTILAYER_LIMIT_LEVEL, MULTILAYER_LIMIT_LEVEL // 2
-    return LIMIT_LEVEL, LIMIT_CHECK_LEVEL
+        return MULTILAYER_LIMIT_LEVEL, MULTILAYER_LIMIT_LEVEL // 2, MULTILAYER_LIMIT_LEVEL
+    return LIMIT_LEVEL, LIMIT_CHECK_LEVEL, LIMIT_MAX_LEVEL
 
 
-def _limit(key, inputs) -> tuple[np.ndarray, float]:
-    """The converged limit of a kernel configuration and the RMSE change that checks it."""
-    if key[0] in ("gtao", "hbao_plus"):  # the same rule: LIMIT_LEVEL^2, checked from half
+def configuration_limit(key, inputs) -> tuple[np.ndarray, float, int, int]:
+    """The converged limit of a kernel configuration, as :func:`run_study` computes it.
+
+    Parameters
+    ----------
+    key : tuple
+        The configuration's limit key: ``("hbao", sampling, attenuation, bias_deg, layers,
+        guard_px, clamp_px)`` (``clamp_px`` None for none), ``("gtao", variant)`` or
+        ``("hbao_plus",)``.
+    inputs : dict
+        ``"gbuffer"``: the one-layer G-buffer; ``"covered"``: its covered pixels (the view);
+        ``"layered"``: ``{guard_px: G-buffer}`` with the layers and guard band that multi-layer
+        and guard-banded configurations sample (their view cropped out).
+
+    Returns
+    -------
+    tuple
+        ``(limit, change, level, check level)``: the occlusion at ``level x level`` (float64,
+        the view), the RMSE change from ``check level x check level`` over the covered pixels,
+        and the two levels (doubled from :func:`limit_levels`' while the change is not below
+        :data:`LIMIT_BOUND`).
+    """
+    if key[0] in ("gtao", "hbao_plus"):  # the same rule as one-layer HBAO's
         gb = inputs["gbuffer"]
         if key[0] == "gtao":
             def run(n):
@@ -606,20 +648,25 @@ def _limit(key, inputs) -> tuple[np.ndarray, float]:
         else:
             def run(n):
                 return hbao_plus(gb, radius=RADIUS, directions=n, steps=n, seed=SEED)
-        hi, lo = run(LIMIT_LEVEL), run(LIMIT_CHECK_LEVEL)
-        return hi.astype(np.float64), error_figures(lo, hi, inputs["covered"])["rmse"]
-    _, sampling, att, bias, layers, guard, clamp = key
-    level, check = _limit_levels(layers)
-    gb = inputs["gbuffer"] if (layers == 1 and guard == 0) else inputs["layered"][guard]
-    rows, cols = gb.camera.inner
-    kw = dict(radius=RADIUS, angle_bias_deg=bias, attenuation=att, seed=SEED,
-              max_radius_px=clamp, sampling=sampling)
-    if layers > 1:
-        kw["sample_layers"] = layers
-    hi = hbao(gb, directions=level, steps=level, **kw)[rows, cols]
-    lo = hbao(gb, directions=check, steps=check, **kw)[rows, cols]
+        layers = 1
+    else:
+        _, sampling, att, bias, layers, guard, clamp = key
+        gb = inputs["gbuffer"] if (layers == 1 and guard == 0) else inputs["layered"][guard]
+        rows, cols = gb.camera.inner
+        kw = dict(radius=RADIUS, angle_bias_deg=bias, attenuation=att, seed=SEED,
+                  max_radius_px=clamp, sampling=sampling)
+        if layers > 1:
+            kw["sample_layers"] = layers
+
+        def run(n):
+            return hbao(gb, directions=n, steps=n, **kw)[rows, cols]
+    level, check, top = limit_levels(layers)
+    lo, hi = run(check), run(level)
     change = error_figures(lo, hi, inputs["covered"])["rmse"]
-    return hi.astype(np.float64), change
+    while not change < LIMIT_BOUND and level < top:  # doubled while not converged
+        lo, hi, check, level = hi, run(2 * level), level, 2 * level
+        change = error_figures(lo, hi, inputs["covered"])["rmse"]
+    return hi.astype(np.float64), change, level, check
 
 
 def _key_text(key) -> str:
@@ -696,8 +743,7 @@ def _scene_study(p: Plan, name: str, bar, quiet: bool) -> dict:
     limits, limit_info = {}, []
     for key in dict.fromkeys(c.limit_key for c in configs if c.limit_key is not None):
         bar.set_description(f"{name}: limit {_key_text(key)}"[:60], refresh=True)
-        limits[key], change = _limit(key, inputs)
-        level, check = _limit_levels(key[4] if key[0] == "hbao" else 1)
+        limits[key], change, level, check = configuration_limit(key, inputs)
         info = {"key": _key_text(key), "directions": level, "steps": level,
                 "check_from": check, "rmse_change": change,
                 "converged": bool(change < LIMIT_BOUND)}
@@ -908,11 +954,11 @@ def definitions(p: Plan) -> dict:
             f"hbao with the configuration's own parameters at {LIMIT_LEVEL}x{LIMIT_LEVEL} "
             f"directions x steps, jitter on, seed {SEED}; checked by the RMSE change from "
             f"{LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}, which must be below {LIMIT_BOUND}; "
+            f"both levels doubled while it is not, up to {LIMIT_MAX_LEVEL}x{LIMIT_MAX_LEVEL}; "
             f"multi-layer configurations at {MULTILAYER_LIMIT_LEVEL}x{MULTILAYER_LIMIT_LEVEL}, "
             f"checked from {MULTILAYER_LIMIT_LEVEL // 2}x{MULTILAYER_LIMIT_LEVEL // 2}; "
             "gtao, xegtao and "
-            f"hbao_plus at {LIMIT_LEVEL}x{LIMIT_LEVEL} slices (directions) x steps, checked "
-            f"from {LIMIT_CHECK_LEVEL}x{LIMIT_CHECK_LEVEL}"
+            f"hbao_plus as one-layer hbao, in slices (directions) x steps"
         ),
         "split": (
             "kernel - mesh = (kernel - limit) [discretization] + (limit - heightfield) "
