@@ -954,11 +954,12 @@ class _Front:
     ``count`` where they are read. :attr:`hmin` is each lane's lowest horizon and :attr:`vmax`
     its largest ``WAO``. The arrays live in the kernel's workspace and grow (doubling their slots) when a
     lane needs more states; ``ws.front_slots`` keeps the size for the next chunk of the same
-    :func:`hbao` call. A row of :attr:`h` is set to ``inf`` only when a lane's count first
-    reaches it (:meth:`ready`): a stale ``h`` is then a state of an earlier location, a value
-    written for a state that went, or that fill, never the workspace's garbage (a stale ``h``
-    of ``-inf`` would turn a masked ``WAO`` of ``-inf`` into NaN and then ``+inf``); a stale
-    ``v`` is never read unmasked.
+    :func:`hbao` call. A row is set (``h = inf``, ``v = -inf``: a state that never wins) only
+    when a lane's count first reaches it (:meth:`ready`), so a stale entry is a state of an
+    earlier location, a value written for a state that went, or that fill, never the
+    workspace's uninitialised memory (a stale ``h`` of ``-inf`` would turn a masked ``WAO`` of
+    ``-inf`` into NaN and then ``+inf``; ``v`` is masked where it is read, and set all the
+    same).
     """
 
     def __init__(self, ws, sides: int, n: int, slots: int):
@@ -975,7 +976,7 @@ class _Front:
             return
         slots = max(slots, 2 * self.slots)
         f = self.filled
-        kept = (self.h[:f].copy(), self.v[:f].copy()) if f else ()  # (v: what was written)
+        kept = (self.h[:f].copy(), self.v[:f].copy()) if f else ()
         n = self.ws.n_max
         self.h, self.v = (self.ws.array(k, -(-slots * self.lanes // n), n).reshape(-1)
                           [:slots * self.lanes].reshape(slots, self.lanes)
@@ -985,10 +986,9 @@ class _Front:
             self.h[:f], self.v[:f] = kept
 
     def ready(self, rows: int) -> None:
-        """Rows ``[0, rows)`` of :attr:`h` set for every lane (the class docstring), before
-        they are read."""
+        """Rows ``[0, rows)`` set for every lane (the class docstring), before they are read."""
         if rows > self.filled:
-            self.h[self.filled:rows] = np.inf
+            self.h[self.filled:rows], self.v[self.filled:rows] = np.inf, -np.inf
             self.filled = rows
 
     def reset(self) -> None:
