@@ -37,6 +37,7 @@ from .._validation import (
 )
 from ..raster.gbuffer import GBuffer
 from .hbao import EDGE_ON, TILE, rotation_tile
+from .workspace import Workspace
 
 __all__ = ["gtao", "GTAOParams", "GTAOResult", "VARIANTS", "VARIANT_DEFAULTS", "KNOBS",
            "GOLDEN", "acos_float32", "ACOS_FLOAT32_ERROR"]
@@ -484,7 +485,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     bent_flat = bent.reshape(-1, 3) if want_bent else None
     normal_flat, z_flat, r_flat = normal.reshape(-1, 3), z_P.ravel(), r_px.ravel()
     active_flat = active.ravel()
-    ws = _Workspace(min(CHUNK, int(np.count_nonzero(active_flat))), dtype)
+    ws = Workspace(min(CHUNK, int(np.count_nonzero(active_flat))), dtype)
     consts = dict(s=cam.pixel_size, R_eff=R_eff, lam=lam, wp=wp, pad=pad, clip=clip,
                   want_bent=want_bent)
 
@@ -653,22 +654,6 @@ def _mask_scale(g_max: float, dtype) -> float:
     if not g_max > 0.0 or not math.isfinite(g_max):
         return 1.0
     return 2.0 ** (top - math.ceil(math.log2(g_max)))
-
-
-class _Workspace:
-    """The kernel's work arrays, allocated once per :func:`gtao` call for the largest chunk
-    and handed out as ``(rows, n)`` views (fresh arrays per chunk cost page faults)."""
-
-    def __init__(self, n_max: int, dtype):
-        self.n_max, self.dtype = n_max, dtype
-        self._buffers: dict[str, np.ndarray] = {}
-
-    def array(self, name: str, rows: int, n: int, dtype=None) -> np.ndarray:
-        dtype = self.dtype if dtype is None else dtype
-        buf = self._buffers.get(name)
-        if buf is None or buf.size < rows * n or buf.dtype != dtype:
-            buf = self._buffers[name] = np.empty(rows * self.n_max, dtype)
-        return buf[:rows * n].reshape(rows, n)
 
 
 def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, ws, *, s,

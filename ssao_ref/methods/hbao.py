@@ -42,6 +42,7 @@ from .._validation import (
     count_and_first,
 )
 from ..raster.gbuffer import GBuffer
+from .workspace import Workspace
 
 __all__ = ["hbao", "HBAOParams", "rotation_tile", "SAMPLINGS"]
 
@@ -520,7 +521,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     normal_flat, r_px_flat, out_flat = normal.reshape(-1, 3), r_px.ravel(), out.ravel()
     rows, cols = BLOCK
     capacity = rows * cols
-    workspace = _Workspace(capacity, dtype)
+    workspace = Workspace(capacity, dtype, min_rows=4)
     # P's flat index in the height field, in the kernel's index type
     index_dtype = np.int32 if field.g.size < 2**31 else np.intp
     pad, wp = field.pad, field.wp
@@ -622,22 +623,6 @@ def _height_field(depths, radius, r_max_px, covered0) -> _HeightField:
     return _HeightField(g=g.ravel(), layers=len(depths), pad=pad, wp=wp, clip=clip)
 
 
-class _Workspace:
-    """The kernel's work arrays, allocated once per :func:`hbao` call for the largest chunk
-    and handed out as contiguous ``(rows, n)`` views (fresh arrays per chunk cost page faults)."""
-
-    def __init__(self, n_max: int, dtype):
-        self.n_max, self.dtype = n_max, dtype
-        self._buffers: dict[str, np.ndarray] = {}
-
-    def array(self, name: str, rows: int, n: int, dtype=None) -> np.ndarray:
-        dtype = self.dtype if dtype is None else dtype
-        buf = self._buffers.get(name)
-        if buf is None or buf.size < rows * n:
-            buf = self._buffers[name] = np.empty(max(rows, 4) * self.n_max, dtype)
-        return buf[:rows * n].reshape(rows, n)
-
-
 def _sides(directions: int) -> tuple[int, int]:
     """How the kernel groups directions: ``(signs, quarters)``, ``signs * quarters`` of them
     at once. With ``directions % 4 == 0`` a group is ``phi + {0, 90, 180, 270} deg``; with an
@@ -648,7 +633,7 @@ def _sides(directions: int) -> tuple[int, int]:
 
 
 # ---------------------------------------------------------------------------- the kernel
-def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: _Workspace,
+def _exact_kernel(field: _HeightField, base, u, v, normal, r_px, ws: Workspace,
                   direction, a_steps, a2_steps, *, pixel_size, directions, steps,
                   bias_rad, attenuation):
     """HBAO of ``n`` pixels, the lecture's sampling; their occlusion, ``(n,)``.
