@@ -99,10 +99,10 @@ so repeated calls on one scene skip the BVH build. A first call pays that build 
 else: it imports no SciPy (the Sobol' points are built in, :mod:`ssao_ref.reference.qmc`; importing
 ``scipy.stats.qmc`` cost 0.3-1.4 s) and tqdm only with ``progress=True``. Measured at 512x512,
 64 rays per pixel, 102k triangles (``benchmarks/bench_reference.py --cold 9 --samples 64``,
-medians of 9 fresh processes): of a 0.79-0.82 s first call, 0.09 s is the BVH build, 0.02 s
-the per-pixel setup (block by block, in one pass), 0.01 s the estimates and the rest ray
-generation and tracing; raw embreex (build and ``OCCLUDED`` on the same rays) takes 0.90-0.92x
-of the call.
+medians of 9 fresh processes, over several runs): of a 0.80-0.88 s first call, 0.09-0.10 s is
+the BVH build, 0.02 s the per-pixel setup (block by block, in one pass), 0.01 s the estimates
+and the rest ray generation and tracing; raw embreex (build and ``OCCLUDED`` on the same rays)
+takes 0.89-0.92x of the call.
 
 References
 ----------
