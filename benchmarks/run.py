@@ -64,6 +64,8 @@ BENCHMARKS: dict[str, Benchmark] = {
     "hbao_multilayer": Benchmark("bench_hbao.py", ("--multilayer",),
                                  ("--multilayer", "--repeats", "3")),
     "gtao": Benchmark("bench_gtao.py", (), ("--size", "256", "--repeats", "3")),
+    "gtao_split": Benchmark("bench_gtao.py", ("--split",),
+                            ("--split", "--size", "256", "--repeats", "3")),
     "gtao_accuracy": Benchmark("bench_gtao.py", ("--accuracy", "--size", "128"),
                                ("--accuracy", "--size", "64", "--samples", "64",
                                 "--scenes", "default")),

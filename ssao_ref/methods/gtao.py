@@ -386,9 +386,10 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     per-pixel coefficients. Time against HBAO 8 x 8: ``benchmarks/bench_gtao.py`` (4 x 8 at
     1024 x 1024 on ``default``, one thread, on the shared machine, over many runs: 1.23-1.35x
     HBAO's time with the bent normal, 1.15-1.25x occlusion only; a step of the four slices costs what a step of
-    HBAO's eight directions costs, ``--split``; the rest is the per-slice work, 0.03 s a slice
-    (the slice geometry, ``acos``, Eq. 10 and the bent-normal integrals; HBAO 0.024 s a group
-    of four directions), and the float64 per-pixel constants, 0.10 s (HBAO 0.03 s)).
+    HBAO's eight directions costs, ``--split``; the rest is the per-slice work, 0.03-0.045 s a
+    slice (the slice geometry, ``acos``, Eq. 10 and the bent-normal integrals; HBAO 0.003-0.017
+    s a group of four directions), and the fixed rest, mostly the float64 per-pixel constants,
+    0.08-0.09 s (HBAO 0.035-0.065 s); ranges over five runs of ``--split``).
 
     References
     ----------
