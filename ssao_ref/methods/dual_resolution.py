@@ -206,9 +206,10 @@ def dual_resolution_ao(
     pixels (8.5% and 6.5% of them) 0.09-0.11x, HBAO's per-call set-up of the whole image
     included: 0.36-0.37x for the two HBAO passes alone. Rasterizing the half-resolution
     buffer adds 0.11-0.13x (its per-triangle work does not shrink with the image) and the
-    upsampling 0.05x: 0.54-0.58x in all at 640x480, 0.29-0.37x at 1920x1080. With no pixel
-    recomputed (``threshold=1``) it still costs 0.47x at 640x480: the half-resolution pass,
-    its rasterization and the upsampling alone.
+    upsampling 0.05x: 0.54-0.58x in all at 640x480, 0.39-0.43x at 1920x1080 (there the
+    rasterization is 0.04x). With no pixel recomputed (``threshold=1``) it still costs
+    0.45-0.47x at 640x480 (0.36x at 1920x1080): the half-resolution pass, its rasterization
+    and the upsampling alone.
 
     References
     ----------
