@@ -285,10 +285,11 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
 
     Notes
     -----
-    Without an ``[effects.reference]`` table the reference is :func:`ssao_ref.matching_reference`
-    of the first method asked for, of ``hbao``, ``gtao``, ``hbao_plus`` (for HBAO: uniform
-    weighting, the same radius, quadratic falloff with attenuation; for GTAO: cosine
-    weighting): the estimand the method's formula integrates. What a method converges to is
+    The reference is :func:`ssao_ref.matching_reference` of the first method asked for, of
+    ``hbao``, ``gtao``, ``hbao_plus`` (for HBAO: uniform weighting, the same radius, quadratic
+    falloff with attenuation; for GTAO: cosine weighting): the estimand the method's formula
+    integrates. An ``[effects.reference]`` table sets the keys it gives and keeps the others
+    (``bent_normal = true`` alone adds the bent normal to the same estimand). What a method converges to is
     its own limit (the ``NAME_limit`` effect); ``NAME_limit`` and ``NAME_spread`` take the
     ``[effects.NAME]`` table's settings unless they have tables of their own.
 
@@ -341,14 +342,13 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     hp = method_params["hbao"]
     bp = make_params(BlurParams, tables.get("blur"), "effects.blur")
     target_default = "mesh" if mesh is not None else "heightfield"
-    if "reference" in tables:
-        table = dict(tables["reference"])
-        table.setdefault("target", target_default)
-        rp = make_params(ReferenceParams, table, "effects.reference")
-    else:  # the estimand of the first method asked for
-        first = next((m for e in wanted for m in METHOD_EFFECTS
-                      if e == m or e in (f"{m}_limit", f"{m}_spread")), "hbao")
-        rp = matching_reference(method_params[first], target=target_default)
+    # the estimand of the first method asked for; an [effects.reference] table sets the keys
+    # it gives (bent_normal = true alone keeps the matching estimand)
+    first = next((m for e in wanted for m in METHOD_EFFECTS
+                  if e == m or e in (f"{m}_limit", f"{m}_spread")), "hbao")
+    matched = matching_reference(method_params[first], target=target_default)
+    rp = make_params(ReferenceParams, {**params_dict(matched), **tables.get("reference", {})},
+                     "effects.reference")
     if rp.target == "mesh" and mesh is None:
         raise ValueError("effects.reference.target = 'mesh' needs the mesh: give --mesh and --view")
     if rp.layer != 0:
@@ -523,9 +523,10 @@ def _explain(args) -> int:
     hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
     if "multilayer" in effects:  # the multilayer effect's layers, sampled by the brute force
         hp = dataclasses.replace(hp, sample_layers=gbuffer.layers - hp.layer)
-    if "reference" in tables:
+    if "reference" in tables and not args.depth:  # the scene's estimand, as render traces it
         rp = dict(tables["reference"])
-    else:  # the estimand of the (first) method explained, on the mesh
+    else:  # the estimand of the (first) method explained, on the mesh; with a depth buffer
+        # from a file an [effects.reference] table sets the keys it gives (as reference does)
         from .methods.gtao import GTAOParams
         from .methods.hbao_plus import HBAOPlusParams
 
@@ -534,7 +535,7 @@ def _explain(args) -> int:
             if name in effects and "hbao" not in effects:
                 est = make_params(cls, tables.get(name), f"effects.{name}")
                 break
-        rp = params_dict(matching_reference(est, target="mesh"))
+        rp = {**params_dict(matching_reference(est, target="mesh")), **tables.get("reference", {})}
     for key in ("target", "layer", "target_stderr"):
         rp.pop(key, None)
     if "reference" in effects and mesh is None:

@@ -163,9 +163,14 @@ def test_reference_traces_the_mesh_with_mesh_and_view(rendered, tmp_path, capsys
     assert "traced the mesh" in capsys.readouterr().out
     report = json.loads((out / "report.json").read_text())
     assert report["reference_target"] == "mesh"
+    # the table's keys over HBAO's matching estimand (no method asked for: HBAO's defaults)
+    used = next(s["params"] for s in report["stages"] if s["name"] == "reference")
+    assert (used["samples"], used["radius"], used["weighting"], used["falloff"]) == (
+        32, 0.5, "uniform", "quadratic")
     # the same estimand through the render graph (rasterized G-buffer, face normals)
     direct = ssao_ref.render(scene.with_size(W, H), effects={"reference": {
-        "samples": 32, "radius": 0.5, "target": "mesh"}})
+        "samples": 32, "radius": 0.5, "target": "mesh", "weighting": "uniform",
+        "falloff": "quadratic"}})
     with np.load(out / "result.npz") as npz:
         ref, se, normal = npz["reference_occlusion"], npz["reference_stderr"], npz["normal"][0]
     # same points and seed; where the normals from depth derivatives equal the face normals
@@ -179,6 +184,28 @@ def test_reference_traces_the_mesh_with_mesh_and_view(rendered, tmp_path, capsys
                          reference_stderr=np.hypot(se, direct["reference_stderr"]) * 4 / 3)
     assert c.beyond_3se < 0.02
     assert abs(c.bias) < 0.005
+
+
+def test_a_partial_reference_table_keeps_the_matching_estimand(rendered, tmp_path):
+    # bent_normal = true alone (what compare --key reference_bent_normal asks for) adds the
+    # bent normal to the estimand of the method checked, GTAO's here: cosine, its radius, no
+    # falloff; a key the table gives wins
+    from ssao_ref.cli import run_on_gbuffer
+
+    scene = ssao_ref.builtin_scene("corner")
+    gb = ssao_ref.rasterize(scene.mesh, scene.camera.resized(24, 18))
+    tables = {"gtao": {"radius": 0.3}, "reference": {"bent_normal": True, "samples": 8}}
+    r = run_on_gbuffer(gb, ["gtao", "compare"], tables)
+    used = next(run.params for run in r.report if run.name == "reference")
+    expected = ssao_ref.matching_reference(ssao_ref.GTAOParams(radius=0.3), samples=8,
+                                           bent_normal=True)
+    assert {k: used[k] for k in ("radius", "weighting", "falloff", "bent_normal", "samples")} == {
+        "radius": 0.3, "weighting": expected.weighting, "falloff": expected.falloff,
+        "bent_normal": True, "samples": 8}
+    assert "reference_bent_normal" in r.arrays
+    tables["reference"]["falloff"] = "quadratic"
+    r = run_on_gbuffer(gb, ["gtao", "compare"], tables)
+    assert next(run.params for run in r.report if run.name == "reference")["falloff"] == "quadratic"
 
 
 def _ref_params(tmp_path):

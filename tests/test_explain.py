@@ -133,6 +133,23 @@ def test_cli_explain_on_a_depth_buffer_and_its_errors(tmp_path, capsys):
     assert "needs the mesh" in capsys.readouterr().err
 
 
+def test_cli_explain_a_partial_reference_table_keeps_the_matching_estimand(tmp_path, capsys):
+    # on a depth buffer from a file, as `reference` does: the table's keys over the estimand
+    # of the method explained (HBAO with attenuation: uniform, its radius, quadratic falloff)
+    ex = Path(__file__).resolve().parents[1] / "data" / "examples" / "gl-default"
+    (tmp_path / "p.toml").write_text("[effects.hbao]\nradius = 0.4\n\n"
+                                     "[effects.reference]\nsamples = 8\n")
+    out = tmp_path / "e"
+    assert main(["explain", "--depth", f"{ex}/depth.pfm", "--kind", "window", "--camera",
+                 f"{ex}/camera.toml", "--normals", f"{ex}/normals.pfm", "--mesh",
+                 f"{ex}/mesh.ply", "--view", f"{ex}/view.toml", "--params",
+                 str(tmp_path / "p.toml"), "--pixel", "160,200", "--effects", "hbao,reference",
+                 "--quiet", "--out", str(out)]) == 0
+    used = json.loads((out / "trace.json").read_text())["params"]["reference"]
+    assert (used["samples"], used["radius"], used["weighting"], used["falloff"]) == (
+        8, 0.4, "uniform", "quadratic")
+
+
 def test_cli_explain_multilayer_on_a_scene(tmp_path, capsys):
     (tmp_path / "p.toml").write_text("[effects.hbao]\nsteps = 4\ndirections = 4\n")
     assert main(["explain", "sphere-on-plane", "--size", f"{W}x{H}", "--pixel", "24,24",
