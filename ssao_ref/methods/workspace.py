@@ -60,6 +60,7 @@ class Workspace:
         Returns
         -------
         (rows, n) ndarray
+            A view of the buffer: its contents are what the last user of the name left.
         """
         dtype = self.dtype if dtype is None else np.dtype(dtype)
         buf = self._buffers.get(name)
