@@ -356,6 +356,66 @@ def test_compare_bent_normals_zero_vectors_are_left_out():
     assert c.pixels == 0 and math.isnan(c.median_deg) and c.reference_zero == 16
 
 
+def _facing_field(shape=(40, 48), seed=5):
+    """Random unit vectors on the camera's side (+z in eye space), as bent normals are."""
+    v = _random_unit_field(shape, seed)
+    v[..., 2] = np.abs(v[..., 2]) + 0.2
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+@pytest.mark.parametrize("slip, fix", [
+    ("-z", "negate z"), ("-y", "negate y"), ("-y-z", "negate y and z"),
+    ("flipud", "flip it with np.flipud"), ("fliplr", "flip it with np.fliplr"),
+])
+def test_compare_bent_normals_names_another_view_space_or_a_flip(slip, fix):
+    from ssao_ref.oracle.metrics import BENT_CONVENTIONS, CandidateWarning, compare_bent_normals
+
+    ref = _facing_field()
+    right = _turned(ref, 2.0)  # a correct candidate: 2 degrees off everywhere
+    signs = {"-z": [1, 1, -1], "-y": [1, -1, 1], "-y-z": [1, -1, -1]}
+    if slip in signs:
+        cand = right * np.array(signs[slip], float)
+    else:
+        cand = getattr(np, slip)(right)
+    with pytest.warns(CandidateWarning, match=fix):
+        c = compare_bent_normals(cand, ref)
+    assert c.convention == slip and slip in BENT_CONVENTIONS
+    assert c.convention_rms_ratio[slip] < 0.1  # 2 degrees against tens of degrees
+    assert c.rms_deg > 20.0  # the figures are of the candidate as given
+    assert c.to_dict()["convention"] == slip
+
+
+def test_compare_bent_normals_right_or_wrong_everywhere_names_no_convention():
+    import warnings
+
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    ref = _facing_field()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        right = compare_bent_normals(_turned(ref, 2.0), ref)
+        # 179 degrees off everywhere: an axis negated fits better (about 80 degrees RMS), but
+        # it is no fit (BENT_FIT_DEG), so no fix is named
+        wrong = compare_bent_normals(_turned(_random_unit_field(), 179.0), _random_unit_field())
+    assert right.convention == "given" and min(right.convention_rms_ratio.values()) > 2.0
+    assert wrong.convention == "given" and min(wrong.convention_rms_ratio.values()) < 0.5
+
+
+def test_compare_bent_normals_names_texture_encoded_vectors():
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    ref = _facing_field((6, 7))
+    encoded = np.round((0.5 * ref + 0.5) * 255) / 255  # an RGB8 texture read back
+    with pytest.raises(ValueError, match=r"neither unit.*decode them as 2 v - 1"):
+        compare_bent_normals(encoded, ref)
+    decoded = 2 * encoded - 1
+    decoded /= np.linalg.norm(decoded, axis=-1, keepdims=True)
+    assert compare_bent_normals(decoded, ref).max_deg < 1.0
+    with pytest.raises(ValueError, match="neither unit") as exc:  # long vectors: no such hint
+        compare_bent_normals(ref * 1.5, ref)
+    assert "decode" not in str(exc.value)
+
+
 def test_compare_bent_normals_bad_input():
     from ssao_ref.oracle.metrics import UNIT_TOLERANCE, compare_bent_normals
 

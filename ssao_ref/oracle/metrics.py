@@ -44,6 +44,10 @@ Two mistakes in a candidate pass silently through an RMSE; :func:`compare` (and
   the candidate is also compared flipped, and a flip that fits clearly better (RMSE below
   :data:`FLIP_RATIO` of the as-given RMSE) is reported as its ``orientation``. Every figure is
   of the candidate as given.
+
+:func:`compare_bent_normals` does the same for bent normals in another view space's axes
+(Direct3D's +z forward, y down) or flipped (:data:`BENT_CONVENTIONS`), and names vectors
+stored as a texture's ``0.5 v + 0.5`` in its error.
 """
 
 from __future__ import annotations
@@ -64,6 +68,8 @@ __all__ = [
     "BANDS",
     "BentComparison",
     "BentFigures",
+    "BENT_CONVENTIONS",
+    "BENT_FIT_DEG",
     "UNIT_TOLERANCE",
     "compare_bent_normals",
     "compare_bent_result",
@@ -135,6 +141,37 @@ FLIP_RATIO = 0.5
 #: The orientations a candidate is tried in: as given, upside down (rows reversed,
 #: :func:`numpy.flipud`) and mirrored left-right (columns reversed, :func:`numpy.fliplr`).
 ORIENTATIONS = ("given", "flipud", "fliplr")
+
+#: The conventions candidate bent normals are tried in (:func:`compare_bent_normals`): as
+#: given; with the eye-space axes of other view spaces, ``"-z"`` (+z forward, Direct3D's
+#: left-handed view space, as XeGTAO's shaders use), ``"-y"`` (y down), ``"-y-z"`` (y down
+#: and +z forward: turned a half turn about x); and the image upside down or mirrored
+#: (``"flipud"``, ``"fliplr"``; the vectors unchanged). One fits clearly better when its RMS
+#: angle is below :data:`FLIP_RATIO` of the as-given one and below :data:`BENT_FIT_DEG`: for a
+#: correct candidate an axis negated turns a bent normal, which faces the camera, by ``2
+#: acos(|v_z|)`` or ``2 acos(|v_y|)``, tens of degrees, and a flip of the image is judged as
+#: for occlusion (:data:`FLIP_RATIO`'s argument, with the RMS angle for the RMSE). Measured
+#: on the OpenGL example (``data/examples/gl-default``, GTAO 4 x 8 against the reference's
+#: bent normal): as given 3.2 degrees RMS, every other convention 19-45x that; each of the
+#: five slips made on purpose is named, its fix at 0.02-0.05x the as-given RMS angle.
+BENT_CONVENTIONS = ("given", "-z", "-y", "-y-z", "flipud", "fliplr")
+
+#: The RMS angle (degrees) below which another convention of the candidate bent normals
+#: counts as a fit at all: a candidate that is wrong everywhere (a field turned 179 degrees)
+#: fits any axis negated better (80 degrees RMS), yet none is its fix. GTAO at its coarsest
+#: (1 slice x 2 steps) is 35 degrees RMS on the OpenGL example.
+BENT_FIT_DEG = 45.0
+
+#: Each convention's fix, for the warning.
+_BENT_FIXES = {
+    "-z": ("with z negated", "its view space looks down +z (Direct3D's): negate z"),
+    "-y": ("with y negated", "its y axis points down: negate y"),
+    "-y-z": ("with y and z negated", "its view space has y down and +z forward: negate y and z"),
+    "flipud": ("upside down", "is row 0 at the bottom (an OpenGL read-back)? flip it with "
+               "np.flipud or --flip-y"),
+    "fliplr": ("mirrored left-right", "flip it with np.fliplr"),
+}
+_BENT_SIGNS = {"-z": (1.0, 1.0, -1.0), "-y": (1.0, -1.0, 1.0), "-y-z": (1.0, -1.0, -1.0)}
 
 
 class CandidateWarning(UserWarning):
@@ -937,20 +974,34 @@ class BentComparison(BentFigures):
     candidate_zero : int
         Covered pixels with a reference direction where the candidate is the zero vector,
         left out (with a :class:`CandidateWarning`).
+    convention : str
+        One of :data:`BENT_CONVENTIONS`: ``"given"`` unless the candidate with an axis
+        negated or its image flipped fits the reference clearly better (RMS angle below
+        :data:`FLIP_RATIO` of the as-given one and below :data:`BENT_FIT_DEG`; with a
+        :class:`CandidateWarning`). The figures are always of the candidate as given.
+    convention_rms_ratio : dict of str to float
+        Every other convention: its RMS angle over the as-given RMS angle, over the compared
+        pixels (for a flip of the image: those whose mirror pixel is compared too); NaN
+        where undefined.
     """
 
     bands: dict[str, BentFigures] = field(default_factory=dict)
     angle_deg: np.ndarray | None = field(default=None, repr=False, compare=False)
     reference_zero: int = 0
     candidate_zero: int = 0
+    convention: str = "given"
+    convention_rms_ratio: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: the overall figures, ``bands`` (name -> figures), ``reference_zero`` and
-        ``candidate_zero`` (not the angle image)."""
+        """JSON-ready: the overall figures, ``bands`` (name -> figures), ``reference_zero``,
+        ``candidate_zero``, ``convention`` and ``convention_rms_ratio`` (not the angle
+        image)."""
         d = BentFigures.to_dict(self)
         d["bands"] = {name: b.to_dict() for name, b in self.bands.items()}
         d["reference_zero"] = self.reference_zero
         d["candidate_zero"] = self.candidate_zero
+        d["convention"] = self.convention
+        d["convention_rms_ratio"] = {k: json_number(v) for k, v in self.convention_rms_ratio.items()}
         return d
 
     def table(self) -> str:
@@ -994,6 +1045,19 @@ def _vector_field(value, name: str, shape=None) -> np.ndarray:
     return a.astype(np.float64)
 
 
+def _encoded_hint(v: np.ndarray) -> str:
+    """A hint when vectors look stored as a texture's ``0.5 v + 0.5``: every component in
+    ``[0, 1]`` and ``2 v - 1`` of unit length (within twice :data:`UNIT_TOLERANCE`: 8-bit
+    storage is off by up to ``2 sqrt(3) / 255 = 0.014`` once decoded)."""
+    if not v.size or v.min() < 0.0 or v.max() > 1.0:
+        return ""
+    decoded = np.sqrt(np.einsum("...k,...k->...", 2.0 * v - 1.0, 2.0 * v - 1.0))
+    if not np.all(np.abs(decoded - 1.0) <= 2.0 * UNIT_TOLERANCE):
+        return ""
+    return ("; every component lies in [0, 1] and 2 v - 1 has unit length: the vectors look "
+            "encoded as a texture's 0.5 v + 0.5, decode them as 2 v - 1")
+
+
 def _unit_field(v: np.ndarray, covered: np.ndarray, name: str):
     """Validate (finite, zero or unit within UNIT_TOLERANCE on ``covered``) and normalise:
     ``(unit vectors, zero mask)``."""
@@ -1010,7 +1074,7 @@ def _unit_field(v: np.ndarray, covered: np.ndarray, name: str):
         raise ValueError(
             f"{name} has {count} vector(s) that are neither unit (within {UNIT_TOLERANCE}) nor "
             f"zero on covered pixels; the first has length {float(length[first]):.6g} at "
-            f"{pixel_text(first)}")
+            f"{pixel_text(first)}{_encoded_hint(v[covered & ~zero])}")
     with np.errstate(invalid="ignore", divide="ignore"):
         unit = v / length[..., None]
     return unit, zero
@@ -1070,7 +1134,10 @@ def compare_bent_normals(
     -----
     CandidateWarning
         When the candidate is the zero vector on covered pixels where the reference has a
-        direction (those pixels are left out and counted in ``candidate_zero``).
+        direction (those pixels are left out and counted in ``candidate_zero``), and when it
+        fits the reference clearly better in another convention (:data:`BENT_CONVENTIONS`:
+        an axis negated, as another view space has it, or the image flipped), naming the fix
+        (``convention``).
 
     Notes
     -----
@@ -1134,9 +1201,8 @@ def compare_bent_normals(
             raise ValueError(f"stderr_deg must be finite and >= 0; {count} value(s) are not, the "
                              f"first is {se[first]!r} at {pixel_text(first)}")
     angle = np.full(shape, np.nan)
-    a, b = ref_u[compared], cand_u[compared]
-    angle[compared] = np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
-                                            np.einsum("ij,ij->i", a, b)))
+    angle[compared] = _angles_deg(ref_u[compared], cand_u[compared])
+    convention, ratios = _bent_convention(cand_u, ref_u, compared, angle)
     beyond = None if se is None else np.where(compared, angle > 3.0 * se, False)
     masks = band_masks(compared, depth=d, normal=n, view=view)
 
@@ -1150,7 +1216,54 @@ def compare_bent_normals(
         angle_deg=angle,
         reference_zero=int(np.count_nonzero(cov & ref_zero)),
         candidate_zero=int(np.count_nonzero(cand_only_zero)),
+        convention=convention,
+        convention_rms_ratio=ratios,
     )
+
+
+def _angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles in degrees between the unit rows of ``a`` and ``b`` (``atan2``: accurate near 0
+    and 180 degrees)."""
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
+                                 np.einsum("ij,ij->i", a, b)))
+
+
+def _rms(x: np.ndarray) -> float:
+    return math.sqrt(float(np.mean(x * x))) if x.size else math.nan
+
+
+def _bent_convention(cand_u, ref_u, compared, angle) -> tuple[str, dict[str, float]]:
+    """The candidate bent normals' convention (:data:`BENT_CONVENTIONS`) and every other
+    convention's RMS angle over the as-given one; a one-line :class:`CandidateWarning` when
+    one fits clearly better (:data:`FLIP_RATIO`)."""
+    ratios: dict[str, float] = {}
+    rms: dict[str, tuple[float, float]] = {}
+    given = _rms(angle[compared])
+    a = ref_u[compared]
+    for name, signs in _BENT_SIGNS.items():
+        other = _rms(_angles_deg(a, cand_u[compared] * np.array(signs)))
+        rms[name] = (other, given)
+        ratios[name] = other / given if given > 0 else math.nan
+    for name, flip in (("flipud", np.flipud), ("fliplr", np.fliplr)):
+        both = compared & flip(compared)
+        if not both.any():
+            ratios[name] = math.nan
+            continue
+        as_given = _rms(angle[both])
+        other = _rms(_angles_deg(ref_u[both], flip(cand_u)[both]))
+        rms[name] = (other, as_given)
+        ratios[name] = other / as_given if as_given > 0 else math.nan
+    fits = [n for n in BENT_CONVENTIONS[1:]  # NaN compares False
+            if ratios[n] < FLIP_RATIO and rms[n][0] < BENT_FIT_DEG]
+    if not fits:
+        return "given", ratios
+    best = min(fits, key=ratios.__getitem__)
+    other, as_given = rms[best]
+    how, fix = _BENT_FIXES[best]
+    warnings.warn(
+        f"candidate bent normals fit the reference clearly better {how} (RMS angle "
+        f"{other:.3g} deg, {as_given:.3g} deg as given): {fix}", CandidateWarning, stacklevel=3)
+    return best, ratios
 
 
 def compare_bent_result(values, *, layer: int | None = None) -> dict[str, BentComparison]:
