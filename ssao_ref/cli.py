@@ -289,9 +289,10 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     ``hbao``, ``gtao``, ``hbao_plus`` (for HBAO: uniform weighting, the same radius, quadratic
     falloff with attenuation; for GTAO: cosine weighting): the estimand the method's formula
     integrates. An ``[effects.reference]`` table sets the keys it gives and keeps the others
-    (``bent_normal = true`` alone adds the bent normal to the same estimand). What a method converges to is
-    its own limit (the ``NAME_limit`` effect); ``NAME_limit`` and ``NAME_spread`` take the
-    ``[effects.NAME]`` table's settings unless they have tables of their own.
+    (``bent_normal = true`` alone adds the bent normal to the same estimand). What a method
+    converges to is its own limit (the ``NAME_limit`` effect); ``NAME_limit`` and
+    ``NAME_spread`` take the ``[effects.NAME]`` table's settings unless they have tables of
+    their own.
 
     Examples
     --------
