@@ -457,3 +457,40 @@ def test_reference_with_bent_normals_then_compare_a_bent_normal_image_in_degrees
     assert 0 < data["median_deg"] <= 10.0 + 1e-6
     assert main(["compare", str(tmp_path / "turned.npy"), *args, "--tolerance", "0.5"]) == 1
     assert "RMS angle" in capsys.readouterr().err
+
+
+def test_bent_normal_conventions_on_the_opengl_example(tmp_path):
+    # BENT_CONVENTIONS' figures: GTAO 4 x 8 on the OpenGL example against the reference's bent
+    # normal at 64 rays: as given the other conventions are 13-32x worse (checked against 5x:
+    # the figures move with the reference's noise), each slip is named and its fix is at
+    # 0.03-0.08x (checked against 0.1, far below FLIP_RATIO)
+    import warnings
+    from pathlib import Path
+
+    from ssao_ref.oracle.metrics import CandidateWarning, compare_bent_normals
+
+    ex = Path(__file__).resolve().parents[1] / "data" / "examples" / "gl-default"
+    (tmp_path / "p.toml").write_text("[effects.gtao]\nradius = 0.5\nslices = 4\nsteps = 8\n"
+                                     "seed = 11\n\n[effects.reference]\nbent_normal = true\n"
+                                     "samples = 64\n")
+    assert main(["reference", "--depth", f"{ex}/depth.pfm", "--kind", "window", "--normals",
+                 f"{ex}/normals.pfm", "--camera", f"{ex}/camera.toml", "--mesh",
+                 f"{ex}/mesh.ply", "--view", f"{ex}/view.toml", "--params",
+                 str(tmp_path / "p.toml"), "--effects", "reference,gtao", "--quiet",
+                 "--out", str(tmp_path / "ref")]) == 0
+    with np.load(tmp_path / "ref" / "result.npz") as npz:
+        ref, cand, depth = npz["reference_bent_normal"], npz["gtao_bent_normal"], npz["depth"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CandidateWarning)  # zero vectors (fully occluded)
+        given = compare_bent_normals(cand, ref, depth=depth)
+    assert given.convention == "given" and given.rms_deg < 10.0
+    assert min(given.convention_rms_ratio.values()) > 5.0
+    slips = {"-z": cand * [1, 1, -1], "-y": cand * [1, -1, 1], "-y-z": cand * [1, -1, -1],
+             "flipud": np.flipud(cand), "fliplr": np.fliplr(cand)}
+    for name, slipped in slips.items():
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            c = compare_bent_normals(slipped, ref, depth=depth)
+        assert c.convention == name, (name, c.convention_rms_ratio)
+        assert c.convention_rms_ratio[name] < 0.1
+        assert any("clearly better" in str(w.message) for w in caught)

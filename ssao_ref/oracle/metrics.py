@@ -152,14 +152,17 @@ ORIENTATIONS = ("given", "flipud", "fliplr")
 #: acos(|v_z|)`` or ``2 acos(|v_y|)``, tens of degrees, and a flip of the image is judged as
 #: for occlusion (:data:`FLIP_RATIO`'s argument, with the RMS angle for the RMSE). Measured
 #: on the OpenGL example (``data/examples/gl-default``, GTAO 4 x 8 against the reference's
-#: bent normal): as given 3.2 degrees RMS, every other convention 19-45x that; each of the
-#: five slips made on purpose is named, its fix at 0.02-0.05x the as-given RMS angle.
+#: bent normal at 64 rays, ``tests/test_cli_oracle.py::
+#: test_bent_normal_conventions_on_the_opengl_example``): as given 4.5 degrees RMS, every
+#: other convention 13-32x that; each of the five slips made on purpose is named, its fix at
+#: 0.03-0.08x the as-given RMS angle.
 BENT_CONVENTIONS = ("given", "-z", "-y", "-y-z", "flipud", "fliplr")
 
 #: The RMS angle (degrees) below which another convention of the candidate bent normals
 #: counts as a fit at all: a candidate that is wrong everywhere (a field turned 179 degrees)
 #: fits any axis negated better (80 degrees RMS), yet none is its fix. GTAO at its coarsest
-#: (1 slice x 2 steps) is 35 degrees RMS on the OpenGL example.
+#: (1 slice x 2 steps) is 35 degrees RMS on the OpenGL example (``ssao-ref compare
+#: --key reference_bent_normal`` against the reference's bent normal at 256 rays).
 BENT_FIT_DEG = 45.0
 
 #: Each convention's fix, for the warning.
