@@ -206,11 +206,43 @@ def _render(args) -> int:
         for run in result.report:
             print(f"  {run.name:<16} {run.seconds * 1e3:9.1f} ms  {run.params}")
         if "compare" in result.values:  # the verdict of every occlusion output
+            estimands = _own_estimands(result)
             for name, comparison in result.values["compare"].comparisons.items():
                 print(f"{name} against the reference:")
+                if name in estimands:
+                    print(f"  note: this reference is not {name}'s own estimand "
+                          f"({estimands[name]}: matching_reference); the figures include the "
+                          f"gap between the two")
                 print("  " + comparison.table().replace("\n", "\n  "))
         print(f"wrote {len(written)} files to {args.out}")
     return 0
+
+
+def _own_estimands(result) -> dict[str, str]:
+    """The compared methods (``hbao``, ``gtao``, ``hbao_plus`` and their limits) whose own
+    estimand (:func:`ssao_ref.matching_reference`) the render's reference is not: name -> that
+    estimand in words."""
+    from .methods.gtao import GTAOParams
+    from .methods.hbao import HBAOParams
+    from .methods.hbao_plus import HBAOPlusParams
+    from .oracle.metrics import matching_reference
+    from .pipeline.graph import make_params
+
+    runs = {run.name: run.params for run in result.report}
+    ref = runs.get("reference")
+    if ref is None:
+        return {}
+    out = {}
+    for method, cls in (("hbao", HBAOParams), ("gtao", GTAOParams), ("hbao_plus", HBAOPlusParams)):
+        for name in (method, f"{method}_limit"):
+            if name not in runs:
+                continue
+            fields = {f: runs[name][f] for f in cls.__dataclass_fields__ if f in runs[name]}
+            own = matching_reference(make_params(cls, fields, f"effects.{name}"))
+            if (own.weighting, own.radius, own.falloff) != (
+                    ref["weighting"], float(ref["radius"]), ref["falloff"]):
+                out[name] = f"{own.weighting}, radius {own.radius:g}, falloff {own.falloff}"
+    return out
 
 
 def _effect_list(text: str, option: str) -> list[str]:

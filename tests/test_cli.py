@@ -115,3 +115,18 @@ def test_render_prints_the_verdict_when_the_scene_asks_for_compare(tmp_path, cap
     for name in ("hbao", "blur", "dual_resolution"):
         assert f"{name} against the reference:" in out
     assert "interior" in out and "rmse" in out
+    # its reference is HBAO's own estimand (uniform, R 0.5, quadratic): no note
+    assert "own estimand" not in out
+
+
+def test_render_notes_a_reference_that_is_not_a_methods_own_estimand(tmp_path, capsys):
+    # sphere-on-plane declares no [effects.reference]: the reference is ReferenceParams'
+    # default (cosine, unlimited radius), which is neither GTAO's estimand (radius 0.5) nor
+    # HBAO's (uniform, quadratic)
+    code = main(["render", "sphere-on-plane", "--size", "32x24", "--effects",
+                 "reference,hbao,gtao,compare", "--out", str(tmp_path / "o")])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert ("note: this reference is not gtao's own estimand (cosine, radius 0.5, falloff "
+            "none: matching_reference)") in out
+    assert "not hbao's own estimand (uniform, radius 0.5, falloff quadratic" in out
