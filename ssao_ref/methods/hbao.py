@@ -937,9 +937,9 @@ class _Front:
     :attr:`v` (``(slots, lanes)``), in no particular order; the entries after them are stale
     (states of earlier locations or directions, or states that went) and are masked by
     ``count`` where they are read. :attr:`hmin` is each lane's lowest horizon and :attr:`vmax`
-    its largest ``WAO``. The arrays live in the kernel's workspace and grow (doubling their slots) when a
-    lane needs more states; ``ws.front_slots`` keeps the size for the next chunk of the same
-    :func:`hbao` call. A row is set (``h = inf``, ``v = -inf``: a state that never wins) only
+    its largest ``WAO``. The arrays live in the kernel's workspace and grow (doubling their
+    slots) when a lane needs more states; the next chunk of the same :func:`hbao` call starts
+    with the slots the workspace's buffer already holds. A row is set (``h = inf``, ``v = -inf``: a state that never wins) only
     when a lane's count first reaches it (:meth:`ready`), so a stale entry is a state of an
     earlier location, a value written for a state that went, or that fill, never the
     workspace's uninitialised memory (a stale ``h`` of ``-inf`` would turn a masked ``WAO`` of
@@ -953,7 +953,8 @@ class _Front:
         self.hmin, self.vmax = (ws.array(k, 1, self.lanes)[0]
                                 for k in ("front_hmin", "front_vmax"))
         self.slots, self.used, self.filled = 0, 0, 0
-        self.grow(max(getattr(ws, "front_slots", 0), slots))
+        # the slots the buffer holds (it is whole rows of n_max: grow's request fits it)
+        self.grow(max(ws.allocated("front_h") // self.lanes, slots))
 
     def grow(self, slots: int) -> None:
         """Room for at least ``slots`` states per lane, the rows set so far kept."""
@@ -966,7 +967,7 @@ class _Front:
         self.h, self.v = (self.ws.array(k, -(-slots * self.lanes // n), n).reshape(-1)
                           [:slots * self.lanes].reshape(slots, self.lanes)
                           for k in ("front_h", "front_v"))
-        self.slots = self.ws.front_slots = slots
+        self.slots = slots
         if kept:
             self.h[:f], self.v[:f] = kept
 

@@ -43,6 +43,23 @@ class Workspace:
         self.n_max, self.dtype, self.min_rows = n_max, np.dtype(dtype), min_rows
         self._buffers: dict[str, np.ndarray] = {}
 
+    def allocated(self, name: str) -> int:
+        """Elements allocated for ``name`` so far (0 before its first :meth:`array`): what a
+        kernel that sizes a buffer by its own rule can reuse in its next chunk.
+
+        Parameters
+        ----------
+        name : str
+            The buffer.
+
+        Returns
+        -------
+        int
+            Its size in elements.
+        """
+        buf = self._buffers.get(name)
+        return 0 if buf is None else buf.size
+
     def array(self, name: str, rows: int, n: int, dtype=None) -> np.ndarray:
         """A contiguous ``(rows, n)`` view of the buffer ``name`` (uninitialised contents).
 
