@@ -222,23 +222,25 @@ def _own_estimands(result) -> dict[str, str]:
     """The compared methods (``hbao``, ``gtao``, ``hbao_plus`` and their limits) whose own
     estimand (:func:`ssao_ref.matching_reference`) the render's reference is not: name -> that
     estimand in words."""
-    from .methods.gtao import GTAOParams
-    from .methods.hbao import HBAOParams
-    from .methods.hbao_plus import HBAOPlusParams
+    import dataclasses
+
     from .oracle.metrics import matching_reference
     from .pipeline.graph import make_params
+    from .pipeline.stages import PIPELINE
 
     runs = {run.name: run.params for run in result.report}
     ref = runs.get("reference")
     if ref is None:
         return {}
     out = {}
-    for method, cls in (("hbao", HBAOParams), ("gtao", GTAOParams), ("hbao_plus", HBAOPlusParams)):
+    for method in METHOD_EFFECTS:
+        cls = PIPELINE.get(method).params
         for name in (method, f"{method}_limit"):
             if name not in runs:
                 continue
-            fields = {f: runs[name][f] for f in cls.__dataclass_fields__ if f in runs[name]}
-            own = matching_reference(make_params(cls, fields, f"effects.{name}"))
+            known = {f.name: runs[name][f.name] for f in dataclasses.fields(cls)
+                     if f.name in runs[name]}
+            own = matching_reference(make_params(cls, known, f"effects.{name}"))
             if (own.weighting, own.radius, own.falloff) != (
                     ref["weighting"], float(ref["radius"]), ref["falloff"]):
                 out[name] = f"{own.weighting}, radius {own.radius:g}, falloff {own.falloff}"
