@@ -4,6 +4,7 @@ import csv
 import io
 import json
 import math
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -287,7 +288,8 @@ def test_quick_limits_pass_their_check(quick):
     for scene in data["scenes"].values():
         assert scene["limits"]
         for lim in scene["limits"]:
-            layers = 2 if "layers 2" in lim["key"] else 1  # (2, 3, 4 share their levels)
+            sampled = re.search(r"layers (\d+)", lim["key"])  # _key_text's "layers K"
+            layers = int(sampled.group(1)) if sampled else 1
             level, check, top = study.limit_levels(layers)
             doublings = round(math.log2(lim["directions"] / level))
             assert lim["directions"] == level * 2**doublings <= top, lim
