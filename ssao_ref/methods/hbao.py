@@ -356,8 +356,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     with the steps: every location can add up to ``layers`` states that no other dominates
     (``1 + steps layers`` at most; on cornell-box at 4, 8, 16 steps a lane keeps 1.19, 1.32,
     1.59 states on average and up to 8, 15, 29), so the cost cannot be flat in steps (3 layers
-    at 4, 8, 16 steps: 2.3x, 2.9x, 4.2x on default, 3.0x, 3.8x, 5.7x on cornell-box;
-    ``--steps``). Without attenuation a state hardly ever dominates another (a choice's WAO
+    at 4, 8, 16 steps: 2.3x, 2.8-2.9x, 3.8-4.2x on default, 3.0-3.1x, 3.7-3.8x, 5.4-5.7x on
+    cornell-box; two runs of ``--steps 4,8,16``). Without attenuation a state hardly ever dominates another (a choice's WAO
     is its horizon, up to rounding), so up to every state that can still stay is kept (``1 +
     k layers``); with the default bias few samples rise and the cost is about the same
     (default: 2.8x, 2.6x, 3.7x; ``--no-attenuation``).
