@@ -194,6 +194,12 @@ def test_window_depth_read_as_linear_is_caught_with_the_fix():
     # otherwise values all in [0.5, 1] for a camera reaching far: a warning names the fix
     with pytest.warns(DepthKindWarning, match="is it window depth"):
         gbuffer_from_depth(linear_win, cam, kind="linear")
+    # the buffer as read back: empty pixels at the clear value 1.0, which a linear read counts
+    # as covered at depth 1; the warning still fires and says so
+    cleared = win.copy()
+    cleared[:, :6] = 1.0  # a strip of background, cleared to 1.0
+    with pytest.warns(DepthKindWarning, match=r"and 216 at exactly 1\.0 .*kind='window'"):
+        gbuffer_from_depth(cleared, cam, kind="linear")
     with warnings.catch_warnings():  # the real linear depth: no warning
         warnings.simplefilter("error")
         gbuffer_from_depth(gb.depth[0], cam, kind="linear")

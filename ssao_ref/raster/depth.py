@@ -47,7 +47,9 @@ _REL_SLACK = 1e-6
 #: A linear buffer whose covered values all lie in [0.5, 1), not all equal (a plane), with a
 #: median of at least 0.9, for a camera reaching at least 4 units, looks like window depth:
 #: that is above 0.5 beyond twice the near distance and above 0.9 beyond ten times it, where
-#: most of a scene lies.
+#: most of a scene lies. Values of exactly 1.0 are left out of the test: they are what a
+#: window depth buffer is cleared to (its empty pixels), which a linear read counts as
+#: covered at depth 1.
 _WINDOW_LIKE = (0.5, 0.9, 4.0)
 
 
@@ -145,11 +147,15 @@ def _linear_checks(z, d, camera, kind, empty):
             f"(near={n:g}), the first is {d[first]!r} at index {first}{hint}"
         )
     zc = z[finite]
+    cleared = int(np.count_nonzero(zc == 1.0))  # a window buffer's clear value, if it is one
+    zc = zc[zc != 1.0] if cleared else zc
     if (zc.size and zc.min() >= _WINDOW_LIKE[0] and zc.max() < 1.0 and zc.max() > zc.min()
             and np.median(zc) >= _WINDOW_LIKE[1] and f >= _WINDOW_LIKE[2]):
+        also = (f" and {cleared} at exactly 1.0 (a window buffer's clear value, counted here "
+                "as covered at depth 1)" if cleared else "")
         warnings.warn(
             f"depth of kind {kind!r}: every covered pixel lies in [{zc.min():.3g}, "
-            f"{zc.max():.3g}] while the camera reaches {f:g}: is it window depth? pass "
+            f"{zc.max():.3g}]{also} while the camera reaches {f:g}: is it window depth? pass "
             "kind='window' (on the command line --kind window)",
             DepthKindWarning,
             stacklevel=4,
