@@ -376,6 +376,26 @@ def test_compare_flags_a_flipped_candidate_and_not_a_correct_one(gb):
     assert json.loads(json.dumps(c_ud.to_dict()))["orientation"] == "flipud"
 
 
+def test_a_candidate_read_the_wrong_way_round_is_named_and_a_correct_one_is_not(gb, spread):
+    # occlusion handed over where visibility is expected (the default) and the reverse
+    ref = hbao(gb, seed=0)
+    occ = hbao(gb, seed=1)  # correct: another pattern
+    with _no_candidate_warning():
+        c = compare(occ, ref, depth=gb.depth, candidate_is="occlusion")
+        v = same_method_verdict(1.0 - occ, spread)
+    # a correct candidate fits far worse swapped: D = RMS(1 - 2 ref) against its own error
+    assert c.swap_rmse_ratio > 1.0 and v.swap_rmse_ratio > 1.0
+    with pytest.warns(CandidateWarning, match=r"read as occlusion.*--candidate-is occlusion"):
+        cs = compare(occ, ref, depth=gb.depth)  # occlusion read as visibility
+    assert cs.swap_rmse_ratio < FLIP_RATIO
+    assert json.loads(json.dumps(cs.to_dict()))["swap_rmse_ratio"] == cs.swap_rmse_ratio
+    with pytest.warns(CandidateWarning, match=r"read as visibility.*--candidate-is visibility"):
+        vs = same_method_verdict(1.0 - occ, spread, candidate_is="occlusion")
+    assert not vs.consistent and vs.swap_rmse_ratio < FLIP_RATIO
+    assert "it fits better read as visibility" in vs.summary()
+    assert vs.to_dict()["swap_rmse_ratio"] == vs.swap_rmse_ratio
+
+
 def test_compare_mirror_of_a_symmetric_scene_does_not_warn():
     # `corner` is left-right symmetric: a candidate and its mirror image fit equally (measured
     # flipped/given ratios 0.93-1.07 for seeds 1..4, either side of 1), so neither may warn;

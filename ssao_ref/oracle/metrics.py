@@ -34,7 +34,7 @@ band (and every pixel counts as covered), without ``normal`` no grazing band.
 
 Candidate slips
 ---------------
-Two mistakes in a candidate pass silently through an RMSE; :func:`compare` (and
+Three mistakes in a candidate pass silently through an RMSE; :func:`compare` (and
 :func:`ssao_ref.oracle.verdict.same_method_verdict`) make them loud with a one-line
 :class:`CandidateWarning` and record them in the result:
 
@@ -43,7 +43,11 @@ Two mistakes in a candidate pass silently through an RMSE; :func:`compare` (and
 - a candidate upside down (an OpenGL read-back, row 0 at the bottom) or mirrored left-right:
   the candidate is also compared flipped, and a flip that fits clearly better (RMSE below
   :data:`FLIP_RATIO` of the as-given RMSE) is reported as its ``orientation``. Every figure is
-  of the candidate as given.
+  of the candidate as given;
+- a candidate read the wrong way round: occlusion given where visibility is expected (the
+  default, ``candidate_is="visibility"``) or the other way: the candidate is also compared
+  as ``1 - value``, and a fit clearly better that way (by :data:`FLIP_RATIO` again) names
+  the other ``candidate_is`` (``swap_rmse_ratio``; ``reading_check``).
 
 :func:`compare_bent_normals` does the same for bent normals in another view space's axes
 (Direct3D's +z forward, y down) or flipped (:data:`BENT_CONVENTIONS`), and names vectors
@@ -92,6 +96,7 @@ __all__ = [
     "json_number",
     "matching_reference",
     "orientation_check",
+    "reading_check",
     "pixel_text",
     "range_slips",
 ]
@@ -254,6 +259,10 @@ class Comparison(Figures):
         ``"flipud"`` and ``"fliplr"``: the flipped candidate's RMSE over the as-given RMSE,
         both over the covered pixels whose mirror pixel is covered too (NaN when the as-given
         RMSE is 0 there or no such pixel exists).
+    swap_rmse_ratio : float
+        The RMSE of the candidate read the other way round (``1 - value``: occlusion taken for
+        visibility or the reverse) over the as-given RMSE (NaN when the as-given RMSE is 0);
+        below :data:`FLIP_RATIO` a :class:`CandidateWarning` names the other ``candidate_is``.
     """
 
     bands: dict[str, Figures] = field(default_factory=dict)
@@ -264,15 +273,17 @@ class Comparison(Figures):
     out_of_range_fraction: float = 0.0
     orientation: str = "given"
     flip_rmse_ratio: dict[str, float] = field(default_factory=dict)
+    swap_rmse_ratio: float = math.nan
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the overall figures, ``candidate_is``, ``bands`` (name -> figures), and
         the slips: ``below_0``, ``above_1``, ``out_of_range``, ``out_of_range_fraction``,
-        ``orientation`` and ``flip_rmse_ratio``."""
+        ``orientation``, ``flip_rmse_ratio`` and ``swap_rmse_ratio``."""
         d = Figures.to_dict(self)
         d["candidate_is"] = self.candidate_is
         d["bands"] = {name: b.to_dict() for name, b in self.bands.items()}
-        for name in ("below_0", "above_1", "out_of_range", "out_of_range_fraction", "orientation"):
+        for name in ("below_0", "above_1", "out_of_range", "out_of_range_fraction", "orientation",
+                     "swap_rmse_ratio"):
             d[name] = json_number(getattr(self, name))
         d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
         return d
@@ -614,6 +625,56 @@ def orientation_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, wha
     return best, ratios
 
 
+def reading_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str,
+                  candidate_is: str, *, stacklevel: int) -> float:
+    """The RMSE of the candidate read the other way round over the as-given RMSE; a one-line
+    :class:`CandidateWarning` naming the other ``candidate_is`` when it fits clearly better.
+
+    Read the other way, the candidate's occlusion is ``1 - occ``. The test is
+    :data:`FLIP_RATIO`'s, with ``D`` the RMS of ``1 - 2 ref`` (the reference against its own
+    swap): a candidate read the right way with errors of RMS ``e`` gives about ``sqrt(D^2 +
+    e^2) / e >= 1``, one read the wrong way ``e / sqrt(D^2 + e^2)``, below 1/2 once ``D >
+    sqrt(3) e``. Only where the reference is near 1/2 everywhere (``D`` small) do both fit alike,
+    and nothing is said.
+
+    Parameters
+    ----------
+    occ : (H, W) float array
+        The candidate's occlusion as read, finite on ``covered``.
+    ref : (H, W) float array
+        The reference (or the spread's mean), finite on ``covered``.
+    covered : (H, W) bool array
+        The covered pixels.
+    what : str
+        What ``ref`` is, for the warning (``"reference"``).
+    candidate_is : {"visibility", "occlusion"}
+        How the candidate was read.
+    stacklevel : int
+        The warning's stack level.
+
+    Returns
+    -------
+    float
+        The ratio (NaN when the as-given RMSE is 0 or nothing is covered).
+    """
+    if not covered.any():
+        return math.nan
+    o, r = occ[covered], ref[covered]
+    given = math.sqrt(float(np.mean((o - r) ** 2)))
+    swapped = math.sqrt(float(np.mean((1.0 - o - r) ** 2)))
+    ratio = swapped / given if given > 0 else math.nan
+    if ratio < FLIP_RATIO:  # NaN compares False
+        other = "occlusion" if candidate_is == "visibility" else "visibility"
+        warnings.warn(
+            f"candidate fits the {what} clearly better read as {other} (RMSE {swapped:.4g} "
+            f"read as {other}, {given:.4g} as {candidate_is}): is it {other} rather than "
+            f"{candidate_is}? pass candidate_is={other!r} (on the command line --candidate-is "
+            f"{other})",
+            CandidateWarning, stacklevel=stacklevel,
+        )
+    return ratio
+
+
 def compare(
     candidate,
     reference,
@@ -735,6 +796,7 @@ def compare(
     below_0, above_1 = range_slips(cand, covered, candidate_is, stacklevel=3)
     occ = 1.0 - cand if candidate_is == "visibility" else cand
     orientation, flip_ratio = orientation_check(occ, ref, covered, "reference", stacklevel=3)
+    swap_ratio = reading_check(occ, ref, covered, "reference", candidate_is, stacklevel=3)
     err_img = occ - ref
     beyond_img = None if se is None else np.abs(err_img) > 3.0 * se
     masks = band_masks(covered, depth=d, normal=n, view=view)
@@ -753,6 +815,7 @@ def compare(
         out_of_range_fraction=(below_0 + above_1) / overall.pixels if overall.pixels else 0.0,
         orientation=orientation,
         flip_rmse_ratio=flip_ratio,
+        swap_rmse_ratio=swap_ratio,
     )
 
 

@@ -51,6 +51,7 @@ from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
 from ..raster.gbuffer import GBuffer
 from .metrics import (
     CANDIDATE_IS,
+    FLIP_RATIO,
     RANGE_TOLERANCE,
     as_image,
     band_masks,
@@ -59,6 +60,7 @@ from .metrics import (
     orientation_check,
     pixel_text,
     range_slips,
+    reading_check,
 )
 
 __all__ = [
@@ -826,6 +828,8 @@ class Verdict:
         As :class:`~ssao_ref.Comparison`, against the spread's mean.
     flip_rmse_ratio : dict of str to float
         As :class:`~ssao_ref.Comparison`.
+    swap_rmse_ratio : float
+        As :class:`~ssao_ref.Comparison`, against the spread's mean.
     beyond_mask : (H, W) bool
         The pixels beyond (for a picture of where the candidate departs; not in
         :meth:`to_dict`).
@@ -852,6 +856,7 @@ class Verdict:
     out_of_range_fraction: float
     orientation: str
     flip_rmse_ratio: dict[str, float] = field(default_factory=dict)
+    swap_rmse_ratio: float = math.nan
     beyond_mask: np.ndarray | None = None
     method: str = "hbao"
 
@@ -881,7 +886,7 @@ class Verdict:
         for name in ("seeds", "candidate_is", "allowance", "quantisation_step", "false_alarm",
                      "test_level", "pixel_probability", "fraction_critical", "bias_critical",
                      "below_0", "above_1", "out_of_range", "out_of_range_fraction",
-                     "orientation"):
+                     "orientation", "swap_rmse_ratio"):
             d[name] = json_number(getattr(self, name))
         d["sigmas"] = SIGMAS
         d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
@@ -904,6 +909,9 @@ class Verdict:
         notes = self.failures()
         if self.orientation != "given":
             notes.append(f"it fits better {self.orientation}")
+        if self.swap_rmse_ratio < FLIP_RATIO:
+            other = "occlusion" if self.candidate_is == "visibility" else "visibility"
+            notes.append(f"it fits better read as {other}")
         if self.out_of_range:
             notes.append(f"{self.out_of_range} value(s) outside [0, 1]")
         return line + ("; " + "; ".join(notes) if notes else "")
@@ -913,22 +921,25 @@ class Verdict:
         beyond and its allowed value, the bias, its error bar and limit, the bias in error bars
         (``t``), and whether the group passes."""
         head = (f"{'pixels':<10}{'count':>8}{'beyond':>9}{'allowed':>9}{'bias':>11}"
-                f"{'error':>10}{'limit':>10}{'t':>8}  ok")
+                f"{'error':>10}{'limit':>10}{'t':>10}  ok")
         rows = [head]
         for name, g in self.groups().items():
             if g.pixels == 0:
-                rows.append(f"{name:<10}{0:>8d}" + "".join(f"{'-':>{w}}" for w in (9, 9, 11, 10, 10, 8)))
+                rows.append(f"{name:<10}{0:>8d}" + "".join(f"{'-':>{w}}" for w in (9, 9, 11, 10, 10, 10)))
                 continue
             ok = "yes" if g.consistent else "NO"
             limit = f"{g.bias_limit:.2e}" if g.bias_tested else "untested"
             rows.append(f"{name:<10}{g.pixels:>8d}{g.beyond_fraction:>9.2%}{g.allowed_fraction:>9.2%}"
                         f"{g.bias:>+11.3e}{g.bias_error:>10.2e}{limit:>10}"
-                        f"{_sigmas(g.bias_sigmas):>8}  {ok}")
+                        f"{_sigmas(g.bias_sigmas):>10}  {ok}")
         return "\n".join(rows)
 
 
 def _sigmas(v: float) -> str:
-    return "nan" if math.isnan(v) else ("inf" if math.isinf(v) else f"{v:+.2f}")
+    """A bias in error bars, at most 9 characters (a wrong shader's are in the thousands)."""
+    if math.isnan(v) or math.isinf(v):
+        return f"{v:+}".replace("+nan", "nan")
+    return f"{v:+.2f}" if abs(v) < 1e5 else f"{v:+.2e}"
 
 
 def _seed_beyond_counts(wide, mean, sd, covered, masks, allowance) -> np.ndarray | None:
@@ -1148,6 +1159,8 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
     orientation, flip_ratio = orientation_check(occ, mean, covered,
                                                  f"{METHODS[spread.method].title} mean",
                                                  stacklevel=3)
+    swap_ratio = reading_check(occ, mean, covered, f"{METHODS[spread.method].title} mean",
+                               candidate_is, stacklevel=3)
     dev = np.where(covered, occ - mean, 0.0)
     beyond = covered & (np.abs(dev) > SIGMAS * math.sqrt(1.0 + 1.0 / N) * sd + allowance)
     masks = {"all": covered, **band_masks(covered, depth=d, normal=n, view=view)}
@@ -1198,5 +1211,6 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
         allowance=allowance, quantisation_step=step, false_alarm=false_alarm, test_level=level,
         pixel_probability=p, fraction_critical=t_one, bias_critical=t_two, below_0=below_0, above_1=above_1, out_of_range=out,
         out_of_range_fraction=out / overall.pixels if overall.pixels else 0.0,
-        orientation=orientation, flip_rmse_ratio=flip_ratio, beyond_mask=beyond,
+        orientation=orientation, flip_rmse_ratio=flip_ratio, swap_rmse_ratio=swap_ratio,
+        beyond_mask=beyond,
     )
