@@ -796,6 +796,7 @@ def _compare(args) -> int:
     from .oracle.buffers import read_ao
     from .oracle.metrics import compare
     from .oracle.output import save_comparison
+    from .reference.estimator import MOSTLY_MISMATCHED, SurfaceMismatchWarning
 
     tol = _parse_tolerance(args.tolerance)
     if args.candidate_is not in ("visibility", "occlusion"):
@@ -838,7 +839,20 @@ def _compare(args) -> int:
     except ValueError as exc:
         raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{args.key}]: {exc}") from None
     if result.pixels == 0:
+        if left_out:
+            raise ValueError(
+                f"--reference {str(ref_path)!r}: all {left_out} covered pixel(s) are left out, "
+                "their depth matches no mesh surface (reference_mismatch): the depth buffer "
+                "given to `ssao-ref reference` was read or rendered otherwise than described "
+                "(its warning names the likely cause)")
         raise ValueError(f"--reference {str(ref_path)!r} has no covered pixel to compare")
+    if left_out > MOSTLY_MISMATCHED * (left_out + result.pixels):
+        warnings.warn(
+            f"compare: {left_out} of {left_out + result.pixels} covered pixel(s) are left out, "
+            f"their depth matches no mesh surface (reference_mismatch); the figures are over the "
+            f"{result.pixels} others only: the depth buffer given to `ssao-ref reference` was "
+            "read or rendered otherwise than described (its warning names the likely cause)",
+            SurfaceMismatchWarning, stacklevel=2)
     passed = tol is None or result.rmse <= tol
     if args.out:
         if depth is None:

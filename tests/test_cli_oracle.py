@@ -186,6 +186,40 @@ def test_reference_traces_the_mesh_with_mesh_and_view(rendered, tmp_path, capsys
     assert abs(c.bias) < 0.005
 
 
+def test_a_depth_buffer_off_the_mesh_is_named_by_reference_and_compare(rendered, tmp_path, capsys):
+    # the view pose 0.3 units behind the renderer's: no pixel's depth lies on the mesh
+    scene = ssao_ref.builtin_scene("corner")
+    cam = scene.camera.resized(W, H)
+    mesh_path = tmp_path / "corner.ply"
+    scene.mesh.export(mesh_path)
+    pose = cam.world_from_eye.copy()
+    pose[:3, 3] += 0.3 * pose[:3, 2]  # along the eye's +z: away from what it looks at
+    (tmp_path / "view.json").write_text(json.dumps({"world_from_eye": pose.tolist()}))
+    out = tmp_path / "out"
+    assert main(["reference", "--depth", str(rendered / "result.npz"), "--camera",
+                 str(_camera_file(tmp_path, scene)), "--mesh", str(mesh_path), "--view",
+                 str(tmp_path / "view.json"), "--params", str(_ref_params(tmp_path)),
+                 "--effects", "reference", "--out", str(out), "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "With most of the buffer off the mesh" in err and "the view pose (--view)" in err
+    with np.load(out / "result.npz") as npz:
+        covered = int(np.isfinite(npz["depth"]).sum())
+        cand = 1.0 - npz["reference_occlusion"]
+        assert int(npz["reference_mismatch"].sum()) == covered
+    np.save(tmp_path / "cand.npy", cand)
+    assert main(["compare", str(tmp_path / "cand.npy"), "--reference", str(out)]) == 2
+    _one_error_line(capsys, f"all {covered} covered pixel(s) are left out")
+    # most but not all left out: the figures come with a warning over how few pixels they are
+    with np.load(out / "result.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    keep = np.flatnonzero(arrays["reference_mismatch"].ravel())[:100]
+    arrays["reference_mismatch"].ravel()[keep] = False
+    np.savez(tmp_path / "most.npz", **arrays)
+    assert main(["compare", str(tmp_path / "cand.npy"), "--reference",
+                 str(tmp_path / "most.npz")]) == 0
+    assert (f"{covered - 100} of {covered} covered pixel(s) are left out" in capsys.readouterr().err)
+
+
 def test_a_partial_reference_table_keeps_the_matching_estimand(rendered, tmp_path):
     # bent_normal = true alone (what compare --key reference_bent_normal asks for) adds the
     # bent normal to the estimand of the method checked, GTAO's here: cosine, its radius, no

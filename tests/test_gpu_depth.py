@@ -120,6 +120,29 @@ def _plane_scene():
     return sc, cam, rasterize(sc.mesh, cam)
 
 
+def test_a_buffer_mostly_off_the_mesh_names_its_likely_cause():
+    # default is not symmetric top to bottom: a bottom-up read-back left unflipped lies off the
+    # mesh almost everywhere, and turned back it matches everywhere (the correct buffer: 0 off)
+    sc = builtin_scene("default")
+    cam = sc.camera.resized(64, 48)
+    win = gpu_depth(sc.mesh, cam, "unorm24").depth  # as a GPU writes it, vertices snapped
+    right = gbuffer_from_depth(win, cam, kind="window", depth_bits=24)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", SurfaceMismatchWarning)
+        reference_ao(sc.mesh, right, samples=4)
+    bottom_up = gbuffer_from_depth(np.flipud(win), cam, kind="window", depth_bits=24)
+    with pytest.warns(SurfaceMismatchWarning, match=r"Turned upside down, 100\.0% of them "
+                      r"match: it is a bottom-up read-back.*--flip-y"):
+        reference_ao(sc.mesh, bottom_up, samples=4)
+    # the camera's far plane not the renderer's: every depth is off, upside down too
+    other = gbuffer_from_depth(win, dataclasses.replace(cam, far=cam.far * 2), kind="window",
+                               depth_bits=24)
+    with pytest.warns(SurfaceMismatchWarning, match=r"With most of the buffer off the mesh.*"
+                      r"--kind.*near, far and convention") as caught:
+        reference_ao(sc.mesh, other, samples=4)
+    assert "upside down" not in str(caught[0].message)
+
+
 def test_a_pixel_off_the_mesh_is_flagged_warned_and_refused_when_strict():
     sc, cam, gb = _plane_scene()
     depth = gb.depth[0].astype(np.float64).copy()

@@ -615,7 +615,8 @@ def orientation_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, wha
     best = min(fits, key=ratios.__getitem__)
     flipped, given = rmses[best]
     how, fix = (("upside down", "is row 0 at the bottom (an OpenGL read-back)? flip it with "
-                 "np.flipud or --flip-y") if best == "flipud" else
+                 "np.flipud or --flip-y (or, if the depth buffer the reference was computed "
+                 "from is the one read bottom-up, flip that)") if best == "flipud" else
                 ("mirrored left-right", "flip it with np.fliplr"))
     warnings.warn(
         f"candidate fits the {what} clearly better {how} (RMSE {flipped:.4g} flipped, "

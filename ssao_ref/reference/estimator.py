@@ -154,6 +154,7 @@ __all__ = [
     "heightfield_mesh",
     "REPLICATES",
     "SurfaceMismatchWarning",
+    "MOSTLY_MISMATCHED",
 ]
 
 
@@ -636,7 +637,8 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
         # a rounded depth buffer: its surface is found on the mesh (module surface)
         scene = raytrace.cached_scene(vertices, faces)
         surface = mesh_surface(vertices, faces, gbuffer, layer=layer)
-        _report_mismatch(surface, strict)
+        _report_mismatch(surface, strict, _upside_down_match(surface, vertices, faces, gbuffer,
+                                                             layer))
         keep = surface.face >= 0
         flat = surface.pixels[keep]
         if flat.size == 0:
@@ -684,9 +686,39 @@ def _prepare_gbuffer(mesh, gbuffer, *, layer, radius, samples, weighting, fallof
 #: Mismatched pixels named in a message (the first few, row by row).
 _MISMATCH_SHOWN = 3
 
+#: Above this fraction of a depth buffer's covered pixels off the mesh, the buffer as a whole
+#: was read or rendered otherwise than described (not a few pixels of a shader's own
+#: rounding or a missing object): the message names the likely causes, and the buffer turned
+#: upside down is matched too. A correct buffer of a complete mesh has none off it (the
+#: built-in scenes and the OpenGL example: 0 of 75117).
+MOSTLY_MISMATCHED = 0.5
 
-def _report_mismatch(surface, strict: bool) -> None:
-    """Say how many pixels of a depth buffer lie off the mesh, where and how far (or raise)."""
+
+def _upside_down_match(surface, vertices, faces, gbuffer, layer) -> float | None:
+    """For a buffer mostly off the mesh (:data:`MOSTLY_MISMATCHED`): the fraction of its
+    covered pixels on the mesh once turned upside down (a bottom-up read-back not flipped);
+    None otherwise."""
+    n = len(surface.matched)
+    if n == 0 or (~surface.matched).sum() <= MOSTLY_MISMATCHED * n:
+        return None
+    flip = slice(layer, layer + 1), slice(None, None, -1)
+    flipped = GBuffer(
+        depth=np.ascontiguousarray(gbuffer.depth[flip]),
+        position=np.ascontiguousarray(gbuffer.position[flip]),
+        normal=np.ascontiguousarray(gbuffer.normal[flip]),
+        face=np.ascontiguousarray(gbuffer.face[flip]),
+        camera=gbuffer.camera,
+        depth_error=None if gbuffer.depth_error is None else
+        np.ascontiguousarray(gbuffer.depth_error[flip]),
+    )
+    turned = mesh_surface(vertices, faces, flipped, layer=0)
+    return float(turned.matched.mean()) if len(turned.matched) else None
+
+
+def _report_mismatch(surface, strict: bool, upside_down: float | None = None) -> None:
+    """Say how many pixels of a depth buffer lie off the mesh, where and how far (or raise);
+    for a buffer mostly off it, the likely causes (``upside_down``: the fraction matched
+    upside down, :func:`_upside_down_match`)."""
     bad = ~surface.matched
     if not bad.any():
         return
@@ -700,6 +732,16 @@ def _report_mismatch(surface, strict: bool) -> None:
            f"mesh surface within the depth's rounding bound ({missed} where the ray misses the "
            f"mesh{far} in depth units; first at {where}); they are traced from the nearest mesh "
            "hit and flagged in reference_mismatch")
+    if bad.sum() > MOSTLY_MISMATCHED * len(bad):
+        if upside_down is not None and upside_down > 1.0 - MOSTLY_MISMATCHED:
+            msg += (f". Turned upside down, {upside_down:.1%} of them match: it is a bottom-up "
+                    "read-back (row 0 at the bottom, glReadPixels' order); flip it (np.flipud; on "
+                    "the command line --flip-y)")
+        else:
+            msg += (". With most of the buffer off the mesh, it was read or rendered otherwise "
+                    "than described: check its kind (linear, window or reversed-Z window: "
+                    "--kind), the camera's near, far and convention, the view pose (--view) "
+                    "and the mesh file")
     if strict:
         raise ValueError(msg.replace("; they are traced from the nearest mesh hit and flagged in "
                                      "reference_mismatch", "") + " (strict)")
