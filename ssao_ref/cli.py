@@ -89,8 +89,9 @@ def _build_parser() -> argparse.ArgumentParser:
     f.add_argument("--normals", help="eye-space normals (H, W, 3) instead of normals from depth derivatives")
     f.add_argument("--kind", default="linear", help="depth kind: linear | eye_z | window | window_reversed (default: linear)")
     f.add_argument("--depth-bits", type=int, choices=(16, 24, 32),
-                   help="a fixed-point (UNORM) window depth of that many bits (default: as "
-                   "precise as the file's float type; 24-bit and float32 window depth agree)")
+                   help="a fixed-point (UNORM) window depth of that many bits (default: 16 for a "
+                   "16-bit integer file, else as precise as the file's float type, float16 "
+                   "included; 24-bit and float32 window depth agree)")
     f.add_argument("--empty", default="inf", choices=("inf", "far"),
                    help="linear depth: what marks an empty pixel besides inf (far: the camera's "
                    "far distance, a cleared linear buffer)")
@@ -463,12 +464,28 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     return Result(arrays=arrays, report=tuple(runs), values=values)
 
 
+def _depth_bits(args, stored) -> int | None:
+    """The UNORM bits of a window depth file: ``--depth-bits``, or what an integer file holds
+    (a 16-bit PNG is a D16 buffer); a contradiction or an 8-bit depth file is refused."""
+    if args.kind not in ("window", "window_reversed") or stored.unorm_bits is None:
+        return args.depth_bits
+    if stored.unorm_bits == 8:
+        raise ValueError(f"--depth {args.depth!r} holds 8-bit integers, which no GPU depth format "
+                         "is; save the depth buffer as a 16-bit PNG, floats or .npy")
+    if stored.unorm_bits == 16:
+        if args.depth_bits not in (None, 16):
+            raise ValueError(f"--depth {args.depth!r} holds 16-bit integers (a D16 buffer), not "
+                             f"{args.depth_bits}-bit values: drop --depth-bits {args.depth_bits}")
+        return 16
+    return args.depth_bits
+
+
 def _depth_inputs(args):
     """The G-buffer, the effect tables and the mesh (or None) of ``--depth --camera ...``,
     checked: what ``reference`` and ``explain`` read from someone else's buffers."""
     import trimesh
 
-    from .oracle.buffers import read_camera, read_depth, read_normals
+    from .oracle.buffers import read_camera, read_depth_stored, read_normals
     from .raster.depth import DEPTH_KINDS, gbuffer_from_depth
 
     if args.camera is None:
@@ -481,7 +498,9 @@ def _depth_inputs(args):
     tables = _effect_tables(args.camera, only_effects=False)  # beside the camera, as in a scene
     if args.params:
         tables.update(_effect_tables(args.params))  # a table of --params replaces the camera file's
-    depth = read_depth(args.depth, key=args.depth_key, flip_y=args.flip_y)
+    stored = read_depth_stored(args.depth, key=args.depth_key, flip_y=args.flip_y)
+    depth, depth_bits = stored.depth, _depth_bits(args, stored)
+    args.depth_bits = depth_bits  # (recorded in report.json as used)
     if depth.ndim != 2:
         raise ValueError(
             f"--depth {args.depth!r} holds an array of shape {depth.shape}, not an image; the "
@@ -495,7 +514,7 @@ def _depth_inputs(args):
             f"{camera.width}x{camera.height}"
         )
     try:
-        gbuffer = gbuffer_from_depth(depth, camera, kind=args.kind, depth_bits=args.depth_bits,
+        gbuffer = gbuffer_from_depth(depth, camera, kind=args.kind, depth_bits=depth_bits,
                                      empty=args.empty)
     except ValueError as exc:
         raise ValueError(f"--depth {args.depth!r}: {exc}") from None

@@ -286,6 +286,65 @@ def test_cli_reference_of_a_gpu_depth_with_the_mesh_reports_mismatches(tmp_path,
     assert (flagged / "reference_mismatch.png").is_file()
 
 
+def _cli_files(tmp_path, sc, cam):
+    (tmp_path / "camera.toml").write_text(
+        f"width = {W}\nheight = {H}\nfov_y_deg = {cam.fov_y_deg}\nnear = {cam.near}\n"
+        f"far = {cam.far}\n[effects.reference]\nsamples = 4\n")
+    (tmp_path / "view.json").write_text(json.dumps({"world_from_eye": cam.world_from_eye.tolist()}))
+    sc.mesh.export(tmp_path / "mesh.ply")
+    return ["--camera", str(tmp_path / "camera.toml"), "--mesh", str(tmp_path / "mesh.ply"),
+            "--view", str(tmp_path / "view.json"), "--effects", "reference"]
+
+
+@pytest.mark.parametrize("fmt, file, kind, bits", [
+    ("linear_float16", "depth.npy", "linear", None),  # half floats keep their precision
+    ("linear_float16", "depth.exr", "linear", None),  # a HALF channel
+    ("unorm16", "depth.png", "window", 16),  # a 16-bit PNG is a D16 buffer
+])
+def test_cli_reference_reads_a_depth_file_with_its_storage_precision(tmp_path, capsys, fmt, file,
+                                                                       kind, bits):
+    # read as float32 (the old reading), most of these buffers' pixels were off the mesh:
+    # 68573 of 75117 for float16 on the OpenGL example; as stored, none is
+    from ssao_ref.oracle.buffers import read_depth, read_depth_stored, write_exr, write_image
+
+    sc = builtin_scene("default")
+    cam = sc.camera.resized(W, H)
+    g = gpu_depth(sc.mesh, cam, fmt)
+    path = tmp_path / file
+    if file.endswith(".npy"):
+        np.save(path, g.depth)
+    elif file.endswith(".exr"):
+        write_exr(path, {"Z": g.depth}, half=True)
+    else:
+        write_image(path, g.depth, bits=16)
+    stored = read_depth_stored(path)
+    assert stored.dtype == (np.float16 if fmt == "linear_float16" else np.uint16)
+    assert stored.unorm_bits == bits
+    assert read_depth(path).dtype == np.float32  # read_depth itself: float32 as before
+    out = tmp_path / "out"
+    assert main(["reference", "--depth", str(path), "--kind", kind, *_cli_files(tmp_path, sc, cam),
+                 "--out", str(out)]) == 0
+    assert "0 pixel(s) match no mesh surface" in capsys.readouterr().out
+    report = json.loads((out / "report.json").read_text())
+    assert report["input"]["depth_bits"] == bits and report["reference_mismatch_pixels"] == 0
+
+
+def test_cli_reference_refuses_an_8_bit_depth_and_contradicting_depth_bits(tmp_path, capsys):
+    from ssao_ref.oracle.buffers import write_image
+
+    sc = builtin_scene("default")
+    cam = sc.camera.resized(W, H)
+    d = gpu_depth(sc.mesh, cam, "unorm16").depth
+    for bits, extra, match in ((8, [], "holds 8-bit integers"),
+                               (16, ["--depth-bits", "24"], "drop --depth-bits 24")):
+        write_image(tmp_path / "d.png", d, bits=bits)
+        assert main(["reference", "--depth", str(tmp_path / "d.png"), "--kind", "window", *extra,
+                     *_cli_files(tmp_path, sc, cam), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert match in err and err.startswith("ssao-ref: error:")
+        assert not (tmp_path / "o").exists()
+
+
 def test_flip_y_on_a_pfm_warns_and_a_flat_array_names_the_reshape(tmp_path):
     from ssao_ref.oracle.buffers import FlipWarning, read_depth, write_image
 

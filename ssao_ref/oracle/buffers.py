@@ -16,7 +16,8 @@ suffix      what is read / written
 
 Unsigned integer images are UNORM, as a GPU stores them: ``value / (2**bits - 1)`` in
 ``[0, 1]`` (a 16-bit depth PNG is therefore a D16 window depth; an 8-bit normal map is
-decoded with ``2 u - 1``). Float images are read as they are. Images are returned with row 0 at
+decoded with ``2 u - 1``). Float images are read as they are (float16 as float32, except by
+:func:`read_depth_stored`, which keeps a depth buffer's storage: its precision). Images are returned with row 0 at
 the top (PFM, stored bottom row first, is turned over by its own convention); ``flip_y=True``
 turns the result over once more, for a buffer read back from OpenGL (bottom-left origin).
 
@@ -35,6 +36,7 @@ import warnings
 import zipfile
 import zlib
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -46,6 +48,8 @@ __all__ = [
     "read_camera",
     "read_ao",
     "read_depth",
+    "read_depth_stored",
+    "StoredDepth",
     "read_image",
     "read_normals",
     "write_exr",
@@ -153,6 +157,12 @@ def read_image(path, *, key: str | None = None, flip_y: bool = False, role: str 
     [[0.0, 1.0]]
     """
     path = Path(path)
+    a = _to_float(_read_raw(path, key, role), path)
+    return _flip_rows(a, path, flip_y)
+
+
+def _read_raw(path: Path, key, role) -> np.ndarray:
+    """The file's array as stored (its own dtype), row 0 at the top (PFM turned over)."""
     suffix = _suffix(path)
     if not path.is_file():
         raise ValueError(f"no such file: {str(path)!r}")
@@ -184,7 +194,12 @@ def read_image(path, *, key: str | None = None, flip_y: bool = False, role: str 
         raise ValueError(f"cannot read {str(path)!r} as {suffix[1:].upper()}: {_one_line(exc)}") from None
     if key is not None and suffix not in (".npz", ".exr"):
         raise ValueError(f"{str(path)!r}: a key ({key!r}) applies only to .npz and .exr files")
-    a = _to_float(np.asarray(a), path)
+    return np.asarray(a)
+
+
+def _flip_rows(a: np.ndarray, path: Path, flip_y: bool) -> np.ndarray:
+    """``a`` turned upside down when ``flip_y`` (the rows of an image or of a layer stack)."""
+    suffix = _suffix(path)
     if flip_y:
         if a.ndim < 2:
             raise ValueError(
@@ -341,10 +356,66 @@ def read_depth(path, *, key: str | None = None, flip_y: bool = False) -> np.ndar
     >>> read_depth(p).shape
     (2, 3)
     """
-    a = read_image(path, key=key, flip_y=flip_y, role="depth")
+    d = read_depth_stored(path, key=key, flip_y=flip_y).depth
+    return d.astype(np.float32) if d.dtype == np.float16 else d
+
+
+class StoredDepth(NamedTuple):
+    """A depth buffer and how its file stored it (:func:`read_depth_stored`).
+
+    Parameters
+    ----------
+    depth : (H, W) ndarray
+        The depth: float16, float32 or float64 as stored; UNORM integers scaled to ``[0, 1]``
+        in float32.
+    dtype : numpy.dtype
+        The file's own dtype (``float16`` for a half-float EXR or ``.npy``, ``uint16`` for a
+        16-bit PNG, ...).
+    unorm_bits : int or None
+        For an unsigned integer file (UNORM), its bits (8, 16, 32); None for floats.
+    """
+
+    #: The depth, float16/32/64 as stored, or UNORM scaled to [0, 1] in float32.
+    depth: np.ndarray
+    #: The file's own dtype.
+    dtype: np.dtype
+    #: Bits of an unsigned integer (UNORM) file, else None.
+    unorm_bits: int | None
+
+
+def read_depth_stored(path, *, key: str | None = None, flip_y: bool = False) -> StoredDepth:
+    """A depth buffer as :func:`read_depth` reads it, with what its file stored.
+
+    What the storage was sets how precise the values are, which the reference needs to find
+    each pixel's surface on a mesh (:func:`ssao_ref.raster.depth.depth_error_bound`): a
+    half-float buffer keeps its float16 values (read as float32 they would claim float32's
+    precision), and a 16-bit integer file is a D16 buffer (``depth_bits=16``).
+
+    Parameters
+    ----------
+    path, key, flip_y
+        As :func:`read_depth`.
+
+    Returns
+    -------
+    StoredDepth
+
+    Examples
+    --------
+    >>> import numpy as np, tempfile, os
+    >>> p = os.path.join(tempfile.mkdtemp(), "z.npy"); np.save(p, np.ones((2, 3), np.float16))
+    >>> s = read_depth_stored(p)
+    >>> s.depth.dtype, s.dtype, s.unorm_bits
+    (dtype('float16'), dtype('float16'), None)
+    """
+    path = Path(path)
+    raw = _read_raw(path, key, "depth")
+    a = raw if raw.dtype == np.float16 else _to_float(raw, path)
+    a = _flip_rows(a, path, flip_y)
     if a.ndim == 3 and a.shape[-1] not in (1, 2, 3, 4):
         a = a[0]  # a layer stack (L, H, W) in a .npy: layer 0
-    return _single_channel(a, path, "depth")
+    bits = raw.dtype.itemsize * 8 if raw.dtype.kind == "u" else None
+    return StoredDepth(_single_channel(a, path, "depth"), raw.dtype, bits)
 
 
 def read_ao(path, *, key: str | None = None, flip_y: bool = False) -> np.ndarray:
