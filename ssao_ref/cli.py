@@ -271,6 +271,7 @@ def _effect_tables(path, *, only_effects: bool = True) -> dict:
 
 def _with_normals(gbuffer, normals: np.ndarray, path: str):
     """The G-buffer with the user's normals (unit, turned to face the camera)."""
+    from .oracle.metrics import normals_check
     from .raster.gbuffer import GBuffer
 
     h, w = gbuffer.shape
@@ -279,13 +280,30 @@ def _with_normals(gbuffer, normals: np.ndarray, path: str):
     covered = np.isfinite(gbuffer.depth[0])
     n = normals.astype(np.float64)
     length = np.linalg.norm(n, axis=-1)
-    bad = covered & ~(np.isfinite(length) & (length > 0))
+    valid = np.isfinite(length) & (length > 0)
+    bad = covered & ~valid
     if bad.any():
         y, x = np.argwhere(bad)[0]
+        # the normals' empty pixels against the depth's: upside down, or the depth misread
+        upside = int((covered & ~np.flipud(valid)).sum())
+        if upside < 0.5 * bad.sum():
+            hint = ("; upside down they line up with the depth's covered pixels (only "
+                    f"{upside} then): one of the two files is a bottom-up read-back and the "
+                    "other is not; flip that one (np.flipud, or store both the same way for "
+                    "--flip-y)")
+        elif bad.sum() > 0.5 * covered.sum() or not valid[~covered].any():
+            hint = ("; the normals' empty pixels do not line up with the depth's: is the depth "
+                    "read as the right kind (--kind window / window_reversed / linear) and "
+                    "orientation (--flip-y)?")
+        else:
+            hint = ""
         raise ValueError(
             f"--normals {path!r}: {int(bad.sum())} covered pixel(s) have a zero or non-finite "
-            f"normal; the first at [y={y}, x={x}]"
+            f"normal; the first at [y={y}, x={x}]{hint}"
         )
+    # texture-encoded, another space's axes, upside down: named against the depth's normals
+    normals_check(n, gbuffer.normal[0], covered, eye_from_world=gbuffer.camera.eye_from_world,
+                  what=f"--normals {path!r}", stacklevel=2)
     with np.errstate(invalid="ignore", divide="ignore"):
         n = n / length[..., None]
     dirs = gbuffer.camera.pixel_directions_eye(np.float64, writeable=False)

@@ -528,3 +528,50 @@ def test_bent_normal_conventions_on_the_opengl_example(tmp_path):
         assert c.convention == name, (name, c.convention_rms_ratio)
         assert c.convention_rms_ratio[name] < 0.1
         assert any("clearly better" in str(w.message) for w in caught)
+
+
+def test_given_normals_slips_on_the_opengl_example_are_named(tmp_path, capsys):
+    # NORMAL_OFF_DEG's figures: the example's normals differ from its depth's own by a median
+    # of 0.03 deg; each slip made on purpose is 28-90 deg off as given and named with its fix
+    # (the fix at the given normals' 0.03 deg), and a field of other normals is called off
+    import warnings
+    from pathlib import Path
+
+    from ssao_ref import gbuffer_from_depth, read_camera, read_depth, read_normals
+    from ssao_ref.oracle.metrics import NORMAL_OFF_DEG, NormalsWarning, normals_check
+
+    ex = Path(__file__).resolve().parents[1] / "data" / "examples" / "gl-default"
+    cam = read_camera(ex / "camera.toml", view=ex / "view.toml")
+    gb = gbuffer_from_depth(read_depth(ex / "depth.pfm"), cam, kind="window")
+    n = read_normals(ex / "normals.pfm")
+    covered = np.isfinite(gb.depth[0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NormalsWarning)
+        convention, medians = normals_check(n, gb.normal[0], covered,
+                                            eye_from_world=cam.eye_from_world)
+    assert convention == "given" and medians["given"] < 0.1 * NORMAL_OFF_DEG
+    rot = cam.eye_from_world[:3, :3]
+    slips = {"encoded": 0.5 * n + 0.5, "-z": n * [1, 1, -1], "-y": n * [1, -1, 1],
+             "-y-z": n * [1, -1, -1], "world": n @ rot, "flipud": np.flipud(n)}
+    for name, slipped in slips.items():
+        if name == "world" and np.allclose(rot, np.eye(3)):
+            continue  # (the example's pose turns: world and eye axes differ)
+        with pytest.warns(NormalsWarning, match="differ from the depth buffer's own") as caught:
+            c, m = normals_check(np.where(covered[..., None], slipped, np.nan), gb.normal[0],
+                                 covered, eye_from_world=cam.eye_from_world)
+        assert c == name, (name, m)
+        assert m["given"] > NORMAL_OFF_DEG and m[name] < 0.1 * NORMAL_OFF_DEG
+        assert len(caught) == 1
+    other = np.random.default_rng(0).normal(size=n.shape)
+    with pytest.warns(NormalsWarning, match="are they this depth buffer's eye-space normals"):
+        assert normals_check(other, gb.normal[0], covered)[0] == "given"
+    # through the command line: the warning names the fix; a normals file upside down against
+    # the depth (empty pixels where the depth is covered) is refused with the flip named
+    np.save(tmp_path / "enc.npy", 0.5 * n + 0.5)
+    np.save(tmp_path / "ud.npy", np.flipud(n))
+    base = ["reference", "--depth", f"{ex}/depth.pfm", "--kind", "window", "--camera",
+            f"{ex}/camera.toml", "--effects", "hbao", "--quiet"]
+    assert main(base + ["--normals", str(tmp_path / "enc.npy"), "--out", str(tmp_path / "a")]) == 0
+    assert "decode them with 2 v - 1" in capsys.readouterr().err
+    assert main(base + ["--normals", str(tmp_path / "ud.npy"), "--out", str(tmp_path / "b")]) == 2
+    _one_error_line(capsys, "upside down they line up with the depth's covered pixels")

@@ -97,6 +97,10 @@ __all__ = [
     "matching_reference",
     "orientation_check",
     "reading_check",
+    "NORMAL_CONVENTIONS",
+    "NORMAL_OFF_DEG",
+    "NormalsWarning",
+    "normals_check",
     "pixel_text",
     "range_slips",
 ]
@@ -180,6 +184,25 @@ _BENT_FIXES = {
     "fliplr": ("mirrored left-right", "flip it with np.fliplr"),
 }
 _BENT_SIGNS = {"-z": (1.0, 1.0, -1.0), "-y": (1.0, -1.0, 1.0), "-y-z": (1.0, -1.0, -1.0)}
+
+
+#: The conventions given eye-space normals are tried in (:func:`normals_check`): as given;
+#: still texture-encoded (``0.5 n + 0.5``, decoded ``2 v - 1``); other view spaces' axes
+#: (``"-z"``, ``"-y"``, ``"-y-z"``, as :data:`BENT_CONVENTIONS`); world space (turned to eye
+#: space by the camera's pose); the image upside down.
+NORMAL_CONVENTIONS = ("given", "encoded", "-z", "-y", "-y-z", "world", "flipud")
+
+#: Median angle (degrees) between given normals and the depth buffer's own (from its position
+#: derivatives, exact on planes) above which the given ones are not this buffer's eye-space
+#: normals: correct normals differ only at creases and silhouettes, where one-sided differences
+#: span two faces (the OpenGL example: median 0.03 deg; six slips made on purpose, 28-90 deg:
+#: ``tests/test_cli_oracle.py::test_given_normals_slips_on_the_opengl_example_are_named``).
+NORMAL_OFF_DEG = 5.0
+
+
+class NormalsWarning(UserWarning):
+    """Given normals that are not the depth buffer's eye-space normals (:func:`normals_check`):
+    texture-encoded, in another space's axes, upside down, or simply other."""
 
 
 class CandidateWarning(UserWarning):
@@ -1331,6 +1354,100 @@ def _bent_convention(cand_u, ref_u, compared, angle) -> tuple[str, dict[str, flo
         f"candidate bent normals fit the reference clearly better {how} (RMS angle "
         f"{other:.3g} deg, {as_given:.3g} deg as given): {fix}", CandidateWarning, stacklevel=3)
     return best, ratios
+
+
+def normals_check(normals, derived, covered, *, eye_from_world=None, what: str = "normals",
+                  stacklevel: int = 2) -> tuple[str, dict[str, float]]:
+    """Whether given normals are the eye-space normals of a depth buffer, and if not, which slip
+    makes them so.
+
+    Each convention of :data:`NORMAL_CONVENTIONS` is applied to the given vectors, which are
+    then normalised and turned to face the camera as :func:`ssao_ref.gbuffer_from_depth`'s
+    are; its median angle to the depth's own normals ``derived`` is taken over the covered
+    pixels. Correct normals differ from them only at creases and silhouettes (median near 0).
+    When the as-given median exceeds :data:`NORMAL_OFF_DEG`, a one-line
+    :class:`NormalsWarning` says so and names the convention that fits, if one has a median
+    below :data:`FLIP_RATIO` of it and below :data:`NORMAL_OFF_DEG`.
+
+    Parameters
+    ----------
+    normals : (H, W, 3) float array
+        The given normals (finite and non-zero on ``covered``).
+    derived : (H, W, 3) float array
+        The depth buffer's unit normals, facing the camera (a G-buffer's ``normal[0]``).
+    covered : (H, W) bool array
+        The covered pixels.
+    eye_from_world : (4, 4) array, optional
+        The camera's pose, for the ``"world"`` convention (skipped without it).
+    what : str
+        What the normals are, for the warning (a file name).
+    stacklevel : int
+        The warning's stack level.
+
+    Returns
+    -------
+    convention : str
+        ``"given"``, or the convention that fits.
+    medians : dict of str to float
+        Each convention's median angle in degrees (NaN where it cannot be applied).
+    """
+    n = np.asarray(normals, dtype=np.float64)
+    d = np.asarray(derived, dtype=np.float64)
+    covered = np.asarray(covered, bool)
+    flat = covered & np.isfinite(d).all(axis=-1)
+    medians: dict[str, float] = {}
+    if not flat.any():
+        return "given", medians
+    for name in NORMAL_CONVENTIONS:
+        if name == "world" and eye_from_world is None:
+            medians[name] = math.nan
+            continue
+        if name == "flipud":
+            v, ok = np.flipud(n), flat & np.flipud(flat)
+        else:
+            v, ok = n, flat
+        v = v[ok]
+        if name == "encoded":
+            v = 2.0 * v - 1.0
+        elif name in _BENT_SIGNS:
+            v = v * np.array(_BENT_SIGNS[name])
+        elif name == "world":
+            v = v @ np.asarray(eye_from_world, dtype=np.float64)[:3, :3].T
+        ref = d[ok]
+        length = np.linalg.norm(v, axis=-1)
+        good = np.isfinite(length) & (length > 0)
+        if not good.any():
+            medians[name] = math.nan
+            continue
+        u = v[good] / length[good, None]
+        # turned to face the camera as the given normals are: toward the derived ones (which
+        # face it), so a back-facing vector counts as its negation
+        dot = np.abs(np.einsum("ij,ij->i", u, ref[good]))
+        medians[name] = float(np.degrees(np.arccos(np.clip(np.median(dot), 0.0, 1.0))))
+    given = medians["given"]
+    if not given > NORMAL_OFF_DEG:
+        return "given", medians
+    fits = [c for c in NORMAL_CONVENTIONS[1:]
+            if medians[c] < FLIP_RATIO * given and medians[c] < NORMAL_OFF_DEG]
+    if not fits:
+        warnings.warn(
+            f"{what}: the given normals differ from the depth buffer's own by a median "
+            f"{given:.3g} deg (correct eye-space normals: near 0); are they this depth buffer's "
+            "eye-space normals (y up, looking down -z, one per pixel, row 0 at the top)?",
+            NormalsWarning, stacklevel=stacklevel)
+        return "given", medians
+    best = min(fits, key=medians.__getitem__)
+    fix = {
+        "encoded": ("as 2 v - 1", "they are stored as a texture's 0.5 n + 0.5: decode them "
+                    "with 2 v - 1"),
+        "world": ("turned to eye space", "they are world-space normals: turn them to eye space "
+                  "(eye_from_world's rotation)"),
+    }.get(best) or _BENT_FIXES[best]
+    how, text = fix
+    warnings.warn(
+        f"{what}: the given normals differ from the depth buffer's own by a median {given:.3g} "
+        f"deg, {medians[best]:.3g} deg {how}: {text}", NormalsWarning, stacklevel=stacklevel)
+    return best, medians
 
 
 def compare_bent_result(values, *, layer: int | None = None) -> dict[str, BentComparison]:
