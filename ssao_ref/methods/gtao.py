@@ -679,12 +679,13 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     (o_x, -o_y, 0)``, ``o`` its whole-pixel offset. Side ``-`` reads ``P - rint(o)`` with the
     opposite residual (``rint`` is odd): ``t eps`` and the correction change sign.
 
-    *The mask.* A sample's cosine is replaced by ``fmin(cos h, lam (g_S - |H / z_S|))``: itself
+    *The mask.* A sample's cosine is replaced by ``minimum(cos h, lam (g_S - |H / z_S|))``: itself
     where ``|S - P| < R_eff`` (there ``lam (g_S - |H / z_S|) = lam g_S (1 - r) >= 1`` unless
     ``1 - r < 1 / (lam g_S)``, at most ``2**-60 g_max / g_S``), at most ``-1`` (below every
     horizon: ignored) beyond the sphere or behind the eye (``g_S <= 0``: then ``g_S - |H / z_S|
     < 0``) unless ``r - 1 < 1 / (lam g_S)``, and NaN (``fmax`` passes over it) where the pixel
-    is empty or outside.
+    is empty or outside, and at P itself (a snapped sample within half a pixel of P: ``cos h =
+    0 / 0``, the specification's ``at_centre``), which ``minimum``, unlike ``fmin``, keeps NaN.
     """
     dt = ws.dtype
     fdt = np.dtype(dt).type
@@ -883,9 +884,10 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
                 np.add(fw, fdt(1.0 / falloff), out=fw)  # (1 - r) / falloff_range
                 np.minimum(fw, 1.0, out=fw)
                 np.maximum(fw, 0.0, out=fw)
-            # the mask (docstring): ignored samples become NaN or at most -1
+            # the mask (docstring): ignored samples become NaN or at most -1 (minimum keeps the
+            # NaN of a sample at P itself: 0 / 0)
             np.subtract(gS, hh, out=gS)
-            np.fmin(e, gS, out=e)
+            np.minimum(e, gS, out=e)
             if falloff > 0.0:
                 np.subtract(e, low, out=e)
                 np.multiply(e, fw, out=e)

@@ -499,6 +499,11 @@ PARAMS = [
     dict(variant="exact", falloff_range=0.5, sample_distribution_power=1.5),
     dict(variant="xegtao", snap_samples=False, slice_angles="view"),
     dict(step_noise="r1", seed=3),
+    # snapped samples within half a pixel of P are P itself (the specification's at_centre):
+    # without XeGTAO's 0.99999 pull of P's depth they read 0 / 0 (once taken as a closed
+    # horizon: an open plane came out 0.63 occluded)
+    dict(snap_samples=True),
+    dict(variant="xegtao", centre_depth_scale=1.0, min_skip_px=0.0),
 ]
 
 
