@@ -46,6 +46,31 @@ def check_finite(a: np.ndarray, name: str) -> None:
         )
 
 
+#: How far from 1 a G-buffer normal's length may be (float32 rounding of a normalised vector
+#: is ~1e-7; an 8-bit normal map decoded without renormalising is off by up to ~1e-2, which is
+#: refused: every kernel takes N as a unit vector).
+UNIT_NORMAL_TOL = 1e-3
+
+
+def check_unit_normals(normal: np.ndarray, covered: np.ndarray, name: str) -> None:
+    """Raise ValueError where a covered pixel's normal is not finite, or not a unit vector
+    (length off 1 by more than :data:`UNIT_NORMAL_TOL`: zero, unnormalised), naming how many
+    and the first pixel."""
+    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as wanted
+        sq = np.einsum("...i,...i->...", normal, normal)
+    bad = covered & ~np.isfinite(sq)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(
+            f"{name} is not finite at {count} covered pixel(s); the first is at index {first}")
+    bad = covered & ~(np.abs(sq - 1.0) <= 2.0 * UNIT_NORMAL_TOL)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(
+            f"{name} is not a unit vector at {count} covered pixel(s); the first is at index "
+            f"{first}, of length {float(np.sqrt(sq[first])):.6g} (normalise the normals)")
+
+
 def check_no_nan(a: np.ndarray, name: str) -> None:
     """Raise ValueError naming how many entries of `a` are NaN and where the first is."""
     bad = np.isnan(a)
@@ -83,6 +108,23 @@ def check_real(
     if nonnegative and not value >= 0:
         raise ValueError(f"{name} must be >= 0, got {value}")
     return value
+
+
+#: The range of a screen-space kernel's eye-space radius: its square, and its inverse square,
+#: must be normal float64 numbers (a radius of 1e-200 made ``1 / R^2`` divide by zero, one of
+#: 1e200 made ``R^2`` overflow); scenes of any scale between fit (the kernels are scale
+#: invariant, tested from 1e-20 to 1e20).
+RADIUS_RANGE = (1e-150, 1e150)
+
+
+def check_radius(value, name: str = "radius") -> float:
+    """A screen-space kernel's radius: a real number in :data:`RADIUS_RANGE`."""
+    r = check_real(value, name, positive=True)
+    lo, hi = RADIUS_RANGE
+    if not lo <= r <= hi:
+        raise ValueError(f"{name} must be in [{lo:g}, {hi:g}] (its square must be a normal "
+                         f"float64; scale the scene instead), got {r:g}")
+    return r
 
 
 def check_bool(value, name: str) -> bool:

@@ -32,15 +32,16 @@ from .._validation import (
     check_bool,
     check_choice,
     check_int,
+    check_radius,
     check_real,
-    count_and_first,
+    check_unit_normals,
 )
 from ..raster.gbuffer import GBuffer
 from .hbao import EDGE_ON, TILE, rotation_tile
 from .workspace import Workspace
 
 __all__ = ["gtao", "GTAOParams", "GTAOResult", "VARIANTS", "VARIANT_DEFAULTS", "KNOBS",
-           "GOLDEN", "acos_float32", "ACOS_FLOAT32_ERROR"]
+           "GOLDEN", "acos_float32", "ACOS_FLOAT32_ERROR", "MAX_SAMPLE_DISTRIBUTION_POWER"]
 
 #: The values of ``gtao(..., variant=...)``.
 VARIANTS = ("exact", "xegtao")
@@ -72,12 +73,25 @@ GOLDEN = 0.6180339887498948482
 
 
 # ---------------------------------------------------------------------------- parameters
+#: The largest ``sample_distribution_power`` (XeGTAO's default is 2). Beyond about 5 the first
+#: of 8 steps can lie within 1e-12 px of P, where the rounding of ``S - P`` decides the
+#: horizon: an open plane came out 0.004 occluded at 6 and 0.05 at 8 in float64 (the
+#: specification itself), and float32 parted from float64 at 12 (0.48 against 1e-4); up to 5
+#: all three agree. The bound leaves room above the practical range.
+MAX_SAMPLE_DISTRIBUTION_POWER = 4.0
+
+
 def _check_knobs(k: dict) -> dict:
     """The knobs checked (None stays None)."""
     out = dict(k)
     for name in ("radius_multiplier", "sample_distribution_power", "final_value_power"):
         if k[name] is not None:
             out[name] = check_real(k[name], name, positive=True)
+    power = out["sample_distribution_power"]
+    if power is not None and power > MAX_SAMPLE_DISTRIBUTION_POWER:
+        raise ValueError(
+            f"sample_distribution_power must be in (0, {MAX_SAMPLE_DISTRIBUTION_POWER:g}] (XeGTAO's "
+            f"default is 2; higher powers put the first samples within rounding of P), got {power}")
     for name in ("falloff_range", "normal_length_lerp"):
         if k[name] is not None:
             v = check_real(k[name], name)
@@ -113,7 +127,8 @@ class GTAOParams:
     Parameters
     ----------
     radius : float
-        Eye/world-space radius ``R`` of the occlusion sphere, in ``(0, inf)``; default 0.5.
+        Eye/world-space radius ``R`` of the occlusion sphere, in ``[1e-150, 1e150]``
+        (its square a normal float64); default 0.5.
     slices : int
         Slices per pixel (half-circles about the view vector), >= 1; default 4.
     steps : int
@@ -135,8 +150,8 @@ class GTAOParams:
         Fraction of ``R_eff``, in ``[0, 1]``, over which a sample's horizon cosine fades
         linearly to the low horizon (0 / 0.615); 0: samples beyond ``R_eff`` are ignored.
     sample_distribution_power : float or None
-        Sample distances ``((j + noise) / steps)^p`` of the projected radius, ``p > 0``
-        (1 / 2).
+        Sample distances ``((j + noise) / steps)^p`` of the projected radius, ``p`` in ``(0,
+        4]`` (:data:`MAX_SAMPLE_DISTRIBUTION_POWER`; 1 / 2).
     min_skip_px : float or None
         Pixels added to every sample distance, >= 0 (0 / 1.3).
     normal_length_lerp : float or None
@@ -158,7 +173,7 @@ class GTAOParams:
         XeGTAO's visibility fade where the projected radius is under 10 px (False / True).
     """
 
-    radius: float = 0.5  # (0, inf) eye/world units: radius R of the occlusion sphere
+    radius: float = 0.5  # [1e-150, 1e150] eye/world units: radius R of the occlusion sphere
     slices: int = 4  # [1, ~] slices per pixel (half-circles about the view vector)
     steps: int = 8  # [1, ~] samples per side of each slice
     variant: str = "exact"  # one of VARIANTS: "exact" (the paper), "xegtao" (XeGTAO's choices)
@@ -170,7 +185,7 @@ class GTAOParams:
     radius_multiplier: float | None = None  # (0, ~] R_eff = R * this (1 / 1.457)
     falloff_range: float | None = None  # [0, 1] of R_eff: linear fade of the horizon cosine
     #   to its low value over the outer range (0 / 0.615); 0: samples beyond R_eff ignored
-    sample_distribution_power: float | None = None  # (0, ~] s_j = ((j + noise)/steps)^p (1 / 2)
+    sample_distribution_power: float | None = None  # (0, 4] s_j = ((j + noise)/steps)^p (1 / 2)
     min_skip_px: float | None = None  # [0, ~] px added to every sample distance (0 / 1.3)
     normal_length_lerp: float | None = None  # [0, 1] |n_p| lerped toward 1 (0 / 0.05)
     final_value_power: float | None = None  # (0, ~] visibility raised to it (1 / 2.2)
@@ -195,7 +210,7 @@ class GTAOParams:
 
 
 def _check_gtao_args(radius, slices, steps, variant, jitter, seed, max_radius_px, layer, knobs):
-    radius = check_real(radius, "radius", positive=True)
+    radius = check_radius(radius)
     slices = check_int(slices, "slices", minimum=1)
     steps = check_int(steps, "steps", minimum=1)
     if not isinstance(variant, str):
@@ -441,14 +456,9 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     covered = all_covered & pixels if pixels is not None else all_covered
     if not covered.any():
         return GTAOResult(occlusion, bent)
-    with np.errstate(invalid="ignore", over="ignore"):
-        bad = covered & ~np.isfinite(normal @ np.ones(3, normal.dtype))
-    if bad.any():
-        count, first = count_and_first(bad)
-        raise ValueError(f"gbuffer.normal[{p.layer}] is not finite at {count} covered pixel(s); "
-                         f"the first is at index {first}")
+    check_unit_normals(normal, covered, f"gbuffer.normal[{p.layer}]")
     cam = gbuffer.camera
-    R_eff = p.radius * p.radius_multiplier
+    R_eff = check_radius(p.radius * p.radius_multiplier, "radius x radius_multiplier")
     with np.errstate(divide="ignore", invalid="ignore"):
         z_P = depth * p.centre_depth_scale if p.centre_depth_scale != 1.0 else depth
         r_px = (R_eff * cam.focal_px) / z_P

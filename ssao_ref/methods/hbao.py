@@ -38,8 +38,9 @@ from .._validation import (
     check_bool,
     check_choice,
     check_int,
+    check_radius,
     check_real,
-    count_and_first,
+    check_unit_normals,
 )
 from ..raster.gbuffer import GBuffer
 from .workspace import Workspace
@@ -87,7 +88,7 @@ EDGE_ON = 1e-6
 # ---------------------------------------------------------------------------- parameters
 def _check_hbao_args(radius, directions, steps, angle_bias_deg, attenuation, jitter, seed,
                      max_radius_px, layer, sampling, sample_layers):
-    radius = check_real(radius, "radius", positive=True)
+    radius = check_radius(radius)
     directions = check_int(directions, "directions", minimum=1)
     steps = check_int(steps, "steps", minimum=1)
     bias = check_real(angle_bias_deg, "angle_bias_deg")
@@ -118,7 +119,8 @@ class HBAOParams:
     Parameters
     ----------
     radius : float
-        Eye/world-space radius ``R`` of the occlusion sphere, in ``(0, inf)``; default 0.5.
+        Eye/world-space radius ``R`` of the occlusion sphere, in ``[1e-150, 1e150]``
+        (its square a normal float64); default 0.5.
     directions : int
         Directions per pixel, uniformly spaced and rotated per pixel, >= 1; default 8.
     steps : int
@@ -142,7 +144,7 @@ class HBAOParams:
         ``[1, layers - layer]``, or None for all; default 1 (plain HBAO).
     """
 
-    radius: float = 0.5  # (0, inf) eye/world units: radius R of the occlusion sphere
+    radius: float = 0.5  # [1e-150, 1e150] eye/world units: radius R of the occlusion sphere
     directions: int = 8  # [1, ~] directions per pixel (uniformly spaced, rotated per pixel)
     steps: int = 8  # [1, ~] samples per direction
     angle_bias_deg: float = 30.0  # [0, 90) degrees added to the tangent angle
@@ -449,14 +451,7 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     covered = np.isfinite(depth) & (depth > 0)
     if not covered.any():
         return out
-    with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as wanted
-        bad = covered & ~np.isfinite(normal @ np.ones(3, dtype))  # the sum of the components
-    if bad.any():
-        count, first = count_and_first(bad)
-        raise ValueError(
-            f"gbuffer.normal[{layer}] is not finite at {count} covered pixel(s); "
-            f"the first is at index {first}"
-        )
+    check_unit_normals(normal, covered, f"gbuffer.normal[{layer}]")
 
     # slide "project that sphere into screen space": R_px = R f / z_P
     with np.errstate(divide="ignore", invalid="ignore"):  # only covered pixels are read

@@ -21,7 +21,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import as_float_array, check_bool, check_int, check_real, count_and_first
+from .._validation import (
+    as_float_array,
+    check_bool,
+    check_int,
+    check_radius,
+    check_real,
+    check_unit_normals,
+)
 from ..raster.gbuffer import GBuffer
 from .hbao import TILE, rotation_tile
 
@@ -68,7 +75,7 @@ class HBAOPlusParams:
         Clamp of the (half-size) disc radius in pixels (> 0), or None for none.
     """
 
-    radius: float = 0.5  # (0, inf) eye/world units: R of the falloff 1 - |V|^2 / R^2
+    radius: float = 0.5  # [1e-150, 1e150] eye/world units: R of the falloff 1 - |V|^2 / R^2
     directions: int = 8  # [1, ~] directions per pixel (gl_ssao NUM_DIRECTIONS = 8)
     steps: int = 4  # [1, ~] samples per direction (gl_ssao NUM_STEPS = 4)
     ndotv_bias: float = 0.1  # [0, 1) subtracted from N.V / |V| (gl_ssao NDotVBias, bias 0.1)
@@ -79,18 +86,23 @@ class HBAOPlusParams:
     max_radius_px: float | None = None  # (0, ~] clamp of the (half-size) disc radius, or none
 
     def __post_init__(self):
-        check_real(self.radius, "radius", positive=True)
-        check_int(self.directions, "directions", minimum=1)
-        check_int(self.steps, "steps", minimum=1)
         bias = check_real(self.ndotv_bias, "ndotv_bias")
         if not 0.0 <= bias < 1.0:
             raise ValueError(f"ndotv_bias must be in [0, 1), got {bias}")
-        check_real(self.power, "power", nonnegative=True)
-        check_bool(self.jitter, "jitter")
-        check_int(self.seed, "seed", minimum=0)
-        check_int(self.layer, "layer", minimum=0)
-        if self.max_radius_px is not None:
-            check_real(self.max_radius_px, "max_radius_px", positive=True)
+        checked = dict(
+            radius=check_radius(self.radius),
+            directions=check_int(self.directions, "directions", minimum=1),
+            steps=check_int(self.steps, "steps", minimum=1),
+            ndotv_bias=bias,
+            power=check_real(self.power, "power", nonnegative=True),
+            jitter=check_bool(self.jitter, "jitter"),
+            seed=check_int(self.seed, "seed", minimum=0),
+            layer=check_int(self.layer, "layer", minimum=0),
+            max_radius_px=None if self.max_radius_px is None else
+            check_real(self.max_radius_px, "max_radius_px", positive=True),
+        )
+        for name, value in checked.items():  # Python numbers: a NumPy float32 radius would
+            object.__setattr__(self, name, value)  # make the kernel's float64 work float32
 
 
 def check_hbao_plus_params(gbuffer: GBuffer, params: HBAOPlusParams) -> None:
@@ -237,11 +249,7 @@ def hbao_plus(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, s
     if not covered.any():
         return out
     normal = np.asarray(gbuffer.normal[p.layer], dtype=np.float64)
-    bad = covered & ~np.isfinite(normal).all(axis=-1)
-    if bad.any():
-        count, first = count_and_first(bad)
-        raise ValueError(f"gbuffer.normal[{p.layer}] is not finite at {count} covered "
-                         f"pixel(s); the first is at index {first}")
+    check_unit_normals(normal, covered, f"gbuffer.normal[{p.layer}]")
     cam = gbuffer.camera
     z = depth.astype(np.float64)  # exact
     # disc_radius_px: R_px = 0.5 R f / z_P, in the specification's order, clamped

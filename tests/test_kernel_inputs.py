@@ -1,0 +1,82 @@
+"""Bad input to the screen-space kernels (HBAO, HBAO+, GTAO), the same for each: a normal that
+is zero, not a unit vector or not finite on a covered pixel, a radius whose square is not a
+normal float64, a NumPy scalar where a number is wanted, and GTAO's knob ranges."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ssao_ref import Camera, gbuffer_from_depth, hbao
+from ssao_ref.methods.gtao import MAX_SAMPLE_DISTRIBUTION_POWER, gtao
+from ssao_ref.methods.hbao_plus import HBAOPlusParams, hbao_plus
+from ssao_ref.raster.gbuffer import GBuffer
+
+KERNELS = {"hbao": hbao, "hbao_plus": hbao_plus, "gtao": lambda gb, **kw: gtao(gb, **kw).occlusion}
+
+
+def _plane(dtype=np.float32):
+    return gbuffer_from_depth(np.full((24, 32), 3.0, dtype=dtype), Camera(32, 24))
+
+
+def _with_normal(gb, y, x, value):
+    n = gb.normal.copy()
+    n[0, y, x] = value
+    return GBuffer(gb.depth, gb.position, n, gb.face, gb.camera, gb.depth_error)
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+@pytest.mark.parametrize("value, match", [
+    ((0.0, 0.0, 0.0), r"not a unit vector at 1 covered pixel\(s\); the first is at index "
+                      r"\(12, 16\), of length 0"),  # once: GTAO 1.0 there, NaN at a border
+    ((0.0, 0.0, 0.5), r"not a unit vector .* of length 0\.5 \(normalise"),
+    ((0.0, 0.0, 1.01), "not a unit vector"),  # an 8-bit normal map, not renormalised
+    ((np.nan, 0.0, 1.0), r"gbuffer.normal\[0\] is not finite at 1 covered pixel"),
+])
+def test_a_bad_normal_on_a_covered_pixel_is_refused_by_every_kernel(kernel, value, match):
+    with pytest.raises(ValueError, match=match):
+        KERNELS[kernel](_with_normal(_plane(), 12, 16, value))
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+def test_normals_within_rounding_of_unit_and_bad_ones_on_empty_pixels_are_accepted(kernel):
+    gb = _plane()
+    ok = _with_normal(gb, 3, 4, (0.0, 0.0, 1.0 + 1e-4))  # within the 1e-3 allowed
+    assert np.isfinite(KERNELS[kernel](ok)).all()
+    depth = gb.depth.copy()
+    depth[0, 5, 6] = np.inf  # an empty pixel: its normal is never read
+    n = gb.normal.copy()
+    n[0, 5, 6] = 0.0
+    empty = GBuffer(depth, gb.position, n, gb.face, gb.camera, gb.depth_error)
+    assert KERNELS[kernel](empty)[5, 6] == 0.0
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+@pytest.mark.parametrize("radius", [1e-200, 1e200])
+def test_a_radius_outside_the_float64_range_is_refused(kernel, radius):
+    # once: ZeroDivisionError (1 / R^2) and OverflowError (R^2) from inside the kernels
+    with pytest.raises(ValueError, match=r"radius must be in \[1e-150, 1e\+150\]"):
+        KERNELS[kernel](_plane(), radius=radius)
+
+
+def test_gtao_radius_times_its_multiplier_is_checked_too():
+    with pytest.raises(ValueError, match=r"radius x radius_multiplier must be in"):
+        gtao(_plane(), radius=1e100, radius_multiplier=1e60)
+
+
+@pytest.mark.parametrize("kernel", list(KERNELS))
+def test_numpy_scalars_give_the_same_bits_as_python_numbers(kernel):
+    # once: hbao_plus with radius=np.float32(0.5) made its float64 work float32 and failed
+    gb = _plane(np.float64)
+    ref = KERNELS[kernel](gb, radius=0.5)
+    for r in (np.float32(0.5), np.float64(0.5), np.float16(0.5)):
+        np.testing.assert_array_equal(KERNELS[kernel](gb, radius=r), ref)
+    assert type(HBAOPlusParams(radius=np.float32(0.5)).radius) is float
+
+
+def test_gtao_sample_distribution_power_is_bounded():
+    with pytest.raises(ValueError, match=r"sample_distribution_power must be in \(0, 4\]"):
+        gtao(_plane(), sample_distribution_power=MAX_SAMPLE_DISTRIBUTION_POWER * 1.5)
+    # at the bound an open plane is still open in float32, as in float64 and the specification
+    occ = gtao(_plane(), sample_distribution_power=MAX_SAMPLE_DISTRIBUTION_POWER).occlusion
+    assert occ.max() < 1e-3
