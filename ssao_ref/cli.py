@@ -566,6 +566,7 @@ def _explain(args) -> int:
     from .oracle.buffers import write_atomic
     from .oracle.explain import EXPLAINED, explain
     from .oracle.metrics import matching_reference
+    from .oracle.output import remove_stale
     from .pipeline.graph import make_params, params_dict
     from .raster.rasterizer import rasterize
 
@@ -637,6 +638,7 @@ def _explain(args) -> int:
             e.figure().savefig(buf, format="png", dpi=110)
             write_atomic(out / "explain.png", buf.getvalue())
             written.append("explain.png")
+        remove_stale(out, written, "explain")
         if not args.quiet:
             print(f"wrote {', '.join(written)} to {args.out}")
     return 0
@@ -743,6 +745,7 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
     import json
 
     from .oracle.buffers import write_atomic
+    from .oracle.output import remove_stale
     from .oracle.verdict import METHODS, same_method_verdict
 
     key = f"{method_name}_spread"
@@ -761,6 +764,7 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
         data = {"candidate": str(args.candidate), "reference": str(ref_path), "key": args.key,
                 **verdict.to_dict()}
         write_atomic(out / "verdict.json", json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
+        remove_stale(out, [out / "verdict.json"], "compare")
     if not args.quiet:
         print(f"{args.candidate} ({args.candidate_is}) against {title} over {spread.seeds} "
               f"seeds ({ref_path}[{key}]):")
@@ -784,6 +788,7 @@ def _compare_bent(args, arrays, ref_path, tol) -> int:
 
     from .oracle.buffers import read_normals, write_atomic
     from .oracle.metrics import compare_bent_normals
+    from .oracle.output import remove_stale
 
     if "reference_bent_normal" not in arrays:
         raise ValueError(f"--reference {str(ref_path)!r} has no reference_bent_normal: run the "
@@ -805,6 +810,7 @@ def _compare_bent(args, arrays, ref_path, tol) -> int:
                 "tolerance_deg": tol, "passed": passed, **result.to_dict()}
         write_atomic(out / "comparison.json",
                      json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
+        remove_stale(out, [out / "comparison.json"], "compare")
     if not args.quiet:
         print(f"{args.candidate} (bent normals) against {ref_path}[{args.key}], in degrees:")
         print(result.table())

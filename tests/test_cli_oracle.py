@@ -575,3 +575,30 @@ def test_given_normals_slips_on_the_opengl_example_are_named(tmp_path, capsys):
     assert "decode them with 2 v - 1" in capsys.readouterr().err
     assert main(base + ["--normals", str(tmp_path / "ud.npy"), "--out", str(tmp_path / "b")]) == 2
     _one_error_line(capsys, "upside down they line up with the depth's covered pixels")
+
+
+def test_an_output_folder_written_again_holds_only_the_new_runs_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    size = ["--size", f"{W}x{H}", "--quiet"]
+    assert main(["render", "corner", *size, "--effects", "hbao,reference", "--out", str(out)]) == 0
+    assert (out / "hbao_occlusion.png").is_file() and (out / "reference_occlusion.png").is_file()
+    (out / "notes.txt").write_text("the user's own file\n")
+    # the same folder again with fewer effects: the pictures of the effects it no longer has go
+    assert main(["render", "corner", *size, "--effects", "hbao", "--out", str(out)]) == 0
+    assert (out / "hbao_occlusion.png").is_file()
+    assert not (out / "reference_occlusion.png").exists()
+    # a comparison into the same folder leaves the result; a verdict after it replaces the
+    # comparison's files, not the result's nor the user's
+    with np.load(out / "result.npz") as npz:
+        np.save(tmp_path / "cand.npy", 1.0 - npz["hbao_occlusion"])
+    assert main(["render", "corner", *size, "--effects", "reference,hbao_spread", "--out",
+                 str(tmp_path / "ref")]) == 0
+    assert main(["compare", str(tmp_path / "cand.npy"), "--reference", str(tmp_path / "ref"),
+                 "--out", str(out), "--quiet"]) == 0
+    assert (out / "comparison.json").is_file() and (out / "error_map.png").is_file()
+    main(["compare", str(tmp_path / "cand.npy"), "--reference", str(tmp_path / "ref"),
+          "--key", "hbao_spread", "--out", str(out), "--quiet"])
+    assert (out / "verdict.json").is_file()
+    assert not (out / "comparison.json").exists() and not (out / "error_map.png").exists()
+    assert (out / "result.npz").is_file() and (out / "hbao_occlusion.png").is_file()
+    assert (out / "notes.txt").read_text() == "the user's own file\n"

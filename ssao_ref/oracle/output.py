@@ -1,7 +1,9 @@
 """Writing results to disk: ``result.npz``, ``report.json`` and PNG previews.
 
 Every file is written to a temporary name in the target folder and renamed into place, so a
-reader never sees a half-written file (and an interrupted run leaves none behind).
+reader never sees a half-written file (and an interrupted run leaves none behind). A folder
+written again by the same kind of command holds only the new run's files: what the earlier
+run wrote and this one did not is removed (:func:`remove_stale`), and nothing else is.
 """
 
 from __future__ import annotations
@@ -25,7 +27,49 @@ __all__ = [
     "side_by_side",
     "save_comparison",
     "exr_channels",
+    "remove_stale",
 ]
+
+
+def remove_stale(out_dir, written, kind: str) -> list[Path]:
+    """Remove the files an earlier run of the same ``kind`` wrote to ``out_dir`` that this run
+    did not write, and record this run's files.
+
+    A run's files are listed in ``out_dir/.ssao-ref-{kind}.json``. Files no run of that kind
+    wrote (the user's own, another command's) are never touched; so a folder holding a
+    reference and a comparison keeps both, and a reference run again with fewer effects loses
+    the pictures of the effects it no longer has.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The output folder.
+    written : iterable of Path
+        The files this run wrote (in ``out_dir``).
+    kind : str
+        The kind of run (``"result"``, ``"compare"``, ``"explain"``).
+
+    Returns
+    -------
+    list of Path
+        The files removed.
+    """
+    out = Path(out_dir)
+    manifest = out / f".ssao-ref-{kind}.json"
+    names = sorted({Path(w).name for w in written})
+    removed = []
+    try:
+        before = json.loads(manifest.read_text())
+        before = [n for n in before if isinstance(n, str)] if isinstance(before, list) else []
+    except (OSError, ValueError):
+        before = []
+    for name in before:
+        stale = out / name
+        if name not in names and Path(name).name == name and stale.is_file():
+            stale.unlink()
+            removed.append(stale)
+    write_atomic(manifest, json.dumps(names, indent=1).encode() + b"\n")
+    return removed
 
 
 def depth_preview(depth: np.ndarray) -> np.ndarray:
@@ -136,7 +180,9 @@ def exr_channels(arrays) -> dict[str, np.ndarray]:
 
 
 def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None = None) -> list[Path]:
-    """Write ``result.npz`` (every output array by name), ``report.json`` and PNG previews.
+    """Write ``result.npz`` (every output array by name), ``report.json`` and PNG previews;
+    an earlier result's files in ``out_dir`` that this one has not are removed
+    (:func:`remove_stale`).
 
     Previews: ``depth_layer{k}.png`` and ``normal_layer{k}.png`` for each G-buffer layer, and
     ``{name}.png`` (visibility, ``1 - occlusion``) for each 2-D output named ``*occlusion``.
@@ -210,6 +256,7 @@ def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None
         p = out / "reference_mismatch.png"
         write_atomic(p, _png(mismatch_preview(mismatch, result.arrays.get("depth"))))
         written.append(p)
+    remove_stale(out, written, "result")
     return written
 
 
@@ -379,7 +426,8 @@ def side_by_side(candidate_occlusion, reference_occlusion, covered) -> np.ndarra
 
 def save_comparison(comparison, candidate_occlusion, reference_occlusion, covered, out_dir,
                     *, extra: dict | None = None) -> list[Path]:
-    """Write ``comparison.json``, ``error_map.png`` and ``side_by_side.png`` to ``out_dir``.
+    """Write ``comparison.json``, ``error_map.png`` and ``side_by_side.png`` to ``out_dir``
+    (an earlier comparison's other files there are removed: :func:`remove_stale`).
 
     ``comparison.json`` is :meth:`ssao_ref.Comparison.to_dict` plus the ``extra`` entries
     (inputs, tolerance, verdict).
@@ -424,4 +472,5 @@ def save_comparison(comparison, candidate_occlusion, reference_occlusion, covere
     ):
         write_atomic(out / name, data)
         written.append(out / name)
+    remove_stale(out, written, "compare")
     return written
