@@ -370,10 +370,17 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     wanted = list(dict.fromkeys(effects))
     for name in list(wanted) + list(tables):
         if name not in REFERENCE_EFFECTS:
-            raise ValueError(
-                f"effect {name!r} cannot run on a depth buffer from a file; known here: "
-                f"{', '.join(REFERENCE_EFFECTS)}"
-            )
+            import difflib
+
+            table = name in tables and name not in wanted
+            close = difflib.get_close_matches(name, REFERENCE_EFFECTS, n=1)
+            if name in PIPELINE.stages:
+                what = (f"{'[effects.' + name + ']' if table else 'effect ' + repr(name)} cannot "
+                        "run on a depth buffer from a file (it needs the scene)")
+            else:
+                what = ((f"the table [effects.{name}]" if table else repr(name)) + " names no "
+                        "effect" + (f" (did you mean {close[0]!r}?)" if close else ""))
+            raise ValueError(f"{what}; known here: {', '.join(REFERENCE_EFFECTS)}")
     if "blur" in wanted and "hbao" not in wanted:
         wanted.insert(0, "hbao")
     occlusions = [e for e in wanted if e not in ("reference", "compare") and
