@@ -92,6 +92,8 @@ def test_load_scene_loads_a_mesh_file_relative_to_the_scene(tmp_path):
         ("[[mesh]]\nprimitive = 'sphere'\nradius = -1\n", r"mesh\[0\]\.radius must be > 0"),
         ("[[mesh]]\nprimitive = 'cone'\n", r"mesh\[0\]\.primitive must be one of"),
         ("[[mesh]]\nprimitive = 'box'\nfile = 'a.obj'\n", "exactly one of"),
+        ("[[mesh]]\nprimitve = 'box'\n", r"exactly one of .* it has 'primitve' \(is 'primitve' a "
+                                         r"misspelling of 'primitive'\?\)"),
         ("[camera]\nwidht = 3\n[[mesh]]\nprimitive = 'box'\n", r"camera\.widht: unknown key"),
         ("[camera]\nwidth = 3.5\n[[mesh]]\nprimitive = 'box'\n", r"camera\.width must be an integer"),
         ("[camera]\nwidth = 100000\nheight = 100000\n[[mesh]]\nprimitive = 'box'\n", "camera: .*width"),

@@ -290,7 +290,17 @@ def parse_scene(data: dict, *, base_dir: str | Path | None = None, where: str = 
             raise ValueError(f"{w} must be a table, got {spec!r}")
         has_file, has_prim = "file" in spec, "primitive" in spec
         if has_file == has_prim:
-            raise ValueError(f"{w} needs exactly one of 'file' or 'primitive'")
+            import difflib
+
+            hint = ""
+            if not has_file:  # a misspelt key, most likely: name it
+                for key in spec:
+                    close = difflib.get_close_matches(key, ("file", "primitive"), n=1)
+                    if close:
+                        hint = f" (is {key!r} a misspelling of {close[0]!r}?)"
+                        break
+            raise ValueError(f"{w} needs exactly one of 'file' or 'primitive', it has "
+                             + (", ".join(repr(k) for k in spec) or "no key") + hint)
         if has_file:
             mesh = _mesh_file(spec["file"], base, w, spec)
         else:
