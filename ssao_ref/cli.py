@@ -869,6 +869,11 @@ def _compare(args) -> int:
         return _compare_bent(args, arrays, ref_path, tol)
     if args.key not in arrays:
         raise ValueError(f"--reference {str(ref_path)!r} has no array {args.key!r}; it has: {', '.join(sorted(arrays))}")
+    if not args.key.endswith("occlusion"):
+        usable = sorted(k for k in arrays if k.endswith("occlusion"))
+        raise ValueError(f"--key {args.key!r} is not an occlusion (an AO image is compared with an "
+                         f"occlusion: {', '.join(usable) or 'none in this file'}; or a --key "
+                         "NAME_spread, reference_bent_normal)")
     reference = arrays[args.key]
     if reference.ndim == 3 and reference.shape[0] >= 1:
         reference = reference[0]

@@ -275,6 +275,9 @@ def test_reference_with_given_normals_uses_them(rendered, tmp_path):
          "--tolerance must be a number"),
         (lambda d: np.save(d / "c.npy", np.zeros((H, W))), ["compare", "{d}/c.npy", "--key", "nope"],
          "has no array 'nope'"),
+        (lambda d: np.save(d / "c.npy", np.zeros((H, W))), ["compare", "{d}/c.npy", "--key", "depth"],
+         "--key 'depth' is not an occlusion (an AO image is compared with an occlusion: "
+         "blurred_occlusion, hbao_occlusion, reference_occlusion"),
         (lambda d: np.save(d / "c.npy", np.zeros((H, W))), ["compare", "{d}/c.npy", "--candidate-is", "ao"],
          "--candidate-is"),
     ],
