@@ -804,7 +804,8 @@ def _compare_bent(args, arrays, ref_path, tol) -> int:
     try:
         result = compare_bent_normals(candidate, arrays["reference_bent_normal"],
                                       stderr_deg=arrays.get("reference_bent_normal_stderr_deg"),
-                                      depth=arrays.get("depth"), normal=arrays.get("normal"))
+                                      depth=arrays.get("depth"), normal=arrays.get("normal"),
+                                      position=arrays.get("position"))
     except ValueError as exc:
         raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{args.key}]: {exc}") from None
     if result.pixels == 0:

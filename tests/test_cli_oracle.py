@@ -534,6 +534,20 @@ def test_bent_normal_conventions_on_the_opengl_example(tmp_path):
         assert c.convention == name, (name, c.convention_rms_ratio)
         assert c.convention_rms_ratio[name] < 0.1
         assert any("clearly better" in str(w.message) for w in caught)
+    # compare --key reference_bent_normal bands as the occlusion's compare does, with the view
+    # vectors (without them the grazing band held 10 pixels here, with them 271)
+    np.save(tmp_path / "gtao_bent.npy", cand)
+    assert main(["compare", str(tmp_path / "gtao_bent.npy"), "--reference", str(tmp_path / "ref"),
+                 "--key", "reference_bent_normal", "--out", str(tmp_path / "c"), "--quiet"]) == 0
+    bands = json.loads((tmp_path / "c" / "comparison.json").read_text())["bands"]
+    with np.load(tmp_path / "ref" / "result.npz") as npz, warnings.catch_warnings():
+        warnings.simplefilter("ignore", CandidateWarning)
+        kw = dict(stderr_deg=npz["reference_bent_normal_stderr_deg"], depth=depth,
+                  normal=npz["normal"])
+        with_view = compare_bent_normals(cand, ref, position=npz["position"], **kw)
+        without = compare_bent_normals(cand, ref, **kw)
+    assert bands["grazing"]["pixels"] == with_view.bands["grazing"].pixels
+    assert with_view.bands["grazing"].pixels > 2 * without.bands["grazing"].pixels
 
 
 def test_given_normals_slips_on_the_opengl_example_are_named(tmp_path, capsys):
