@@ -80,3 +80,39 @@ def test_gtao_sample_distribution_power_is_bounded():
     # at the bound an open plane is still open in float32, as in float64 and the specification
     occ = gtao(_plane(), sample_distribution_power=MAX_SAMPLE_DISTRIBUTION_POWER).occlusion
     assert occ.max() < 1e-3
+
+
+def test_numpy_scalars_in_parameter_tables_are_the_python_numbers_they_hold():
+    # once: explain(..., hbao_plus_params={"radius": np.float32(0.5)}) was refused as not float
+    from ssao_ref.pipeline.graph import make_params
+
+    p = make_params(HBAOPlusParams, {"radius": np.float32(0.5), "steps": np.int64(3),
+                                     "jitter": np.bool_(False)}, "effects.hbao_plus")
+    assert (type(p.radius), type(p.steps), type(p.jitter)) == (float, int, bool)
+    assert p == HBAOPlusParams(radius=0.5, steps=3, jitter=False)
+    for bad, match in (({"radius": True}, "radius must be float"),
+                       ({"steps": 2.0}, "steps must be int"),
+                       ({"jitter": 1}, "jitter must be bool")):
+        with pytest.raises(ValueError, match=match):
+            make_params(HBAOPlusParams, bad, "effects.hbao_plus")
+
+
+def test_explain_and_the_comparisons_refuse_malformed_arguments_with_their_names():
+    from ssao_ref import compare, explain
+    from ssao_ref.oracle.metrics import compare_bent_normals
+
+    gb = _plane()
+    with pytest.raises(ValueError, match="effects must be names of"):
+        explain(gb, x=3, y=3, effects=None)  # once a TypeError from iterating None
+    e = explain(gb, x=3, y=3, effects=("hbao_plus",), hbao_plus_params={"radius": np.float32(.5)})
+    assert e.to_dict()["x"] == 3
+    field = np.zeros((24, 32, 3))
+    field[..., 2] = 1.0
+    for fn, a in ((compare_bent_normals, field), (compare, np.zeros((24, 32)))):
+        with pytest.raises(ValueError, match="camera must be a ssao_ref.Camera, got str"):
+            fn(a, a, camera="cam")  # once an AttributeError
+        depth = np.full((24, 32), 3.0)
+        depth[2, 5] = -1.0  # once counted as covered
+        with pytest.raises(ValueError, match=r"1 value\(s\) are <= 0, the first is -1 at "
+                                             r"\[y=2, x=5\]"):
+            fn(a, a, depth=depth)

@@ -317,6 +317,9 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
     y = check_int(y, "y", minimum=0, maximum=h - 1)
     if isinstance(effects, str):
         effects = [e.strip() for e in effects.split(",") if e.strip()]
+    if not isinstance(effects, (list, tuple)) or not all(isinstance(e, str) for e in effects):
+        raise ValueError(f"effects must be names of {', '.join(EXPLAINED)} (a sequence or a "
+                         f"comma-separated string); got {effects!r}")
     unknown = [e for e in effects if e not in EXPLAINED]
     if unknown or not effects:
         raise ValueError(f"effects must name some of {', '.join(EXPLAINED)}; got {list(effects)!r}")

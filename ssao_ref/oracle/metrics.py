@@ -649,6 +649,28 @@ def orientation_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, wha
     return best, ratios
 
 
+def _depth_image(depth, shape) -> np.ndarray:
+    """Layer 0 of a depth argument as float64, checked: no NaN, and positive linear eye depth
+    where finite (``inf`` marks an empty pixel)."""
+    d = _layer0(depth, "depth", shape, vector=False).astype(np.float64)
+    if np.isnan(d).any():
+        count, first = count_and_first(np.isnan(d))
+        raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
+    bad = np.isfinite(d) & ~(d > 0)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(f"depth must be positive linear eye depth (inf where empty); {count} "
+                         f"value(s) are <= 0, the first is {d[first]:g} at {pixel_text(first)}")
+    return d
+
+
+def _check_camera(camera) -> None:
+    from ..scene.camera import Camera
+
+    if not isinstance(camera, Camera):
+        raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
+
+
 def reading_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str,
                   candidate_is: str, *, stacklevel: int) -> float:
     """The RMSE of the candidate read the other way round over the as-given RMSE; a one-line
@@ -788,10 +810,7 @@ def compare(
         raise ValueError(f"candidate has shape {cand.shape}, the reference {shape}")
     cand = cand.astype(np.float64)
     if depth is not None:
-        d = _layer0(depth, "depth", shape, vector=False).astype(np.float64)
-        if np.isnan(d).any():
-            count, first = count_and_first(np.isnan(d))
-            raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
+        d = _depth_image(depth, shape)
         covered = np.isfinite(d)
     else:
         d = None
@@ -799,6 +818,7 @@ def compare(
     n = None if normal is None else _layer0(normal, "normal", shape, vector=True)
     view = None
     if camera is not None:
+        _check_camera(camera)
         if tuple(camera.shape) != shape:
             raise ValueError(f"camera is {camera.width}x{camera.height}, the reference {shape[1]}x{shape[0]}")
         view = -camera.pixel_directions_eye(np.float64, writeable=False)
@@ -1256,14 +1276,12 @@ def compare_bent_normals(
         cov &= c
     d = None
     if depth is not None:
-        d = _layer0(depth, "depth", shape, vector=False).astype(np.float64)
-        if np.isnan(d).any():
-            count, first = count_and_first(np.isnan(d))
-            raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
+        d = _depth_image(depth, shape)
         cov &= np.isfinite(d)
     n = None if normal is None else _layer0(normal, "normal", shape, vector=True)
     view = None
     if camera is not None:
+        _check_camera(camera)
         if tuple(camera.shape) != shape:
             raise ValueError(f"camera is {camera.width}x{camera.height}, the reference "
                              f"{shape[1]}x{shape[0]}")

@@ -24,6 +24,7 @@ Guard bands are cropped in one place: every exported array declared on the G-buf
 from __future__ import annotations
 
 import dataclasses
+import numbers
 import time
 import types
 import typing
@@ -268,12 +269,14 @@ def _type_ok(value, annotation) -> bool:
         return any(_type_ok(value, a) for a in typing.get_args(annotation))
     if annotation is type(None):
         return value is None
-    if annotation is float:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if annotation is float:  # NumPy scalars too (np.float32(0.5)), never a bool
+        return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
     if annotation is int:
-        return isinstance(value, int) and not isinstance(value, bool)
-    if annotation in (bool, str):
-        return isinstance(value, annotation)
+        return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
+    if annotation is bool:
+        return isinstance(value, (bool, np.bool_))
+    if annotation is str:
+        return isinstance(value, str)
     if origin is tuple or annotation is tuple:
         return isinstance(value, (list, tuple))
     return True
@@ -296,7 +299,8 @@ def make_params(cls: type, mapping: Mapping[str, Any] | Any | None, where: str):
     Parameters
     ----------
     mapping : mapping, instance of cls, or None
-        The table of field values (lists become tuples, ints become floats for float fields).
+        The table of field values (lists become tuples, ints become floats for float fields,
+        NumPy scalars the Python numbers they hold).
     where : str
         The table's name in error messages (``"effects.hbao"``).
 
@@ -322,6 +326,8 @@ def make_params(cls: type, mapping: Mapping[str, Any] | Any | None, where: str):
             raise ValueError(
                 f"{where}.{key} must be {_type_name(hints[key])}, got {value!r}"
             )
+        if isinstance(value, np.generic):  # a NumPy scalar: the Python number it holds
+            value = value.item()
         if hints[key] is float and isinstance(value, int):
             value = float(value)
         if isinstance(value, list):
