@@ -399,6 +399,7 @@ def read_depth_stored(path, *, key: str | None = None, flip_y: bool = False) -> 
     Returns
     -------
     StoredDepth
+        The depth (float16 kept), the file's dtype and its UNORM bits.
 
     Examples
     --------
