@@ -905,7 +905,10 @@ def matching_reference(hbao_params=None, **overrides):
     reference is the nearest estimand, the one whose integrand its terms resemble, and its
     error against it includes what its map and disc measure change. An ``angle_bias_deg``, an
     N.V bias, a ``max_radius_px`` clamp and XeGTAO's deviations (its radius multiplier,
-    falloff and final power) have no reference counterpart and are not reflected here.
+    falloff and final power) have no reference counterpart and are not reflected here. For
+    XeGTAO ``R`` is still the radius that matches: its horizon fades linearly from full weight
+    at ``(1 - 0.615) R_eff`` to none at ``R_eff = 1.457 R``, so the fade's middle lies at
+    ``1.457 (1 - 0.615 / 2) R = 1.009 R``.
 
     Examples
     --------
