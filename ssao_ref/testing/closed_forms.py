@@ -10,6 +10,16 @@ reference's ``weighting="cosine"``, ``radius=inf``, ``falloff="none"``, ``target
 Every scene puts its point at the world origin with normal ``n = +y``; the occluder, where
 there is one, lies on the ``+x`` side.
 
+These are the *mesh's* answers, for the cosine weighting and an unlimited radius. The
+ray-traced reference meets them on every scene. A screen-space kernel meets them only at its
+own limit and only where its horizon model is the mesh's and the occluder is on screen
+within its radius: the scenes' default cameras (65 x 65, 40 degrees) leave most of the step,
+the groove and the sphere outside the image, so run a kernel on a wide view at many samples
+and a large radius, as ``tests/test_gtao.py`` does for GTAO (the step at
+``step_scene(1, 1, shape=(257, 257), fov_y_deg=150)``, radius 100, 64 slices x 256 steps,
+against a derived tolerance; the groove with pixel-centre reads). A uniform-weighted method
+(HBAO) has no closed form here; hold it to the reference or to :func:`ssao_ref.hbao_limit`.
+
 Scenes and their closed forms
 -----------------------------
 - :func:`plane_scene`: an open plane seen ``angle_deg`` off its normal: ``O = 0``, ``b = n``.

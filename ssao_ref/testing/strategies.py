@@ -1,12 +1,14 @@
 """Hypothesis strategies for cameras, meshes and depth buffers.
 
 Each is an ``@st.composite`` whose keyword arguments accept sub-strategies, so that test suites
-of other implementations can narrow them::
+of other implementations can narrow them, or plain values (taken as ``st.just`` of them)::
 
     from ssao_ref.testing import strategies as sst
 
-    @given(sst.cameras(width=st.just(64), height=st.just(48)))
+    @given(sst.cameras(width=st.just(64), height=48))
     def test_my_kernel(camera): ...
+
+The numeric bounds (``unit_vectors(z_min=)``, ``images(lo=, hi=)``) are plain numbers.
 """
 
 from __future__ import annotations
@@ -25,6 +27,18 @@ def _floats(lo, hi):
     return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
 
 
+def _strategy(value):
+    """A sub-strategy argument: a strategy as it is, a plain value as ``st.just(value)``."""
+    return value if isinstance(value, st.SearchStrategy) else st.just(value)
+
+
+def _bound(value, name: str) -> float:
+    if isinstance(value, st.SearchStrategy) or isinstance(value, bool) or not isinstance(
+            value, (int, float, np.floating, np.integer)):
+        raise ValueError(f"{name} is a plain number (a bound), got {value!r}")
+    return float(value)
+
+
 @st.composite
 def unit_vectors(draw, *, z_min: float = -1.0):
     """A unit 3-vector with ``z >= z_min``.
@@ -40,7 +54,7 @@ def unit_vectors(draw, *, z_min: float = -1.0):
     strategy of numpy.ndarray
         (3,) float64 unit vectors, uniform in ``z`` and azimuth.
     """
-    z = draw(_floats(z_min, 1.0))
+    z = draw(_floats(_bound(z_min, 'z_min'), 1.0))
     phi = draw(_floats(0.0, 2 * np.pi))
     r = np.sqrt(max(0.0, 1.0 - z * z))
     return np.array([r * np.cos(phi), r * np.sin(phi), z])
@@ -74,18 +88,18 @@ def cameras(
     strategy of Camera
         The cameras.
     """
-    tgt = np.array(draw(target))
+    tgt = np.array(draw(_strategy(target)))
     direction = draw(unit_vectors())
     # keep away from the up axis so that the up vector is well defined
     if abs(direction[1]) > 0.98:
         direction = np.array([0.2, np.sign(direction[1]) * 0.98, 0.0])
         direction /= np.linalg.norm(direction)
-    eye = tgt + draw(distance) * direction
+    eye = tgt + draw(_strategy(distance)) * direction
     d = float(np.linalg.norm(eye - tgt))
     return Camera(
-        draw(width),
-        draw(height),
-        fov_y_deg=draw(fov_y_deg),
+        draw(_strategy(width)),
+        draw(_strategy(height)),
+        fov_y_deg=draw(_strategy(fov_y_deg)),
         near=d * 1e-3,
         far=d * 1e3,
         eye=tuple(eye),
@@ -116,7 +130,7 @@ def planar_triangulations(draw, *, camera=cameras(fov_y_deg=_floats(20.0, 90.0))
     strategy of (trimesh.Trimesh, Camera)
         The plane's mesh and the camera.
     """
-    cam = draw(camera)
+    cam = draw(_strategy(camera))
     eye_from_world = cam.eye_from_world
     world_from_eye = cam.world_from_eye
     target_eye = (eye_from_world @ np.append(cam.target, 1.0))[:3]
@@ -124,7 +138,7 @@ def planar_triangulations(draw, *, camera=cameras(fov_y_deg=_floats(20.0, 90.0))
     # half-angle of the frustum's diagonal: a plane tilted by more than 80 deg minus it would
     # leave the top of the view empty (its rays run parallel to the plane)
     diag = np.arctan(np.hypot(cam.tan_half_fov_y * cam.aspect, cam.tan_half_fov_y))
-    tilt = min(np.radians(draw(tilt_deg)), np.radians(80.0) - diag)
+    tilt = min(np.radians(draw(_strategy(tilt_deg))), np.radians(80.0) - diag)
     tilt = max(tilt, 0.0)
     axis = draw(st.sampled_from(["x", "y"]))
     c, s = np.cos(tilt), np.sin(tilt)
@@ -137,7 +151,7 @@ def planar_triangulations(draw, *, camera=cameras(fov_y_deg=_floats(20.0, 90.0))
     # centre: twice that covers the frustum with margin
     half = 2.0 * dist * np.sin(diag) / np.cos(tilt + diag) + dist
     corners = [(-half, -half), (half, -half), (half, half), (-half, half)]
-    n_pts = draw(points)
+    n_pts = draw(_strategy(points))
     coords = draw(
         st.lists(st.tuples(_floats(-0.9, 0.9), _floats(-0.9, 0.9)), min_size=n_pts, max_size=n_pts)
     )
@@ -181,9 +195,9 @@ def triangle_soups(draw, *, count=st.integers(1, 60), extent=_floats(0.5, 4.0), 
     strategy of trimesh.Trimesh
         The meshes.
     """
-    n = draw(count)
-    rng = np.random.default_rng(draw(seed))
-    e = draw(extent)
+    n = draw(_strategy(count))
+    rng = np.random.default_rng(draw(_strategy(seed)))
+    e = draw(_strategy(extent))
     centres = rng.uniform(-e, e, size=(n, 1, 3))
     size = rng.uniform(0.05, 1.0, size=(n, 1, 1)) * e
     vertices = (centres + size * rng.normal(size=(n, 3, 3))).reshape(-1, 3)
@@ -209,7 +223,8 @@ def images(draw, *, height=st.integers(1, 24), width=st.integers(1, 24), dtype=s
     strategy of numpy.ndarray
         Noise, constant or stepped images.
     """
-    h, w = draw(height), draw(width)
+    h, w = draw(_strategy(height)), draw(_strategy(width))
+    lo, hi = _bound(lo, "lo"), _bound(hi, "hi")
     seed = draw(st.integers(0, 2**32 - 1))
     rng = np.random.default_rng(seed)
     kind = draw(st.sampled_from(["noise", "constant", "steps"]))
@@ -219,7 +234,7 @@ def images(draw, *, height=st.integers(1, 24), width=st.integers(1, 24), dtype=s
         a = np.full((h, w), rng.uniform(lo, hi))
     else:
         a = np.where(rng.uniform(size=(h, 1)) < 0.5, lo, hi) * np.ones((1, w))
-    return a.astype(draw(dtype))
+    return a.astype(draw(_strategy(dtype)))
 
 
 @st.composite
@@ -239,12 +254,12 @@ def depth_images(draw, *, height=st.integers(2, 24), width=st.integers(2, 24), e
     strategy of numpy.ndarray
         The depth images.
     """
-    h, w = draw(height), draw(width)
+    h, w = draw(_strategy(height)), draw(_strategy(width))
     rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
     levels = rng.uniform(0.5, 20.0, size=draw(st.integers(1, 4)))
     labels = rng.integers(0, len(levels), size=(max(1, h // 4), max(1, w // 4)))
     labels = np.kron(labels, np.ones((4, 4), int))[:h, :w]
     labels = np.pad(labels, ((0, h - labels.shape[0]), (0, w - labels.shape[1])), mode="edge")
     depth = levels[labels]
-    depth[rng.uniform(size=(h, w)) < draw(empty_fraction)] = np.inf
+    depth[rng.uniform(size=(h, w)) < draw(_strategy(empty_fraction))] = np.inf
     return depth.astype(np.float32)
