@@ -271,7 +271,8 @@ def _effect_tables(path, *, only_effects: bool = True) -> dict:
 
 def _with_normals(gbuffer, normals: np.ndarray, path: str):
     """The G-buffer with the user's normals (unit, turned to face the camera)."""
-    from .oracle.metrics import normals_check
+    from .oracle.metrics import NORMAL_OFF_DEG, normals_check
+    from .raster.depth import normal_error_bound_deg
     from .raster.gbuffer import GBuffer
 
     h, w = gbuffer.shape
@@ -291,7 +292,7 @@ def _with_normals(gbuffer, normals: np.ndarray, path: str):
                     f"{upside} then): one of the two files is a bottom-up read-back and the "
                     "other is not; flip that one (np.flipud, or store both the same way for "
                     "--flip-y)")
-        elif bad.sum() > 0.5 * covered.sum() or not valid[~covered].any():
+        elif bad.sum() >= max(16, 0.01 * covered.sum()):  # not a stray zero normal or two
             hint = ("; the normals' empty pixels do not line up with the depth's: is the depth "
                     "read as the right kind (--kind window / window_reversed / linear) and "
                     "orientation (--flip-y)?")
@@ -302,8 +303,10 @@ def _with_normals(gbuffer, normals: np.ndarray, path: str):
             f"normal; the first at [y={y}, x={x}]{hint}"
         )
     # texture-encoded, another space's axes, upside down: named against the depth's normals
+    # (judged only where the depth's own storage leaves its normals accurate: not D16)
+    reliable = normal_error_bound_deg(gbuffer) < 0.5 * NORMAL_OFF_DEG
     normals_check(n, gbuffer.normal[0], covered, eye_from_world=gbuffer.camera.eye_from_world,
-                  what=f"--normals {path!r}", stacklevel=2)
+                  reliable=reliable, what=f"--normals {path!r}", stacklevel=2)
     with np.errstate(invalid="ignore", divide="ignore"):
         n = n / length[..., None]
     dirs = gbuffer.camera.pixel_directions_eye(np.float64, writeable=False)

@@ -595,6 +595,15 @@ def test_given_normals_slips_on_the_opengl_example_are_named(tmp_path, capsys):
     assert "decode them with 2 v - 1" in capsys.readouterr().err
     assert main(base + ["--normals", str(tmp_path / "ud.npy"), "--out", str(tmp_path / "b")]) == 2
     _one_error_line(capsys, "upside down they line up with the depth's covered pixels")
+    # one stray zero normal is named where it is, with no story about misread empty pixels
+    one = n.copy()
+    y, x = np.argwhere(covered)[1000]
+    one[y, x] = 0.0
+    np.save(tmp_path / "one.npy", one)
+    assert main(base + ["--normals", str(tmp_path / "one.npy"), "--out", str(tmp_path / "c")]) == 2
+    line = _one_error_line(capsys, f"1 covered pixel(s) have a zero or non-finite normal; the "
+                                   f"first at [y={y}, x={x}]")
+    assert "line up" not in line
 
 
 def test_an_output_folder_written_again_holds_only_the_new_runs_files(tmp_path, capsys):
@@ -622,3 +631,39 @@ def test_an_output_folder_written_again_holds_only_the_new_runs_files(tmp_path, 
     assert not (out / "comparison.json").exists() and not (out / "error_map.png").exists()
     assert (out / "result.npz").is_file() and (out / "hbao_occlusion.png").is_file()
     assert (out / "notes.txt").read_text() == "the user's own file\n"
+
+
+def test_exact_normals_beside_a_coarse_depth_buffer_are_not_called_off(tmp_path, capsys):
+    # a D16 depth at 640x480 turns its own normals by tens of degrees (median 8.7 deg against
+    # the exact ones on default, above NORMAL_OFF_DEG): where the depth's storage bound
+    # (normal_error_bound_deg) is that coarse the given normals are not judged by it; the
+    # 24-bit buffer of the same view keeps 98 % of its pixels and judges
+    from ssao_ref.oracle.buffers import write_image
+    from ssao_ref.raster.depth import normal_error_bound_deg
+    from ssao_ref.testing.gpu_depth import gpu_depth
+
+    scene = ssao_ref.builtin_scene("default")
+    cam = scene.camera.resized(640, 480)
+    exact = ssao_ref.rasterize(scene.mesh, cam).normal[0]
+    camfile = tmp_path / "camera.toml"
+    camfile.write_text(f"width = 640\nheight = 480\nfov_y_deg = {cam.fov_y_deg}\n"
+                       f"near = {cam.near}\nfar = {cam.far}\n")
+    write_image(tmp_path / "d16.png", gpu_depth(scene.mesh, cam, "unorm16").depth, bits=16)
+    np.save(tmp_path / "n.npy", exact)
+    np.save(tmp_path / "enc.npy", 0.5 * exact + 0.5)
+    base = ["reference", "--depth", str(tmp_path / "d16.png"), "--kind", "window", "--camera",
+            str(camfile), "--effects", "hbao", "--quiet"]
+    assert main(base + ["--normals", str(tmp_path / "n.npy"), "--out", str(tmp_path / "a")]) == 0
+    assert "differ from the depth buffer's own" not in capsys.readouterr().err
+    d16 = ssao_ref.gbuffer_from_depth(ssao_ref.read_depth(tmp_path / "d16.png"), cam,
+                                      kind="window", depth_bits=16)
+    assert not (normal_error_bound_deg(d16) < 2.5).any()  # nothing to judge by
+    d24 = gpu_depth(scene.mesh, cam, "unorm24")
+    g24 = ssao_ref.gbuffer_from_depth(d24.depth, cam, kind="window", depth_bits=24)
+    covered = np.isfinite(g24.depth[0])
+    assert (normal_error_bound_deg(g24) < 2.5)[covered].mean() > 0.95
+    np.save(tmp_path / "d24.npy", d24.depth)
+    base24 = ["reference", "--depth", str(tmp_path / "d24.npy"), "--kind", "window",
+              "--depth-bits", "24", "--camera", str(camfile), "--effects", "hbao", "--quiet"]
+    assert main(base24 + ["--normals", str(tmp_path / "enc.npy"), "--out", str(tmp_path / "b")]) == 0
+    assert "decode them with 2 v - 1" in capsys.readouterr().err

@@ -99,6 +99,7 @@ __all__ = [
     "reading_check",
     "NORMAL_CONVENTIONS",
     "NORMAL_OFF_DEG",
+    "NORMAL_MIN_PIXELS",
     "NormalsWarning",
     "normals_check",
     "pixel_text",
@@ -198,6 +199,10 @@ NORMAL_CONVENTIONS = ("given", "encoded", "-z", "-y", "-y-z", "world", "flipud")
 #: span two faces (the OpenGL example: median 0.03 deg; six slips made on purpose, 28-90 deg:
 #: ``tests/test_cli_oracle.py::test_given_normals_slips_on_the_opengl_example_are_named``).
 NORMAL_OFF_DEG = 5.0
+
+
+#: The fewest pixels with accurate normals from depth that :func:`normals_check` judges by.
+NORMAL_MIN_PIXELS = 64
 
 
 class NormalsWarning(UserWarning):
@@ -1377,8 +1382,8 @@ def _bent_convention(cand_u, ref_u, compared, angle) -> tuple[str, dict[str, flo
     return best, ratios
 
 
-def normals_check(normals, derived, covered, *, eye_from_world=None, what: str = "normals",
-                  stacklevel: int = 2) -> tuple[str, dict[str, float]]:
+def normals_check(normals, derived, covered, *, eye_from_world=None, reliable=None,
+                  what: str = "normals", stacklevel: int = 2) -> tuple[str, dict[str, float]]:
     """Whether given normals are the eye-space normals of a depth buffer, and if not, which slip
     makes them so.
 
@@ -1400,6 +1405,12 @@ def normals_check(normals, derived, covered, *, eye_from_world=None, what: str =
         The covered pixels.
     eye_from_world : (4, 4) array, optional
         The camera's pose, for the ``"world"`` convention (skipped without it).
+    reliable : (H, W) bool array, optional
+        The pixels whose ``derived`` normals are accurate enough to judge by (their storage
+        error bound, :func:`ssao_ref.raster.depth.normal_error_bound_deg`, below half of
+        :data:`NORMAL_OFF_DEG`); None: every covered pixel. With fewer than
+        :data:`NORMAL_MIN_PIXELS` of them (a D16 or half-float buffer at 640x480) nothing is
+        judged: ``("given", {})``.
     what : str
         What the normals are, for the warning (a file name).
     stacklevel : int
@@ -1416,8 +1427,10 @@ def normals_check(normals, derived, covered, *, eye_from_world=None, what: str =
     d = np.asarray(derived, dtype=np.float64)
     covered = np.asarray(covered, bool)
     flat = covered & np.isfinite(d).all(axis=-1)
+    if reliable is not None:
+        flat &= np.asarray(reliable, bool)
     medians: dict[str, float] = {}
-    if not flat.any():
+    if flat.sum() < NORMAL_MIN_PIXELS:
         return "given", medians
     for name in NORMAL_CONVENTIONS:
         if name == "world" and eye_from_world is None:

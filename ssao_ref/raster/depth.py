@@ -20,6 +20,7 @@ __all__ = [
     "DepthKindWarning",
     "linear_depth",
     "depth_error_bound",
+    "normal_error_bound_deg",
 ]
 
 #: The depth conventions :func:`gbuffer_from_depth` reads.
@@ -152,7 +153,7 @@ def _linear_checks(z, d, camera, kind, empty):
     if (zc.size and zc.min() >= _WINDOW_LIKE[0] and zc.max() < 1.0 and zc.max() > zc.min()
             and np.median(zc) >= _WINDOW_LIKE[1] and f >= _WINDOW_LIKE[2]):
         also = (f" and {cleared} at exactly 1.0 (a window buffer's clear value, counted here "
-                "as covered at depth 1)" if cleared else "")
+                "as covered at depth 1; or a surface exactly 1 unit away)" if cleared else "")
         warnings.warn(
             f"depth of kind {kind!r}: every covered pixel lies in [{zc.min():.3g}, "
             f"{zc.max():.3g}]{also} while the camera reaches {f:g}: is it window depth? pass "
@@ -242,6 +243,38 @@ def depth_error_bound(depth, camera: Camera, *, kind: str = "linear", depth_bits
         arith = ARITH_ULPS * np.spacing(stored.astype(np.float32)).astype(np.float64)
         err = (step + arith) * dz_dd
     return np.where(covered, err, 0.0)
+
+
+def normal_error_bound_deg(gbuffer, layer: int = 0) -> np.ndarray:
+    """About how far (degrees) a G-buffer's normals from depth derivatives may be turned by
+    the depth's own storage error.
+
+    A one-sided difference spans one pixel, ``z s`` eye units across (``s`` the camera's
+    :attr:`~ssao_ref.Camera.pixel_size`), and two depths each off by up to ``e`` (the
+    G-buffer's ``depth_error``) tilt it by up to ``atan(2 e / (z s))``. A 24-bit or float32
+    window buffer keeps this far below a degree; a 16-bit one (D16) or half floats reach tens
+    of degrees at 640x480, where normals from depth cannot judge given normals.
+
+    Parameters
+    ----------
+    gbuffer : GBuffer
+        With ``depth_error`` (:func:`gbuffer_from_depth`); without it (a rasterized G-buffer,
+        exact depths) the bound is 0.
+    layer : int
+        The layer.
+
+    Returns
+    -------
+    (H, W) float64
+        The bound in degrees; NaN where empty.
+    """
+    z = gbuffer.depth[layer].astype(np.float64)
+    covered = np.isfinite(z)
+    err = (np.zeros(z.shape) if gbuffer.depth_error is None
+           else gbuffer.depth_error[layer].astype(np.float64))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.degrees(np.arctan(2.0 * err / (z * gbuffer.camera.pixel_size)))
+    return np.where(covered, out, np.nan)
 
 
 def gbuffer_from_depth(depth, camera: Camera, *, kind: str = "linear", depth_bits=None,

@@ -16,15 +16,17 @@ the layers of the G-buffer it is given.
 
 The range, plane, scale, determinism and layer checks are *necessary* conditions: a kernel
 that returns zeros everywhere passes them, and so does one that ignores its radius or steps
-one sample too far. :func:`check_same_method` is the *sufficient* one: the kernel against
+one sample too far. :func:`check_same_method` is the strongest: the kernel against
 ssao-ref's own method at the same settings (the same-method verdict of
-:func:`ssao_ref.oracle.verdict.same_method_verdict`), which catches a wrong radius, step
-count, depth convention or image-size dependence as well.
+:func:`ssao_ref.oracle.verdict.same_method_verdict`), a statistical check whose power is the
+method's own pattern noise (its docstring gives it: a radius 10 % off, half the directions or
+half the steps are caught on a 64x48 view; a step fewer is not).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
@@ -278,7 +280,8 @@ def plane_gbuffer(tilt_deg: float = 45.0, *, width: int = 48, height: int = 36, 
     from ..raster.depth import gbuffer_from_depth
     from ..scene.camera import Camera
 
-    if not (isinstance(tilt_deg, (int, float, np.floating)) and abs(tilt_deg) < 90.0):
+    if isinstance(tilt_deg, (bool, np.bool_)) or not (isinstance(tilt_deg, numbers.Real)
+                                                      and abs(tilt_deg) < 90.0):
         raise ValueError(f"tilt_deg must be a number in (-90, 90) (90: the plane is edge-on and "
                          f"covers no pixel), got {tilt_deg!r}")
     cam = Camera(width, height, fov_y_deg=fov_y_deg, near=distance * 1e-2, far=distance * 100.0)
