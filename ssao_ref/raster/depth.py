@@ -251,9 +251,11 @@ def normal_error_bound_deg(gbuffer, layer: int = 0) -> np.ndarray:
 
     A one-sided difference spans one pixel, ``z s`` eye units across (``s`` the camera's
     :attr:`~ssao_ref.Camera.pixel_size`), and two depths each off by up to ``e`` (the
-    G-buffer's ``depth_error``) tilt it by up to ``atan(2 e / (z s))``. A 24-bit or float32
-    window buffer keeps this far below a degree; a 16-bit one (D16) or half floats reach tens
-    of degrees at 640x480, where normals from depth cannot judge given normals.
+    G-buffer's ``depth_error``) tilt it by up to ``atan(2 e / (z s))``. On ``default`` at
+    640x480 (``gpu_depth``; 5th, 50th, 95th percentiles): a 24-bit or float32 window buffer
+    0.8, 1.6, 2.4 degrees (a bound: its normals are off by a median 0.06), half floats 25,
+    32, 40 and a 16-bit one (D16) 36, 56, 65 degrees, where normals from depth cannot judge
+    given normals.
 
     Parameters
     ----------
