@@ -271,7 +271,7 @@ def _effect_tables(path, *, only_effects: bool = True) -> dict:
 
 def _with_normals(gbuffer, normals: np.ndarray, path: str):
     """The G-buffer with the user's normals (unit, turned to face the camera)."""
-    from .oracle.metrics import NORMAL_OFF_DEG, normals_check
+    from .oracle.metrics import NORMAL_BOUND_DEG, normals_check
     from .raster.depth import normal_error_bound_deg
     from .raster.gbuffer import GBuffer
 
@@ -304,7 +304,7 @@ def _with_normals(gbuffer, normals: np.ndarray, path: str):
         )
     # texture-encoded, another space's axes, upside down: named against the depth's normals
     # (judged only where the depth's own storage leaves its normals accurate: not D16)
-    reliable = normal_error_bound_deg(gbuffer) < 0.5 * NORMAL_OFF_DEG
+    reliable = normal_error_bound_deg(gbuffer) < NORMAL_BOUND_DEG
     normals_check(n, gbuffer.normal[0], covered, eye_from_world=gbuffer.camera.eye_from_world,
                   reliable=reliable, what=f"--normals {path!r}", stacklevel=2)
     with np.errstate(invalid="ignore", divide="ignore"):

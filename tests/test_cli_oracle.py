@@ -637,8 +637,9 @@ def test_exact_normals_beside_a_coarse_depth_buffer_are_not_called_off(tmp_path,
     # a D16 depth at 640x480 turns its own normals by tens of degrees (median 8.7 deg against
     # the exact ones on default, above NORMAL_OFF_DEG): where the depth's storage bound
     # (normal_error_bound_deg) is that coarse the given normals are not judged by it; the
-    # 24-bit buffer of the same view keeps 98 % of its pixels and judges
+    # 24-bit buffer of the same view keeps every pixel and judges
     from ssao_ref.oracle.buffers import write_image
+    from ssao_ref.oracle.metrics import NORMAL_BOUND_DEG
     from ssao_ref.raster.depth import normal_error_bound_deg
     from ssao_ref.testing.gpu_depth import gpu_depth
 
@@ -657,11 +658,11 @@ def test_exact_normals_beside_a_coarse_depth_buffer_are_not_called_off(tmp_path,
     assert "differ from the depth buffer's own" not in capsys.readouterr().err
     d16 = ssao_ref.gbuffer_from_depth(ssao_ref.read_depth(tmp_path / "d16.png"), cam,
                                       kind="window", depth_bits=16)
-    assert not (normal_error_bound_deg(d16) < 2.5).any()  # nothing to judge by
+    assert not (normal_error_bound_deg(d16) < NORMAL_BOUND_DEG).any()  # nothing to judge by
     d24 = gpu_depth(scene.mesh, cam, "unorm24")
     g24 = ssao_ref.gbuffer_from_depth(d24.depth, cam, kind="window", depth_bits=24)
     covered = np.isfinite(g24.depth[0])
-    assert (normal_error_bound_deg(g24) < 2.5)[covered].mean() > 0.95
+    assert (normal_error_bound_deg(g24) < NORMAL_BOUND_DEG)[covered].all()
     np.save(tmp_path / "d24.npy", d24.depth)
     base24 = ["reference", "--depth", str(tmp_path / "d24.npy"), "--kind", "window",
               "--depth-bits", "24", "--camera", str(camfile), "--effects", "hbao", "--quiet"]

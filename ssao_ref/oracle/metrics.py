@@ -100,6 +100,7 @@ __all__ = [
     "NORMAL_CONVENTIONS",
     "NORMAL_OFF_DEG",
     "NORMAL_MIN_PIXELS",
+    "NORMAL_BOUND_DEG",
     "NormalsWarning",
     "normals_check",
     "pixel_text",
@@ -203,6 +204,15 @@ NORMAL_OFF_DEG = 5.0
 
 #: The fewest pixels with accurate normals from depth that :func:`normals_check` judges by.
 NORMAL_MIN_PIXELS = 64
+
+#: The largest storage bound (:func:`ssao_ref.raster.depth.normal_error_bound_deg`, degrees)
+#: of a pixel whose normal from depth :func:`normals_check` judges by. The bound is a worst
+#: case: the normals' own median error is 0.04-0.16 of its median (``default`` at 640x480:
+#: 24-bit 0.06 of 1.6 degrees, half floats 3.9 of 32, D16 8.7 of 56), so below 10 degrees a
+#: correct normal is off by about 1.6 at most, well under :data:`NORMAL_OFF_DEG`; D16 and half
+#: floats (bounds from 25 degrees up) are not judged, 24-bit and float32 are, up to 1920x1080
+#: (their bounds there at most 6.1 degrees, median 3.4).
+NORMAL_BOUND_DEG = 10.0
 
 
 class NormalsWarning(UserWarning):
@@ -1407,8 +1417,8 @@ def normals_check(normals, derived, covered, *, eye_from_world=None, reliable=No
         The camera's pose, for the ``"world"`` convention (skipped without it).
     reliable : (H, W) bool array, optional
         The pixels whose ``derived`` normals are accurate enough to judge by (their storage
-        error bound, :func:`ssao_ref.raster.depth.normal_error_bound_deg`, below half of
-        :data:`NORMAL_OFF_DEG`); None: every covered pixel. With fewer than
+        error bound, :func:`ssao_ref.raster.depth.normal_error_bound_deg`, below
+        :data:`NORMAL_BOUND_DEG`); None: every covered pixel. With fewer than
         :data:`NORMAL_MIN_PIXELS` of them (a D16 or half-float buffer at 640x480) nothing is
         judged: ``("given", {})``.
     what : str
