@@ -250,7 +250,7 @@ def normal_error_bound_deg(gbuffer, layer: int = 0) -> np.ndarray:
     the depth's own storage error.
 
     A one-sided difference spans one pixel, ``z s`` eye units across (``s`` the camera's
-    :attr:`~ssao_ref.Camera.pixel_size`), and two depths each off by up to ``e`` (the
+    ``Camera.pixel_size``), and two depths each off by up to ``e`` (the
     G-buffer's ``depth_error``) tilt it by up to ``atan(2 e / (z s))``. On ``default`` at
     640x480 (``gpu_depth``; 5th, 50th, 95th percentiles): a 24-bit or float32 window buffer
     0.8, 1.6, 2.4 degrees (a bound: its normals are off by a median 0.06), half floats 25,
