@@ -364,3 +364,22 @@ def test_gbuffer_from_depth_sets_the_error_bound_and_crops_keep_it():
     assert gb.crop_guard_band().depth_error.shape == (1, 6, 8)
     assert gb.layer(0).depth_error is not None
     assert rasterize(builtin_scene("corner").mesh, builtin_scene("corner").camera.resized(8, 6)).depth_error is None
+
+
+def test_a_snapped_sliver_is_matched_and_a_pixel_pushed_off_it_is_not():
+    # thin-rods at 160x120: its rod faces are slivers (one 51 px long and 0.27 px wide, shape
+    # factor F = 384); the GPU's 1/256 px snap tilts such a plane by up to SNAP_TILT F times
+    # its gradient, which the well-shaped bound SNAP_PX alone missed at one pixel (2.0e-4 off
+    # against 1.7e-4; linear float32 depth)
+    sc = builtin_scene("thin-rods")
+    cam = sc.camera.resized(160, 120)
+    v, f = mesh_arrays(sc.mesh)
+    gb = gbuffer_from_depth(gpu_depth(sc.mesh, cam, "linear_float32").depth, cam)
+    without = mesh_surface(v, f, gb, snap_tilt=0.0)
+    off = without.pixels[~without.matched]
+    assert [divmod(int(p), 160) for p in off] == [(67, 110)]
+    assert mesh_surface(v, f, gb).matched.all()
+    depth = gb.depth[0].astype(np.float64)
+    depth[67, 110] *= 1.05  # 5 % behind the rod: inside it
+    pushed = mesh_surface(v, f, gbuffer_from_depth(depth, cam))
+    assert [divmod(int(p), 160) for p in pushed.pixels[~pushed.matched]] == [(67, 110)]

@@ -11,9 +11,11 @@ So when the reference has the mesh, each pixel's surface comes from the mesh
 intersected with the mesh, hit after hit front to back, and the first hit whose depth matches
 the buffer's within the bound
 
-``tolerance = depth_error + SNAP_PX g + e_v (1 + f g / z)``, ``g = |dz/dx| + |dz/dy|``
+``tolerance = depth_error + max(SNAP_PX, SNAP_TILT F) g + e_v (1 + f g / z)``,
+``g = |dz/dx| + |dz/dy|``
 
-(:data:`SNAP_PX`: two steps of the 1/256 px grid; ``e_v = VERTEX_ULPS 2^-24 S``, the float32
+(:data:`SNAP_PX`: two steps of the 1/256 px grid; :data:`SNAP_TILT` ``F``: the tilt snapping
+gives a sliver, ``F`` the hit face's screen shape factor; ``e_v = VERTEX_ULPS 2^-24 S``, the float32
 vertex transform's error for the hit face's largest world coordinate ``S``, or the eye's, moving
 the vertices in depth and by ``e_v f / z`` pixels on screen)
 
@@ -32,6 +34,7 @@ not at all when the ray misses the mesh, and says so.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,13 +42,25 @@ import numpy as np
 from ..raster.gbuffer import GBuffer
 from . import raytrace
 
-__all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "VERTEX_ULPS", "MAX_HITS"]
+__all__ = ["MeshSurface", "mesh_surface", "SNAP_PX", "SNAP_TILT", "VERTEX_ULPS", "MAX_HITS"]
 
 #: The bound's factor on the depth gradient, in pixels. Rounding a vertex to a 1/256 px grid
 #: moves it by at most 1/512 px per axis, which moves the depth plane at a pixel centre by at
 #: most ``(|dz/dx| + |dz/dy|) / 512`` to first order; a GPU's float32 plane set-up adds to that, so
 #: the bound is two whole steps (four times the first-order bound).
 SNAP_PX = 2.0 / 256.0
+
+#: Snapping also tilts a triangle's plane: moving its vertices by ``delta`` (at most ``sqrt(2) /
+#: 512`` px) changes a barycentric ``lambda_i`` at a point inside by at most ``delta / h_i``
+#: (``h_i`` the height over the edge opposite vertex ``i``), so the depth there by at most
+#: ``delta sum_i |z_i - z| / h_i <= delta g L sum_i 1 / h_i = delta g F`` with ``F = L P / (2
+#: A)`` (``L`` the longest edge, ``P`` the perimeter, ``A`` the area, in pixels). A
+#: well-shaped triangle has ``F`` of 3.5-6, under :data:`SNAP_PX`'s two steps; a sliver far
+#: more: thin-rods' rod faces at 160x120 have slivers 51 px long and 0.27 px wide (``F =
+#: 384``), whose snapped planes put a pixel 2.0e-4 off a tolerance of 1.7e-4 (linear float32
+#: depth). The bound takes the larger of the two; faces reaching behind the near plane
+#: (clipped by the GPU, new vertices) keep :data:`SNAP_PX`.
+SNAP_TILT = math.sqrt(2.0) / 512.0
 
 #: The GPU's float32 vertex transform (world to clip, a sum of products of coordinates up to
 #: the face's largest ``S``) moves each vertex by a few ulps of ``S``: the bound is this many,
@@ -129,8 +144,24 @@ class MeshSurface:
         return self.image(~self.matched, False)
 
 
+def _shape_factor(tri_world: np.ndarray, cam) -> np.ndarray:
+    """``F = L P / (2 A)`` of each triangle ``(n, 3, 3)`` on screen, in pixels (:data:`SNAP_TILT`);
+    0 for a triangle reaching behind the near plane (the GPU clips it) or of no screen area."""
+    m = cam.eye_from_world
+    e = tri_world @ m[:3, :3].T + m[:3, 3]  # (n, 3, 3) eye space
+    front = (e[..., 2] < -cam.near).all(axis=1)
+    z = np.where(front[:, None], e[..., 2], -1.0)
+    px = e[..., :2] / -z[..., None] / cam.pixel_size  # pixel units (the offset cancels)
+    edges = np.roll(px, -1, axis=1) - px
+    lengths = np.linalg.norm(edges, axis=-1)
+    area = 0.5 * np.abs(edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = lengths.max(axis=1) * lengths.sum(axis=1) / (2.0 * area)
+    return np.where(front & np.isfinite(f), f, 0.0)
+
+
 def mesh_surface(vertices, faces, gbuffer: GBuffer, *, layer: int = 0,
-                 snap_px: float = SNAP_PX) -> MeshSurface:
+                 snap_px: float = SNAP_PX, snap_tilt: float = SNAP_TILT) -> MeshSurface:
     """Find the surface of each covered pixel of a G-buffer layer on the mesh.
 
     Parameters
@@ -146,6 +177,9 @@ def mesh_surface(vertices, faces, gbuffer: GBuffer, *, layer: int = 0,
         The layer.
     snap_px : float
         The rasterizer's vertex snap step in pixels (:data:`SNAP_PX`).
+    snap_tilt : float
+        The snap's tilt of a sliver's plane, per unit of its shape factor (:data:`SNAP_TILT`;
+        0 leaves it out).
 
     Returns
     -------
@@ -218,7 +252,8 @@ def mesh_surface(vertices, faces, gbuffer: GBuffer, *, layer: int = 0,
         grad = np.where(np.isfinite(grad), grad, np.inf)
         scale = np.maximum(np.abs(np.stack([a, b, c], axis=1)).max(axis=(1, 2)), eye_scale)
         e_v = VERTEX_ULPS * 2.0**-24 * scale
-        tol = err[active] + snap_px * grad + e_v * (1.0 + grad / (z_hit * s)) + _F32_REL * z_hit
+        snap = np.maximum(snap_px, snap_tilt * _shape_factor(np.stack([a, b, c], axis=1), cam))
+        tol = err[active] + snap * grad + e_v * (1.0 + grad / (z_hit * s)) + _F32_REL * z_hit
         diff = z_buf[active] - z_hit
         ok = np.abs(diff) <= tol
         better = ~matched[active] & (np.abs(diff) < best[active])
