@@ -57,13 +57,17 @@ def check_unit_normals(normal: np.ndarray, covered: np.ndarray, name: str) -> No
     (length off 1 by more than :data:`UNIT_NORMAL_TOL`: zero, unnormalised), naming how many
     and the first pixel."""
     with np.errstate(invalid="ignore", over="ignore"):  # inf - inf: not finite, as wanted
-        sq = np.einsum("...i,...i->...", normal, normal)
+        # (squares, then a matrix-vector sum: several times faster than einsum over (H, W, 3))
+        sq = np.square(normal) @ np.ones(3, normal.dtype)
+        off = ~(np.abs(sq - 1.0) <= 2.0 * UNIT_NORMAL_TOL)  # NaN and inf included
+    if not (covered & off).any():
+        return
     bad = covered & ~np.isfinite(sq)
     if bad.any():
         count, first = count_and_first(bad)
         raise ValueError(
             f"{name} is not finite at {count} covered pixel(s); the first is at index {first}")
-    bad = covered & ~(np.abs(sq - 1.0) <= 2.0 * UNIT_NORMAL_TOL)
+    bad = covered & off
     if bad.any():
         count, first = count_and_first(bad)
         raise ValueError(

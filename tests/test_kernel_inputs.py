@@ -116,3 +116,16 @@ def test_explain_and_the_comparisons_refuse_malformed_arguments_with_their_names
         with pytest.raises(ValueError, match=r"1 value\(s\) are <= 0, the first is -1 at "
                                              r"\[y=2, x=5\]"):
             fn(a, a, depth=depth)
+
+
+@pytest.mark.parametrize("kernel", ["hbao", "gtao"])
+def test_only_the_normals_of_the_pixels_computed_are_checked(kernel):
+    # a pixel mask computes some pixels only: a bad normal elsewhere is never read
+    fn = {"hbao": hbao, "gtao": lambda gb, **kw: gtao(gb, **kw).occlusion}[kernel]
+    bad = _with_normal(_plane(), 12, 16, (0.0, 0.0, 0.0))
+    mask = np.zeros(bad.shape, bool)
+    mask[3:6, 3:6] = True
+    assert np.isfinite(fn(bad, pixels=mask)).all()
+    mask[12, 16] = True
+    with pytest.raises(ValueError, match="not a unit vector at 1 covered pixel"):
+        fn(bad, pixels=mask)

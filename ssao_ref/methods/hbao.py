@@ -451,7 +451,9 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
     covered = np.isfinite(depth) & (depth > 0)
     if not covered.any():
         return out
-    check_unit_normals(normal, covered, f"gbuffer.normal[{layer}]")
+    # (only the normals of the pixels computed are read)
+    check_unit_normals(normal, covered if pixels is None else covered & pixels,
+                       f"gbuffer.normal[{layer}]")
 
     # slide "project that sphere into screen space": R_px = R f / z_P
     with np.errstate(divide="ignore", invalid="ignore"):  # only covered pixels are read
