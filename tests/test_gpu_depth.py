@@ -369,7 +369,7 @@ def test_gbuffer_from_depth_sets_the_error_bound_and_crops_keep_it():
 def test_a_snapped_sliver_is_matched_and_a_pixel_pushed_off_it_is_not():
     # thin-rods at 160x120: its rod faces are slivers (one 51 px long and 0.27 px wide, shape
     # factor F = 384); the GPU's 1/256 px snap tilts such a plane by up to SNAP_TILT F times
-    # its gradient, which the well-shaped bound SNAP_PX alone missed at one pixel (2.0e-4 off
+    # its gradient, which the translation bound SNAP_PX alone missed at one pixel (2.0e-4 off
     # against 1.7e-4; linear float32 depth)
     sc = builtin_scene("thin-rods")
     cam = sc.camera.resized(160, 120)

@@ -208,10 +208,11 @@ NORMAL_MIN_PIXELS = 64
 #: The largest storage bound (:func:`ssao_ref.raster.depth.normal_error_bound_deg`, degrees)
 #: of a pixel whose normal from depth :func:`normals_check` judges by. The bound is a worst
 #: case: the normals' own median error is 0.04-0.16 of its median (``default`` at 640x480:
-#: 24-bit 0.06 of 1.6 degrees, half floats 3.9 of 32, D16 8.7 of 56), so below 10 degrees a
-#: correct normal is off by about 1.6 at most, well under :data:`NORMAL_OFF_DEG`; D16 and half
-#: floats (bounds from 25 degrees up) are not judged, 24-bit and float32 are, up to 1920x1080
-#: (their bounds there at most 6.1 degrees, median 3.4).
+#: 24-bit 0.06 of 1.6 degrees, half floats 3.9 of 32, D16 8.7 of 56), so at the threshold a
+#: correct normal's median error is about 0.16 x 10 = 1.6 degrees, well under
+#: :data:`NORMAL_OFF_DEG`; D16 and half floats (bounds from 25 degrees up) are not judged,
+#: 24-bit and float32 are, up to 1920x1080 (their bounds there at most 6.1 degrees, median
+#: 3.4).
 NORMAL_BOUND_DEG = 10.0
 
 
@@ -700,18 +701,10 @@ def reading_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: s
 
     Parameters
     ----------
-    occ : (H, W) float array
-        The candidate's occlusion as read, finite on ``covered``.
-    ref : (H, W) float array
-        The reference (or the spread's mean), finite on ``covered``.
-    covered : (H, W) bool array
-        The covered pixels.
-    what : str
-        What ``ref`` is, for the warning (``"reference"``).
+    occ, ref, covered, what, stacklevel
+        As :func:`orientation_check` (``occ`` the candidate's occlusion as read).
     candidate_is : {"visibility", "occlusion"}
         How the candidate was read.
-    stacklevel : int
-        The warning's stack level.
 
     Returns
     -------
@@ -1442,22 +1435,22 @@ def normals_check(normals, derived, covered, *, eye_from_world=None, reliable=No
     medians: dict[str, float] = {}
     if flat.sum() < NORMAL_MIN_PIXELS:
         return "given", medians
+    at_flat = n[flat], d[flat]  # (the same pixels for every convention but the flip)
     for name in NORMAL_CONVENTIONS:
         if name == "world" and eye_from_world is None:
             medians[name] = math.nan
             continue
         if name == "flipud":
-            v, ok = np.flipud(n), flat & np.flipud(flat)
+            ok = flat & np.flipud(flat)
+            v, ref = np.flipud(n)[ok], d[ok]
         else:
-            v, ok = n, flat
-        v = v[ok]
+            v, ref = at_flat
         if name == "encoded":
             v = 2.0 * v - 1.0
         elif name in _BENT_SIGNS:
             v = v * np.array(_BENT_SIGNS[name])
         elif name == "world":
             v = v @ np.asarray(eye_from_world, dtype=np.float64)[:3, :3].T
-        ref = d[ok]
         length = np.linalg.norm(v, axis=-1)
         good = np.isfinite(length) & (length > 0)
         if not good.any():

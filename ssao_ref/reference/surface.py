@@ -15,7 +15,8 @@ the buffer's within the bound
 ``g = |dz/dx| + |dz/dy|``
 
 (:data:`SNAP_PX`: two steps of the 1/256 px grid; :data:`SNAP_TILT` ``F``: the tilt snapping
-gives a sliver, ``F`` the hit face's screen shape factor; ``e_v = VERTEX_ULPS 2^-24 S``, the float32
+gives the hit face's plane, ``F`` its screen shape factor, the larger of the two wherever ``F``
+applies; ``e_v = VERTEX_ULPS 2^-24 S``, the float32
 vertex transform's error for the hit face's largest world coordinate ``S``, or the eye's, moving
 the vertices in depth and by ``e_v f / z`` pixels on screen)
 
@@ -54,12 +55,16 @@ SNAP_PX = 2.0 / 256.0
 #: 512`` px) changes a barycentric ``lambda_i`` at a point inside by at most ``delta / h_i``
 #: (``h_i`` the height over the edge opposite vertex ``i``), so the depth there by at most
 #: ``delta sum_i |z_i - z| / h_i <= delta g L sum_i 1 / h_i = delta g F`` with ``F = L P / (2
-#: A)`` (``L`` the longest edge, ``P`` the perimeter, ``A`` the area, in pixels). A
-#: well-shaped triangle has ``F`` of 3.5-6, under :data:`SNAP_PX`'s two steps; a sliver far
-#: more: thin-rods' rod faces at 160x120 have slivers 51 px long and 0.27 px wide (``F =
-#: 384``), whose snapped planes put a pixel 2.0e-4 off a tolerance of 1.7e-4 (linear float32
-#: depth). The bound takes the larger of the two; faces reaching behind the near plane
-#: (clipped by the GPU, new vertices) keep :data:`SNAP_PX`.
+#: A)`` (``L`` the longest edge, ``P`` the perimeter, ``A`` the area, in pixels; the
+#: translation of :data:`SNAP_PX`'s first-order bound is the case of equal moves). ``F`` is
+#: least for an equilateral triangle, ``2 sqrt(3) = 3.46`` (a random sample of 200,000
+#: triangles: none lower), so ``SNAP_TILT F`` is at least 1.22 :data:`SNAP_PX`: it rules
+#: wherever it applies (a well-shaped triangle, ``F`` 3.5-6, gets 1.2-2 times the two steps),
+#: and a sliver gets far more: thin-rods' rod faces at 160x120 have slivers 51 px long and
+#: 0.27 px wide (``F = 384``), whose snapped planes put a pixel 2.0e-4 off a tolerance of
+#: 1.7e-4 (linear float32 depth). :data:`SNAP_PX` remains for the faces where ``F`` does not
+#: apply: those reaching behind the near plane (clipped by the GPU, new vertices) and those of
+#: no screen area.
 SNAP_TILT = math.sqrt(2.0) / 512.0
 
 #: The GPU's float32 vertex transform (world to clip, a sum of products of coordinates up to
