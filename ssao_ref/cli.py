@@ -111,9 +111,11 @@ def _build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser(
         "compare",
         help="judge an AO image against a reference",
-        description="Compare an AO image with a reference result (result.npz of render or "
-        "reference). Exit 0: compared (and within --tolerance), 1: RMSE above --tolerance, "
-        "2: bad input.",
+        description="Compare an AO image (or bent normals) with a reference result "
+        "(result.npz of render or reference). Exit 0: compared (and within --tolerance, or "
+        "consistent with the method of a NAME_spread key), 1: above --tolerance (or not "
+        "consistent), 2: bad input. Without --tolerance or a spread key nothing fails: read "
+        "the figures.",
     )
     c.add_argument("candidate", help="the AO image to judge (.npy, .npz, .exr, .pfm, .tiff, .png)")
     c.add_argument("--reference", required=True, help="DIR/result.npz (or DIR) of render or reference")
@@ -122,7 +124,9 @@ def _build_parser() -> argparse.ArgumentParser:
                    "gtao_spread, hbao_plus_spread: the same-method check, is the candidate that "
                    "method at the spread effect's settings (exit 1 when not); "
                    "reference_bent_normal: the candidate is a bent-normal image (H, W, 3), "
-                   "judged in degrees (--tolerance: the RMS angle)")
+                   "judged in degrees (--tolerance: the RMS angle); gtao_spread_bent_normal: "
+                   "the same-method check of a bent-normal image (exit 1 when not GTAO's at "
+                   "the gtao_spread effect's settings)")
     c.add_argument("--candidate-key", help="array (.npz) or channel (.exr) of the candidate")
     c.add_argument("--candidate-is", default="visibility", help="visibility (1 - occlusion, default) | occlusion")
     c.add_argument("--flip-y", action="store_true", help="the candidate has OpenGL's bottom-left origin")
@@ -746,7 +750,7 @@ def _spread_from_result(arrays, ref_path, method_name="hbao"):
     samples = arrays[f"{key}_samples"]
     return MethodSpread(mean=arrays[f"{key}_mean"], spread=arrays[f"{key}_spread"],
                         seeds=len(samples), params=params, samples=samples, gbuffer=gbuffer,
-                        method=method_name)
+                        method=method_name, bent_samples=arrays.get(f"{key}_bent_normal"))
 
 
 def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> int:
@@ -785,6 +789,51 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
     if not verdict.consistent:
         failed = verdict.failures()
         print(f"ssao-ref: NOT consistent with {title} at these settings: {failed[0]}"
+              + (f" (and {len(failed) - 1} more failed test(s))" if len(failed) > 1 else ""),
+              file=sys.stderr)
+        return EXIT_TOLERANCE
+    return 0
+
+
+def _same_method_bent(args, arrays, ref_path, tol) -> int:
+    """``compare --key gtao_spread_bent_normal``: the bent-normal same-method verdict, on the
+    terminal, in verdict.json and in the exit status."""
+    import json
+
+    from .oracle.bent_verdict import bent_normal_verdict
+    from .oracle.buffers import read_normals, write_atomic
+    from .oracle.output import remove_stale
+
+    key = args.key
+    if tol is not None:
+        raise ValueError(f"--tolerance does not apply to --key {key} (the verdict has its "
+                         "own, calibrated tests)")
+    if key not in arrays:
+        raise ValueError(f"--reference {str(ref_path)!r} has no {key}: run reference (or "
+                         "render) with the gtao_spread effect (it keeps the seeds' bent normals)")
+    spread = _spread_from_result(arrays, ref_path, "gtao")
+    candidate = read_normals(args.candidate, key=args.candidate_key, flip_y=args.flip_y)
+    try:
+        verdict = bent_normal_verdict(candidate, spread)
+    except ValueError as exc:
+        raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{key}]: {exc}") from None
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        data = {"candidate": str(args.candidate), "reference": str(ref_path), "key": key,
+                **verdict.to_dict()}
+        write_atomic(out / "verdict.json", json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
+        remove_stale(out, [out / "verdict.json"], "compare")
+    if not args.quiet:
+        print(f"{args.candidate} (bent normals) against GTAO over {spread.seeds} seeds "
+              f"({ref_path}[{key}]), angles to the seeds' mean direction in degrees:")
+        print(verdict.table())
+        print(verdict.summary())
+        if args.out:
+            print(f"wrote verdict.json to {args.out}")
+    if not verdict.consistent:
+        failed = verdict.failures()
+        print(f"ssao-ref: bent normals NOT consistent with GTAO's at these settings: {failed[0]}"
               + (f" (and {len(failed) - 1} more failed test(s))" if len(failed) > 1 else ""),
               file=sys.stderr)
         return EXIT_TOLERANCE
@@ -871,13 +920,15 @@ def _compare(args) -> int:
             return _same_method(args, arrays, ref_path, candidate, tol, m)
     if args.key == "reference_bent_normal":
         return _compare_bent(args, arrays, ref_path, tol)
+    if args.key == "gtao_spread_bent_normal":
+        return _same_method_bent(args, arrays, ref_path, tol)
     if args.key not in arrays:
         raise ValueError(f"--reference {str(ref_path)!r} has no array {args.key!r}; it has: {', '.join(sorted(arrays))}")
     if not args.key.endswith("occlusion"):
         usable = sorted(k for k in arrays if k.endswith("occlusion"))
         raise ValueError(f"--key {args.key!r} is not an occlusion (an AO image is compared with an "
                          f"occlusion: {', '.join(usable) or 'none in this file'}; or a --key "
-                         "NAME_spread, reference_bent_normal)")
+                         "NAME_spread, reference_bent_normal, gtao_spread_bent_normal)")
     reference = arrays[args.key]
     if reference.ndim == 3 and reference.shape[0] >= 1:
         reference = reference[0]

@@ -526,7 +526,7 @@ def test_bent_normal_conventions_on_the_opengl_example(tmp_path):
     assert given.convention == "given" and given.rms_deg < 10.0
     assert min(given.convention_rms_ratio.values()) > 5.0
     slips = {"-z": cand * [1, 1, -1], "-y": cand * [1, -1, 1], "-y-z": cand * [1, -1, -1],
-             "flipud": np.flipud(cand), "fliplr": np.fliplr(cand)}
+             "negated": -cand, "flipud": np.flipud(cand), "fliplr": np.fliplr(cand)}
     for name, slipped in slips.items():
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")

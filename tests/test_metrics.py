@@ -365,6 +365,7 @@ def _facing_field(shape=(40, 48), seed=5):
 
 @pytest.mark.parametrize("slip, fix", [
     ("-z", "negate z"), ("-y", "negate y"), ("-y-z", "negate y and z"),
+    ("negated", "point into the surface"),
     ("flipud", "flip it with np.flipud"), ("fliplr", "flip it with np.fliplr"),
 ])
 def test_compare_bent_normals_names_another_view_space_or_a_flip(slip, fix):
@@ -372,7 +373,7 @@ def test_compare_bent_normals_names_another_view_space_or_a_flip(slip, fix):
 
     ref = _facing_field()
     right = _turned(ref, 2.0)  # a correct candidate: 2 degrees off everywhere
-    signs = {"-z": [1, 1, -1], "-y": [1, -1, 1], "-y-z": [1, -1, -1]}
+    signs = {"-z": [1, 1, -1], "-y": [1, -1, 1], "-y-z": [1, -1, -1], "negated": [-1, -1, -1]}
     if slip in signs:
         cand = right * np.array(signs[slip], float)
     else:
@@ -394,11 +395,12 @@ def test_compare_bent_normals_right_or_wrong_everywhere_names_no_convention():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         right = compare_bent_normals(_turned(ref, 2.0), ref)
-        # 179 degrees off everywhere: an axis negated fits better (about 80 degrees RMS), but
-        # it is no fit (BENT_FIT_DEG), so no fix is named
-        wrong = compare_bent_normals(_turned(_random_unit_field(), 179.0), _random_unit_field())
+        # 100 degrees off everywhere: negated they are 80 degrees off, better, but no fit
+        # (BENT_FIT_DEG), and no axis fixes them either, so no fix is named
+        ref2 = _random_unit_field()
+        wrong = compare_bent_normals(_turned(ref2, 100.0), ref2)
     assert right.convention == "given" and min(right.convention_rms_ratio.values()) > 2.0
-    assert wrong.convention == "given" and min(wrong.convention_rms_ratio.values()) < 0.5
+    assert wrong.convention == "given" and wrong.convention_rms_ratio["negated"] < 0.9
 
 
 def test_compare_bent_normals_names_texture_encoded_vectors():

@@ -75,6 +75,8 @@ __all__ = [
     "BENT_CONVENTIONS",
     "BENT_FIT_DEG",
     "UNIT_TOLERANCE",
+    "angles_deg",
+    "bent_convention",
     "compare_bent_normals",
     "compare_bent_result",
     "BORDER_PX",
@@ -105,6 +107,8 @@ __all__ = [
     "normals_check",
     "pixel_text",
     "range_slips",
+    "unit_field",
+    "vector_field",
 ]
 
 #: Band names, in order of precedence (see the module docstring).
@@ -156,8 +160,9 @@ ORIENTATIONS = ("given", "flipud", "fliplr")
 #: The conventions candidate bent normals are tried in (:func:`compare_bent_normals`): as
 #: given; with the eye-space axes of other view spaces, ``"-z"`` (+z forward, Direct3D's
 #: left-handed view space, as XeGTAO's shaders use), ``"-y"`` (y down), ``"-y-z"`` (y down
-#: and +z forward: turned a half turn about x); and the image upside down or mirrored
-#: (``"flipud"``, ``"fliplr"``; the vectors unchanged). One fits clearly better when its RMS
+#: and +z forward: turned a half turn about x); the vectors reversed (``"negated"``: pointing
+#: into the surface, a sign slip or the mean occluded direction for the open one); and the
+#: image upside down or mirrored (``"flipud"``, ``"fliplr"``; the vectors unchanged). One fits clearly better when its RMS
 #: angle is below :data:`FLIP_RATIO` of the as-given one and below :data:`BENT_FIT_DEG`: for a
 #: correct candidate an axis negated turns a bent normal, which faces the camera, by ``2
 #: acos(|v_z|)`` or ``2 acos(|v_y|)``, tens of degrees, and a flip of the image is judged as
@@ -165,9 +170,9 @@ ORIENTATIONS = ("given", "flipud", "fliplr")
 #: on the OpenGL example (``data/examples/gl-default``, GTAO 4 x 8 against the reference's
 #: bent normal at 64 rays, ``tests/test_cli_oracle.py::
 #: test_bent_normal_conventions_on_the_opengl_example``): as given 4.5 degrees RMS, every
-#: other convention 13-32x that; each of the five slips made on purpose is named, its fix at
+#: other convention 13-32x that; each of the six slips made on purpose is named, its fix at
 #: 0.03-0.08x the as-given RMS angle.
-BENT_CONVENTIONS = ("given", "-z", "-y", "-y-z", "flipud", "fliplr")
+BENT_CONVENTIONS = ("given", "-z", "-y", "-y-z", "negated", "flipud", "fliplr")
 
 #: The RMS angle (degrees) below which another convention of the candidate bent normals
 #: counts as a fit at all: a candidate that is wrong everywhere (a field turned 179 degrees)
@@ -181,11 +186,14 @@ _BENT_FIXES = {
     "-z": ("with z negated", "its view space looks down +z (Direct3D's): negate z"),
     "-y": ("with y negated", "its y axis points down: negate y"),
     "-y-z": ("with y and z negated", "its view space has y down and +z forward: negate y and z"),
+    "negated": ("negated", "its vectors point into the surface (a reversed sign, or the "
+                "occluded direction for the open one): negate them"),
     "flipud": ("upside down", "is row 0 at the bottom (an OpenGL read-back)? flip it with "
                "np.flipud or --flip-y"),
     "fliplr": ("mirrored left-right", "flip it with np.fliplr"),
 }
-_BENT_SIGNS = {"-z": (1.0, 1.0, -1.0), "-y": (1.0, -1.0, 1.0), "-y-z": (1.0, -1.0, -1.0)}
+_BENT_SIGNS = {"-z": (1.0, 1.0, -1.0), "-y": (1.0, -1.0, 1.0), "-y-z": (1.0, -1.0, -1.0),
+               "negated": (-1.0, -1.0, -1.0)}
 
 
 #: The conventions given eye-space normals are tried in (:func:`normals_check`): as given;
@@ -1157,7 +1165,23 @@ def _bent_figures(angle: np.ndarray, beyond: np.ndarray | None) -> BentFigures:
     )
 
 
-def _vector_field(value, name: str, shape=None) -> np.ndarray:
+def vector_field(value, name: str, shape=None) -> np.ndarray:
+    """An ``(H, W, 3)`` image of vectors as float64, refused with ``name`` in the message when
+    it is of another shape (or not ``shape``, the reference's).
+
+    Parameters
+    ----------
+    value : array_like
+        The vectors.
+    name : str
+        What they are, for the message.
+    shape : tuple, optional
+        The shape they must have.
+
+    Returns
+    -------
+    (H, W, 3) float64 array
+    """
     a = as_image(value, name)
     if a.ndim != 3 or a.shape[-1] != 3:
         raise ValueError(f"{name} must be an (H, W, 3) array of vectors, got shape {a.shape}")
@@ -1179,9 +1203,27 @@ def _encoded_hint(v: np.ndarray) -> str:
             "encoded as a texture's 0.5 v + 0.5, decode them as 2 v - 1")
 
 
-def _unit_field(v: np.ndarray, covered: np.ndarray, name: str):
-    """Validate (finite, zero or unit within UNIT_TOLERANCE on ``covered``) and normalise:
-    ``(unit vectors, zero mask)``."""
+def unit_field(v: np.ndarray, covered: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Bent-normal-like vectors checked and normalised: on ``covered`` each must be finite and
+    zero ("none") or unit within :data:`UNIT_TOLERANCE` (a texture's ``0.5 v + 0.5`` encoding
+    is named in the error).
+
+    Parameters
+    ----------
+    v : (H, W, 3) float array
+        The vectors.
+    covered : (H, W) bool array
+        The pixels checked.
+    name : str
+        What they are, for the message.
+
+    Returns
+    -------
+    unit : (H, W, 3) float array
+        ``v / |v|`` (NaN where ``v`` is zero).
+    zero : (H, W) bool array
+        The covered pixels whose vector is zero.
+    """
     bad = covered & ~np.isfinite(v).all(axis=-1)
     if bad.any():
         count, first = count_and_first(bad)
@@ -1276,9 +1318,9 @@ def compare_bent_normals(
     >>> round(c.median_deg, 9), round(c.max_deg, 9), c.pixels
     (10.0, 10.0, 256)
     """
-    ref = _vector_field(reference, "reference")
+    ref = vector_field(reference, "reference")
     shape = ref.shape[:2]
-    cand = _vector_field(candidate, "candidate", ref.shape)
+    cand = vector_field(candidate, "candidate", ref.shape)
     cov = np.ones(shape, bool)
     if covered is not None:
         c = np.asarray(covered)
@@ -1299,8 +1341,8 @@ def compare_bent_normals(
         view = -camera.pixel_directions_eye(np.float64, writeable=False)
     elif position is not None:
         view = -_layer0(position, "position", shape, vector=True).astype(np.float64)
-    ref_u, ref_zero = _unit_field(ref, cov, "reference")
-    cand_u, cand_zero = _unit_field(cand, cov, "candidate")
+    ref_u, ref_zero = unit_field(ref, cov, "reference")
+    cand_u, cand_zero = unit_field(cand, cov, "candidate")
     compared = cov & ~ref_zero & ~cand_zero
     cand_only_zero = cand_zero & ~ref_zero
     if cand_only_zero.any():
@@ -1320,8 +1362,8 @@ def compare_bent_normals(
             raise ValueError(f"stderr_deg must be finite and >= 0; {count} value(s) are not, the "
                              f"first is {se[first]!r} at {pixel_text(first)}")
     angle = np.full(shape, np.nan)
-    angle[compared] = _angles_deg(ref_u[compared], cand_u[compared])
-    convention, ratios = _bent_convention(cand_u, ref_u, compared, angle)
+    angle[compared] = angles_deg(ref_u[compared], cand_u[compared])
+    convention, ratios = bent_convention(cand_u, ref_u, compared, angle)
     beyond = None if se is None else np.where(compared, angle > 3.0 * se, False)
     masks = band_masks(compared, depth=d, normal=n, view=view)
 
@@ -1340,27 +1382,58 @@ def compare_bent_normals(
     )
 
 
-def _angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angles in degrees between the unit rows of ``a`` and ``b`` (``atan2``: accurate near 0
-    and 180 degrees)."""
+def angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles in degrees between the unit vectors of ``a`` and ``b`` (``(..., 3)`` each), as
+    ``atan2(|a x b|, a . b)``: accurate near 0 and 180 degrees, where ``acos`` loses half the
+    digits.
+
+    Parameters
+    ----------
+    a, b : (..., 3) float arrays
+        Unit vectors.
+
+    Returns
+    -------
+    (...) float array
+        The angles, in [0, 180].
+    """
     return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1),
-                                 np.einsum("ij,ij->i", a, b)))
+                                 np.einsum("...k,...k->...", a, b)))
 
 
 def _rms(x: np.ndarray) -> float:
     return math.sqrt(float(np.mean(x * x))) if x.size else math.nan
 
 
-def _bent_convention(cand_u, ref_u, compared, angle) -> tuple[str, dict[str, float]]:
+def bent_convention(cand_u, ref_u, compared, angle, *, stacklevel: int = 3) -> tuple[str, dict[str, float]]:
     """The candidate bent normals' convention (:data:`BENT_CONVENTIONS`) and every other
     convention's RMS angle over the as-given one; a one-line :class:`CandidateWarning` when
-    one fits clearly better (:data:`FLIP_RATIO`)."""
+    one fits clearly better (:data:`FLIP_RATIO` and :data:`BENT_FIT_DEG`), naming the fix.
+
+    Parameters
+    ----------
+    cand_u, ref_u : (H, W, 3) float arrays
+        The candidate's and the reference's unit vectors (:func:`unit_field`).
+    compared : (H, W) bool array
+        The pixels judged.
+    angle : (H, W) float array
+        The as-given angles (degrees) on ``compared``.
+    stacklevel : int
+        The warning's stack level.
+
+    Returns
+    -------
+    convention : str
+        ``"given"``, or the convention that fits clearly better.
+    ratios : dict of str to float
+        Each other convention's RMS angle over the as-given one (NaN where undefined).
+    """
     ratios: dict[str, float] = {}
     rms: dict[str, tuple[float, float]] = {}
     given = _rms(angle[compared])
     a = ref_u[compared]
     for name, signs in _BENT_SIGNS.items():
-        other = _rms(_angles_deg(a, cand_u[compared] * np.array(signs)))
+        other = _rms(angles_deg(a, cand_u[compared] * np.array(signs)))
         rms[name] = (other, given)
         ratios[name] = other / given if given > 0 else math.nan
     for name, flip in (("flipud", np.flipud), ("fliplr", np.fliplr)):
@@ -1369,7 +1442,7 @@ def _bent_convention(cand_u, ref_u, compared, angle) -> tuple[str, dict[str, flo
             ratios[name] = math.nan
             continue
         as_given = _rms(angle[both])
-        other = _rms(_angles_deg(ref_u[both], flip(cand_u)[both]))
+        other = _rms(angles_deg(ref_u[both], flip(cand_u)[both]))
         rms[name] = (other, as_given)
         ratios[name] = other / as_given if as_given > 0 else math.nan
     fits = [n for n in BENT_CONVENTIONS[1:]  # NaN compares False
@@ -1381,7 +1454,8 @@ def _bent_convention(cand_u, ref_u, compared, angle) -> tuple[str, dict[str, flo
     how, fix = _BENT_FIXES[best]
     warnings.warn(
         f"candidate bent normals fit the reference clearly better {how} (RMS angle "
-        f"{other:.3g} deg, {as_given:.3g} deg as given): {fix}", CandidateWarning, stacklevel=3)
+        f"{other:.3g} deg, {as_given:.3g} deg as given): {fix}", CandidateWarning,
+        stacklevel=stacklevel)
     return best, ratios
 
 

@@ -88,6 +88,7 @@ __all__ = [
     "Verdict",
     "hbao_limit",
     "hbao_spread",
+    "layer_image",
     "same_method_verdict",
 ]
 
@@ -163,6 +164,9 @@ class Method:
         GTAO: ``("slices", "steps")``).
     kernel : callable
         ``kernel(gbuffer, params) -> (H, W) occlusion``.
+    bent_kernel : callable, optional
+        ``bent_kernel(gbuffer, params) -> ((H, W) occlusion, (H, W, 3) bent normal)`` for a
+        method that gives a bent normal (GTAO); None for the others.
     """
 
     name: str
@@ -170,6 +174,7 @@ class Method:
     params: type
     counts: tuple[str, str]
     kernel: Callable[[GBuffer, Any], np.ndarray]
+    bent_kernel: Callable[[GBuffer, Any], tuple[np.ndarray, np.ndarray]] | None = None
 
     def make_params(self, values: dict[str, Any], where: str):
         """``values`` (keyword arguments of the kernel) as ``params``; unknown names are
@@ -200,7 +205,12 @@ def _run_hbao(gbuffer: GBuffer, params) -> np.ndarray:
 
 
 def _run_gtao(gbuffer: GBuffer, params) -> np.ndarray:
-    return gtao(gbuffer, **asdict(params)).occlusion
+    return gtao(gbuffer, **asdict(params), bent_normal=False).occlusion
+
+
+def _run_gtao_bent(gbuffer: GBuffer, params) -> tuple[np.ndarray, np.ndarray]:
+    r = gtao(gbuffer, **asdict(params))
+    return r.occlusion, r.bent_normal
 
 
 def _run_hbao_plus(gbuffer: GBuffer, params) -> np.ndarray:
@@ -210,7 +220,7 @@ def _run_hbao_plus(gbuffer: GBuffer, params) -> np.ndarray:
 #: The methods the limit and the spread are defined for, by name.
 METHODS: dict[str, Method] = {
     "hbao": Method("hbao", "HBAO", HBAOParams, ("directions", "steps"), _run_hbao),
-    "gtao": Method("gtao", "GTAO", GTAOParams, ("slices", "steps"), _run_gtao),
+    "gtao": Method("gtao", "GTAO", GTAOParams, ("slices", "steps"), _run_gtao, _run_gtao_bent),
     "hbao_plus": Method("hbao_plus", "HBAO+ N.V", HBAOPlusParams, ("directions", "steps"),
                         _run_hbao_plus),
 }
@@ -533,6 +543,10 @@ class MethodSpread:
         ``params.layer`` from it unless given others.
     method : str
         The method's name (a key of :data:`METHODS`).
+    bent_samples : (seeds, H, W, 3) float, same dtype, optional
+        Each seed's bent normals, for a method that gives them (GTAO; ``bent_normal=True`` of
+        :func:`method_spread`): what :func:`~ssao_ref.oracle.bent_verdict.bent_normal_verdict`
+        judges a candidate's against. None otherwise.
     """
 
     mean: np.ndarray
@@ -542,6 +556,7 @@ class MethodSpread:
     samples: np.ndarray
     gbuffer: GBuffer
     method: str = "hbao"
+    bent_samples: np.ndarray | None = None
 
     @property
     def covered(self) -> np.ndarray:
@@ -580,7 +595,8 @@ class MethodSpread:
 HBAOSpread = MethodSpread
 
 
-def method_spread(gbuffer: GBuffer, method_name="hbao", *, seeds=8, **params) -> MethodSpread:
+def method_spread(gbuffer: GBuffer, method_name="hbao", *, seeds=8, bent_normal=None,
+                  **params) -> MethodSpread:
     """A method at one setting over several seeds of its random pattern: what a correct
     implementation may differ by.
 
@@ -595,6 +611,10 @@ def method_spread(gbuffer: GBuffer, method_name="hbao", *, seeds=8, **params) ->
         draws, and the verdict's tests are Student-t with ``seeds - 1`` degrees of freedom
         (8: a pixel beyond 3 spreads has probability 2.0 %; 32: 0.53 %, and the bias test's
         critical value falls from 5.4 to 3.6 error bars, for 10 tests).
+    bent_normal : bool, optional
+        Keep each seed's bent normals too (``bent_samples``), for a method that gives them
+        (GTAO: about 1.2x the time of occlusion alone). Default: True for such a method,
+        False for the others; True for another is refused.
     **params
         The method's settings, kept as given; ``seed`` (default 0) is the first of the seeds
         ``seed .. seed + seeds - 1``.
@@ -630,16 +650,32 @@ def method_spread(gbuffer: GBuffer, method_name="hbao", *, seeds=8, **params) ->
         raise ValueError(f"seeds must be >= 2 (a sample standard deviation needs two draws), "
                          f"got {seeds}")
     seeds = int(seeds)
+    if bent_normal is None:
+        bent_normal = m.bent_kernel is not None
+    elif not isinstance(bent_normal, (bool, np.bool_)):
+        raise ValueError(f"bent_normal must be True, False or None, got {bent_normal!r}")
+    if bent_normal and m.bent_kernel is None:
+        raise ValueError(f"bent_normal=True: {m.title} gives no bent normal (GTAO does)")
     p = m.make_params(params, f"{m.name}_spread")
-    first = m.kernel(gbuffer, p)
-    samples = np.empty((seeds,) + first.shape, first.dtype)
-    samples[0] = first
-    for i in range(1, seeds):
-        samples[i] = m.kernel(gbuffer, replace(p, seed=p.seed + i))
+    bent = None
+    for i in range(seeds):
+        pi = replace(p, seed=p.seed + i) if i else p
+        if bent_normal:
+            occ, b = m.bent_kernel(gbuffer, pi)
+        else:
+            occ = m.kernel(gbuffer, pi)
+        if i == 0:
+            samples = np.empty((seeds,) + occ.shape, occ.dtype)
+            if bent_normal:
+                bent = np.empty((seeds,) + b.shape, b.dtype)
+        samples[i] = occ
+        if bent_normal:
+            bent[i] = b
     wide = samples.astype(np.float64)
-    return MethodSpread(mean=wide.mean(axis=0).astype(first.dtype),
-                        spread=wide.std(axis=0, ddof=1).astype(first.dtype),
-                        seeds=seeds, params=p, samples=samples, gbuffer=gbuffer, method=m.name)
+    return MethodSpread(mean=wide.mean(axis=0).astype(samples.dtype),
+                        spread=wide.std(axis=0, ddof=1).astype(samples.dtype),
+                        seeds=seeds, params=p, samples=samples, gbuffer=gbuffer, method=m.name,
+                        bent_samples=bent)
 
 
 def hbao_spread(gbuffer: GBuffer, *, seeds=8, **hbao_params) -> MethodSpread:
@@ -666,9 +702,11 @@ def hbao_spread(gbuffer: GBuffer, *, seeds=8, **hbao_params) -> MethodSpread:
     return method_spread(gbuffer, "hbao", seeds=seeds, **hbao_params)
 
 
-def gtao_spread(gbuffer: GBuffer, *, seeds=8, **gtao_params) -> MethodSpread:
+def gtao_spread(gbuffer: GBuffer, *, seeds=8, bent_normal=True, **gtao_params) -> MethodSpread:
     """GTAO at one setting over several seeds of its random pattern (:func:`method_spread` of
-    ``"gtao"``): what a correct GTAO implementation may differ by.
+    ``"gtao"``): what a correct GTAO implementation may differ by, in occlusion and (unless
+    ``bent_normal=False``) in bent normals (``bent_samples``, which
+    :func:`~ssao_ref.oracle.bent_verdict.bent_normal_verdict` judges against).
 
     Parameters
     ----------
@@ -676,6 +714,8 @@ def gtao_spread(gbuffer: GBuffer, *, seeds=8, **gtao_params) -> MethodSpread:
         The input of :func:`~ssao_ref.gtao`.
     seeds : int
         Number of seeds, >= 2.
+    bent_normal : bool
+        Keep each seed's bent normals (default True).
     **gtao_params
         The settings of :func:`~ssao_ref.gtao`, kept as given.
 
@@ -684,7 +724,7 @@ def gtao_spread(gbuffer: GBuffer, *, seeds=8, **gtao_params) -> MethodSpread:
     MethodSpread
         As :func:`method_spread`.
     """
-    return method_spread(gbuffer, "gtao", seeds=seeds, **gtao_params)
+    return method_spread(gbuffer, "gtao", seeds=seeds, bent_normal=bent_normal, **gtao_params)
 
 
 def hbao_plus_spread(gbuffer: GBuffer, *, seeds=8, **hbao_plus_params) -> MethodSpread:
@@ -981,8 +1021,28 @@ def _quantisation_step(values: np.ndarray) -> float:
     return 0.0
 
 
-def _layer_image(value, name: str, shape: tuple[int, int], layer: int, vector: bool) -> np.ndarray:
-    """``(H, W)`` (``(H, W, 3)``) from an image, or layer ``layer`` of an ``(L, H, W[, 3])`` stack."""
+def layer_image(value, name: str, shape: tuple[int, int], layer: int, vector: bool) -> np.ndarray:
+    """``(H, W)`` (``(H, W, 3)``) from an image, or layer ``layer`` of an ``(L, H, W[, 3])`` stack:
+    how both verdicts take a depth or normal buffer given for the spread's layer.
+
+    Parameters
+    ----------
+    value : array_like
+        The image, or the stack.
+    name : str
+        What it is, for the message.
+    shape : (int, int)
+        The image's ``(H, W)``.
+    layer : int
+        The layer taken from a stack.
+    vector : bool
+        Whether it is a vector image (a last axis of 3).
+
+    Returns
+    -------
+    ndarray
+        The image.
+    """
     a = as_image(value, name)
     want = shape + ((3,) if vector else ())
     if a.shape == want:
@@ -1133,11 +1193,11 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
     if depth is None:
         d = gb.depth[layer][crop].astype(np.float64)
     else:
-        d = _layer_image(depth, "depth", shape, layer, vector=False).astype(np.float64)
+        d = layer_image(depth, "depth", shape, layer, vector=False).astype(np.float64)
         if np.isnan(d).any():
             count, first = count_and_first(np.isnan(d))
             raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
-    n = gb.normal[layer][crop] if normal is None else _layer_image(normal, "normal", shape, layer,
+    n = gb.normal[layer][crop] if normal is None else layer_image(normal, "normal", shape, layer,
                                                                    vector=True)
     cam = view_cam if camera is None else camera
     if tuple(cam.shape) != shape:
