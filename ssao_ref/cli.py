@@ -136,21 +136,25 @@ def _build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser(
         "explain",
         help="trace one pixel through the specifications (where your shader and the oracle part)",
-        description="Trace one pixel through the plain specifications of HBAO and the "
-        "reference: per direction the samples, the depths read and moved, the angles, r, W(r), "
-        "AO and the running WAO; the rays and their hits. Prints the trace; with --out writes "
-        "trace.json and explain.png (each direction as a side view of the height field). The "
-        "G-buffer is a scene rasterized (default: the built-in default) or your depth buffer "
-        "(--depth --camera ..., as for reference).",
+        description="Trace one pixel through the plain specifications of the kernels asked for "
+        "(--effects: HBAO, GTAO either variant, HBAO+'s N.V estimator, the multilayer effect, "
+        "the blur, dual resolution's decision, the reference's rays), next to the fast kernel's "
+        "value there: for HBAO per direction the samples, the depths read and moved, the angles, "
+        "r, W(r), AO and the running WAO; for GTAO per slice the horizons and the integral; for "
+        "the reference the rays and their hits. Prints the trace (pixels of the tables are (y, x)); "
+        "with --out writes trace.json, and explain.png for hbao (each direction as a side view of "
+        "the height field). The G-buffer is a scene rasterized (default: the built-in default) "
+        "or your depth buffer (--depth --camera ..., as for reference).",
     )
     e.add_argument("scene", nargs="?", default="default", help="a scene file or a built-in name (default: default)")
     e.add_argument("--pixel", required=True, help="X,Y: column and row, row 0 at the top (as ssao-ref's pictures)")
-    e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, multilayer (brute force: "
-                   "give small steps), blur, dual_resolution, gtao, hbao_plus, reference "
-                   "(default: hbao)")
+    e.add_argument("--effects", default="hbao", help="comma-separated, of hbao, multilayer (the "
+                   "effect of [effects.multilayer], by brute force over the layer choices), blur, "
+                   "dual_resolution, gtao, hbao_plus, reference (default: hbao)")
     e.add_argument("--size", help="override the scene camera's resolution, WIDTHxHEIGHT")
     e.add_argument("--params", help="TOML/JSON file with [effects.hbao] / [effects.gtao] / "
-                   "[effects.hbao_plus] / [effects.reference] tables")
+                   "[effects.hbao_plus] / [effects.multilayer] / [effects.blur] / "
+                   "[effects.dual_resolution] / [effects.reference] tables")
     e.add_argument("--depth", help="your depth buffer instead of a scene (with --camera, as for reference)")
     e.add_argument("--depth-key", help="array (.npz) or channel (.exr) of the depth")
     e.add_argument("--camera", help="camera file of --depth")
@@ -370,7 +374,7 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     from .methods.hbao import hbao
     from .oracle.metrics import compare_bent_result, compare_result, matching_reference
     from .pipeline.graph import Result, StageContext, StageRun, make_params, params_dict
-    from .pipeline.stages import PIPELINE
+    from .pipeline.stages import PIPELINE, GBufferOut
     from .reference.estimator import ReferenceParams, reference_ao
 
     tables = dict(tables or {})
@@ -425,7 +429,7 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
     arrays = {"depth": gbuffer.depth, "position": gbuffer.position, "normal": gbuffer.normal,
               "face": gbuffer.face}
     runs = [StageRun("gbuffer", {"source": "depth buffer"}, 0.0, tuple(arrays))]
-    values = {"gbuffer": SimpleNamespace(gbuffer=gbuffer)}
+    values = {"gbuffer": GBufferOut(gbuffer)}
 
     def timed(name, params, fn, outputs):
         t0 = time.perf_counter()
@@ -479,7 +483,7 @@ def run_on_gbuffer(gbuffer, effects, tables=None, *, mesh=None, progress=False, 
         stage = PIPELINE.get(name)
         t0 = time.perf_counter()
         value = stage.run(StageContext(scene=None, params=params,
-                                       inputs={"gbuffer": SimpleNamespace(gbuffer=gbuffer)}))
+                                       inputs={"gbuffer": GBufferOut(gbuffer)}))
         out = {o.name: o.get(value) for o in stage.outputs}
         out = {k: v for k, v in out.items() if v is not None}
         runs.append(StageRun(name, params_dict(params), time.perf_counter() - t0, tuple(out),
@@ -573,7 +577,6 @@ def _parse_pixel(text: str) -> tuple[int, int]:
 
 
 def _explain(args) -> int:
-    import dataclasses
     import json
 
     from .methods.hbao import HBAOParams
@@ -599,8 +602,8 @@ def _explain(args) -> int:
         tables = {k: dict(v) for k, v in scene.effects.items()}
         if args.params:
             tables.update(_effect_tables(args.params))
-        layers = int(tables.get("multilayer", {}).get("layers", 3)) if "multilayer" in effects else 1
-        gbuffer = rasterize(scene.mesh, scene.camera, layers=layers)
+        # (the multilayer effect's layers and guard band: explain rasterizes them itself)
+        gbuffer = rasterize(scene.mesh, scene.camera)
         mesh = scene.mesh
         where = f"scene {scene.name or args.scene!r}"
     h, w = gbuffer.shape
@@ -608,8 +611,6 @@ def _explain(args) -> int:
         raise ValueError(f"--pixel {x},{y} is outside the {w}x{h} image (X in [0, {w - 1}], "
                          f"Y in [0, {h - 1}])")
     hp = make_params(HBAOParams, tables.get("hbao"), "effects.hbao")
-    if "multilayer" in effects:  # the multilayer effect's layers, sampled by the brute force
-        hp = dataclasses.replace(hp, sample_layers=gbuffer.layers - hp.layer)
     if "reference" in tables and not args.depth:  # the scene's estimand, as render traces it
         rp = dict(tables["reference"])
     else:  # the estimand of the (first) method explained, on the mesh; with a depth buffer
@@ -632,7 +633,9 @@ def _explain(args) -> int:
     e = explain(gbuffer, x=x, y=y, effects=effects, mesh=mesh, hbao_params=hp,
                 reference_params=rp, blur_params=tables.get("blur"),
                 dual_resolution_params=tables.get("dual_resolution"),
-                gtao_params=tables.get("gtao"), hbao_plus_params=tables.get("hbao_plus"))
+                gtao_params=tables.get("gtao"), hbao_plus_params=tables.get("hbao_plus"),
+                multilayer_params=(tables.get("multilayer") or {}) if "multilayer" in effects
+                else None)
     if not args.quiet:
         print(f"{where}, {w}x{h}:")
         print(e.table())
@@ -1030,6 +1033,12 @@ def _run(args) -> int:
     except ValueError as exc:
         print(f"ssao-ref: error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader of stdout went away (`| head`): nothing more to say
+        import os
+
+        devnull = os.open(os.devnull, os.O_WRONLY)  # so that Python's flush at exit stays quiet
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except OSError as exc:  # an output folder that cannot be written, a full disk
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
         print(f"ssao-ref: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)

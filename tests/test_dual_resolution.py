@@ -202,5 +202,9 @@ def test_dual_resolution_stage_shares_the_gbuffer_and_reports_its_steps():
     banded = render(scene, effects={"dual_resolution": {"guard_band": 2}})
     assert banded.gbuffer.camera.guard_band == 4
     assert banded["dual_resolution_occlusion"].shape == scene.camera.shape
-    with pytest.raises(ValueError, match="needs a full-resolution guard band of 4"):
-        render(scene, effects={"dual_resolution": {"guard_band": 2}, "gbuffer": {"guard_band": 6}})
+    # a wider G-buffer (for another effect, or its own table) gives it the central part it
+    # asked for: the same bits as rasterizing that alone
+    wider = render(scene, effects={"dual_resolution": {"guard_band": 2}, "gbuffer": {"guard_band": 6}})
+    assert wider.gbuffer.camera.guard_band == 6
+    np.testing.assert_array_equal(wider["dual_resolution_occlusion"],
+                                  banded["dual_resolution_occlusion"])

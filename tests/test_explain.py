@@ -155,7 +155,36 @@ def test_cli_explain_multilayer_on_a_scene(tmp_path, capsys):
     assert main(["explain", "sphere-on-plane", "--size", f"{W}x{H}", "--pixel", "24,24",
                  "--effects", "multilayer", "--params", str(tmp_path / "p.toml")]) == 0
     out = capsys.readouterr().out
-    assert "multi-layer HBAO (spec, brute force" in out and "sample_layers=3" in out
+    # the multilayer effect at its defaults (3 layers, 8 steps: the brute force takes them)
+    assert "multi-layer HBAO (spec, brute force" in out and "sample_layers=3 steps=8" in out
+
+
+@pytest.mark.parametrize("table", [{"layers": 2, "radius": 1.0, "steps": 4},
+                                   {"layers": 3, "blur": False, "guard_band": 8}])
+def test_explain_multilayer_is_the_multilayer_effect_of_render(tmp_path, table):
+    # explain --effects multilayer traces the effect render computes from [effects.multilayer]
+    # (its guard band, radius clamp, layers, HBAO settings; its blur's value given): the
+    # effect's value at the pixel is render's multilayer_occlusion there
+    import ssao_ref
+
+    sc = builtin_scene("default").with_size(80, 60)
+    r = ssao_ref.render(sc, effects={"multilayer": table})
+    gb = rasterize(sc.mesh, sc.camera)
+    for x, y in ((34, 22), (0, 35), (60, 50)):
+        e = explain(gb, x=x, y=y, effects=("multilayer",), mesh=sc.mesh, multilayer_params=table)
+        assert e.multilayer_effect == float(r["multilayer_occlusion"][y, x])
+        assert abs(e.multilayer.occlusion - e.multilayer_fast) < 1e-5
+        p = e.params["multilayer"]
+        assert p["rasterized_from_mesh"] and p["sample_layers"] == table["layers"]
+    lines = ["[effects.multilayer]"] + [f"{k} = {str(v).lower()}" for k, v in table.items()]
+    (tmp_path / "p.toml").write_text("\n".join(lines) + "\n")
+    assert main(["explain", "default", "--size", "80x60", "--pixel", "34,22", "--effects",
+                 "multilayer", "--params", str(tmp_path / "p.toml"), "--quiet", "--out",
+                 str(tmp_path / "e")]) == 0
+    trace = json.loads((tmp_path / "e" / "trace.json").read_text())
+    assert trace["multilayer"]["effect"] == pytest.approx(float(r["multilayer_occlusion"][22, 34]))
+    with pytest.raises(ValueError, match="give the mesh"):
+        explain(gb, x=3, y=3, effects=("multilayer",), multilayer_params=table)
 
 
 @pytest.mark.parametrize("separable", [True, False])
@@ -179,6 +208,9 @@ def test_explain_dual_resolution_follows_the_decision_of_the_fast_kernel(scene):
         d = e.dual_resolution
         assert d["recomputed"] == d["recomputed_fast"]
         assert d["value"] == pytest.approx(e.dual_resolution_fast, abs=1e-6)
+        # the specification's own upsample at the pixel (and HBAO's where recomputed), within
+        # float32 rounding of the fast kernel's
+        assert d["upsampled"] == pytest.approx(d["upsampled_fast"], abs=1e-6)
     with pytest.raises(ValueError, match="needs the mesh"):
         explain(gb, x=0, y=0, effects=("dual_resolution",))
 

@@ -72,7 +72,7 @@ def test_render_runs_a_shared_stage_once_with_merged_parameters(counting):
     assert int(result["probe_a_layers"]) == int(result["probe_b_layers"]) == 3
     assert result.stages_run[0] == "gbuffer"
     # gbuffer takes the maximum of the layers its consumers asked for
-    assert result.report[0].params == {"layers": 3, "guard_band": 0}
+    assert result.report[0].params == {"layers": 3, "guard_band": 0, "effects_guard_band": 0}
     assert result.gbuffer.layers == 3
     for run in result.report:
         assert run.seconds >= 0

@@ -78,6 +78,18 @@ def test_compare_beyond_3se_counts_pixels_beyond_three_standard_errors():
     assert compare(cand, ref, candidate_is="occlusion").beyond_3se is None
 
 
+def test_compare_beyond_3se_allows_a_float32_candidates_rounding_where_stderr_is_0():
+    # an open surface: every ray missed (reference 0, stderr 0), a float32 kernel gives 1e-7;
+    # beyond only past RANGE_TOLERANCE
+    from ssao_ref.oracle.metrics import RANGE_TOLERANCE
+
+    ref, se = np.zeros((10, 10)), np.zeros((10, 10))
+    cand = np.full(ref.shape, 1e-7)
+    cand[:2] = 2.0 * RANGE_TOLERANCE
+    c = compare(cand, ref, reference_stderr=se, candidate_is="occlusion")
+    assert c.beyond_3se == pytest.approx(0.2)
+
+
 # its synthetic candidates step outside [0, 1] on purpose (counted and warned: test_verdict)
 @pytest.mark.filterwarnings("ignore::ssao_ref.oracle.metrics.CandidateWarning")
 def test_compare_leaves_empty_pixels_out():
@@ -256,11 +268,16 @@ def _turned(field, angle_deg, seed=1):
 @pytest.mark.parametrize("angle", [0.0, 0.5, 10.0, 90.0, 179.0])
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 def test_compare_bent_normals_known_rotation_gives_that_angle_everywhere(angle, dtype):
-    from ssao_ref.oracle.metrics import compare_bent_normals
+    import contextlib
+
+    from ssao_ref.oracle.metrics import CandidateWarning, compare_bent_normals
 
     ref = _random_unit_field()
     cand = _turned(ref, angle)
-    c = compare_bent_normals(cand.astype(dtype), ref.astype(dtype))
+    # 179 degrees everywhere is 1 degree from the vectors reversed: named as that slip
+    named = pytest.warns(CandidateWarning, match="negated") if angle > 170 else contextlib.nullcontext()
+    with named:
+        c = compare_bent_normals(cand.astype(dtype), ref.astype(dtype))
     # float32 inputs: each unit vector is off by <= sqrt(3) 2**-24; the angle between two such
     # vectors moves by <= 2 sqrt(3) 2**-24 rad = 1.2e-5 degrees (float64: ~1e-12); at 0 and
     # near 180 degrees atan2 keeps that accuracy (acos would lose half the digits)

@@ -192,3 +192,40 @@ def test_compare_stage_judges_bent_normals_in_degrees_when_the_reference_traced_
     # without bent normals in the reference: occlusion only, and no bent-normal arrays
     r2 = render(scene, effects={"gtao": {}, "reference": {"samples": 8}, "compare": {}})
     assert r2.values["compare"].bent_normals == {} and "reference_bent_normal" not in r2.arrays
+
+
+def test_an_effects_output_does_not_depend_on_which_other_effects_were_asked_for():
+    # multilayer widens the rasterization by its guard band (32 px); HBAO, the blur, GTAO and
+    # dual resolution still compute on the frames they asked for (the central part, bit for
+    # bit what rasterizing those alone gives), so their outputs are the same with it or
+    # without, and multilayer and dual resolution render together
+    scene = builtin_scene("default").with_size(64, 48)
+    small = {"steps": 4, "directions": 4}
+    tables = {"hbao": {"hbao": small}, "blur": {"hbao": small, "blur": {}},
+              "gtao": {"gtao": {"steps": 4}}, "dual_resolution": {"dual_resolution": small},
+              "multilayer": {"multilayer": small}}
+    alone = {name: render(scene, effects=t) for name, t in tables.items()}
+    both = render(scene, effects={"hbao": small, "blur": {}, "gtao": {"steps": 4},
+                                  "dual_resolution": small, "multilayer": small})
+    assert both.gbuffer.camera.guard_band == 32
+    for name, key in (("hbao", "hbao_occlusion"), ("blur", "blurred_occlusion"),
+                      ("gtao", "gtao_occlusion"), ("dual_resolution", "dual_resolution_occlusion"),
+                      ("multilayer", "multilayer_occlusion")):
+        np.testing.assert_array_equal(both[key], alone[name][key], err_msg=name)
+
+
+def test_the_gbuffer_tables_own_guard_band_is_what_the_other_effects_compute_on():
+    # [effects.gbuffer] guard_band = 6: HBAO samples into it (the view's border differs from
+    # HBAO without one), also when multilayer widens the rasterization further
+    scene = builtin_scene("default").with_size(64, 48)
+    with_band = render(scene, effects={"gbuffer": {"guard_band": 6}, "hbao": {}})
+    widened = render(scene, effects={"gbuffer": {"guard_band": 6}, "hbao": {},
+                                     "multilayer": {"steps": 4}})
+    plain = render(scene, effects={"hbao": {}})
+    np.testing.assert_array_equal(widened["hbao_occlusion"], with_band["hbao_occlusion"])
+    assert not np.array_equal(with_band["hbao_occlusion"], plain["hbao_occlusion"])
+    gb = widened.values["gbuffer"]
+    assert gb.gbuffer.camera.guard_band == 32 and gb.for_band().camera.guard_band == 6
+    assert gb.for_band().camera == scene.camera.with_guard_band(6)
+    with pytest.raises(ValueError, match="effects_guard_band"):
+        render(scene, effects={"gbuffer": {"guard_band": 2, "effects_guard_band": 4}})

@@ -190,7 +190,10 @@ def _check_range(range, depth_threshold, sigma_range):
                 "with range='step' (use depth_threshold)"
             )
         if depth_threshold is None:
-            raise ValueError("depth_threshold is required with range='step'")
+            raise ValueError(
+                "depth_threshold is required with range='step' (no hidden default: the blur "
+                f"stage's is DEFAULT_DEPTH_THRESHOLD = {DEFAULT_DEPTH_THRESHOLD}, a relative "
+                "depth difference of 5 %; pass depth_threshold=0.05 for it)")
         return "step", check_real(depth_threshold, "depth_threshold", nonnegative=True)
     if depth_threshold is not None:
         raise ValueError(

@@ -149,6 +149,7 @@ class Explanation:
     hbao_fast: float | None = None
     multilayer: Any = None
     multilayer_fast: float | None = None
+    multilayer_effect: float | None = None
     blur: dict | None = None
     blur_fast: float | None = None
     dual_resolution: dict | None = None
@@ -179,7 +180,8 @@ class Explanation:
                          for smp in loc.samples]} for loc in d.locations]}
                     for d in m.directions]},
                 "fast": _num(self.multilayer_fast),
-                "difference": _num(m.occlusion - self.multilayer_fast)}
+                "difference": _num(m.occlusion - self.multilayer_fast),
+                "effect": _num(self.multilayer_effect)}
         for name in ("blur", "dual_resolution"):
             trace = getattr(self, name)
             if trace is not None:
@@ -213,7 +215,7 @@ class Explanation:
             lines += _hbao_table(self.hbao, self.hbao_fast)
         if self.multilayer is not None:
             lines += _multilayer_table(self.multilayer, self.multilayer_fast,
-                                       self.params.get("multilayer", {}))
+                                       self.params.get("multilayer", {}), self.multilayer_effect)
         if self.blur is not None:
             lines += _blur_table(self.blur, self.blur_fast)
         if self.dual_resolution is not None:
@@ -259,7 +261,8 @@ class Explanation:
 
 def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
             hbao_params=None, reference_params=None, blur_params=None,
-            dual_resolution_params=None, gtao_params=None, hbao_plus_params=None) -> Explanation:
+            dual_resolution_params=None, gtao_params=None, hbao_plus_params=None,
+            multilayer_params=None) -> Explanation:
     """Trace one pixel through the specifications of the asked-for kernels.
 
     Parameters
@@ -269,9 +272,10 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
     x, y : int
         The pixel: column and row (row 0 at the top), inside the G-buffer.
     effects : sequence of {"hbao", "multilayer", "blur", "dual_resolution", "gtao", "hbao_plus", "reference"}
-        What to trace (:data:`EXPLAINED`). ``"multilayer"`` is HBAO with ``hbao_params``' ``sample_layers`` (2 if
-        it is 1), by brute force: ``sample_layers ** steps`` at most
-        :data:`ssao_ref.spec.multilayer.MAX_CHOICES`.
+        What to trace (:data:`EXPLAINED`). ``"multilayer"`` is the ``multilayer`` effect when
+        ``multilayer_params`` is given (what ``render`` computes), else HBAO with
+        ``hbao_params``' ``sample_layers`` (2 if it is 1) on this G-buffer; by brute force:
+        ``sample_layers ** steps`` at most :data:`ssao_ref.spec.multilayer.MAX_CHOICES`.
     mesh : trimesh.Trimesh, optional
         The world-space mesh, for ``"reference"`` (the mesh target).
     hbao_params : HBAOParams or mapping, optional
@@ -290,6 +294,12 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
         GTAO's settings (:func:`ssao_ref.gtao`'s keywords, either ``variant``).
     hbao_plus_params : HBAOPlusParams or mapping, optional
         The N.V estimator's settings (:func:`ssao_ref.hbao_plus`'s keywords).
+    multilayer_params : MultilayerParams or mapping, optional
+        The ``multilayer`` effect's settings (``[effects.multilayer]``: ``layers``,
+        ``guard_band``, ``blur`` and HBAO's): traced on its own frame, the view enlarged by its
+        guard band with its layers (this G-buffer's central part if it has them, else
+        rasterized from ``mesh``), HBAO sampling every layer with the radius clamp; its blur is
+        not traced, its value after it is given (``multilayer_effect``).
 
     Returns
     -------
@@ -324,7 +334,11 @@ def explain(gbuffer: GBuffer, *, x: int, y: int, effects=("hbao",), mesh=None,
     if unknown or not effects:
         raise ValueError(f"effects must name some of {', '.join(EXPLAINED)}; got {list(effects)!r}")
     out: dict[str, Any] = {"x": x, "y": y, "params": {}}
-    if "multilayer" in effects:
+    if "multilayer" in effects and multilayer_params is not None:
+        (out["multilayer"], out["multilayer_fast"], out["multilayer_effect"],
+         out["params"]["multilayer"]) = _explain_multilayer_effect(gbuffer, y, x, mesh,
+                                                                   multilayer_params)
+    elif "multilayer" in effects:
         from ..spec.multilayer import multilayer_trace
 
         hp = _hbao_params(hbao_params, single=False)
@@ -452,15 +466,59 @@ def _explain_blur(gbuffer, y, x, hp, blur_params):
     return trace, fast, {**kw, "hbao": hkw}
 
 
+def _explain_multilayer_effect(gbuffer, y, x, mesh, params):
+    """The ``multilayer`` effect at one pixel, as the render's stage computes it: the trace of
+    its HBAO (every layer sampled, the radius clamped) on its own frame, the fast kernel there,
+    the effect's value after its blur, and the settings."""
+    from ..methods.bilateral import BlurParams, cross_bilateral
+    from ..pipeline.stages import MultilayerParams
+    from ..raster.rasterizer import rasterize
+    from ..spec.multilayer import multilayer_trace
+
+    mp = make_params(MultilayerParams, params, "multilayer_params")
+    band, clamp = mp.band()
+    g0 = gbuffer.camera.guard_band
+    from_mesh = gbuffer.layers < mp.layers or g0 < band
+    if from_mesh:
+        if mesh is None:
+            raise ValueError(
+                f"the multilayer effect needs {mp.layers} depth-peeled layers and a guard band of "
+                f"{band} px; the G-buffer has {gbuffer.layers} layer(s) and {g0} px: give the "
+                "mesh (mesh=..., or --mesh and --view with --depth) to rasterize them")
+        gb = rasterize(mesh, gbuffer.camera.without_guard_band().with_guard_band(band),
+                       layers=mp.layers)
+    else:
+        gb = gbuffer.crop_guard_band(band)
+    py, px = y - g0 + band, x - g0 + band
+    kw = dict(mp.hbao_kwargs(), max_radius_px=clamp)
+    trace = multilayer_trace(gb, py, px, sample_layers=mp.layers, **kw)
+    full = hbao(gb, sample_layers=mp.layers, **kw)
+    fast = float(full[py, px])
+    effect = fast
+    if mp.blur:
+        effect = float(cross_bilateral(full, gb.depth[0], **BlurParams().filter_kwargs())[py, px])
+    record = {**kw, "sample_layers": mp.layers, "guard_band": band, "blur": mp.blur,
+              "rasterized_from_mesh": from_mesh, "pixel_on_its_frame": [py, px]}
+    return trace, fast, effect, record
+
+
 def _explain_dual(mesh, gbuffer, y, x, params):
-    """Dual resolution's decision at (y, x) by the specification's rules, on the fast
-    :func:`ssao_ref.dual_resolution_ao`'s half-resolution AO, and its value there."""
+    """Dual resolution at (y, x) by the specification's rules: the decision on the
+    half-resolution AO (:func:`ssao_ref.dual_resolution_ao`'s, itself HBAO), the upsampled
+    value by the specification's joint bilateral upsample at the pixel (on the half-resolution
+    depth rasterized as dual resolution rasterizes it), the recomputed value by HBAO's
+    specification; and the fast kernel's value there."""
     from ..methods.dual_resolution import DualResolutionParams, dual_resolution_ao
+    from ..raster.rasterizer import rasterize
+    from ..spec import bilateral as sb
     from ..spec import dual_resolution as sd
 
     kw = make_params(DualResolutionParams, params, "dual_resolution_params").function_kwargs()
     if gbuffer.camera.guard_band or kw["guard_band"]:
         raise ValueError("explain's dual_resolution takes a camera and settings without a guard band")
+    if kw["layers"] != 1:
+        raise ValueError(f"explain's dual_resolution traces one layer (layers = 1), got "
+                         f"{kw['layers']}")
     res = dual_resolution_ao(mesh, gbuffer.camera, gbuffer=gbuffer, **kw)  # its own full-resolution pass
     (h, w), (H, W) = res.half_occlusion.shape, res.occlusion.shape
     i, j = sd.containing_half_pixel(y, H, h), sd.containing_half_pixel(x, W, w)
@@ -468,18 +526,25 @@ def _explain_dual(mesh, gbuffer, y, x, params):
     covered = bool(res.covered[y, x])
     recompute = covered and (sd.threshold_zero_recomputes_all(kw["threshold"])
                              or sd.above_threshold(spread, kw["threshold"]))
+    hp = {k: kw[k] for k in kw if k in {f.name for f in fields(HBAOParams)}}
     full = None
-    if recompute:  # HBAO at full resolution, that pixel alone (its value is the full image's)
-        mask = np.zeros(gbuffer.shape, bool)
-        mask[y, x] = True
-        hp = {k: kw[k] for k in kw if k in {f.name for f in fields(HBAOParams)}}
-        full = float(hbao(gbuffer, pixels=mask, **hp)[y, x])
-    upsampled = float(res.upsampled[y, x])
+    if recompute:  # HBAO's specification at full resolution, at that pixel
+        full = float(hbao_pixel(gbuffer, y, x, **hp))
+    upsampled = 0.0
+    if covered:
+        half_depth = rasterize(mesh, gbuffer.camera.downsampled(2)).depth[0]
+        u = sd.UPSAMPLE
+        rule = (u["range"], u["depth_threshold"], u["relative"])
+        upsampled = float(sb.joint_bilateral_upsample_pixel(
+            res.half_occlusion, half_depth.astype(res.half_occlusion.dtype),
+            gbuffer.depth[0].astype(res.half_occlusion.dtype), y, x, u["radius"],
+            u["sigma_spatial"], rule, u["border"], u["scale"]))
     value = sd.dual_resolution_pixel(recompute, full, upsampled) if covered else 0.0
     trace = {"half_pixel": (i, j), "half_shape": (h, w), "spread": float(spread),
              "threshold": kw["threshold"], "kernel": kw["kernel"], "covered": covered,
              "recomputed": recompute, "recomputed_fast": bool(res.recomputed[y, x]),
-             "upsampled": upsampled, "full_resolution": full, "value": float(value)}
+             "upsampled": upsampled, "upsampled_fast": float(res.upsampled[y, x]),
+             "full_resolution": full, "value": float(value), "hbao": hp}
     return trace, float(res.occlusion[y, x]), kw
 
 
@@ -514,13 +579,21 @@ def _blur_table(t, fast) -> list[str]:
 
 def _dual_table(t, fast) -> list[str]:
     full = "-" if t["full_resolution"] is None else f"{t['full_resolution']:.6f}"
+    hp = t["hbao"]
+    if not t["covered"]:
+        return [f"dual resolution (spec) {t['value']:.6f}, fast {fast:.6f}: an empty pixel "
+                "(0 in both)"]
     return [f"dual resolution (spec) {t['value']:.6f}, fast {fast:.6f}, difference "
-            f"{t['value'] - fast:+.2e}",
-            f"  half pixel {t['half_pixel']} of {t['half_shape']}: spread max - min over "
-            f"{t['kernel']}x{t['kernel']} = {t['spread']:.4f} vs threshold {t['threshold']:g} -> "
+            f"{t['value'] - fast:+.2e}; its own HBAO settings ([effects.dual_resolution]): "
+            f"radius={hp['radius']} directions={hp['directions']} steps={hp['steps']} "
+            f"angle_bias_deg={hp['angle_bias_deg']}",
+            f"  half pixel (y, x) = {tuple(t['half_pixel'])} of {tuple(t['half_shape'])}: spread "
+            f"max - min over {t['kernel']}x{t['kernel']} = {t['spread']:.4f} vs threshold "
+            f"{t['threshold']:g} -> "
             f"{'recomputed at full resolution' if t['recomputed'] else 'upsampled'} "
             f"(fast kernel: {'recomputed' if t['recomputed_fast'] else 'upsampled'})",
-            f"  upsampled {t['upsampled']:.6f}, full resolution {full}"]
+            f"  upsampled (spec) {t['upsampled']:.6f} (fast {t['upsampled_fast']:.6f}), full "
+            f"resolution HBAO (spec) {full}"]
 
 
 def _only_pixel(gbuffer: GBuffer, y: int, x: int) -> GBuffer:
@@ -651,10 +724,22 @@ def _hbao_plus_table(t, fast) -> list[str]:
     return lines
 
 
-def _multilayer_table(t, fast, params) -> list[str]:
+def _multilayer_table(t, fast, params, effect=None) -> list[str]:
     lines = [f"multi-layer HBAO (spec, brute force over every choice of layers) {t.occlusion:.6f}, "
              f"fast kernel {fast:.6f}, difference {t.occlusion - fast:+.2e}; "
-             f"sample_layers={params.get('sample_layers')} steps={params.get('steps')}"]
+             f"sample_layers={params.get('sample_layers')} steps={params.get('steps')}"
+             f" directions={params.get('directions')} radius={params.get('radius')}"]
+    if "guard_band" in params:  # the multilayer effect's own frame
+        at = params.get("pixel_on_its_frame")
+        lines.append(
+            f"  the multilayer effect: a guard band of {params['guard_band']} px (this pixel at "
+            f"(y={at[0]}, x={at[1]}) of its frame), the radius clamped to "
+            f"{params.get('max_radius_px')} px"
+            + (", rasterized from the mesh" if params.get("rasterized_from_mesh") else "")
+            + (f"; after its blur the effect gives {effect:.6f} (the blur is not traced)"
+               if params.get("blur") else "; no blur: the effect gives the value above"))
+    lines.append("  (per location: L<layer> z=depth r=|S-P|/R AO; a layer without a counting "
+                 "sample is ignored there; samples read at pixel (y, x))")
     for i, d in enumerate(t.directions):
         layers = " ".join(str(k) for k in d.best_layers)
         lines.append(f"  direction {i}: phi={math.degrees(d.phi_rad):.2f} deg  best layers per "

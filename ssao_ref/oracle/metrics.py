@@ -259,10 +259,14 @@ class Figures:
         Peak signal-to-noise ratio in dB for a peak of 1: ``-10 log10(mse)``; ``inf`` for an
         exact match.
     beyond_3se : float or None
-        Fraction of the pixels more than 3 reference standard errors away from the reference
-        (``|error| > 3 stderr``; a pixel with stderr 0, an exact reference, counts when it
-        differs at all). ``None`` when no standard error was given. A candidate that equals
-        the true occlusion has about 0.3 % there (for normal errors of the reference).
+        Fraction of the pixels more than 3 reference standard errors, plus a float32
+        candidate's rounding (:data:`RANGE_TOLERANCE`, 2^-10), away from the reference
+        (``|error| > 3 stderr + RANGE_TOLERANCE``: where every ray agreed, stderr is 0, and an
+        open surface's 1e-7 is no error). ``None`` when no standard error was given. A
+        candidate that equals the true occlusion has about 0.3 % there (for normal errors of
+        the reference). A pixel whose rays all missed (or all hit) says only that the truth is
+        within about ``3 / samples`` of it, which stderr 0 does not carry: with few rays a
+        correct candidate's small occlusion there still counts as beyond.
     """
 
     pixels: int
@@ -858,7 +862,7 @@ def compare(
     orientation, flip_ratio = orientation_check(occ, ref, covered, "reference", stacklevel=3)
     swap_ratio = reading_check(occ, ref, covered, "reference", candidate_is, stacklevel=3)
     err_img = occ - ref
-    beyond_img = None if se is None else np.abs(err_img) > 3.0 * se
+    beyond_img = None if se is None else np.abs(err_img) > 3.0 * se + RANGE_TOLERANCE
     masks = band_masks(covered, depth=d, normal=n, view=view)
 
     def figs(mask):
@@ -980,11 +984,17 @@ def _render_inputs(values, layer):
     if layer is None:
         layer = getattr(values["reference"], "layer", 0)
     layer = check_int(layer, "reference layer", minimum=0, maximum=gbuffer.layers - 1)
-    rows, cols = gbuffer.camera.inner
+    g = gbuffer.camera.guard_band
+    vh, vw = gbuffer.shape[0] - 2 * g, gbuffer.shape[1] - 2 * g
 
     def crop(a):
+        # an image on the G-buffer's frame, or on the central part an effect asked for
+        # (GBufferOut.for_band), to the view
         a = np.asarray(a)
-        return a[rows, cols] if a.shape[:2] == gbuffer.shape else a
+        d = (a.shape[0] - vh) // 2
+        if 0 < d <= g and a.shape[:2] == (vh + 2 * d, vw + 2 * d):
+            return a[d:d + vh, d:d + vw]
+        return a
 
     return values, gbuffer, ref, layer, gbuffer.camera.without_guard_band(), crop
 

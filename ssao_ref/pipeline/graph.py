@@ -44,6 +44,7 @@ __all__ = [
     "make_params",
     "normalize_effects",
     "params_dict",
+    "view_band",
 ]
 
 
@@ -597,12 +598,39 @@ def _in_view(array: np.ndarray, out: Output, values: Mapping[str, Any], stage: s
     if gbuffer is None:
         raise ValueError(f"stage {stage!r}: output {out.name!r} is on the G-buffer's frame, but no G-buffer ran")
     image_shape = array.shape[-3:-1] if out.vector else array.shape[-2:]
-    if image_shape != gbuffer.shape:
+    d = view_band(image_shape, gbuffer.camera)
+    if d is None:
         raise ValueError(
             f"stage {stage!r}: output {out.name!r} has shape {array.shape}, not on the G-buffer's "
-            f"frame {gbuffer.shape}"
+            f"frame {gbuffer.shape} or a central part of it"
         )
-    rows, cols = gbuffer.camera.inner
+    rows, cols = slice(d, image_shape[0] - d), slice(d, image_shape[1] - d)
     if out.vector:
         return np.ascontiguousarray(array[..., rows, cols, :])
     return np.ascontiguousarray(array[..., rows, cols])
+
+
+def view_band(image_shape, camera) -> int | None:
+    """The guard band of an image on a central part of ``camera``'s frame: ``(H, W)`` is the
+    view's enlarged by ``b`` pixels on each side, ``0 <= b <= camera.guard_band``; None when it
+    is no such frame. (An effect computes on the guard band it asked for,
+    :meth:`~ssao_ref.pipeline.stages.GBufferOut.for_band`.)
+
+    Parameters
+    ----------
+    image_shape : (int, int)
+        The image's ``(H, W)``.
+    camera : Camera
+        The G-buffer's camera (with its guard band).
+
+    Returns
+    -------
+    int or None
+        ``b``.
+    """
+    g = camera.guard_band
+    vh, vw = camera.height - 2 * g, camera.width - 2 * g
+    dh, dw = image_shape[0] - vh, image_shape[1] - vw
+    if dh != dw or dh % 2 or not 0 <= dh // 2 <= g:
+        return None
+    return dh // 2

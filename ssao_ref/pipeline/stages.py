@@ -58,6 +58,7 @@ from ..oracle.verdict import (
 from ..raster.gbuffer import GBuffer
 from ..raster.rasterizer import EyeSpaceMesh, GBufferParams, eye_space_mesh, rasterize
 from ..reference.estimator import ReferenceAO, ReferenceParams, reference_ao
+from ..scene.camera import Camera
 from .graph import Output, Pipeline, Result, Stage, StageContext
 
 __all__ = [
@@ -93,10 +94,30 @@ class GBufferOut:
     eye_mesh : EyeSpaceMesh or None
         The scene mesh the G-buffer was rasterized from, in eye space (what the ``reference``
         stage traces); None when not kept.
+    base_band : int or None
+        The guard band of the G-buffer that effects asking for none compute on
+        (:meth:`for_band`); None: the whole G-buffer's.
+    view_camera : Camera or None
+        The scene's camera, without a guard band (the cropped G-buffers' cameras are its
+        ``with_guard_band``).
     """
 
     gbuffer: GBuffer  # depth-peeled layers on the guard-banded camera
     eye_mesh: EyeSpaceMesh | None = None  # the scene mesh it was rasterized from, in eye space
+    base_band: int | None = None  # the guard band of the effects that ask for none
+    view_camera: Camera | None = None  # the scene camera (no guard band)
+
+    def for_band(self, band: int = 0) -> GBuffer:
+        """The G-buffer an effect that asked for a guard band of ``band`` computes on: the
+        central part with a guard band of ``max(base_band, band)`` (the ``gbuffer`` table's
+        ``effects_guard_band``), bit for bit what rasterizing that camera alone gives, so that
+        its output does not depend on which other effects widened the rasterization."""
+        gb = self.gbuffer
+        want = max(gb.camera.guard_band if self.base_band is None else self.base_band, band)
+        if want >= gb.camera.guard_band:
+            return gb
+        cam = None if self.view_camera is None else self.view_camera.with_guard_band(want)
+        return gb.crop_guard_band(want, cam)
 
 
 @dataclass(frozen=True)
@@ -195,7 +216,7 @@ def _combine_gbuffer(params: GBufferParams, requests) -> GBufferParams:
     """Every consumer gets at least what it asked for: the maximum of each parameter."""
     layers = max([params.layers] + [r.get("layers", 1) for r in requests])
     guard = max([params.guard_band] + [r.get("guard_band", 0) for r in requests])
-    return GBufferParams(layers=layers, guard_band=guard)
+    return GBufferParams(layers=layers, guard_band=guard, effects_guard_band=params.base_band)
 
 
 def _run_gbuffer(ctx: StageContext) -> GBufferOut:
@@ -203,13 +224,14 @@ def _run_gbuffer(ctx: StageContext) -> GBufferOut:
     camera = ctx.scene.camera.with_guard_band(p.guard_band)
     # kept for the other rasterizations of the same pose (dual resolution's half resolution)
     eye_mesh = eye_space_mesh(ctx.scene.mesh, camera)
-    return GBufferOut(rasterize(eye_mesh, camera, layers=p.layers), eye_mesh)
+    return GBufferOut(rasterize(eye_mesh, camera, layers=p.layers), eye_mesh,
+                      base_band=p.base_band, view_camera=ctx.scene.camera)
 
 
 # ------------------------------------------------------------------------------ reference
 def _run_reference(ctx: StageContext) -> ReferenceOut:
     p: ReferenceParams = ctx.params
-    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    gbuffer = ctx.inputs["gbuffer"].for_band()
     return ReferenceOut(
         reference_ao(ctx.scene.mesh, gbuffer, **dataclasses.asdict(p), progress=ctx.progress),
         layer=p.layer,
@@ -219,7 +241,7 @@ def _run_reference(ctx: StageContext) -> ReferenceOut:
 # ------------------------------------------------------------------------------ hbao
 def _run_hbao(ctx: StageContext) -> OcclusionOut:
     p: HBAOParams = ctx.params
-    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    gbuffer = ctx.inputs["gbuffer"].for_band()
     # the parameters are hbao's keywords; computed on the full buffer (guard band included)
     return OcclusionOut(hbao(gbuffer, **dataclasses.asdict(p)), layer=p.layer)
 
@@ -228,7 +250,7 @@ def _run_hbao(ctx: StageContext) -> OcclusionOut:
 def _run_blur(ctx: StageContext) -> OcclusionOut:
     p: BlurParams = ctx.params
     occ: OcclusionOut = ctx.inputs["hbao"]
-    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    gbuffer = ctx.inputs["gbuffer"].for_band()  # HBAO's frame
     # guided by the depth of the layer HBAO ran on; the guard band is filtered too
     blurred = cross_bilateral(occ.occlusion, gbuffer.depth[occ.layer], **p.filter_kwargs())
     return OcclusionOut(blurred, layer=occ.layer)
@@ -243,6 +265,10 @@ def _dual_needs(p) -> dict:
 def _run_dual(ctx: StageContext) -> DualResolution:
     p = ctx.params
     gbuffer = ctx.inputs["gbuffer"].gbuffer
+    if gbuffer.camera.guard_band > 2 * p.guard_band:  # widened for another effect
+        view_cam = ctx.inputs["gbuffer"].view_camera
+        gbuffer = gbuffer.crop_guard_band(2 * p.guard_band, None if view_cam is None else
+                                          view_cam.with_guard_band(2 * p.guard_band))
     if gbuffer.camera.guard_band != 2 * p.guard_band:
         raise ValueError(
             f"effects.dual_resolution.guard_band = {p.guard_band} needs a full-resolution guard "
@@ -324,7 +350,7 @@ def _multilayer_needs(p) -> dict:
 def _run_multilayer(ctx: StageContext) -> OcclusionOut:
     p = ctx.params
     band, clamp = p.band()
-    gbuffer = ctx.inputs["gbuffer"].gbuffer
+    gbuffer = ctx.inputs["gbuffer"].for_band(band)
     if gbuffer.camera.guard_band < band:
         raise ValueError(f"multilayer needs a guard band of {band} pixels, the G-buffer has "
                          f"{gbuffer.camera.guard_band}")
@@ -462,7 +488,7 @@ def _one_layer(p) -> dict:
 def _limit_runner(method_name: str):
     def run(ctx: StageContext) -> LimitOut:
         p = ctx.params
-        lim = method_limit(ctx.inputs["gbuffer"].gbuffer, method_name, tolerance=p.tolerance,
+        lim = method_limit(ctx.inputs["gbuffer"].for_band(), method_name, tolerance=p.tolerance,
                            max_count=p.max_count, **p.kernel_kwargs())
         return LimitOut(lim, layer=p.layer)
     return run
@@ -471,7 +497,7 @@ def _limit_runner(method_name: str):
 def _spread_runner(method_name: str):
     def run(ctx: StageContext) -> SpreadOut:
         p = ctx.params
-        return SpreadOut(method_spread(ctx.inputs["gbuffer"].gbuffer, method_name, seeds=p.seeds,
+        return SpreadOut(method_spread(ctx.inputs["gbuffer"].for_band(), method_name, seeds=p.seeds,
                                        **p.kernel_kwargs()))
     return run
 
@@ -481,13 +507,13 @@ def _spread_runner(method_name: str):
 # ------------------------------------------------------------------------------ gtao, hbao_plus
 def _run_gtao(ctx: StageContext) -> GTAOOut:
     p: GTAOParams = ctx.params
-    r = gtao(ctx.inputs["gbuffer"].gbuffer, **dataclasses.asdict(p))
+    r = gtao(ctx.inputs["gbuffer"].for_band(), **dataclasses.asdict(p))
     return GTAOOut(r.occlusion, r.bent_normal, layer=p.layer)
 
 
 def _run_hbao_plus(ctx: StageContext) -> OcclusionOut:
     p: HBAOPlusParams = ctx.params
-    return OcclusionOut(hbao_plus(ctx.inputs["gbuffer"].gbuffer, **dataclasses.asdict(p)),
+    return OcclusionOut(hbao_plus(ctx.inputs["gbuffer"].for_band(), **dataclasses.asdict(p)),
                         layer=p.layer)
 
 

@@ -113,18 +113,43 @@ class GBuffer:
         return GBuffer(self.depth[sl], self.position[sl], self.normal[sl], self.face[sl], self.camera,
                        err)
 
-    def crop_guard_band(self) -> "GBuffer":
-        """The G-buffer of the original camera, without the guard band (a view, no copy)."""
+    def crop_guard_band(self, band: int = 0, camera=None) -> "GBuffer":
+        """The G-buffer with a narrower guard band: its central pixels (a view, no copy).
+
+        Parameters
+        ----------
+        band : int
+            The guard band kept on each side, ``0 <= band <= camera.guard_band`` (default 0:
+            the original camera's view).
+        camera : Camera, optional
+            The camera of the result, ``band`` its guard band and of the same pixels (e.g.
+            the view camera's ``with_guard_band(band)``, bit for bit the camera a direct
+            rasterization would have). Default: derived from this one (its field of view
+            may differ from the original's in the last bit).
+
+        Returns
+        -------
+        GBuffer
+            The buffers' central ``(H - 2 d) x (W - 2 d)`` pixels, ``d = guard_band - band``.
+        """
         cam = self.camera
-        if cam.guard_band == 0:
+        band = check_int(band, "band", minimum=0, maximum=cam.guard_band)
+        d = cam.guard_band - band
+        if camera is None:
+            camera = cam.without_guard_band().with_guard_band(band) if d else cam
+        h, w = self.shape
+        if tuple(camera.shape) != (h - 2 * d, w - 2 * d) or camera.guard_band != band:
+            raise ValueError(f"camera must be {w - 2 * d}x{h - 2 * d} with guard band {band}, "
+                             f"got {camera.width}x{camera.height} with {camera.guard_band}")
+        if d == 0 and camera is cam:
             return self
-        rows, cols = cam.inner
+        rows, cols = slice(d, h - d), slice(d, w - d)
         return GBuffer(
             self.depth[:, rows, cols],
             self.position[:, rows, cols],
             self.normal[:, rows, cols],
             self.face[:, rows, cols],
-            cam.without_guard_band(),
+            camera,
             None if self.depth_error is None else self.depth_error[:, rows, cols],
         )
 

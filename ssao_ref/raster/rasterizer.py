@@ -392,11 +392,30 @@ class GBufferParams:
         Depth-peeled layers, in ``[1, 64]`` (default 1).
     guard_band : int
         Pixels added on each side (>= 0; an enlarged frustum, Bavoil & Sainz 2009).
+    effects_guard_band : int or None
+        The guard band of the G-buffer the effects that ask for none compute on (HBAO, GTAO,
+        HBAO+, the blur, the reference, the limits and spreads), at most ``guard_band``; None:
+        ``guard_band``. When another effect asks for a wider band (``multilayer``,
+        ``dual_resolution`` with a guard band), the G-buffer is rasterized that wide and each
+        effect gets the central part it asked for, bit for bit what rasterizing that camera
+        alone gives (the pixel centres coincide): an effect's output does not depend on which
+        other effects were asked for. Set by the pipeline to the table's own ``guard_band``.
     """
 
     layers: int = 1
     guard_band: int = 0
+    effects_guard_band: int | None = None
 
     def __post_init__(self):
         check_int(self.layers, "layers", minimum=1, maximum=_MAX_LAYERS)
         check_int(self.guard_band, "guard_band", minimum=0)
+        if self.effects_guard_band is not None:
+            check_int(self.effects_guard_band, "effects_guard_band", minimum=0)
+            if self.effects_guard_band > self.guard_band:
+                raise ValueError(f"effects_guard_band ({self.effects_guard_band}) must be at most "
+                                 f"guard_band ({self.guard_band})")
+
+    @property
+    def base_band(self) -> int:
+        """The guard band the effects that ask for none compute on."""
+        return self.guard_band if self.effects_guard_band is None else self.effects_guard_band

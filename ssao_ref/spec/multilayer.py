@@ -69,8 +69,10 @@ __all__ = ["multilayer_pixel", "multilayer_trace", "multilayer_spec", "PixelTrac
            "clipped_mean"]
 
 #: The most choices of layers (``sample_layers ** steps``) a direction may have: the brute force
-#: runs the update once per choice (3 layers and 7 steps are 2187).
-MAX_CHOICES = 3**7
+#: runs the update once per choice. 3 layers at HBAO's default 8 steps (6561, the multilayer
+#: effect's defaults) take at most 0.12 s a pixel (``default`` at 160x120, six pixels; most
+#: locations have fewer layers whose samples count, so far fewer choices are run).
+MAX_CHOICES = 3**8
 
 #: ``N . dir_P`` of an exactly edge-on normal is clamped to ``-_EDGE_ON |dir_P|`` so that the
 #: tangent plane stays defined (the value of :func:`ssao_ref.hbao`'s clamp).

@@ -425,7 +425,7 @@ def test_multilayer_spec_validates_its_arguments(scene_gbuffers):
     with pytest.raises(ValueError, match="sample_layers must be <= 3"):
         ml.multilayer_spec(gb, sample_layers=4)
     with pytest.raises(ValueError, match="MAX_CHOICES"):
-        ml.multilayer_pixel(gb, 0, 0, sample_layers=3, steps=8)
+        ml.multilayer_pixel(gb, 0, 0, sample_layers=3, steps=9)
     with pytest.raises(ValueError, match="unknown HBAO parameter"):
         ml.multilayer_spec(gb, sample_layers=2, pixels=None)
     with pytest.raises(ValueError, match="angle_bias_deg"):
