@@ -32,6 +32,7 @@ from .oracle.metrics import (
     compare_result,
     matching_reference,
 )
+from .oracle.bent_verdict import BentVerdict, bent_normal_verdict
 from .oracle.verdict import (
     HBAOLimit,
     HBAOSpread,
@@ -131,6 +132,8 @@ __all__ = [
     "method_limit",
     "method_spread",
     "same_method_verdict",
+    "BentVerdict",
+    "bent_normal_verdict",
     # one pixel through the specifications
     "Explanation",
     "explain",
