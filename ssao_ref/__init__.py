@@ -11,6 +11,7 @@ from .methods.dual_resolution import DualResolution, DualResolutionParams, dual_
 from .methods.gtao import GTAOParams, GTAOResult, gtao
 from .methods.hbao import HBAOParams, hbao
 from .methods.hbao_plus import HBAOPlusParams, hbao_plus
+from .oracle.bent_verdict import BentVerdict, bent_normal_verdict
 from .oracle.buffers import (
     read_ao,
     read_camera,
@@ -32,7 +33,6 @@ from .oracle.metrics import (
     compare_result,
     matching_reference,
 )
-from .oracle.bent_verdict import BentVerdict, bent_normal_verdict
 from .oracle.verdict import (
     HBAOLimit,
     HBAOSpread,

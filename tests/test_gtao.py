@@ -274,8 +274,28 @@ def test_gtao_xegtao_is_exact_plus_its_knobs():
     assert np.array_equal(gtao(gb, variant="xegtao", **VARIANT_DEFAULTS["exact"]).occlusion,
                           exact.occlusion)
     for knob in KNOBS:
-        one = gtao(gb, **{knob: VARIANT_DEFAULTS["xegtao"][knob]})
+        # (XeGTAO's floor of 0.03 bites only where visibility is under it: none here, so a
+        # floor of 0.5 stands in for it; test_gtao_min_visibility_is_xegtaos_floor)
+        value = 0.5 if knob == "min_visibility" else VARIANT_DEFAULTS["xegtao"][knob]
+        one = gtao(gb, **{knob: value})
         assert not np.array_equal(one.occlusion, exact.occlusion), knob
+
+
+def test_gtao_min_visibility_is_xegtaos_floor():
+    # XeGTAO 1.30's max(0.03, visibility) after the power: occlusion at most 0.97, exactly
+    # the exact variant's capped there (the floor is the last step but the clip), the bent
+    # normals untouched; cornell-box at radius 2 has 7 pixels above 0.97 at 48x36
+    gb = _scene("cornell-box", 48, 36)
+    exact = gtao(gb, radius=2.0)
+    floored = gtao(gb, radius=2.0, min_visibility=0.03)
+    assert (exact.occlusion > 0.97).sum() > 0
+    np.testing.assert_array_equal(floored.occlusion,
+                                  np.minimum(exact.occlusion, np.float32(1.0 - 0.03)))
+    np.testing.assert_array_equal(floored.bent_normal, exact.bent_normal)
+    assert GTAOParams(variant="xegtao").resolved().min_visibility == 0.03
+    assert GTAOParams().resolved().min_visibility == 0.0
+    with pytest.raises(ValueError, match="min_visibility must be in"):
+        GTAOParams(min_visibility=1.5)
 
 
 def test_gtao_defaults_come_from_gtaoparams():

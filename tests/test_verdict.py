@@ -456,6 +456,9 @@ def test_method_spread_verdict_tells_a_right_from_a_wrong_implementation(gb, met
     assert spread.method == method
     with _no_candidate_warning():
         right = same_method_verdict(kernel(seed=100), spread, candidate_is="occlusion")
+    # (a port of the other variant is named: test_a_gtao_port_of_the_other_variant_is_named)
+    hint = pytest.warns(CandidateWarning, match="variant=") if "variant" in wrong else _no_candidate_warning()
+    with hint:
         wrong_v = same_method_verdict(kernel(seed=100, **wrong), spread, candidate_is="occlusion")
     assert right.consistent, right.summary()
     assert not wrong_v.consistent, wrong_v.summary()
@@ -471,3 +474,23 @@ def test_method_limit_and_spread_refuse_unknown_methods_and_parameters(gb):
         method_spread(gb, "gtao", directions=4)
     with pytest.raises(ValueError, match="max_count must be >= 16"):
         method_limit(gb, "gtao", slices=8, max_count=8)
+
+
+def test_a_gtao_port_of_the_other_variant_is_named(gb):
+    # a correct XeGTAO port judged as the paper's GTAO (and the reverse) is not consistent,
+    # and the verdict names the variant it fits; a wrong radius is named as no variant
+    from ssao_ref.oracle.verdict import gtao_spread
+
+    for claimed, other in (("exact", "xegtao"), ("xegtao", "exact")):
+        spread = gtao_spread(gb, variant=claimed, bent_normal=False)
+        port = ssao_ref.gtao(gb, variant=other, seed=100, bent_normal=False).occlusion
+        with pytest.warns(CandidateWarning, match=f"variant='{other}' clearly better"):
+            v = same_method_verdict(port, spread, candidate_is="occlusion")
+        assert not v.consistent and v.variant_hint == other
+        assert f"variant='{other}' better" in v.summary()
+        wrong = ssao_ref.gtao(gb, variant=claimed, radius=0.25, seed=100, bent_normal=False)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            v = same_method_verdict(wrong.occlusion, spread, candidate_is="occlusion")
+        assert not v.consistent and v.variant_hint is None
+        assert not any("variant=" in str(w.message) for w in caught)

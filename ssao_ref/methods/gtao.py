@@ -54,11 +54,11 @@ VARIANT_DEFAULTS = {
     "exact": dict(radius_multiplier=1.0, falloff_range=0.0, sample_distribution_power=1.0,
                   min_skip_px=0.0, normal_length_lerp=0.0, final_value_power=1.0,
                   slice_angles="view", snap_samples=False, step_noise="jitter",
-                  centre_depth_scale=1.0, small_radius_fade=False),
+                  centre_depth_scale=1.0, small_radius_fade=False, min_visibility=0.0),
     "xegtao": dict(radius_multiplier=1.457, falloff_range=0.615, sample_distribution_power=2.0,
                    min_skip_px=1.3, normal_length_lerp=0.05, final_value_power=2.2,
                    slice_angles="screen", snap_samples=True, step_noise="r1",
-                   centre_depth_scale=0.99999, small_radius_fade=True),
+                   centre_depth_scale=0.99999, small_radius_fade=True, min_visibility=0.03),
 }
 
 #: The names of the knobs (the keys of each :data:`VARIANT_DEFAULTS` entry).
@@ -92,7 +92,7 @@ def _check_knobs(k: dict) -> dict:
         raise ValueError(
             f"sample_distribution_power must be in (0, {MAX_SAMPLE_DISTRIBUTION_POWER:g}] (XeGTAO's "
             f"default is 2; higher powers put the first samples within rounding of P), got {power}")
-    for name in ("falloff_range", "normal_length_lerp"):
+    for name in ("falloff_range", "normal_length_lerp", "min_visibility"):
         if k[name] is not None:
             v = check_real(k[name], name)
             if not 0.0 <= v <= 1.0:
@@ -171,6 +171,9 @@ class GTAOParams:
         P's depth scaled toward the eye by this, in ``(0, 1]`` (1 / 0.99999).
     small_radius_fade : bool or None
         XeGTAO's visibility fade where the projected radius is under 10 px (False / True).
+    min_visibility : float or None
+        The visibility's floor after ``final_value_power``, in ``[0, 1]`` (0 / 0.03: XeGTAO's
+        ``max(0.03, visibility)``, "disallow total occlusion").
     """
 
     radius: float = 0.5  # [1e-150, 1e150] eye/world units: radius R of the occlusion sphere
@@ -196,6 +199,7 @@ class GTAOParams:
     #   sequence per step ("jitter" / "r1")
     centre_depth_scale: float | None = None  # (0, 1] P's depth scaled toward the eye (1 / 0.99999)
     small_radius_fade: bool | None = None  # XeGTAO's visibility fade under 10 px (False / True)
+    min_visibility: float | None = None  # [0, 1] floor after the power (0 / 0.03)
 
     def __post_init__(self):
         _check_gtao_args(self.radius, self.slices, self.steps, self.variant, self.jitter,
@@ -261,7 +265,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
          layer=_P.layer, radius_multiplier=None, falloff_range=None,
          sample_distribution_power=None, min_skip_px=None, normal_length_lerp=None,
          final_value_power=None, slice_angles=None, snap_samples=None, step_noise=None,
-         centre_depth_scale=None, small_radius_fade=None, pixels=None,
+         centre_depth_scale=None, small_radius_fade=None, min_visibility=None, pixels=None,
          bent_normal=True) -> GTAOResult:
     """Ground-truth ambient occlusion (GTAO) and bent normals of one G-buffer layer.
 
@@ -291,8 +295,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     radius_multiplier, falloff_range, sample_distribution_power, min_skip_px : float, optional
         XeGTAO's knobs; ``None``: the variant's value (:data:`VARIANT_DEFAULTS`; exact 1, 0,
         1, 0; xegtao 1.457, 0.615, 2, 1.3). Ranges in :class:`GTAOParams`.
-    normal_length_lerp, final_value_power, centre_depth_scale : float, optional
-        Exact 0, 1, 1; xegtao 0.05, 2.2, 0.99999.
+    normal_length_lerp, final_value_power, centre_depth_scale, min_visibility : float, optional
+        Exact 0, 1, 1, 0; xegtao 0.05, 2.2, 0.99999, 0.03.
     slice_angles : {"view", "screen"}, optional
         Slices uniform in rotation about the view vector (exact) or in screen angle (xegtao).
     snap_samples, small_radius_fade : bool, optional
@@ -434,7 +438,7 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
                    normal_length_lerp=normal_length_lerp, final_value_power=final_value_power,
                    slice_angles=slice_angles, snap_samples=snap_samples, step_noise=step_noise,
                    centre_depth_scale=centre_depth_scale,
-                   small_radius_fade=small_radius_fade).resolved()
+                   small_radius_fade=small_radius_fade, min_visibility=min_visibility).resolved()
     want_bent = check_bool(bent_normal, "bent_normal")
     if p.layer >= gbuffer.layers:
         raise ValueError(f"layer must be < {gbuffer.layers} (the G-buffer's layers), got {p.layer}")
@@ -961,7 +965,7 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     mean = (fade + 0.5 * vis_sum.astype(np.float64)) / p.slices  # line 27
     if p.final_value_power != 1.0:
         mean = np.maximum(mean, 0.0) ** p.final_value_power
-    vis = np.minimum(np.maximum(mean, 0.0), 1.0)
+    vis = np.minimum(np.maximum(mean, p.min_visibility), 1.0)  # (the floor, then <= 1)
     if not want_bent:
         return 1.0 - vis, None
     bent = np.empty((3, n))  # the components in the dtype, then normalized in float64

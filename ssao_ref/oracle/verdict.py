@@ -37,6 +37,7 @@ False
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
@@ -53,6 +54,7 @@ from .metrics import (
     CANDIDATE_IS,
     FLIP_RATIO,
     RANGE_TOLERANCE,
+    CandidateWarning,
     as_image,
     band_masks,
     check_candidate_finite,
@@ -65,6 +67,7 @@ from .metrics import (
 
 __all__ = [
     "FALSE_ALARM",
+    "VARIANT_DRAWS",
     "LIMIT_MAX_COUNT",
     "FLOAT32_ALLOWANCE",
     "LIMIT_TOLERANCE",
@@ -875,6 +878,12 @@ class Verdict:
         :meth:`to_dict`).
     method : str
         The spread's method (a key of :data:`METHODS`).
+    other_variant_rmse_ratio : float
+        For a GTAO candidate found not consistent: its RMSE to GTAO's other variant (a mean
+        of :data:`VARIANT_DRAWS` seeds) over its RMSE to the spread's mean; NaN otherwise.
+    variant_hint : str or None
+        The other variant, when the candidate fits it as a correct candidate of it would
+        (named in a warning); None otherwise.
     """
 
     consistent: bool
@@ -899,6 +908,8 @@ class Verdict:
     swap_rmse_ratio: float = math.nan
     beyond_mask: np.ndarray | None = None
     method: str = "hbao"
+    other_variant_rmse_ratio: float = math.nan
+    variant_hint: str | None = None
 
     def groups(self) -> dict[str, BandVerdict]:
         """``{"all": overall, **bands}``."""
@@ -926,7 +937,8 @@ class Verdict:
         for name in ("seeds", "candidate_is", "allowance", "quantisation_step", "false_alarm",
                      "test_level", "pixel_probability", "fraction_critical", "bias_critical",
                      "below_0", "above_1", "out_of_range", "out_of_range_fraction",
-                     "orientation", "swap_rmse_ratio"):
+                     "orientation", "swap_rmse_ratio", "other_variant_rmse_ratio",
+                     "variant_hint"):
             d[name] = json_number(getattr(self, name))
         d["sigmas"] = SIGMAS
         d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
@@ -952,6 +964,8 @@ class Verdict:
         if self.swap_rmse_ratio < FLIP_RATIO:
             other = "occlusion" if self.candidate_is == "visibility" else "visibility"
             notes.append(f"it fits better read as {other}")
+        if self.variant_hint:
+            notes.append(f"it fits GTAO's variant={self.variant_hint!r} better")
         if self.out_of_range:
             notes.append(f"{self.out_of_range} value(s) outside [0, 1]")
         return line + ("; " + "; ".join(notes) if notes else "")
@@ -1265,12 +1279,56 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
     judged = {name: judge(g, m) for g, (name, m) in enumerate(masks.items())}
     overall = judged.pop("all")
     out = below_0 + above_1
+    consistent = overall.consistent and all(b.consistent for b in judged.values())
+    variant_ratio, hint = math.nan, None
+    if not consistent and spread.method == "gtao":
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            variant_ratio = _variant_check(occ, spread, crop, covered, stacklevel=3)
+        for w in caught:
+            hint = "exact" if spread.params.variant == "xegtao" else "xegtao"
+            warnings.warn(w.message, w.category, stacklevel=2)
     return Verdict(
-        consistent=overall.consistent and all(b.consistent for b in judged.values()),
+        consistent=consistent,
         overall=overall, bands=judged, seeds=N, params=spread.params, method=spread.method, candidate_is=candidate_is,
         allowance=allowance, quantisation_step=step, false_alarm=false_alarm, test_level=level,
         pixel_probability=p, fraction_critical=t_one, bias_critical=t_two, below_0=below_0, above_1=above_1, out_of_range=out,
         out_of_range_fraction=out / overall.pixels if overall.pixels else 0.0,
         orientation=orientation, flip_rmse_ratio=flip_ratio, swap_rmse_ratio=swap_ratio,
-        beyond_mask=beyond,
+        beyond_mask=beyond, other_variant_rmse_ratio=variant_ratio, variant_hint=hint,
     )
+
+
+#: Draws of the other variant :func:`same_method_verdict` averages for its variant hint.
+VARIANT_DRAWS = 4
+
+
+def _variant_check(occ, spread: MethodSpread, crop, covered, *, stacklevel: int) -> float:
+    """For a GTAO candidate found not consistent: its RMSE to GTAO of the other variant (the
+    mean of :data:`VARIANT_DRAWS` seeds at the spread's settings, ``variant`` swapped) over
+    its RMSE to the spread's mean; a one-line :class:`~ssao_ref.oracle.metrics.CandidateWarning`
+    naming the variant when it fits as well as a correct candidate of that variant would (its
+    RMSE within 1.5 times the noise ``sqrt(1 + 1/VARIANT_DRAWS)`` times the spread's RMS) and
+    1.5 times better than the claimed one. A correct XeGTAO port judged as the paper's GTAO
+    (or the reverse) differs from the spread's mean by the variants' difference, and from its
+    own variant's draws by noise only (on the OpenGL example: 0.047 against 0.021)."""
+    p = spread.params
+    other = "exact" if p.variant == "xegtao" else "xegtao"
+    q = replace(p, variant=other)
+    draws = [gtao(spread.gbuffer, **{**asdict(replace(q, seed=q.seed + i)), "bent_normal": False})
+             .occlusion.astype(np.float64) for i in range(VARIANT_DRAWS)]
+    image = np.mean(draws, axis=0)
+    o = occ[covered]
+    given = math.sqrt(float(np.mean((o - spread.mean[crop].astype(np.float64)[covered]) ** 2)))
+    theirs = math.sqrt(float(np.mean((o - image[crop][covered]) ** 2)))
+    noise = math.sqrt(1.0 + 1.0 / VARIANT_DRAWS) * math.sqrt(
+        float(np.mean(spread.spread[crop].astype(np.float64)[covered] ** 2)))
+    ratio = theirs / given if given > 0 else math.nan
+    if theirs <= 1.5 * noise and 1.5 * theirs <= given:
+        warnings.warn(
+            f"candidate fits GTAO's variant={other!r} clearly better (RMSE {theirs:.4g} to it, "
+            f"about its noise {noise:.4g}; {given:.4g} to the spread of variant={p.variant!r}): "
+            + ("is it XeGTAO's port? set variant = \"xegtao\"" if other == "xegtao"
+               else "is it the paper's GTAO? set variant = \"exact\"")
+            + " in [effects.gtao]", CandidateWarning, stacklevel=stacklevel + 1)
+    return ratio

@@ -36,7 +36,8 @@ choices of Intel's XeGTAO [2]_ (each its own named function below). For one pixe
    ``a(h) = (-cos(2h - n) + cos n + 2 h sin n) / 4`` (line 26, :func:`inner_integral`), its
    bent-normal contribution ``|n_p| (b_V V + b_t t)`` (:func:`bent_integral`).
 6. The visibility is the mean over slices (line 27), with XeGTAO's *deviations*
-   :func:`small_radius_fade`, :func:`normal_length_lerp`, :func:`final_power`; it is clipped
+   :func:`small_radius_fade`, :func:`normal_length_lerp`, :func:`final_power`,
+   :func:`visibility_floor`; it is clipped
    to [0, 1] (:func:`clip_visibility`); occlusion ``1 - visibility``. The bent normal is the
    normalized sum of the slices' contributions (:func:`bent_normal`).
 
@@ -129,6 +130,7 @@ __all__ = [
     "normal_length_lerp",
     "small_radius_fade",
     "final_power",
+    "visibility_floor",
     "clip_visibility",
     "bent_normal",
 ]
@@ -257,7 +259,8 @@ class GTAOPixelTrace:
 
     ``skipped`` is None for a sampled pixel, else one of :data:`SKIPPED` (then ``slices`` is
     empty). ``visibility_mean`` is the mean of the slices' visibility (with the fade);
-    ``visibility`` after :func:`final_power` and :func:`clip_visibility`; ``value`` the
+    ``visibility`` after :func:`final_power`, :func:`visibility_floor` and
+    :func:`clip_visibility`; ``value`` the
     occlusion ``1 - visibility``.
 
     Parameters
@@ -296,7 +299,8 @@ class GTAOPixelTrace:
     visibility_mean : float
         The mean visibility over the slices, with the fade.
     visibility : float
-        The visibility after :func:`final_power` and :func:`clip_visibility`, in ``[0, 1]``.
+        The visibility after :func:`final_power`, :func:`visibility_floor` and
+        :func:`clip_visibility`, in ``[0, 1]``.
     value : float
         The occlusion ``1 - visibility``, in ``[0, 1]``.
     bent_normal : tuple of 3 floats
@@ -480,7 +484,8 @@ def _pixel(gb: GBuffer, y: int, x: int, p: GTAOParams) -> GTAOPixelTrace:
             horizon_cos_init=init, samples=tuple(samples), horizon_cos=(c[-1], c[+1]),
             h0_rad=h0, h1_rad=h1, visibility=vis, bent=bent))
     mean = (fade + vis_sum) / p.slices  # line 27
-    visibility = clip_visibility(final_power(mean, p.final_value_power))
+    visibility = clip_visibility(visibility_floor(final_power(mean, p.final_value_power),
+                                                  p.min_visibility))
     return GTAOPixelTrace(**pixel, N_plane=N_plane, skipped=None, slices=tuple(slice_traces),
                           fade=fade, visibility_mean=mean, visibility=visibility,
                           value=1.0 - visibility, bent_normal=bent_normal(bent_sum, N))
@@ -1008,6 +1013,26 @@ def final_power(visibility: float, power: float) -> float:
     return max(0.0, visibility) ** power
 
 
+def visibility_floor(visibility: float, floor: float) -> float:
+    """*Deviation* (XeGTAO 1.30: ``max(0.03, visibility)`` after the power, "disallow total
+    occlusion"): the visibility raised to at least ``floor`` (0 for the exact variant: no
+    floor).
+
+    Parameters
+    ----------
+    visibility : float
+        The visibility after :func:`final_power`.
+    floor : float
+        The floor, in ``[0, 1]`` (XeGTAO 0.03).
+
+    Returns
+    -------
+    float
+        ``max(visibility, floor)``.
+    """
+    return max(visibility, floor)
+
+
 def clip_visibility(visibility: float) -> float:
     """*Deviation* (as XeGTAO's final denoise pass, "visibility for a single slice can be
     higher than 1"): the visibility clipped to [0, 1]. Eq. 10 integrates to 1 over an open
@@ -1017,7 +1042,7 @@ def clip_visibility(visibility: float) -> float:
     Parameters
     ----------
     visibility : float
-        The visibility after :func:`final_power`.
+        The visibility after :func:`final_power` and :func:`visibility_floor`.
 
     Returns
     -------
