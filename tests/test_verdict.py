@@ -190,11 +190,15 @@ def test_verdict_upside_down_is_not_consistent_and_warns(gb, spread):
     assert not v.overall.beyond_ok
 
 
+@pytest.mark.filterwarnings("ignore:candidate fits the HBAO mean clearly better with its occlusion")
 def test_verdict_counts_values_out_of_range_and_warns(gb, spread):
     # a strength knob of 2: visibility 1 - 2 occ, below 0 where occ > 1/2
     occ = hbao(gb, seed=100).astype(np.float64)
     with pytest.warns(CandidateWarning, match="strength or intensity knob above 1"):
         v = same_method_verdict(1.0 - 2.0 * occ, spread)
+    # ... and the scale that undoes it (scale_check: the occlusion divided by 2)
+    assert v.visibility_scale == pytest.approx(2.0, rel=0.01) and v.scale_rmse_ratio < 0.5
+    assert "scaled by 0.5" in v.summary()
     covered = np.isfinite(gb.depth[0])
     below = int((1.0 - 2.0 * occ[covered] < -RANGE_TOLERANCE).sum())
     assert below > 0 and v.below_0 == below and v.above_1 == 0
@@ -494,3 +498,19 @@ def test_a_gtao_port_of_the_other_variant_is_named(gb):
             v = same_method_verdict(wrong.occlusion, spread, candidate_is="occlusion")
         assert not v.consistent and v.variant_hint is None
         assert not any("variant=" in str(w.message) for w in caught)
+
+
+@pytest.mark.parametrize("kind, factor, match", [
+    ("occlusion", 1.3, "occlusion divided by 1.3"),   # a strength knob of 1.3 (clipped at 1)
+    ("visibility", 1 / 1.5, "visibility divided by 0.66"),  # XeGTAO's working term
+])
+def test_a_scaled_candidate_is_named_with_the_factor(gb, spread, kind, factor, match):
+    occ = hbao(gb, seed=100).astype(np.float64)
+    cand = np.minimum(occ * factor, 1.0) if kind == "occlusion" else 1.0 - (1.0 - occ) * factor
+    with pytest.warns(CandidateWarning, match=match):
+        v = same_method_verdict(cand, spread, candidate_is="occlusion")
+    assert not v.consistent and v.scale_rmse_ratio < 0.5
+    # a correct candidate is not helped by a scale: nothing is said
+    with _no_candidate_warning():
+        right = same_method_verdict(occ, spread, candidate_is="occlusion")
+    assert right.scale_rmse_ratio > 0.5 and "scaled by" not in right.summary()

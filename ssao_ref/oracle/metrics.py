@@ -47,7 +47,11 @@ Three mistakes in a candidate pass silently through an RMSE; :func:`compare` (an
 - a candidate read the wrong way round: occlusion given where visibility is expected (the
   default, ``candidate_is="visibility"``) or the other way: the candidate is also compared
   as ``1 - value``, and a fit clearly better that way (by :data:`FLIP_RATIO` again) names
-  the other ``candidate_is`` (``swap_rmse_ratio``; ``reading_check``).
+  the other ``candidate_is`` (``swap_rmse_ratio``; ``reading_check``);
+- (in the same-method verdict, against the method's own mean, where a correct candidate has
+  no systematic error) a candidate scaled: its occlusion by a strength or intensity knob, its
+  visibility by a stored working term; it fits clearly better divided by its least-squares
+  scale (``scale_check``).
 
 :func:`compare_bent_normals` does the same for bent normals in another view space's axes
 (Direct3D's +z forward, y down) or flipped (:data:`BENT_CONVENTIONS`), and names vectors
@@ -99,6 +103,8 @@ __all__ = [
     "matching_reference",
     "orientation_check",
     "reading_check",
+    "scale_check",
+    "SCALE_MIN",
     "NORMAL_CONVENTIONS",
     "NORMAL_OFF_DEG",
     "NORMAL_MIN_PIXELS",
@@ -697,6 +703,79 @@ def _check_camera(camera) -> None:
 
     if not isinstance(camera, Camera):
         raise ValueError(f"camera must be a ssao_ref.Camera, got {type(camera).__name__}")
+
+
+#: The least ``|k - 1|`` of a scale :func:`scale_check` names (a scale that small is no knob).
+#: The decisive test is the RMSE scaled back: a correct candidate's best scale can be up to
+#: 0.07 from 1 (the occlusion scale of a mostly open image is noisy), but scaling it back
+#: does not halve its RMSE: none of 48 correct candidates was named (every built-in scene at
+#: 96x72, HBAO and GTAO against their spreads, three seeds each).
+SCALE_MIN = 0.02
+
+
+def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str, *,
+                stacklevel: int, warn: bool = True) -> tuple[float, float]:
+    """Whether the candidate is the reference scaled: its occlusion by a strength or
+    intensity knob left on, or its visibility by a stored working term (XeGTAO's is
+    visibility / 1.5); a one-line :class:`CandidateWarning` naming the factor when it fits
+    clearly better scaled back.
+
+    For each of occlusion (``x = occ``, ``y = ref``) and visibility (``x = 1 - occ``, ``y = 1 -
+    ref``) the least-squares scale through the origin is ``k = sum(x y) / sum(y^2)``; the
+    candidate fits clearly better scaled when the RMSE of ``x / k - y`` is below
+    :data:`FLIP_RATIO` of the as-given RMSE and ``|k - 1| >`` :data:`SCALE_MIN`. A wrong radius
+    or a coarser setting moves open and occluded pixels differently (an open pixel stays at
+    0), so a scale does not fit it.
+
+    For a same-method check (``ref`` the method's own mean): against the truth a method's own
+    error can be scale-like (a coarse HBAO under-occludes in proportion), which is no slip.
+
+    Parameters
+    ----------
+    occ, ref, covered, what, stacklevel
+        As :func:`orientation_check` (``occ`` the candidate's occlusion as read).
+    warn : bool
+        Whether to warn (False when another slip, a flip or the reading, was named: the
+        scale of a candidate read the wrong way round means nothing).
+
+    Returns
+    -------
+    scale : float
+        The candidate's scale, as its occlusion over the reference's (> 1: over-occludes) for
+        the better-fitting of the two, as its visibility's (< 1) for the visibility's; NaN
+        when nothing is covered.
+    ratio : float
+        The better scaled RMSE over the as-given one (NaN when the as-given RMSE is 0).
+    """
+    if not covered.any():
+        return math.nan, math.nan
+    o, r = occ[covered].astype(np.float64), ref[covered].astype(np.float64)
+    given = math.sqrt(float(np.mean((o - r) ** 2)))
+    if given == 0:
+        return 1.0, math.nan
+    best = (math.nan, math.inf, "")
+    for kind, x, y in (("occlusion", o, r), ("visibility", 1.0 - o, 1.0 - r)):
+        yy = float(np.dot(y, y))
+        if not yy > 0:
+            continue
+        k = float(np.dot(x, y)) / yy
+        if not (k > 0 and math.isfinite(k)):
+            continue
+        scaled = math.sqrt(float(np.mean((x / k - y) ** 2)))
+        if scaled < best[1]:
+            best = (k, scaled, kind)
+    k, scaled, kind = best
+    if not kind:
+        return math.nan, math.nan
+    ratio = scaled / given
+    if warn and ratio < FLIP_RATIO and abs(k - 1.0) > SCALE_MIN:
+        cause = ("a strength or intensity knob left on? set it to 1" if kind == "occlusion" else
+                 "a stored working term (XeGTAO's is visibility / 1.5)? undo it")
+        warnings.warn(
+            f"candidate fits the {what} clearly better with its {kind} divided by {k:.4g} "
+            f"(RMSE {scaled:.4g}, {given:.4g} as given): {cause}, or divide the candidate's "
+            f"{kind} by {k:.4g}", CandidateWarning, stacklevel=stacklevel)
+    return k, ratio
 
 
 def reading_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str,

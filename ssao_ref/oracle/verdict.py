@@ -54,6 +54,7 @@ from .metrics import (
     CANDIDATE_IS,
     FLIP_RATIO,
     RANGE_TOLERANCE,
+    SCALE_MIN,
     CandidateWarning,
     as_image,
     band_masks,
@@ -63,6 +64,7 @@ from .metrics import (
     pixel_text,
     range_slips,
     reading_check,
+    scale_check,
 )
 
 __all__ = [
@@ -884,6 +886,11 @@ class Verdict:
     variant_hint : str or None
         The other variant, when the candidate fits it as a correct candidate of it would
         (named in a warning); None otherwise.
+    visibility_scale, scale_rmse_ratio : float
+        :func:`~ssao_ref.oracle.metrics.scale_check` against the spread's mean: the
+        candidate's least-squares scale (of its occlusion, or of its visibility, whichever
+        fits better) and its RMSE scaled back over the as-given RMSE (a strength knob or a
+        working term is named in a warning).
     """
 
     consistent: bool
@@ -910,6 +917,8 @@ class Verdict:
     method: str = "hbao"
     other_variant_rmse_ratio: float = math.nan
     variant_hint: str | None = None
+    visibility_scale: float = math.nan
+    scale_rmse_ratio: float = math.nan
 
     def groups(self) -> dict[str, BandVerdict]:
         """``{"all": overall, **bands}``."""
@@ -938,7 +947,7 @@ class Verdict:
                      "test_level", "pixel_probability", "fraction_critical", "bias_critical",
                      "below_0", "above_1", "out_of_range", "out_of_range_fraction",
                      "orientation", "swap_rmse_ratio", "other_variant_rmse_ratio",
-                     "variant_hint"):
+                     "variant_hint", "visibility_scale", "scale_rmse_ratio"):
             d[name] = json_number(getattr(self, name))
         d["sigmas"] = SIGMAS
         d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
@@ -966,6 +975,9 @@ class Verdict:
             notes.append(f"it fits better read as {other}")
         if self.variant_hint:
             notes.append(f"it fits GTAO's variant={self.variant_hint!r} better")
+        if (self.scale_rmse_ratio < FLIP_RATIO and abs(self.visibility_scale - 1.0) > SCALE_MIN
+                and self.orientation == "given" and not self.swap_rmse_ratio < FLIP_RATIO):
+            notes.append(f"it fits better scaled by {1.0 / self.visibility_scale:.4g}")
         if self.out_of_range:
             notes.append(f"{self.out_of_range} value(s) outside [0, 1]")
         return line + ("; " + "; ".join(notes) if notes else "")
@@ -1235,6 +1247,9 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
                                                  stacklevel=3)
     swap_ratio = reading_check(occ, mean, covered, f"{METHODS[spread.method].title} mean",
                                candidate_is, stacklevel=3)
+    scale, scale_ratio = scale_check(occ, mean, covered, f"{METHODS[spread.method].title} mean",
+                                     stacklevel=3, warn=orientation == "given"
+                                     and not swap_ratio < FLIP_RATIO)
     dev = np.where(covered, occ - mean, 0.0)
     beyond = covered & (np.abs(dev) > SIGMAS * math.sqrt(1.0 + 1.0 / N) * sd + allowance)
     masks = {"all": covered, **band_masks(covered, depth=d, normal=n, view=view)}
@@ -1296,6 +1311,7 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
         out_of_range_fraction=out / overall.pixels if overall.pixels else 0.0,
         orientation=orientation, flip_rmse_ratio=flip_ratio, swap_rmse_ratio=swap_ratio,
         beyond_mask=beyond, other_variant_rmse_ratio=variant_ratio, variant_hint=hint,
+        visibility_scale=scale, scale_rmse_ratio=scale_ratio,
     )
 
 
