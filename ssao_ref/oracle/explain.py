@@ -210,7 +210,8 @@ class Explanation:
     def table(self) -> str:
         """The trace as text: a header per kernel, then one row per sample (HBAO) or a
         summary of the rays (reference)."""
-        lines = [f"pixel x={self.x}, y={self.y}"]
+        lines = [f"pixel x={self.x}, y={self.y} (the pixels read, in the tables below, are "
+                 f"(y, x): row first)"]
         if self.hbao is not None:
             lines += _hbao_table(self.hbao, self.hbao_fast)
         if self.multilayer is not None:
