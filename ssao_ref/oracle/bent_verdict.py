@@ -87,8 +87,8 @@ class BentBandVerdict:
         The largest ``mean_deg`` that passes: ``seed_mean_deg + BentVerdict.fraction_critical
         * seed_mean_spread_deg * sqrt(1 + 1/N) + allowance_deg``.
     mean_tested : bool
-        Whether the mean angle was tested (groups of :data:`~ssao_ref.oracle.verdict.
-        MIN_BIAS_PIXELS` or more, with 3 seeds or more).
+        Whether the mean angle was tested (groups of
+        :data:`~ssao_ref.oracle.verdict.MIN_BIAS_PIXELS` or more, with 3 seeds or more).
     rms_deg, spread_rms_deg : float
         RMS of the candidate's angle to the mean direction, and of the per-pixel spread (for
         information: a correct candidate's RMS angle is about ``sqrt(1 + 1/N)`` times it).
@@ -155,8 +155,8 @@ class BentVerdict:
     convention : str
         ``"given"``, or the convention of
         :data:`~ssao_ref.oracle.metrics.BENT_CONVENTIONS` in which the candidate fits the
-        seeds' mean clearly better (named in a :class:`~ssao_ref.oracle.metrics.
-        CandidateWarning`).
+        seeds' mean clearly better (named in a
+        :class:`~ssao_ref.oracle.metrics.CandidateWarning`).
     convention_rms_ratio : dict of str to float
         Each other convention's RMS angle over the as-given one.
     beyond_mask : (H, W) bool

@@ -127,6 +127,9 @@ class Explanation:
         The multi-layer choice's brute-force trace, when asked for.
     multilayer_fast : float or None
         The fast :func:`ssao_ref.hbao` with ``sample_layers`` at the pixel.
+    multilayer_effect : float or None
+        The ``multilayer`` effect's value at the pixel (after its blur, when it blurs), when
+        it was traced as the effect (``multilayer_params``).
     blur, dual_resolution : dict or None
         The blur's and dual resolution's traces (plain data), when asked for.
     blur_fast, dual_resolution_fast : float or None

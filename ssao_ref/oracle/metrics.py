@@ -1270,6 +1270,7 @@ def vector_field(value, name: str, shape=None) -> np.ndarray:
     Returns
     -------
     (H, W, 3) float64 array
+        The vectors.
     """
     a = as_image(value, name)
     if a.ndim != 3 or a.shape[-1] != 3:
@@ -1472,9 +1473,10 @@ def compare_bent_normals(
 
 
 def angles_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angles in degrees between the unit vectors of ``a`` and ``b`` (``(..., 3)`` each), as
-    ``atan2(|a x b|, a . b)``: accurate near 0 and 180 degrees, where ``acos`` loses half the
-    digits.
+    """Angles in degrees between the unit vectors of ``a`` and ``b``, ``(..., 3)`` each.
+
+    Taken as ``atan2(norm(a x b), a . b)``: accurate near 0 and 180 degrees, where ``acos``
+    loses half the digits.
 
     Parameters
     ----------

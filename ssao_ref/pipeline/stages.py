@@ -111,7 +111,18 @@ class GBufferOut:
         """The G-buffer an effect that asked for a guard band of ``band`` computes on: the
         central part with a guard band of ``max(base_band, band)`` (the ``gbuffer`` table's
         ``effects_guard_band``), bit for bit what rasterizing that camera alone gives, so that
-        its output does not depend on which other effects widened the rasterization."""
+        its output does not depend on which other effects widened the rasterization.
+
+        Parameters
+        ----------
+        band : int
+            The guard band the effect asked for (pixels on each side, >= 0).
+
+        Returns
+        -------
+        GBuffer
+            The G-buffer on the view enlarged by ``max(base_band, band)``.
+        """
         gb = self.gbuffer
         want = max(gb.camera.guard_band if self.base_band is None else self.base_band, band)
         if want >= gb.camera.guard_band:
