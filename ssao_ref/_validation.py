@@ -24,7 +24,7 @@ def as_float_array(value, name: str, *, dtype=None) -> np.ndarray:
         a = np.asarray(value)
     except Exception as exc:  # pragma: no cover - numpy's own message is kept
         raise ValueError(f"{name} must be array-like, got {type(value).__name__}") from exc
-    if a.dtype.kind not in "biuf":
+    if a.dtype.kind not in "iuf":  # (a bool array is a mask, not values: True would be 1.0)
         raise ValueError(f"{name} must be a real numeric array, got dtype {a.dtype}")
     if dtype is None:
         dtype = a.dtype if a.dtype in (np.float32, np.float64) else np.float32

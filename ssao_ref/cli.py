@@ -732,19 +732,21 @@ def _spread_from_result(arrays, ref_path, method_name="hbao"):
         raise ValueError(f"--reference {str(ref_path)!r} has no {', '.join(missing)}: run "
                          f"reference (or render) with the {key} effect for --key {key}")
     report_path = ref_path.parent / "report.json"
+    cls = METHODS[method_name].params
+    fields = {f for f in cls.__dataclass_fields__}
     try:
         report = json.loads(report_path.read_text())
         run = next(r for r in report["stages"] if r["name"] == key)
         cam = report["camera"]
-    except (OSError, ValueError, KeyError, StopIteration):
+        values = {k: v for k, v in run["params"].items() if k in fields}
+        far = float("inf") if cam["far"] == "inf" else cam["far"]
+        camera = Camera(cam["width"], cam["height"], fov_y_deg=cam["fov_y_deg"],
+                        near=cam["near"], far=far)
+    except (OSError, ValueError, KeyError, StopIteration, TypeError, AttributeError):
         raise ValueError(f"--key {key} needs the report.json beside {str(ref_path)!r} "
-                         f"(with the {key} stage and the camera)") from None
-    cls = METHODS[method_name].params
-    fields = {f for f in cls.__dataclass_fields__}
-    params = make_params(cls, {k: v for k, v in run["params"].items() if k in fields}, key)
-    far = float("inf") if cam["far"] == "inf" else cam["far"]
-    camera = Camera(cam["width"], cam["height"], fov_y_deg=cam["fov_y_deg"], near=cam["near"],
-                    far=far)
+                         f"(with the {key} stage and the camera), written by the run that "
+                         "wrote the result; it is missing or not such a report") from None
+    params = make_params(cls, values, key)
     face = arrays.get("face")
     depth = arrays["depth"]
     gbuffer = GBuffer(depth=depth, position=arrays["position"], normal=arrays["normal"],
@@ -1032,6 +1034,11 @@ def _run(args) -> int:
         return _render(args)
     except ValueError as exc:
         print(f"ssao-ref: error: {_one_line(str(exc))}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError:
+        print("ssao-ref: error: out of memory: the image size or a cost knob (directions, steps, "
+              "slices, samples, layers, seeds) asks for more than this machine has; lower it",
+              file=sys.stderr)
         return EXIT_BAD_INPUT
     except BrokenPipeError:  # the reader of stdout went away (`| head`): nothing more to say
         import os

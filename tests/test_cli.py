@@ -130,3 +130,79 @@ def test_render_notes_a_reference_that_is_not_a_methods_own_estimand(tmp_path, c
     assert ("note: this reference is not gtao's own estimand (cosine, radius 0.5, falloff "
             "none: matching_reference)") in out
     assert "not hbao's own estimand (uniform, radius 0.5, falloff quadratic" in out
+
+
+def test_a_run_that_cannot_write_one_file_writes_none_and_names_it(tmp_path, capsys):
+    # the output folder's files are one set (FileSet): an earlier run's stay as they were
+    out = tmp_path / "out"
+    assert main(["render", "corner", "--size", "24x18", "--effects", "hbao", "--out", str(out),
+                 "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    (out / "hbao_occlusion.png").unlink()
+    (out / "hbao_occlusion.png").mkdir()  # a folder where a picture goes
+    assert main(["render", "sphere-on-plane", "--size", "32x24", "--effects", "hbao", "--out",
+                 str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "hbao_occlusion.png" in err and ".tmp" not in err
+    after = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    assert after == {k: v for k, v in before.items() if k != "hbao_occlusion.png"}
+
+
+def test_an_interrupt_while_the_files_are_staged_leaves_the_earlier_set(tmp_path, monkeypatch):
+    from ssao_ref.oracle import output
+
+    out = tmp_path / "out"
+    assert main(["render", "corner", "--size", "24x18", "--effects", "hbao", "--out", str(out),
+                 "--quiet"]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = []
+
+    def interrupted(*args, **kwargs):  # the third picture: Ctrl-C
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return b"png"
+
+    monkeypatch.setattr(output, "_png", interrupted)
+    assert main(["render", "sphere-on-plane", "--size", "32x24", "--effects", "hbao", "--out",
+                 str(out), "--quiet"]) == 130
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporaries either
+
+
+def test_out_of_memory_is_one_line_and_exit_2(monkeypatch, capsys):
+    import ssao_ref.cli as cli
+
+    def no_memory(args):
+        raise MemoryError
+    monkeypatch.setattr(cli, "_render", no_memory)
+    assert main(["render", "corner", "--quiet"]) == 2
+    assert "out of memory" in capsys.readouterr().err
+
+
+def test_a_guard_band_too_wide_names_the_guard_band(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text('[[mesh]]\nprimitive = "box"\n\n[camera]\nwidth = 32\n'
+                                     'height = 24\neye = [3.0, 2.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n\n'
+                                     '[effects.gbuffer]\nguard_band = 100000\n')
+    assert main(["render", str(tmp_path / "s.toml"), "--quiet"]) == 2
+    assert "guard band of 100000 px" in capsys.readouterr().err
+
+
+def test_a_damaged_spread_or_report_is_bad_input(tmp_path, capsys):
+    from pathlib import Path
+
+    ex = Path(__file__).resolve().parents[1] / "data" / "examples" / "gl-default"
+    ref = tmp_path / "ref"
+    assert main(["reference", "--depth", f"{ex}/depth.pfm", "--kind", "window", "--normals",
+                 f"{ex}/normals.pfm", "--camera", f"{ex}/camera.toml", "--params",
+                 f"{ex}/params.toml", "--effects", "hbao_spread", "--out", str(ref),
+                 "--quiet"]) == 0
+    with np.load(ref / "result.npz") as npz:
+        arrays = dict(npz)
+    arrays["hbao_spread_samples"][2, 100, 150] = np.nan
+    np.savez(ref / "result.npz", **arrays)
+    cmd = ["compare", f"{ex}/shader_ao.pfm", "--reference", str(ref), "--key", "hbao_spread"]
+    assert main(cmd) == 2
+    assert "spread.samples has non-finite values" in capsys.readouterr().err
+    (ref / "report.json").write_text("[1, 2]")
+    assert main(cmd) == 2
+    assert "needs the report.json" in capsys.readouterr().err

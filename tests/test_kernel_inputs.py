@@ -129,3 +129,36 @@ def test_only_the_normals_of_the_pixels_computed_are_checked(kernel):
     mask[12, 16] = True
     with pytest.raises(ValueError, match="not a unit vector at 1 covered pixel"):
         fn(bad, pixels=mask)
+
+
+@pytest.mark.parametrize("kernel, radius", [("hbao", 1e38), ("gtao", 1e100)])
+def test_a_radius_whose_projection_overflows_float32_is_refused(kernel, radius):
+    # (R f / z for HBAO, R / z for GTAO's height field, in the G-buffer's float32)
+    with pytest.raises(ValueError, match=r"overflows float32|more pixels than float32 holds"):
+        KERNELS[kernel](_plane(), radius=radius)
+    # a float64 G-buffer holds it (a plane facing the camera: open, up to GTAO's 4-slice
+    # harmonic off the view axis)
+    assert np.all(KERNELS[kernel](_plane(np.float64), radius=radius) < 1e-3)
+
+
+@pytest.mark.parametrize("sigma", [1e-200, 0.0])
+def test_a_spatial_sigma_whose_square_underflows_is_refused_by_every_filter(sigma):
+    from ssao_ref import BlurParams, bilateral, cross_bilateral, joint_bilateral_upsample
+
+    img, depth = np.zeros((6, 6)), np.ones((6, 6))
+    calls = [lambda: bilateral(img, radius=1, sigma_spatial=sigma, sigma_range=0.1),
+             lambda: cross_bilateral(img, depth, radius=1, sigma_spatial=sigma,
+                                     depth_threshold=0.05),
+             lambda: cross_bilateral(img, depth, radius=1, sigma_spatial=sigma,
+                                     depth_threshold=0.05, separable=True),
+             lambda: joint_bilateral_upsample(img[:3, :3], depth[:3, :3], depth,
+                                              sigma_spatial=sigma, depth_threshold=0.05),
+             lambda: BlurParams(sigma_spatial=sigma)]
+    for call in calls:
+        with pytest.raises(ValueError, match="sigma_spatial must be"):
+            call()
+
+
+def test_a_boolean_depth_buffer_is_refused():
+    with pytest.raises(ValueError, match="depth must be a real numeric array, got dtype bool"):
+        gbuffer_from_depth(np.ones((24, 32), bool), Camera(32, 24))

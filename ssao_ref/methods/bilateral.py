@@ -56,6 +56,7 @@ __all__ = [
     "joint_bilateral_upsample",
     "BilateralTuning",
     "BlurParams",
+    "SIGMA_SPATIAL_MIN",
 ]
 
 #: Border modes: ``numpy.pad`` names that need no fill value. ``"reflect"`` mirrors about the
@@ -178,6 +179,20 @@ def _check_guide(guide, name: str, shape: tuple, dtype, *, relative: bool) -> np
                 f"{g[first]!r} at index {first}"
             )
     return g
+
+
+#: The smallest ``sigma_spatial`` (pixels): its square is a normal float64, so the Gaussian's
+#: ``1 / (2 sigma^2)`` is finite. Far below it the window is its centre alone: every weight but
+#: the centre's is ``exp(-1/(2 sigma^2)) = 0`` from ``sigma`` about 0.04 px on.
+SIGMA_SPATIAL_MIN = 1e-150
+
+
+def _check_sigma_spatial(value) -> float:
+    v = check_real(value, "sigma_spatial", positive=True, allow_inf=True)
+    if v < SIGMA_SPATIAL_MIN:
+        raise ValueError(f"sigma_spatial must be >= {SIGMA_SPATIAL_MIN:g} (pixels; from about "
+                         f"0.04 the window is its centre alone), got {v!r}")
+    return v
 
 
 def _check_range(range, depth_threshold, sigma_range):
@@ -506,7 +521,7 @@ def bilateral(image, *, radius, sigma_spatial, sigma_range, window="square", bor
     """
     img = _check_image(image, "image")
     radius = check_int(radius, "radius", minimum=0, maximum=_MAX_RADIUS)
-    sigma_spatial = check_real(sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
+    sigma_spatial = _check_sigma_spatial(sigma_spatial)
     sigma_range = check_real(sigma_range, "sigma_range", positive=True, allow_inf=True)
     check_choice(window, "window", WINDOWS)
     check_choice(border, "border", BORDERS)
@@ -616,7 +631,7 @@ def cross_bilateral(
     separable = check_bool(separable, "separable")
     g = _check_guide(guide, "guide", img.shape, img.dtype, relative=relative)
     radius = check_int(radius, "radius", minimum=0, maximum=_MAX_RADIUS)
-    sigma_spatial = check_real(sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
+    sigma_spatial = _check_sigma_spatial(sigma_spatial)
     kind, value = _check_range(range, depth_threshold, sigma_range)
     check_choice(window, "window", WINDOWS)
     check_choice(border, "border", BORDERS)
@@ -720,7 +735,7 @@ def joint_bilateral_upsample(
             f"guide_high must be at least as large as low {lo.shape}, got shape {g_hi.shape}"
         )
     radius = check_int(radius, "radius", minimum=0, maximum=_MAX_RADIUS)
-    sigma_spatial = check_real(sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
+    sigma_spatial = _check_sigma_spatial(sigma_spatial)
     kind, value = _check_range(range, depth_threshold, sigma_range)
     check_choice(border, "border", BORDERS)
     tuning = check_tuning(tuning, BilateralTuning, BilateralTuning())
@@ -972,7 +987,7 @@ class BlurParams:
 
     def __post_init__(self):
         check_int(self.radius, "radius", minimum=0, maximum=_MAX_RADIUS)
-        check_real(self.sigma_spatial, "sigma_spatial", positive=True, allow_inf=True)
+        _check_sigma_spatial(self.sigma_spatial)
         _check_range(self.range, self.resolved_depth_threshold, self.sigma_range)
         check_bool(self.relative, "relative")
         check_bool(self.separable, "separable")

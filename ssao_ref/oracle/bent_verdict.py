@@ -373,6 +373,12 @@ def bent_normal_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
 
     N = spread.seeds
     seeds = spread.bent_samples[(slice(None),) + crop].astype(np.float64)  # (N, H, W, 3)
+    bad = covered & ~np.isfinite(seeds).all(axis=(0, -1))
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(f"spread.bent_samples has non-finite vectors on {count} covered "
+                         f"pixel(s), the first at {pixel_text(first)}: the spread is damaged "
+                         "(remake it)")
     lengths = np.linalg.norm(seeds, axis=-1)
     seed_zero = covered & ~(np.isfinite(lengths) & (lengths > 0)).all(axis=0)
     seeds = _normalised(seeds)

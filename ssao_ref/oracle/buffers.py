@@ -42,6 +42,7 @@ import numpy as np
 
 __all__ = [
     "write_atomic",
+    "FileSet",
     "FlipWarning",
     "IMAGE_SUFFIXES",
     "camera_from_projection",
@@ -98,6 +99,117 @@ def write_atomic(path: Path, data: bytes) -> None:
         except FileNotFoundError:
             pass
         raise
+
+class FileSet:
+    """Files written as one set: each is staged under a temporary name in its folder, and
+    :meth:`commit` renames them all at once (an interrupt is held off while it does); an error
+    or an interrupt before that leaves every earlier file as it was, and :meth:`discard`
+    removes the temporaries. As a context manager it commits on success and discards on an
+    exception.
+
+    So an output folder never holds part of a run's files beside another run's (a new
+    ``result.npz`` next to the old pictures), and a run that fails writes nothing.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> d = tempfile.mkdtemp()
+    >>> with FileSet() as files:
+    ...     files.add(os.path.join(d, "a.txt"), b"a")
+    ...     files.add(os.path.join(d, "b.txt"), b"b")
+    >>> sorted(os.listdir(d))
+    ['a.txt', 'b.txt']
+    """
+
+    def __init__(self):
+        self._staged: list[tuple[Path, Path]] = []
+
+    def add(self, path, data: bytes) -> None:
+        """Stage ``data`` as the content of ``path`` (its folder must exist).
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        data : bytes
+            Its whole content.
+        """
+        path = Path(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        self._staged.append((Path(tmp), path))
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fchmod(f.fileno(), _FILE_MODE)
+            os.fsync(f.fileno())
+
+    def add_written(self, path, write) -> None:
+        """Stage the file ``write(temporary_path)`` writes as ``path``.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+        write : callable
+            Writes the whole file to the path it is given (e.g. :func:`write_exr`).
+        """
+        path = Path(path)
+        tmp = _temp_path(path)
+        self._staged.append((tmp, path))
+        write(tmp)
+        os.chmod(tmp, _FILE_MODE)
+
+    @property
+    def paths(self) -> list[Path]:
+        """The names of the files staged so far."""
+        return [path for _, path in self._staged]
+
+    def commit(self) -> list[Path]:
+        """Rename every staged file to its name; return the names.
+
+        Returns
+        -------
+        list of Path
+            The files written.
+        """
+        for _, path in self._staged:
+            if path.is_dir():  # before any rename: the set stays whole
+                self.discard()
+                raise IsADirectoryError(21, "Is a directory", str(path))
+        import signal
+        import threading
+
+        hold = threading.current_thread() is threading.main_thread() and hasattr(
+            signal, "pthread_sigmask")
+        if hold:
+            old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            for tmp, path in self._staged:
+                os.replace(tmp, path)
+        finally:
+            if hold:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        done, self._staged = [path for _, path in self._staged], []
+        return done
+
+    def discard(self) -> None:
+        """Remove the staged temporaries (the named files are untouched)."""
+        for tmp, _ in self._staged:
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                pass
+        self._staged = []
+
+    def __enter__(self) -> FileSet:
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        if kind is None:
+            self.commit()
+        else:
+            self.discard()
+
 
 #: The file suffixes :func:`read_image` and :func:`write_image` know.
 IMAGE_SUFFIXES = (".npy", ".npz", ".exr", ".pfm", ".tif", ".tiff", ".png")

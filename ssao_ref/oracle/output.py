@@ -15,7 +15,7 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 
-from .buffers import write_atomic, write_exr
+from .buffers import FileSet, write_atomic, write_exr
 
 __all__ = [
     "save_result",
@@ -210,52 +210,43 @@ def save_result(result, out_dir, *, exr: bool = False, extra_report: dict | None
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ValueError(f"cannot create output folder {str(out)!r}: {exc}") from None
-    written = []
+    files = FileSet()  # the run's files as one set: all or none
+    with files:
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **result.arrays)
+        files.add(out / "result.npz", buf.getvalue())
+        del buf
 
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **result.arrays)
-    write_atomic(out / "result.npz", buf.getvalue())
-    written.append(out / "result.npz")
+        if exr:
+            channels = exr_channels(result.arrays)
+            if channels:
+                files.add_written(out / "result.exr", lambda tmp: write_exr(tmp, channels))
 
-    if exr:
+        report_dict = result.report_dict()
+        if extra_report:
+            report_dict.update(extra_report)
+        files.add(out / "report.json",
+                  json.dumps(report_dict, indent=2, allow_nan=False).encode() + b"\n")
 
-        channels = exr_channels(result.arrays)
-        if channels:
-            write_exr(out / "result.exr", channels)
-            written.append(out / "result.exr")
-
-    report_dict = result.report_dict()
-    if extra_report:
-        report_dict.update(extra_report)
-    report = json.dumps(report_dict, indent=2, allow_nan=False).encode() + b"\n"
-    write_atomic(out / "report.json", report)
-    written.append(out / "report.json")
-
-    covered = None
-    if "depth" in result.arrays:
-        depth = result.arrays["depth"]
-        covered = np.isfinite(depth[0])
-        for k in range(depth.shape[0]):
-            p = out / f"depth_layer{k}.png"
-            write_atomic(p, _png(depth_preview(depth[k])))
-            written.append(p)
-    if "normal" in result.arrays:
-        normal = result.arrays["normal"]
-        for k in range(normal.shape[0]):
-            p = out / f"normal_layer{k}.png"
-            write_atomic(p, _png(normal_preview(normal[k])))
-            written.append(p)
-    for name, arr in result.arrays.items():
-        if name.endswith("occlusion") and arr.ndim == 2:
-            p = out / f"{name}.png"
-            cov = covered if covered is not None and covered.shape == arr.shape else None
-            write_atomic(p, _png(visibility_preview(arr, cov)))
-            written.append(p)
-    mismatch = result.arrays.get("reference_mismatch")
-    if mismatch is not None and mismatch.any():
-        p = out / "reference_mismatch.png"
-        write_atomic(p, _png(mismatch_preview(mismatch, result.arrays.get("depth"))))
-        written.append(p)
+        covered = None
+        if "depth" in result.arrays:
+            depth = result.arrays["depth"]
+            covered = np.isfinite(depth[0])
+            for k in range(depth.shape[0]):
+                files.add(out / f"depth_layer{k}.png", _png(depth_preview(depth[k])))
+        if "normal" in result.arrays:
+            normal = result.arrays["normal"]
+            for k in range(normal.shape[0]):
+                files.add(out / f"normal_layer{k}.png", _png(normal_preview(normal[k])))
+        for name, arr in result.arrays.items():
+            if name.endswith("occlusion") and arr.ndim == 2:
+                cov = covered if covered is not None and covered.shape == arr.shape else None
+                files.add(out / f"{name}.png", _png(visibility_preview(arr, cov)))
+        mismatch = result.arrays.get("reference_mismatch")
+        if mismatch is not None and mismatch.any():
+            files.add(out / "reference_mismatch.png",
+                      _png(mismatch_preview(mismatch, result.arrays.get("depth"))))
+        written = files.paths
     remove_stale(out, written, "result")
     return written
 
@@ -464,13 +455,13 @@ def save_comparison(comparison, candidate_occlusion, reference_occlusion, covere
     doc = comparison.to_dict()
     if extra:
         doc.update(extra)
-    written = []
-    for name, data in (
-        ("comparison.json", json.dumps(doc, indent=2, allow_nan=False).encode() + b"\n"),
-        ("error_map.png", _png(error_heatmap(err, covered))),
-        ("side_by_side.png", _png(side_by_side(np.nan_to_num(cand), ref, covered))),
-    ):
-        write_atomic(out / name, data)
-        written.append(out / name)
+    with FileSet() as files:
+        for name, data in (
+            ("comparison.json", json.dumps(doc, indent=2, allow_nan=False).encode() + b"\n"),
+            ("error_map.png", _png(error_heatmap(err, covered))),
+            ("side_by_side.png", _png(side_by_side(np.nan_to_num(cand), ref, covered))),
+        ):
+            files.add(out / name, data)
+        written = files.paths
     remove_stale(out, written, "compare")
     return written

@@ -1240,6 +1240,11 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
 
     N = spread.seeds
     wide = spread.samples[(slice(None),) + crop].astype(np.float64)  # (N, H, W)
+    bad = covered & ~np.isfinite(wide).all(axis=0)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(f"spread.samples has non-finite values on {count} covered pixel(s), the "
+                         f"first at {pixel_text(first)}: the spread is damaged (remake it)")
     mean = wide.mean(axis=0)
     sd = wide.std(axis=0, ddof=1)
     orientation, flip_ratio = orientation_check(occ, mean, covered,

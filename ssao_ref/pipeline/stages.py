@@ -232,7 +232,14 @@ def _combine_gbuffer(params: GBufferParams, requests) -> GBufferParams:
 
 def _run_gbuffer(ctx: StageContext) -> GBufferOut:
     p: GBufferParams = ctx.params
-    camera = ctx.scene.camera.with_guard_band(p.guard_band)
+    view = ctx.scene.camera
+    try:
+        camera = view.with_guard_band(p.guard_band)
+    except ValueError as exc:
+        raise ValueError(
+            f"the G-buffer's guard band of {p.guard_band} px (the widest that [effects.gbuffer] "
+            f"or an effect asked for: multilayer's guard_band, twice dual_resolution's) makes it "
+            f"{view.width + 2 * p.guard_band}x{view.height + 2 * p.guard_band}: {exc}") from None
     # kept for the other rasterizations of the same pose (dual resolution's half resolution)
     eye_mesh = eye_space_mesh(ctx.scene.mesh, camera)
     return GBufferOut(rasterize(eye_mesh, camera, layers=p.layers), eye_mesh,
