@@ -359,3 +359,12 @@ def test_replot_rewrites_tables_from_the_files(tiny, tmp_path, capsys):
     assert main(["--replot", "--out", str(empty), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "--out" in err and "study.json" in err
+
+
+@pytest.mark.parametrize("text", ["{}", "[1, 2]", "not json", '{"rows": [], "plan": {"x": 1}}'])
+def test_replot_of_a_damaged_study_json_names_the_file(tmp_path, text):
+    from ssao_ref.study.run import load_study
+
+    (tmp_path / "study.json").write_text(text)
+    with pytest.raises(ValueError, match=r"study\.json'"):
+        load_study(tmp_path)

@@ -337,7 +337,8 @@ FIGURES = {
 }
 
 
-def save_figure(fig: Figure, stem: Path, *, formats=("png", "svg"), dpi=120) -> list[Path]:
+def save_figure(fig: Figure, stem: Path, *, formats=("png", "svg"), dpi=120,
+                files=None) -> list[Path]:
     """Write ``stem.png`` and ``stem.svg`` (Agg), each atomically; returns the paths.
 
     Parameters
@@ -350,11 +351,13 @@ def save_figure(fig: Figure, stem: Path, *, formats=("png", "svg"), dpi=120) -> 
         The formats written, one file each (``stem.FORMAT``).
     dpi : int
         The raster formats' resolution.
+    files : ssao_ref.oracle.buffers.FileSet, optional
+        Stage the files in this set (written when it commits) instead of writing each now.
 
     Returns
     -------
     list of Path
-        The files written.
+        The files written (or staged).
     """
     stem = Path(stem)
     FigureCanvasAgg(fig)
@@ -363,12 +366,15 @@ def save_figure(fig: Figure, stem: Path, *, formats=("png", "svg"), dpi=120) -> 
         buf = io.BytesIO()
         fig.savefig(buf, format=fmt, dpi=dpi, metadata={"Date": None} if fmt == "svg" else None)
         path = stem.with_name(f"{stem.name}.{fmt}")
-        write_atomic(path, buf.getvalue())
+        if files is None:
+            write_atomic(path, buf.getvalue())
+        else:
+            files.add(path, buf.getvalue())
         paths.append(path)
     return paths
 
 
-def write_figures(study: dict, out: Path) -> list[Path]:
+def write_figures(study: dict, out: Path, *, files=None) -> list[Path]:
     """Every figure of :data:`FIGURES` into ``out`` as PNG and SVG; returns the paths.
 
     The error maps are skipped when the study kept no limit arrays.
@@ -379,15 +385,17 @@ def write_figures(study: dict, out: Path) -> list[Path]:
         What :func:`ssao_ref.study.run.run_study` returns (or ``study.json``).
     out : Path
         The folder written to (it must exist).
+    files : ssao_ref.oracle.buffers.FileSet, optional
+        Stage the files in this set instead of writing each now (:func:`save_figure`).
 
     Returns
     -------
     list of Path
-        The files written.
+        The files written (or staged).
     """
     paths = []
     for stem, fn in FIGURES.items():
         if stem == "error_maps" and not any(a and "limit" in a for a in study.get("arrays", {}).values()):
             continue
-        paths += save_figure(fn(study), Path(out) / stem)
+        paths += save_figure(fn(study), Path(out) / stem, files=files)
     return paths

@@ -105,7 +105,7 @@ from ..methods.dual_resolution import dual_resolution_ao
 from ..methods.gtao import gtao
 from ..methods.hbao import SAMPLINGS, hbao
 from ..methods.hbao_plus import HBAOPlusParams, hbao_plus
-from ..oracle.buffers import write_atomic
+from ..oracle.buffers import FileSet
 from ..oracle.metrics import compare
 from ..raster.rasterizer import rasterize
 from ..reference.estimator import reference_ao
@@ -1233,7 +1233,14 @@ def load_study(folder) -> dict:
     path = folder / "study.json"
     if not path.is_file():
         raise ValueError(f"--out {str(folder)!r} has no study.json to replot")
-    data = json.loads(path.read_text())
+    try:
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict) or not isinstance(data.get("rows"), list) or not isinstance(
+                data.get("plan"), dict):
+            raise ValueError("it has no rows and plan")
+    except ValueError as exc:
+        raise ValueError(f"{str(path)!r} is not a study.json written by ssao-ref study "
+                         f"({str(exc).splitlines()[0]}): run the study again") from None
     arrays: dict = {}
     if (folder / "study.npz").is_file():
         with np.load(folder / "study.npz") as z:
@@ -1245,7 +1252,11 @@ def load_study(folder) -> dict:
     plan_fields = {k: (tuple(map(tuple, v)) if k in _PAIR_FIELDS else
                        (tuple(v) if isinstance(v, list) else v))
                    for k, v in data["plan"].items()}
-    data["definitions"] = definitions(Plan(**plan_fields))  # this version's statement
+    try:
+        data["definitions"] = definitions(Plan(**plan_fields))  # this version's statement
+    except TypeError as exc:
+        raise ValueError(f"{str(path)!r}: its plan is not this version's ({exc}): run the "
+                         "study again") from None
     return data
 
 
@@ -1270,24 +1281,24 @@ def write_outputs(study: dict, out: Path, *, figures: bool = True) -> list[Path]
         The files written.
     """
     out = Path(out)
-    written = []
-    for name, text in (("study.json", to_json(study)), ("study.csv", to_csv(study)),
-                       ("study.md", to_markdown(study))):
-        write_atomic(out / name, text.encode())
-        written.append(out / name)
-    buf = io.BytesIO()
-    flat = {f"{scene}/{k}": v for scene, arrs in study["arrays"].items() for k, v in arrs.items()}
-    np.savez_compressed(buf, **flat)
-    write_atomic(out / "study.npz", buf.getvalue())
-    written.append(out / "study.npz")
-    if figures:
-        try:
-            from . import figures as fig_module
-        except ImportError as exc:  # matplotlib is an optional extra
-            print(f"ssao-ref study: figures skipped ({exc}); pip install 'ssao-ref[plot]'",
-                  file=sys.stderr)
-        else:
-            written += fig_module.write_figures(study, out)
+    with FileSet() as files:  # one set: study.md never names figures that were not written
+        for name, text in (("study.json", to_json(study)), ("study.csv", to_csv(study)),
+                           ("study.md", to_markdown(study))):
+            files.add(out / name, text.encode())
+        buf = io.BytesIO()
+        flat = {f"{scene}/{k}": v for scene, arrs in study["arrays"].items()
+                for k, v in arrs.items()}
+        np.savez_compressed(buf, **flat)
+        files.add(out / "study.npz", buf.getvalue())
+        if figures:
+            try:
+                from . import figures as fig_module
+            except ImportError as exc:  # matplotlib is an optional extra
+                print(f"ssao-ref study: figures skipped ({exc}); pip install 'ssao-ref[plot]'",
+                      file=sys.stderr)
+            else:
+                fig_module.write_figures(study, out, files=files)
+        written = files.paths
     return written
 
 
