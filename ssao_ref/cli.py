@@ -915,10 +915,17 @@ def _compare(args) -> int:
     if not ref_path.is_file():
         raise ValueError(f"--reference: no such file {str(ref_path)!r}")
     try:
-        with np.load(ref_path, allow_pickle=False) as npz:
+        loaded = np.load(ref_path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            raise ValueError("it holds one array, not the named arrays of a result.npz")
+        with loaded as npz:
             arrays = {k: npz[k] for k in npz.files}
     except Exception as exc:  # not a zip, truncated, pickled objects
-        raise ValueError(f"--reference {str(ref_path)!r} is not a result.npz: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if "allow_pickle" in why:
+            why = "it holds Python objects (a pickle), not arrays"
+        raise ValueError(f"--reference {str(ref_path)!r} is not a result.npz of render or "
+                         f"reference: {why}") from None
     for m in METHOD_EFFECTS:
         if args.key in (f"{m}_spread", f"{m}_spread_mean"):
             candidate = read_ao(args.candidate, key=args.candidate_key, flip_y=args.flip_y)

@@ -315,3 +315,31 @@ def test_written_files_are_readable_like_open_makes_them(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert (tmp_path / "a.bin").stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_entry_points_name_a_wrong_type_instead_of_failing_inside(tmp_path):
+    import ssao_ref
+
+    cam = ssao_ref.Camera(4, 3)
+    with pytest.raises(ValueError, match="camera must be a ssao_ref.Camera, got NoneType"):
+        ssao_ref.GBuffer(np.ones((1, 3, 4)), np.zeros((1, 3, 4, 3)), np.zeros((1, 3, 4, 3)),
+                         np.zeros((1, 3, 4), np.int32), None)
+    with pytest.raises(ValueError, match="depth must be a NumPy array, got list"):
+        ssao_ref.GBuffer([1.0], np.zeros((1, 3, 4, 3)), np.zeros((1, 3, 4, 3)),
+                         np.zeros((1, 3, 4), np.int32), cam)
+    with pytest.raises(ValueError, match="path must be a file name"):
+        ssao_ref.load_scene(None)
+    with pytest.raises(FileNotFoundError, match=r"its folder does not exist: '.*missing/a\.png'"):
+        ssao_ref.write_image(tmp_path / "missing" / "a.png", np.zeros((2, 2)))
+
+
+def test_compare_names_a_reference_that_is_no_result_npz(tmp_path, capsys):
+    from ssao_ref.cli import main
+
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    np.savez(tmp_path / "pickled.npz", a=np.array([{"a": 1}], dtype=object))
+    np.save(tmp_path / "cand.npy", np.zeros((3, 4)))
+    for name, why in (("one.npy", "holds one array"), ("pickled.npz", "Python objects")):
+        assert main(["compare", str(tmp_path / "cand.npy"), "--reference",
+                     str(tmp_path / name)]) == 2
+        assert why in capsys.readouterr().err

@@ -85,6 +85,8 @@ def write_atomic(path: Path, data: bytes) -> None:
         The file's whole content.
     """
     path = Path(path)
+    if not path.parent.is_dir():
+        raise FileNotFoundError(2, "its folder does not exist", str(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:

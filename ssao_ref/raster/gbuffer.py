@@ -46,6 +46,15 @@ class GBuffer:
     depth_error: np.ndarray | None = None
 
     def __post_init__(self):
+        if not isinstance(self.camera, Camera):
+            raise ValueError(f"camera must be a ssao_ref.Camera, got {type(self.camera).__name__}")
+        for name in ("depth", "position", "normal", "face", "depth_error"):
+            a = getattr(self, name)
+            if a is None and name == "depth_error":
+                continue
+            if not isinstance(a, np.ndarray):
+                raise ValueError(f"{name} must be a NumPy array, got {type(a).__name__} "
+                                 "(np.asarray it)")
         d = self.depth
         if d.ndim != 3:
             raise ValueError(f"depth must be (L, H, W), got shape {d.shape}")

@@ -38,6 +38,7 @@ translate). Unknown keys and wrong types are errors that name the key.
 from __future__ import annotations
 
 import math
+import os
 import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
@@ -347,6 +348,8 @@ def load_scene(path) -> Scene:
         names the key), and mesh files that are absolute, outside the scene's folder, missing or
         not loadable.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path must be a file name (str or Path), got {type(path).__name__}")
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"scene file not found: {str(path)!r}")
