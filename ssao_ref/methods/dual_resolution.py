@@ -296,13 +296,16 @@ def dual_resolution_ao(
         view = np.zeros(full_gb.shape, bool)
         view[rows, cols] = True
         recompute &= view
-    # HBAO for those pixels only (each the value the full image would have; none: zeros)
-    full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, pixels=recompute,
-                    sample_layers=layers, **params)
-    # empty pixels are 0 in both (the upsampler leaves them 0, recompute is within covered);
-    # (a copy and a masked copy: half the time of np.where)
+    # HBAO for those pixels only (each the value the full image would have); empty pixels are
+    # 0 in both (the upsampler leaves them 0, recompute is within covered); (a copy and a
+    # masked copy: half the time of np.where)
     occlusion = upsampled.copy()
-    np.copyto(occlusion, full_ao, where=recompute)
+    if recompute.any():
+        full_ao = timed("hbao_full", hbao, full_gb, max_radius_px=clamp_full, pixels=recompute,
+                        sample_layers=layers, **params)
+        np.copyto(occlusion, full_ao, where=recompute)
+    else:  # (nothing to recompute: not even HBAO's set-up, 0.013x full HBAO at 640x480)
+        seconds["hbao_full"] = 0.0
     hr, hc = half_cam.inner
     return DualResolution(
         occlusion=np.ascontiguousarray(occlusion[rows, cols]),

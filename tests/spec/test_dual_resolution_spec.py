@@ -197,8 +197,9 @@ def test_dual_resolution_equals_the_spec_on_generated_buffers(case):
     spec, spec_calls = fake.run(dual_resolution_spec, cam, **kw)
     assert_same_result(fast, spec, f"{cam.shape} {options}")
     # the same HBAO calls: resolution, radius clamp (halved at half resolution, the guard band
-    # by default), layers
-    assert fast_calls == spec_calls
+    # by default), layers; the fast code skips the full-resolution call when no pixel is
+    # recomputed (the spec computes it and takes none of it)
+    assert fast_calls == (spec_calls if fast.recomputed.any() else spec_calls[:-1])
     # and the decision alone, from the spec's rule on the whole frames
     half_depth, half_ao = fake.by_shape[cam.downsampled(2).with_guard_band(kw["guard_band"]).shape]
     full_cam = cam.with_guard_band(2 * kw["guard_band"])
