@@ -274,11 +274,40 @@ def test_gtao_xegtao_is_exact_plus_its_knobs():
     assert np.array_equal(gtao(gb, variant="xegtao", **VARIANT_DEFAULTS["exact"]).occlusion,
                           exact.occlusion)
     for knob in KNOBS:
+        if knob == "bent_frame":  # (the bent normal's alone, and with screen slices only)
+            screen = gtao(gb, slice_angles="screen")
+            rotated = gtao(gb, slice_angles="screen", bent_frame="rotated")
+            np.testing.assert_array_equal(rotated.occlusion, screen.occlusion)
+            assert not np.array_equal(rotated.bent_normal, screen.bent_normal)
+            continue
         # (XeGTAO's floor of 0.03 bites only where visibility is under it: none here, so a
         # floor of 0.5 stands in for it; test_gtao_min_visibility_is_xegtaos_floor)
         value = 0.5 if knob == "min_visibility" else VARIANT_DEFAULTS["xegtao"][knob]
         one = gtao(gb, **{knob: value})
         assert not np.array_equal(one.occlusion, exact.occlusion), knob
+    with pytest.raises(ValueError, match='needs slice_angles="screen"'):
+        gtao(gb, bent_frame="rotated")
+
+
+def test_gtao_rotated_bent_frame_is_xegtaos_rotation_of_the_screen_direction():
+    # bent_direction_rotated: unit, orthogonal to V, the screen direction on the view axis,
+    # and XeGTAO's RotFromToMatrix(z -> V) applied to (cos phi, sin phi, 0) (the matrix built
+    # here by Rodrigues' formula, independently of the specification's closed form)
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        V = rng.normal(size=3)
+        V[2] = abs(V[2]) + 0.3
+        V /= np.linalg.norm(V)
+        phi = rng.uniform(0, 2 * math.pi)
+        r = np.array(spec.bent_direction_rotated(phi, tuple(V)))
+        a = np.array([0.0, 0.0, 1.0])
+        axis, cos = np.cross(a, V), float(a @ V)
+        K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        R = np.eye(3) + K + K @ K / (1.0 + cos)
+        np.testing.assert_allclose(r, R @ [math.cos(phi), math.sin(phi), 0.0], atol=1e-12)
+        assert abs(np.linalg.norm(r) - 1.0) < 1e-12 and abs(r @ V) < 1e-12
+    on_axis = spec.bent_direction_rotated(0.3, (0.0, 0.0, 1.0))
+    np.testing.assert_allclose(on_axis, [math.cos(0.3), math.sin(0.3), 0.0], atol=1e-15)
 
 
 def test_gtao_min_visibility_is_xegtaos_floor():
@@ -357,5 +386,6 @@ def test_gtao_xegtao_opens_a_plane_with_its_non_exact_knobs_off(angle):
     s = cf.plane_scene(angle)
     gb = s.gbuffer()
     res = gtao(gb, radius=0.5, slices=16, variant="xegtao", slice_angles="view",
-               snap_samples=False, normal_length_lerp=0.0, small_radius_fade=False)
+               bent_frame="slice", snap_samples=False, normal_length_lerp=0.0,
+               small_radius_fade=False)
     assert abs(float(res.occlusion[s.pixel])) <= PLANE_ATOL

@@ -55,11 +55,13 @@ VARIANT_DEFAULTS = {
     "exact": dict(radius_multiplier=1.0, falloff_range=0.0, sample_distribution_power=1.0,
                   min_skip_px=0.0, normal_length_lerp=0.0, final_value_power=1.0,
                   slice_angles="view", snap_samples=False, step_noise="jitter",
-                  centre_depth_scale=1.0, small_radius_fade=False, min_visibility=0.0),
+                  centre_depth_scale=1.0, small_radius_fade=False, min_visibility=0.0,
+                  bent_frame="slice"),
     "xegtao": dict(radius_multiplier=1.457, falloff_range=0.615, sample_distribution_power=2.0,
                    min_skip_px=1.3, normal_length_lerp=0.05, final_value_power=2.2,
                    slice_angles="screen", snap_samples=True, step_noise="r1",
-                   centre_depth_scale=0.99999, small_radius_fade=True, min_visibility=0.03),
+                   centre_depth_scale=0.99999, small_radius_fade=True, min_visibility=0.03,
+                   bent_frame="rotated"),
 }
 
 #: The names of the knobs (the keys of each :data:`VARIANT_DEFAULTS` entry).
@@ -68,6 +70,7 @@ KNOBS = tuple(VARIANT_DEFAULTS["exact"])
 #: The values of the ``slice_angles`` and ``step_noise`` knobs.
 SLICE_ANGLES = ("view", "screen")
 STEP_NOISES = ("jitter", "r1")
+BENT_FRAMES = ("slice", "rotated")
 
 #: XeGTAO's R1 sequence step, ``(sqrt(5) - 1) / 2`` (``0.6180339887498948482`` there).
 GOLDEN = 0.6180339887498948482
@@ -109,7 +112,8 @@ def _check_knobs(k: dict) -> dict:
     for name in ("snap_samples", "small_radius_fade"):
         if k[name] is not None:
             out[name] = check_bool(k[name], name)
-    for name, choices in (("slice_angles", SLICE_ANGLES), ("step_noise", STEP_NOISES)):
+    for name, choices in (("slice_angles", SLICE_ANGLES), ("step_noise", STEP_NOISES),
+                          ("bent_frame", BENT_FRAMES)):
         if k[name] is not None:
             if not isinstance(k[name], str):
                 raise ValueError(f"{name} must be a string, one of {choices}; got {k[name]!r}")
@@ -175,6 +179,12 @@ class GTAOParams:
     min_visibility : float or None
         The visibility's floor after ``final_value_power``, in ``[0, 1]`` (0 / 0.03: XeGTAO's
         ``max(0.03, visibility)``, "disallow total occlusion").
+    bent_frame : str or None
+        The slice tangent of the bent normal: ``"slice"``, the slice direction orthogonal to
+        ``V`` (the paper's frame); ``"rotated"``, the screen direction turned by the rotation
+        of the view axis onto ``V`` (XeGTAO 1.30's ``RotFromToMatrix``; with
+        ``slice_angles="screen"`` only) ("slice" / "rotated"). The occlusion does not depend
+        on it.
     """
 
     radius: float = 0.5  # [1e-150, 1e150] eye/world units: radius R of the occlusion sphere
@@ -201,6 +211,7 @@ class GTAOParams:
     centre_depth_scale: float | None = None  # (0, 1] P's depth scaled toward the eye (1 / 0.99999)
     small_radius_fade: bool | None = None  # XeGTAO's visibility fade under 10 px (False / True)
     min_visibility: float | None = None  # [0, 1] floor after the power (0 / 0.03)
+    bent_frame: str | None = None  # the bent normal's slice tangent ("slice" / "rotated")
 
     def __post_init__(self):
         _check_gtao_args(self.radius, self.slices, self.steps, self.variant, self.jitter,
@@ -210,8 +221,13 @@ class GTAOParams:
     def resolved(self) -> GTAOParams:
         """These parameters with every ``None`` knob replaced by the variant's value."""
         d = VARIANT_DEFAULTS[self.variant]
-        return replace(self, **{k: d[k] if getattr(self, k) is None else getattr(self, k)
-                                for k in KNOBS})
+        r = replace(self, **{k: d[k] if getattr(self, k) is None else getattr(self, k)
+                             for k in KNOBS})
+        if r.bent_frame == "rotated" and r.slice_angles != "screen":
+            raise ValueError('bent_frame="rotated" (XeGTAO\'s) turns the screen direction of a '
+                             'slice and needs slice_angles="screen", got slice_angles='
+                             f"{r.slice_angles!r}")
+        return r
 
 
 def _check_gtao_args(radius, slices, steps, variant, jitter, seed, max_radius_px, layer, knobs):
@@ -266,8 +282,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
          layer=_P.layer, radius_multiplier=None, falloff_range=None,
          sample_distribution_power=None, min_skip_px=None, normal_length_lerp=None,
          final_value_power=None, slice_angles=None, snap_samples=None, step_noise=None,
-         centre_depth_scale=None, small_radius_fade=None, min_visibility=None, pixels=None,
-         bent_normal=True) -> GTAOResult:
+         centre_depth_scale=None, small_radius_fade=None, min_visibility=None,
+         bent_frame=None, pixels=None, bent_normal=True) -> GTAOResult:
     """Ground-truth ambient occlusion (GTAO) and bent normals of one G-buffer layer.
 
     Parameters
@@ -302,6 +318,9 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
         Slices uniform in rotation about the view vector (exact) or in screen angle (xegtao).
     snap_samples, small_radius_fade : bool, optional
         Exact False, False; xegtao True, True.
+    bent_frame : {"slice", "rotated"}, optional
+        The bent normal's slice tangent: exact ``"slice"``, xegtao ``"rotated"`` (XeGTAO's
+        ``RotFromToMatrix``; needs screen slices).
     step_noise : {"jitter", "r1"}, optional
         Exact ``"jitter"`` (HBAO's jittered first step), xegtao ``"r1"``.
     pixels : (H, W) bool, optional
@@ -439,7 +458,8 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
                    normal_length_lerp=normal_length_lerp, final_value_power=final_value_power,
                    slice_angles=slice_angles, snap_samples=snap_samples, step_noise=step_noise,
                    centre_depth_scale=centre_depth_scale,
-                   small_radius_fade=small_radius_fade, min_visibility=min_visibility).resolved()
+                   small_radius_fade=small_radius_fade, min_visibility=min_visibility,
+                   bent_frame=bent_frame).resolved()
     want_bent = check_bool(bent_normal, "bent_normal")
     if p.layer >= gbuffer.layers:
         raise ValueError(f"layer must be < {gbuffer.layers} (the G-buffer's layers), got {p.layer}")
@@ -746,6 +766,9 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
     if not view:  # (the screen slices)
         N0d, N1d, N2d = N0.astype(dt), N1.astype(dt), N2.astype(dt)
     Vd = (V0.astype(dt), V1.astype(dt), V2.astype(dt)) if want_bent or not view else None
+    rotated = want_bent and p.bent_frame == "rotated"
+    if rotated:  # 1 / (1 + V_z), V_z = 1 / sqrt(m) > 0
+        inv_1pV2 = (1.0 / (1.0 + V2)).astype(dt)
     if view:  # e1 = normalize(X - (X . V) V) = (1 - V_x^2, -V_x V_y, -V_x V_z) / l with
         # l = sqrt(1 - V_x^2) (|V| = 1), and e2 = e1 x V = (0, -V_z, V_y) / l
         length = np.sqrt(1.0 - V0 * V0)
@@ -965,6 +988,11 @@ def _kernel(p: GTAOParams, field, base, entry, u, v, normal, z_P, r_px, tables, 
         if view:  # t = cos phi e1 + sin phi e2
             bt_sum[0] += np.multiply(wt, c, out=c3[0])
             bt_sum[1] += np.multiply(wt, sn, out=c3[0])
+        elif rotated:  # (XeGTAO's frame: w turned from the view axis onto V)
+            kr = wv * inv_1pV2
+            bt_sum[0] += np.multiply(wt, c - Vd[0] * kr, out=c3[0])
+            bt_sum[1] += np.multiply(wt, sn - Vd[1] * kr, out=c3[0])
+            bt_sum[2] -= np.multiply(wt, wv, out=c3[0])
         else:
             bt_sum[0] += np.multiply(wt, t0, out=c3[0])
             bt_sum[1] += np.multiply(wt, t1, out=c3[0])

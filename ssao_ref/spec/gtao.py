@@ -116,6 +116,7 @@ __all__ = [
     "slice_angles",
     "slice_direction_view",
     "slice_direction_screen",
+    "bent_direction_rotated",
     "screen_direction",
     "projected_normal",
     "gtao_sample_distance",
@@ -476,7 +477,8 @@ def _pixel(gb: GBuffer, y: int, x: int, p: GTAOParams) -> GTAOPixelTrace:
         weight = normal_length_lerp(n_p, p.normal_length_lerp)
         vis = weight * (inner_integral(h0, n) + inner_integral(h1, n))  # line 26
         b_V, b_t = bent_integral(h0, h1, n)
-        bent = _plus(_scaled(V, weight * b_V), _scaled(t, weight * b_t))
+        t_bent = bent_direction_rotated(phi, V) if p.bent_frame == "rotated" else t
+        bent = _plus(_scaled(V, weight * b_V), _scaled(t_bent, weight * b_t))
         vis_sum += vis
         bent_sum = _plus(bent_sum, bent)
         slice_traces.append(SliceTrace(
@@ -670,6 +672,33 @@ def slice_direction_screen(phi: float, V: Vec3) -> Vec3:
     c, s = math.cos(phi), math.sin(phi)
     wv = c * V[0] + s * V[1]
     return _unit((c - wv * V[0], s - wv * V[1], -wv * V[2]))
+
+
+def bent_direction_rotated(phi: float, V: Vec3) -> Vec3:
+    """*Deviation* (XeGTAO 1.30's bent normal, ``bent_frame="rotated"``): the slice's tangent
+    for the bent normal is ``w = (cos phi, sin phi, 0)`` turned by the rotation that takes the
+    view axis to ``V`` (XeGTAO's ``RotFromToMatrix(-z, viewVec)`` in its +z-forward view space;
+    here ``+z -> V``), not ``w`` made orthogonal to ``V`` (:func:`slice_direction_screen`).
+    Both are unit and orthogonal to ``V``, and equal on the view axis; off it they part. With
+    ``s = w . V`` the rotation gives ``(w_x - V_x s / (1 + V_z), w_y - V_y s / (1 + V_z),
+    -s)`` (Rodrigues' formula for the turn about ``z x V``).
+
+    Parameters
+    ----------
+    phi : float
+        The slice's screen angle (radians, counter-clockwise from screen right, y up).
+    V : tuple of 3 floats
+        The unit view vector (``V_z > 0``: towards the eye).
+
+    Returns
+    -------
+    tuple of 3 floats
+        The tangent, unit, perpendicular to ``V``.
+    """
+    c, s = math.cos(phi), math.sin(phi)
+    wv = c * V[0] + s * V[1]
+    k = wv / (1.0 + V[2])
+    return (c - V[0] * k, s - V[1] * k, -wv)
 
 
 def screen_direction(t: Vec3, dir_P: Vec3) -> tuple[float, float]:

@@ -257,6 +257,10 @@ def _kernel_replay(a, p, cam, u, g_max):
         inv_t = 1.0 / (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]).sqrt()
         t = [ti * inv_t for ti in t]
         dxr, dyr, inv_len = c, -sn, None
+        if p.bent_frame == "rotated":  # XeGTAO's bent tangent: w turned onto V (the kernel's
+            # kr = wv / (1 + V_z) with the constant rounded once, then c - V_x kr, ...)
+            kr = wv * const(1.0 / (1.0 + V[2]), u)
+            rot = [c - Vd[0] * kr, sn - Vd[1] * kr, -wv]
         nt = N[0] * t[0] + N[1] * t[1] + N[2] * t[2]
         tvr = (su * dxr - sv * dyr) * inv_sm
     n_p = (nv2 + nt * nt).sqrt()
@@ -377,6 +381,8 @@ def _kernel_replay(a, p, cam, u, g_max):
     C1 = cp + cm
     wbV = wc * (2.0 - C3) + ws * S3
     wt = wc * S3 + ws * ((C3 - 3.0 * C1) + 4.0)
+    if not view and p.bent_frame == "rotated":
+        t = rot  # (the bent normal's tangent; the slice's own t served the occlusion above)
     return dict(Dc=Dc, wA=wA, wbV=wbV, wt=wt, t=None if view else t, c=c, sn=sn, Vd=Vd,
                 E=(E1d, E2d) if view else None, fragile=fragile.sum(axis=(1, 2, 3)),
                 unknown=unknown.sum(axis=(1, 2, 3)))
@@ -497,7 +503,8 @@ PARAMS = [
     dict(variant="xegtao", jitter=False, seed=2),
     dict(variant="xegtao", max_radius_px=6.0, slices=3),
     dict(variant="exact", falloff_range=0.5, sample_distribution_power=1.5),
-    dict(variant="xegtao", snap_samples=False, slice_angles="view"),
+    dict(variant="xegtao", snap_samples=False, slice_angles="view", bent_frame="slice"),
+    dict(variant="xegtao", bent_frame="slice"),  # its occlusion with the paper's bent frame
     dict(step_noise="r1", seed=3),
     # snapped samples within half a pixel of P are P itself (the specification's at_centre):
     # without XeGTAO's 0.99999 pull of P's depth they read 0 / 0 (once taken as a closed
