@@ -343,3 +343,28 @@ def test_compare_names_a_reference_that_is_no_result_npz(tmp_path, capsys):
         assert main(["compare", str(tmp_path / "cand.npy"), "--reference",
                      str(tmp_path / name)]) == 2
         assert why in capsys.readouterr().err
+
+
+def test_a_file_set_is_renamed_whole_with_an_interrupt_held_off(tmp_path, monkeypatch):
+    # Ctrl-C arriving while the staged files are renamed waits until all are: the set is whole
+    import os
+    import signal
+
+    from ssao_ref.oracle import buffers
+
+    real_replace, sent = os.replace, []
+
+    def replace_and_interrupt(src, dst):
+        if not sent:
+            sent.append(1)
+            os.kill(os.getpid(), signal.SIGINT)  # pending until the renames are done
+        real_replace(src, dst)
+
+    monkeypatch.setattr(buffers.os, "replace", replace_and_interrupt)
+    files = buffers.FileSet()
+    for name in ("a", "b", "c"):
+        files.add(tmp_path / name, name.encode())
+    with pytest.raises(KeyboardInterrupt):
+        files.commit()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "b", "c"]
+    assert (tmp_path / "c").read_bytes() == b"c"

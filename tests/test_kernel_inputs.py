@@ -162,3 +162,10 @@ def test_a_spatial_sigma_whose_square_underflows_is_refused_by_every_filter(sigm
 def test_a_boolean_depth_buffer_is_refused():
     with pytest.raises(ValueError, match="depth must be a real numeric array, got dtype bool"):
         gbuffer_from_depth(np.ones((24, 32), bool), Camera(32, 24))
+
+
+def test_a_clamped_radius_may_project_beyond_float32():
+    # max_radius_px keeps the projection finite: the answer of any radius that large
+    gb = _plane()
+    np.testing.assert_array_equal(hbao(gb, radius=1e38, max_radius_px=6.0),
+                                  hbao(gb, radius=1e30, max_radius_px=6.0))

@@ -198,7 +198,7 @@ def test_verdict_counts_values_out_of_range_and_warns(gb, spread):
         v = same_method_verdict(1.0 - 2.0 * occ, spread)
     # ... and the scale that undoes it (scale_check: the occlusion divided by 2)
     assert v.visibility_scale == pytest.approx(2.0, rel=0.01) and v.scale_rmse_ratio < 0.5
-    assert "scaled by 0.5" in v.summary()
+    assert v.scale_of == "occlusion" and "occlusion divided by 1.99" in v.summary()
     covered = np.isfinite(gb.depth[0])
     below = int((1.0 - 2.0 * occ[covered] < -RANGE_TOLERANCE).sum())
     assert below > 0 and v.below_0 == below and v.above_1 == 0
@@ -513,4 +513,4 @@ def test_a_scaled_candidate_is_named_with_the_factor(gb, spread, kind, factor, m
     # a correct candidate is not helped by a scale: nothing is said
     with _no_candidate_warning():
         right = same_method_verdict(occ, spread, candidate_is="occlusion")
-    assert right.scale_rmse_ratio > 0.5 and "scaled by" not in right.summary()
+    assert right.scale_rmse_ratio > 0.5 and "divided by" not in right.summary()

@@ -104,7 +104,7 @@ def write_atomic(path: Path, data: bytes) -> None:
 
 class FileSet:
     """Files written as one set: each is staged under a temporary name in its folder, and
-    :meth:`commit` renames them all at once (an interrupt is held off while it does); an error
+    :meth:`commit` renames them all at once (Ctrl-C is held off while it does); an error
     or an interrupt before that leaves every earlier file as it was, and :meth:`discard`
     removes the temporaries. As a context manager it commits on success and discards on an
     exception.
@@ -137,6 +137,8 @@ class FileSet:
             Its whole content.
         """
         path = Path(path)
+        if not path.parent.is_dir():
+            raise FileNotFoundError(2, "its folder does not exist", str(path))
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         self._staged.append((Path(tmp), path))
         with os.fdopen(fd, "wb") as f:
@@ -156,6 +158,8 @@ class FileSet:
             Writes the whole file to the path it is given (e.g. :func:`write_exr`).
         """
         path = Path(path)
+        if not path.parent.is_dir():
+            raise FileNotFoundError(2, "its folder does not exist", str(path))
         tmp = _temp_path(path)
         self._staged.append((tmp, path))
         write(tmp)
@@ -181,17 +185,29 @@ class FileSet:
         import signal
         import threading
 
-        hold = threading.current_thread() is threading.main_thread() and hasattr(
-            signal, "pthread_sigmask")
+        # Ctrl-C is held off while renaming: its handler only notes it, and the interrupt is
+        # raised once every file has its name (Python runs signal handlers in the main thread)
+        hold = threading.current_thread() is threading.main_thread()
+        noted = []
         if hold:
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            previous = signal.signal(signal.SIGINT, lambda signum, frame: noted.append(signum))
         try:
-            for tmp, path in self._staged:
-                os.replace(tmp, path)
+            for i, (tmp, path) in enumerate(self._staged):
+                try:
+                    os.replace(tmp, path)
+                except OSError as exc:  # (a disk gone: the rest stay unwritten, not left as
+                    self._staged = self._staged[i:]  # temporaries)
+                    self.discard()
+                    raise OSError(exc.errno, exc.strerror, str(path)) from None
         finally:
             if hold:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
+                signal.signal(signal.SIGINT, previous)
         done, self._staged = [path for _, path in self._staged], []
+        if noted:
+            if callable(previous):
+                previous(signal.SIGINT, None)  # (Python's default raises KeyboardInterrupt)
+            elif previous != signal.SIG_IGN:
+                raise KeyboardInterrupt
         return done
 
     def discard(self) -> None:

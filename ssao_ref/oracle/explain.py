@@ -491,9 +491,12 @@ def _explain_multilayer_effect(gbuffer, y, x, mesh, params):
                 "mesh (mesh=..., or --mesh and --view with --depth) to rasterize them")
         gb = rasterize(mesh, gbuffer.camera.without_guard_band().with_guard_band(band),
                        layers=mp.layers)
-    else:
-        gb = gbuffer.crop_guard_band(band)
+    else:  # (the camera a rasterization of that frame has, bit for bit)
+        gb = gbuffer.crop_guard_band(band, gbuffer.camera.without_guard_band().with_guard_band(band))
     py, px = y - g0 + band, x - g0 + band
+    if not (0 <= py < gb.shape[0] and 0 <= px < gb.shape[1]):
+        raise ValueError(f"pixel (x={x}, y={y}) lies in the G-buffer's guard band beyond the "
+                         f"multilayer effect's own ({band} px): outside the frame it computes")
     kw = dict(mp.hbao_kwargs(), max_radius_px=clamp)
     trace = multilayer_trace(gb, py, px, sample_layers=mp.layers, **kw)
     full = hbao(gb, sample_layers=mp.layers, **kw)

@@ -714,7 +714,7 @@ SCALE_MIN = 0.02
 
 
 def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str, *,
-                stacklevel: int, warn: bool = True) -> tuple[float, float]:
+                stacklevel: int, warn: bool = True) -> tuple[float, float, str | None]:
     """Whether the candidate is the reference scaled: its occlusion by a strength or
     intensity knob left on, or its visibility by a stored working term (XeGTAO's is
     visibility / 1.5); a one-line :class:`CandidateWarning` naming the factor when it fits
@@ -746,13 +746,15 @@ def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str
         when nothing is covered.
     ratio : float
         The better scaled RMSE over the as-given one (NaN when the as-given RMSE is 0).
+    of : {"occlusion", "visibility"} or None
+        Which the scale is of (None when nothing is covered or nothing fits).
     """
     if not covered.any():
-        return math.nan, math.nan
+        return math.nan, math.nan, None
     o, r = occ[covered].astype(np.float64), ref[covered].astype(np.float64)
     given = math.sqrt(float(np.mean((o - r) ** 2)))
     if given == 0:
-        return 1.0, math.nan
+        return 1.0, math.nan, None
     best = (math.nan, math.inf, "")
     for kind, x, y in (("occlusion", o, r), ("visibility", 1.0 - o, 1.0 - r)):
         yy = float(np.dot(y, y))
@@ -766,7 +768,7 @@ def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str
             best = (k, scaled, kind)
     k, scaled, kind = best
     if not kind:
-        return math.nan, math.nan
+        return math.nan, math.nan, None
     ratio = scaled / given
     if warn and ratio < FLIP_RATIO and abs(k - 1.0) > SCALE_MIN:
         cause = ("a strength or intensity knob left on? set it to 1" if kind == "occlusion" else
@@ -775,7 +777,7 @@ def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str
             f"candidate fits the {what} clearly better with its {kind} divided by {k:.4g} "
             f"(RMSE {scaled:.4g}, {given:.4g} as given): {cause}, or divide the candidate's "
             f"{kind} by {k:.4g}", CandidateWarning, stacklevel=stacklevel)
-    return k, ratio
+    return k, ratio, kind
 
 
 def reading_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str,

@@ -891,6 +891,8 @@ class Verdict:
         candidate's least-squares scale (of its occlusion, or of its visibility, whichever
         fits better) and its RMSE scaled back over the as-given RMSE (a strength knob or a
         working term is named in a warning).
+    scale_of : {"occlusion", "visibility"} or None
+        Which of them the scale is of (None when nothing is covered).
     """
 
     consistent: bool
@@ -919,6 +921,7 @@ class Verdict:
     variant_hint: str | None = None
     visibility_scale: float = math.nan
     scale_rmse_ratio: float = math.nan
+    scale_of: str | None = None
 
     def groups(self) -> dict[str, BandVerdict]:
         """``{"all": overall, **bands}``."""
@@ -947,7 +950,7 @@ class Verdict:
                      "test_level", "pixel_probability", "fraction_critical", "bias_critical",
                      "below_0", "above_1", "out_of_range", "out_of_range_fraction",
                      "orientation", "swap_rmse_ratio", "other_variant_rmse_ratio",
-                     "variant_hint", "visibility_scale", "scale_rmse_ratio"):
+                     "variant_hint", "visibility_scale", "scale_rmse_ratio", "scale_of"):
             d[name] = json_number(getattr(self, name))
         d["sigmas"] = SIGMAS
         d["flip_rmse_ratio"] = {k: json_number(v) for k, v in self.flip_rmse_ratio.items()}
@@ -977,7 +980,8 @@ class Verdict:
             notes.append(f"it fits GTAO's variant={self.variant_hint!r} better")
         if (self.scale_rmse_ratio < FLIP_RATIO and abs(self.visibility_scale - 1.0) > SCALE_MIN
                 and self.orientation == "given" and not self.swap_rmse_ratio < FLIP_RATIO):
-            notes.append(f"it fits better scaled by {1.0 / self.visibility_scale:.4g}")
+            notes.append(f"it fits better with its {self.scale_of} divided by "
+                         f"{self.visibility_scale:.4g}")
         if self.out_of_range:
             notes.append(f"{self.out_of_range} value(s) outside [0, 1]")
         return line + ("; " + "; ".join(notes) if notes else "")
@@ -1252,7 +1256,8 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
                                                  stacklevel=3)
     swap_ratio = reading_check(occ, mean, covered, f"{METHODS[spread.method].title} mean",
                                candidate_is, stacklevel=3)
-    scale, scale_ratio = scale_check(occ, mean, covered, f"{METHODS[spread.method].title} mean",
+    scale, scale_ratio, scale_of = scale_check(occ, mean, covered,
+                                               f"{METHODS[spread.method].title} mean",
                                      stacklevel=3, warn=orientation == "given"
                                      and not swap_ratio < FLIP_RATIO)
     dev = np.where(covered, occ - mean, 0.0)
@@ -1302,12 +1307,7 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
     consistent = overall.consistent and all(b.consistent for b in judged.values())
     variant_ratio, hint = math.nan, None
     if not consistent and spread.method == "gtao":
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            variant_ratio = _variant_check(occ, spread, crop, covered, stacklevel=3)
-        for w in caught:
-            hint = "exact" if spread.params.variant == "xegtao" else "xegtao"
-            warnings.warn(w.message, w.category, stacklevel=2)
+        variant_ratio, hint = _variant_check(occ, spread, crop, covered, stacklevel=3)
     return Verdict(
         consistent=consistent,
         overall=overall, bands=judged, seeds=N, params=spread.params, method=spread.method, candidate_is=candidate_is,
@@ -1316,7 +1316,7 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
         out_of_range_fraction=out / overall.pixels if overall.pixels else 0.0,
         orientation=orientation, flip_rmse_ratio=flip_ratio, swap_rmse_ratio=swap_ratio,
         beyond_mask=beyond, other_variant_rmse_ratio=variant_ratio, variant_hint=hint,
-        visibility_scale=scale, scale_rmse_ratio=scale_ratio,
+        visibility_scale=scale, scale_rmse_ratio=scale_ratio, scale_of=scale_of,
     )
 
 
@@ -1324,7 +1324,8 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
 VARIANT_DRAWS = 4
 
 
-def _variant_check(occ, spread: MethodSpread, crop, covered, *, stacklevel: int) -> float:
+def _variant_check(occ, spread: MethodSpread, crop, covered, *,
+                   stacklevel: int) -> tuple[float, str | None]:
     """For a GTAO candidate found not consistent: its RMSE to GTAO of the other variant (the
     mean of :data:`VARIANT_DRAWS` seeds at the spread's settings, ``variant`` swapped) over
     its RMSE to the spread's mean; a one-line :class:`~ssao_ref.oracle.metrics.CandidateWarning`
@@ -1345,11 +1346,12 @@ def _variant_check(occ, spread: MethodSpread, crop, covered, *, stacklevel: int)
     noise = math.sqrt(1.0 + 1.0 / VARIANT_DRAWS) * math.sqrt(
         float(np.mean(spread.spread[crop].astype(np.float64)[covered] ** 2)))
     ratio = theirs / given if given > 0 else math.nan
-    if theirs <= 1.5 * noise and 1.5 * theirs <= given:
-        warnings.warn(
-            f"candidate fits GTAO's variant={other!r} clearly better (RMSE {theirs:.4g} to it, "
-            f"about its noise {noise:.4g}; {given:.4g} to the spread of variant={p.variant!r}): "
-            + ("is it XeGTAO's port? set variant = \"xegtao\"" if other == "xegtao"
-               else "is it the paper's GTAO? set variant = \"exact\"")
-            + " in [effects.gtao]", CandidateWarning, stacklevel=stacklevel + 1)
-    return ratio
+    if not (theirs <= 1.5 * noise and 1.5 * theirs <= given):
+        return ratio, None
+    warnings.warn(
+        f"candidate fits GTAO's variant={other!r} clearly better (RMSE {theirs:.4g} to it, "
+        f"about its noise {noise:.4g}; {given:.4g} to the spread of variant={p.variant!r}): "
+        + ("is it XeGTAO's port? set variant = \"xegtao\"" if other == "xegtao"
+           else "is it the paper's GTAO? set variant = \"exact\"")
+        + " in [effects.gtao]", CandidateWarning, stacklevel=stacklevel)
+    return ratio, other

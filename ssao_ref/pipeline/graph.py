@@ -415,8 +415,11 @@ class Result:
     ``result["name"]`` gives an output array (in the scene camera's view); ``result.arrays``
     all of them; ``result.values[stage]`` each stage's typed output (:mod:`ssao_ref.pipeline.stages`:
     ``values["gbuffer"].gbuffer`` is the full :class:`~ssao_ref.GBuffer`, guard band
-    included); ``result.report`` lists the stages that ran in order, each with its parameters
-    and wall time.
+    included, as wide as the widest guard band asked for; each effect's value is on the frame
+    it computed on, the view enlarged by the guard band it asked for
+    (``values["gbuffer"].for_band``; :func:`view_band` of an image's shape tells it), so crop
+    a value by its own band, not the full G-buffer's); ``result.report`` lists the stages that
+    ran in order, each with its parameters and wall time.
 
     Parameters
     ----------

@@ -558,10 +558,10 @@ def _method_stages(name: str, params, limit_params, spread_params, run, outputs,
             needs=needs,
             outputs=(Output(f"{name}_spread_mean", lambda o: o.spread.mean),
                      Output(f"{name}_spread_spread", lambda o: o.spread.spread),
-                     Output(f"{name}_spread_samples", lambda o: o.spread.samples),
-                     # GTAO's: each seed's bent normals (none for the other methods)
-                     Output(f"{name}_spread_bent_normal", lambda o: o.spread.bent_samples,
-                            vector=True)),
+                     Output(f"{name}_spread_samples", lambda o: o.spread.samples))
+            # GTAO's: each seed's bent normals
+            + ((Output(f"{name}_spread_bent_normal", lambda o: o.spread.bent_samples,
+                       vector=True),) if name == "gtao" else ()),
             doc=f"{title} over several random patterns (seeds): what a correct implementation "
             f"of the same settings may differ by (compare --key {name}_spread"
             + (f"; its bent normals: --key {name}_spread_bent_normal)." if name == "gtao" else ")."),
