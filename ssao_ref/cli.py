@@ -761,10 +761,7 @@ def _spread_from_result(arrays, ref_path, method_name="hbao"):
 def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> int:
     """``compare --key NAME_spread``: the same-method verdict, on the terminal, in
     verdict.json and in the exit status."""
-    import json
 
-    from .oracle.buffers import write_atomic
-    from .oracle.output import remove_stale
     from .oracle.verdict import METHODS, same_method_verdict
 
     key = f"{method_name}_spread"
@@ -777,6 +774,21 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
         verdict = same_method_verdict(candidate, spread, candidate_is=args.candidate_is)
     except ValueError as exc:
         raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{key}]: {exc}") from None
+    return _report_verdict(
+        args, ref_path, verdict,
+        f"{args.candidate} ({args.candidate_is}) against {title} over {spread.seeds} seeds "
+        f"({ref_path}[{key}]):", f"NOT consistent with {title} at these settings")
+
+
+def _report_verdict(args, ref_path, verdict, heading: str, not_consistent: str) -> int:
+    """A same-method verdict's ends: ``verdict.json`` (with --out), the table and the summary
+    (unless --quiet), and the exit status: 1, with the first failed test on stderr, when not
+    consistent."""
+    import json
+
+    from .oracle.buffers import write_atomic
+    from .oracle.output import remove_stale
+
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -785,15 +797,14 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
         write_atomic(out / "verdict.json", json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
         remove_stale(out, [out / "verdict.json"], "compare")
     if not args.quiet:
-        print(f"{args.candidate} ({args.candidate_is}) against {title} over {spread.seeds} "
-              f"seeds ({ref_path}[{key}]):")
+        print(heading)
         print(verdict.table())
         print(verdict.summary())
         if args.out:
             print(f"wrote verdict.json to {args.out}")
     if not verdict.consistent:
         failed = verdict.failures()
-        print(f"ssao-ref: NOT consistent with {title} at these settings: {failed[0]}"
+        print(f"ssao-ref: {not_consistent}: {failed[0]}"
               + (f" (and {len(failed) - 1} more failed test(s))" if len(failed) > 1 else ""),
               file=sys.stderr)
         return EXIT_TOLERANCE
@@ -803,11 +814,9 @@ def _same_method(args, arrays, ref_path, candidate, tol, method_name="hbao") -> 
 def _same_method_bent(args, arrays, ref_path, tol) -> int:
     """``compare --key gtao_spread_bent_normal``: the bent-normal same-method verdict, on the
     terminal, in verdict.json and in the exit status."""
-    import json
 
     from .oracle.bent_verdict import bent_normal_verdict
-    from .oracle.buffers import read_normals, write_atomic
-    from .oracle.output import remove_stale
+    from .oracle.buffers import read_normals
 
     key = args.key
     if tol is not None:
@@ -822,27 +831,11 @@ def _same_method_bent(args, arrays, ref_path, tol) -> int:
         verdict = bent_normal_verdict(candidate, spread)
     except ValueError as exc:
         raise ValueError(f"compare {args.candidate!r} with {str(ref_path)!r}[{key}]: {exc}") from None
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        data = {"candidate": str(args.candidate), "reference": str(ref_path), "key": key,
-                **verdict.to_dict()}
-        write_atomic(out / "verdict.json", json.dumps(data, indent=2, allow_nan=False).encode() + b"\n")
-        remove_stale(out, [out / "verdict.json"], "compare")
-    if not args.quiet:
-        print(f"{args.candidate} (bent normals) against GTAO over {spread.seeds} seeds "
-              f"({ref_path}[{key}]), angles to the seeds' mean direction in degrees:")
-        print(verdict.table())
-        print(verdict.summary())
-        if args.out:
-            print(f"wrote verdict.json to {args.out}")
-    if not verdict.consistent:
-        failed = verdict.failures()
-        print(f"ssao-ref: bent normals NOT consistent with GTAO's at these settings: {failed[0]}"
-              + (f" (and {len(failed) - 1} more failed test(s))" if len(failed) > 1 else ""),
-              file=sys.stderr)
-        return EXIT_TOLERANCE
-    return 0
+    return _report_verdict(
+        args, ref_path, verdict,
+        f"{args.candidate} (bent normals) against GTAO over {spread.seeds} seeds "
+        f"({ref_path}[{key}]), angles to the seeds' mean direction in degrees:",
+        "bent normals NOT consistent with GTAO's at these settings")
 
 
 def _compare_bent(args, arrays, ref_path, tol) -> int:
