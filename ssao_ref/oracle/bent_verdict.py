@@ -44,7 +44,7 @@ from .metrics import (
     unit_field,
     vector_field,
 )
-from .verdict import FALSE_ALARM, METHODS, MIN_BIAS_PIXELS, SIGMAS, MethodSpread, layer_image
+from .verdict import FALSE_ALARM, METHODS, MIN_BIAS_PIXELS, SIGMAS, MethodSpread, verdict_frame
 
 __all__ = ["BENT_ALLOWANCE_DEG", "BentBandVerdict", "BentVerdict", "bent_normal_verdict"]
 
@@ -342,32 +342,9 @@ def bent_normal_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
     false_alarm = check_real(false_alarm, "false_alarm")
     if not 0.0 < false_alarm < 1.0:
         raise ValueError(f"false_alarm must be in (0, 1), got {false_alarm}")
-    layer = spread.params.layer
-    gb = spread.gbuffer
-    frame = spread.mean.shape
     cand = vector_field(candidate, "candidate")
-    crop = (slice(None), slice(None))
-    view_cam = gb.camera
-    if cand.shape[:2] != frame:
-        g = gb.camera.guard_band
-        inner = (frame[0] - 2 * g, frame[1] - 2 * g)
-        if g and cand.shape[:2] == inner:
-            crop, view_cam = gb.camera.inner, gb.camera.without_guard_band()
-        else:
-            also = f" (or {inner + (3,)}, its view without the guard band)" if g else ""
-            raise ValueError(f"candidate has shape {cand.shape}, the spread {frame + (3,)}{also}")
-    shape = cand.shape[:2]
-    d = (gb.depth[layer][crop] if depth is None
-         else layer_image(depth, "depth", shape, layer, vector=False)).astype(np.float64)
-    if np.isnan(d).any():
-        count, first = count_and_first(np.isnan(d))
-        raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
-    n = gb.normal[layer][crop] if normal is None else layer_image(normal, "normal", shape, layer,
-                                                                   vector=True)
-    cam = view_cam if camera is None else camera
-    if tuple(cam.shape) != shape:
-        raise ValueError(f"camera is {cam.width}x{cam.height}, the candidate {shape[1]}x{shape[0]}")
-    view = -cam.pixel_directions_eye(np.float64, writeable=False)
+    crop, d, n, view = verdict_frame(spread, cand.shape, depth=depth, normal=normal,
+                                     camera=camera)
     covered = np.isfinite(d)
     cand_u, cand_zero = unit_field(cand, covered, "candidate")
 

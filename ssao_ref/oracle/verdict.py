@@ -95,6 +95,7 @@ __all__ = [
     "hbao_spread",
     "layer_image",
     "same_method_verdict",
+    "verdict_frame",
 ]
 
 #: Default RMSE change (occlusion, over covered pixels) between two successive doublings of
@@ -1051,6 +1052,58 @@ def _quantisation_step(values: np.ndarray) -> float:
     return 0.0
 
 
+def verdict_frame(spread: MethodSpread, shape, *, depth=None, normal=None, camera=None):
+    """The frame a candidate of ``shape`` is judged on against ``spread`` (both verdicts): the
+    spread's frame, or for a G-buffer with a guard band its view; and the depth, normals and
+    view vectors there (the spread's G-buffer's unless given).
+
+    Parameters
+    ----------
+    spread : MethodSpread
+        The spread.
+    shape : tuple
+        The candidate's shape, ``(H, W)`` or ``(H, W, 3)``.
+    depth, normal, camera : optional
+        As :func:`same_method_verdict`.
+
+    Returns
+    -------
+    crop : tuple of 2 slices
+        The candidate's pixels in the spread's frame.
+    depth : (H, W) float64
+        Layer ``spread.params.layer``'s depth (``inf`` empty; NaN refused).
+    normal : (H, W, 3) float
+        Its normals.
+    view : (H, W, 3) float64
+        The vectors to the eye.
+    """
+    layer = spread.params.layer
+    gb = spread.gbuffer
+    frame = spread.mean.shape
+    image, extra = tuple(shape[:2]), tuple(shape[2:])
+    crop = (slice(None), slice(None))
+    view_cam = gb.camera
+    if image != frame:
+        g = gb.camera.guard_band
+        inner = (frame[0] - 2 * g, frame[1] - 2 * g)
+        if g and image == inner:
+            crop, view_cam = gb.camera.inner, gb.camera.without_guard_band()
+        else:
+            also = f" (or {inner + extra}, its view without the guard band)" if g else ""
+            raise ValueError(f"candidate has shape {tuple(shape)}, the spread {frame + extra}{also}")
+    d = (gb.depth[layer][crop] if depth is None
+         else layer_image(depth, "depth", image, layer, vector=False)).astype(np.float64)
+    if np.isnan(d).any():
+        count, first = count_and_first(np.isnan(d))
+        raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
+    n = gb.normal[layer][crop] if normal is None else layer_image(normal, "normal", image, layer,
+                                                                   vector=True)
+    cam = view_cam if camera is None else camera
+    if tuple(cam.shape) != image:
+        raise ValueError(f"camera is {cam.width}x{cam.height}, the candidate {image[1]}x{image[0]}")
+    return crop, d, n, -cam.pixel_directions_eye(np.float64, writeable=False)
+
+
 def layer_image(value, name: str, shape: tuple[int, int], layer: int, vector: bool) -> np.ndarray:
     """``(H, W)`` (``(H, W, 3)``) from an image, or layer ``layer`` of an ``(L, H, W[, 3])`` stack:
     how both verdicts take a depth or normal buffer given for the spread's layer.
@@ -1204,35 +1257,10 @@ def same_method_verdict(candidate, spread: MethodSpread, *, depth=None, normal=N
     false_alarm = check_real(false_alarm, "false_alarm")
     if not 0.0 < false_alarm < 1.0:
         raise ValueError(f"false_alarm must be in (0, 1), got {false_alarm}")
-    layer = spread.params.layer
-    gb = spread.gbuffer
     cand = as_image(candidate, "candidate")
-    frame = spread.mean.shape
-    crop = (slice(None), slice(None))
-    view_cam = gb.camera
-    if cand.shape != frame:
-        g = gb.camera.guard_band
-        inner = (frame[0] - 2 * g, frame[1] - 2 * g)
-        if g and cand.shape == inner:
-            crop, view_cam = gb.camera.inner, gb.camera.without_guard_band()
-        else:
-            also = f" (or {inner}, its view without the guard band)" if g else ""
-            raise ValueError(f"candidate has shape {cand.shape}, the spread {frame}{also}")
-    shape = cand.shape
+    crop, d, n, view = verdict_frame(spread, cand.shape, depth=depth, normal=normal,
+                                     camera=camera)
     cand = cand.astype(np.float64)
-    if depth is None:
-        d = gb.depth[layer][crop].astype(np.float64)
-    else:
-        d = layer_image(depth, "depth", shape, layer, vector=False).astype(np.float64)
-        if np.isnan(d).any():
-            count, first = count_and_first(np.isnan(d))
-            raise ValueError(f"depth has {count} NaN value(s); the first at {pixel_text(first)}")
-    n = gb.normal[layer][crop] if normal is None else layer_image(normal, "normal", shape, layer,
-                                                                   vector=True)
-    cam = view_cam if camera is None else camera
-    if tuple(cam.shape) != shape:
-        raise ValueError(f"camera is {cam.width}x{cam.height}, the candidate {shape[1]}x{shape[0]}")
-    view = -cam.pixel_directions_eye(np.float64, writeable=False)
     covered = np.isfinite(d)
     check_candidate_finite(cand, covered)
     below_0, above_1 = range_slips(cand, covered, candidate_is, stacklevel=3)
