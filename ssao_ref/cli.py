@@ -593,9 +593,18 @@ def _explain(args) -> int:
     if unknown:
         raise ValueError(f"--effects: explain traces {', '.join(EXPLAINED)}; got {unknown[0]!r}")
     if args.depth:
+        ignored = [flag for flag, given in (("SCENE", args.scene != "default"),
+                                           ("--size", args.size is not None)) if given]
+        if ignored:
+            raise ValueError(f"{' and '.join(ignored)} "
+                             f"{'do' if len(ignored) > 1 else 'does'} not apply with --depth: "
+                             "the depth buffer is the G-buffer, at its own size")
         gbuffer, tables, mesh, _ = _depth_inputs(args)
         where = f"depth buffer {args.depth!r}"
     else:
+        if args.mesh or args.view:
+            raise ValueError("--mesh and --view go with --depth (a scene has its own mesh and "
+                             "camera)")
         scene = _load(args.scene)
         if args.size:
             scene = scene.with_size(*_parse_size(args.size))
@@ -606,6 +615,16 @@ def _explain(args) -> int:
         gbuffer = rasterize(scene.mesh, scene.camera)
         mesh = scene.mesh
         where = f"scene {scene.name or args.scene!r}"
+    from .pipeline.stages import PIPELINE
+
+    unknown_tables = [name for name in tables if name not in PIPELINE.stages]
+    if unknown_tables:
+        import difflib
+
+        close = difflib.get_close_matches(unknown_tables[0], list(PIPELINE.stages), n=1)
+        raise ValueError(f"the table [effects.{unknown_tables[0]}] names no effect"
+                         + (f" (did you mean {close[0]!r}?)" if close else "")
+                         + f"; effects: {', '.join(sorted(PIPELINE.stages))}")
     h, w = gbuffer.shape
     if not (0 <= x < w and 0 <= y < h):
         raise ValueError(f"--pixel {x},{y} is outside the {w}x{h} image (X in [0, {w - 1}], "

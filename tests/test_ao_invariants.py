@@ -187,3 +187,16 @@ def test_check_gbuffer_names_the_pixel_and_takes_a_position_tolerance():
         inv.check_gbuffer(ssao_ref.GBuffer(gb.depth, gb.position, n, gb.face, gb.camera))
     with pytest.raises(ValueError, match="must be a ssao_ref.GBuffer, got ndarray"):
         inv.check_gbuffer(gb.depth)
+
+
+def test_the_checks_refuse_a_kernel_that_answers_nothing_and_bad_tolerances():
+    from ssao_ref.testing.invariants import check_deterministic, check_gbuffer
+
+    sc = ssao_ref.builtin_scene("corner")
+    gb = ssao_ref.rasterize(sc.mesh, sc.camera.resized(24, 18))
+    with pytest.raises(AssertionError, match="NaN or inf at 432 covered pixel"):
+        check_deterministic(lambda g, radius, seed: np.full(g.shape, np.nan), gb, radius=0.5)
+    with pytest.raises(AssertionError, match=r"shape \(9, 12\), the G-buffer is \(18, 24\)"):
+        check_deterministic(lambda g, radius, seed: np.zeros((9, 12)), gb, radius=0.5)
+    with pytest.raises(ValueError, match="normal_tol"):
+        check_gbuffer(gb, normal_tol=float("nan"))

@@ -292,3 +292,17 @@ def test_explain_reference_carries_the_bent_normal_of_the_specification(scene):
     fast = reference_ao(sc.mesh, gb, bent_normal=True, **rp)
     assert float(b @ fast.bent_normal[30, 24]) > np.cos(np.radians(1e-3))
     assert "bent normal (eye space)" in e.table()
+
+
+def test_cli_explain_refuses_options_that_do_not_apply(tmp_path, capsys):
+    from pathlib import Path
+
+    ex = Path(__file__).resolve().parents[1] / "data" / "examples" / "gl-default"
+    depth = ["--depth", f"{ex}/depth.pfm", "--kind", "window", "--camera", f"{ex}/camera.toml"]
+    assert main(["explain", *depth, "--size", "10x10", "--pixel", "1,1"]) == 2
+    assert "--size does not apply with --depth" in capsys.readouterr().err
+    assert main(["explain", "corner", "--mesh", f"{ex}/mesh.ply", "--pixel", "1,1"]) == 2
+    assert "--mesh and --view go with --depth" in capsys.readouterr().err
+    (tmp_path / "p.toml").write_text("[effects.hboa]\nradius = 1.0\n")
+    assert main(["explain", "corner", "--params", str(tmp_path / "p.toml"), "--pixel", "1,1"]) == 2
+    assert "did you mean 'hbao'" in capsys.readouterr().err

@@ -767,3 +767,21 @@ def test_reference_rays_are_the_traced_rays():
     empty = GBuffer(np.full((1, 16, 24), np.inf, np.float32), np.full((1, 16, 24, 3), np.nan, np.float32),
                     np.full((1, 16, 24, 3), np.nan, np.float32), np.full((1, 16, 24), -1, np.int32), cam)
     assert reference_rays(mesh, empty) is None
+
+
+def test_reference_names_a_non_finite_normal_by_its_pixel_and_refuses_non_bool_flags():
+    import dataclasses
+
+    import ssao_ref
+
+    sc = ssao_ref.builtin_scene("corner")
+    gb = ssao_ref.rasterize(sc.mesh, sc.camera.resized(24, 18))
+    n = gb.normal.copy()
+    n[0, 7, 11] = np.nan
+    bad = dataclasses.replace(gb, normal=n)
+    with pytest.raises(ValueError, match=r"normal\[0\] is not finite at 1 covered pixel\(s\); "
+                                         r"the first at \(y, x\) = \(7, 11\)"):
+        ssao_ref.reference_ao(sc.mesh, bad, samples=8)
+    for flag in ("strict", "progress"):
+        with pytest.raises(ValueError, match=f"{flag} must be True or False"):
+            ssao_ref.reference_ao(sc.mesh, gb, samples=8, **{flag: 1})

@@ -131,6 +131,7 @@ from .._validation import (
     check_int,
     check_real,
     check_tuning,
+    count_and_first,
 )
 from ..raster.gbuffer import GBuffer
 from ..raster.rasterizer import DegenerateTriangleWarning
@@ -531,8 +532,8 @@ def reference_ao(
     return _reference_ao(
         mesh, gbuffer, layer=layer, radius=radius, samples=samples, weighting=weighting,
         falloff=falloff, target=target, seed=seed, target_stderr=target_stderr,
-        progress=progress, tuning=tuning, strict=strict,
-        bent_normal=check_bool(bent_normal, "bent_normal"),
+        progress=check_bool(progress, "progress"), tuning=tuning,
+        strict=check_bool(strict, "strict"), bent_normal=check_bool(bent_normal, "bent_normal"),
     )
 
 
@@ -750,10 +751,14 @@ def _report_mismatch(surface, strict: bool, upside_down: float | None = None) ->
 
 def _check_layer(gbuffer, layer, covered):
     """The covered pixels' eye-space positions and unit normals (float64), validated."""
+    for name in ("position", "normal"):  # where, as (y, x) of the image
+        bad = covered & ~np.isfinite(getattr(gbuffer, name)[layer]).all(axis=-1)
+        if bad.any():
+            count, first = count_and_first(bad)
+            raise ValueError(f"gbuffer.{name}[{layer}] is not finite at {count} covered "
+                             f"pixel(s); the first at (y, x) = {first}")
     pos_eye = gbuffer.position[layer][covered].astype(np.float64)
     nrm_eye = gbuffer.normal[layer][covered].astype(np.float64)
-    check_finite(pos_eye, f"gbuffer.position[{layer}] (covered pixels)")
-    check_finite(nrm_eye, f"gbuffer.normal[{layer}] (covered pixels)")
     return pos_eye, _unit_normals(nrm_eye, f"gbuffer.normal[{layer}]")
 
 

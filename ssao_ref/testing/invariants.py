@@ -30,6 +30,8 @@ import numbers
 
 import numpy as np
 
+from .._validation import check_real
+
 __all__ = [
     "check_same_method",
     "check_gbuffer",
@@ -71,12 +73,14 @@ def check_gbuffer(gbuffer, *, normal_tol: float = 1e-5, position_rtol: float = 2
     AssertionError
         Naming the first convention broken, and where: ``(layer, y, x)``.
     ValueError
-        If ``gbuffer`` is not a :class:`ssao_ref.GBuffer`.
+        If ``gbuffer`` is not a :class:`ssao_ref.GBuffer`, or a tolerance is not a number > 0.
     """
     from ..raster.gbuffer import GBuffer
 
     if not isinstance(gbuffer, GBuffer):
         raise ValueError(f"gbuffer must be a ssao_ref.GBuffer, got {type(gbuffer).__name__}")
+    check_real(normal_tol, "normal_tol", positive=True)
+    check_real(position_rtol, "position_rtol", positive=True)
     d, p, n, f = gbuffer.depth, gbuffer.position, gbuffer.normal, gbuffer.face
     covered = np.isfinite(d)
     faces_unknown = bool((f == -1).all())
@@ -447,6 +451,10 @@ def check_deterministic(kernel, gbuffer, *, radius: float, seed: int = 0) -> Non
     a = _occlusion(kernel(gbuffer, radius, seed))
     b = _occlusion(kernel(gbuffer, radius, seed))
     assert a.shape == b.shape, f"two calls gave shapes {a.shape} and {b.shape}"
+    assert a.shape == gbuffer.shape, f"the kernel gave shape {a.shape}, the G-buffer is {gbuffer.shape}"
+    nan = np.isfinite(gbuffer.depth[0]) & ~np.isfinite(a)  # (the same NaN twice is no answer)
+    assert not nan.any(), (f"the kernel gave NaN or inf at {int(nan.sum())} covered pixel(s), "
+                           f"first at {_yx(nan, a.shape)}")
     same = (a == b) | (np.isnan(a) & np.isnan(b))
     assert same.all(), (
         f"two calls with seed {seed} differ at {int((~same).sum())} pixel(s), first at "
