@@ -36,6 +36,17 @@ def count_and_first(bad: np.ndarray) -> tuple[int, tuple[int, ...]]:
     return int(bad.sum()), tuple(int(i) for i in np.argwhere(bad)[0])
 
 
+def check_in_dtype(values: np.ndarray, covered: np.ndarray, depth: np.ndarray, what: str,
+                   fix: str) -> None:
+    """Raise ValueError when a per-pixel quantity of the depth overflowed its dtype on a
+    covered pixel: how many, the first ``(y, x)`` and its depth, and what to do."""
+    bad = covered & ~np.isfinite(values)
+    if bad.any():
+        count, first = count_and_first(bad)
+        raise ValueError(f"{what} overflows {np.dtype(depth.dtype).name} at {count} pixel(s), "
+                         f"the first at (y, x) = {first} (depth {float(depth[first]):g}): {fix}")
+
+
 def check_finite(a: np.ndarray, name: str) -> None:
     """Raise ValueError naming how many entries of `a` are not finite and where the first is."""
     bad = ~np.isfinite(a)

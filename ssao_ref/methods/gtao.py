@@ -31,11 +31,11 @@ from .._validation import (
     as_float_array,
     check_bool,
     check_choice,
+    check_in_dtype,
     check_int,
     check_radius,
     check_real,
     check_unit_normals,
-    count_and_first,
 )
 from ..raster.gbuffer import GBuffer
 from .hbao import EDGE_ON, TILE, rotation_tile
@@ -505,13 +505,9 @@ def gtao(gbuffer: GBuffer, *, radius=_P.radius, slices=_P.slices, steps=_P.steps
     field = np.full((h + 2 * pad, wp), np.nan, dtype=dtype)
     with np.errstate(divide="ignore", over="ignore"):
         g_field = (R_eff / depth).astype(dtype)
-    overflow = all_covered & ~np.isfinite(g_field)
-    if overflow.any():
-        count, first = count_and_first(overflow)
-        raise ValueError(
-            f"radius x radius_multiplier = {R_eff:g} over the depth overflows "
-            f"{np.dtype(dtype).name} at {count} pixel(s), the first at (y, x) = {first} (depth "
-            f"{float(depth[first]):g}): scale the scene, or give a float64 G-buffer")
+    check_in_dtype(g_field, all_covered, gbuffer.depth[p.layer],
+                   f"radius x radius_multiplier = {R_eff:g} over the depth",
+                   "scale the scene, or give a float64 G-buffer")
     lam = _mask_scale(float(np.max(g_field, where=all_covered, initial=0.0)), dtype)
     g_field *= lam  # exact: a power of two, no overflow (_mask_scale)
     np.copyto(field[pad:pad + h, pad:pad + w], g_field, where=all_covered)

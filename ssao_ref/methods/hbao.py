@@ -37,11 +37,11 @@ from .._validation import (
     as_float_array,
     check_bool,
     check_choice,
+    check_in_dtype,
     check_int,
     check_radius,
     check_real,
     check_unit_normals,
-    count_and_first,
 )
 from ..raster.gbuffer import GBuffer
 from .workspace import Workspace
@@ -461,14 +461,8 @@ def hbao(gbuffer: GBuffer, *, radius=_P.radius, directions=_P.directions, steps=
         r_px = np.divide(radius * cam.focal_px, depth).astype(np.float64)  # divided in depth's dtype
     if max_radius_px is not None:  # (a clamp keeps a projection beyond float32 finite)
         np.minimum(r_px, max_radius_px, out=r_px)
-    overflow = covered & ~np.isfinite(r_px)
-    if overflow.any():
-        count, first = count_and_first(overflow)
-        raise ValueError(
-            f"radius {radius:g} projects to more pixels than {np.dtype(depth.dtype).name} holds "
-            f"(radius x focal_px / depth at {count} pixel(s), the first at (y, x) = {first}, "
-            f"depth {float(depth[first]):g}): scale the scene, clamp it (max_radius_px), or "
-            "give a float64 G-buffer")
+    check_in_dtype(r_px, covered, depth, f"radius {radius:g} x focal_px / depth",
+                   "scale the scene, clamp it (max_radius_px), or give a float64 G-buffer")
     active = covered & (r_px >= 1.0)  # projected radius < 1 px: nothing to sample
     if pixels is not None:
         active &= pixels

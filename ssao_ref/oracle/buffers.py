@@ -84,23 +84,9 @@ def write_atomic(path: Path, data: bytes) -> None:
     data : bytes
         The file's whole content.
     """
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise FileNotFoundError(2, "its folder does not exist", str(path))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fchmod(f.fileno(), _FILE_MODE)  # mkstemp's 0600 would hide it from others
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
+    with FileSet() as files:  # (one file: staged, then renamed)
+        files.add(path, data)
+
 
 class FileSet:
     """Files written as one set: each is staged under a temporary name in its folder, and

@@ -747,7 +747,8 @@ def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str
     ratio : float
         The better scaled RMSE over the as-given one (NaN when the as-given RMSE is 0).
     of : {"occlusion", "visibility"} or None
-        Which the scale is of (None when nothing is covered or nothing fits).
+        What the candidate fits clearly better scaled in, when it does and the warning names
+        it; None otherwise.
     """
     if not covered.any():
         return math.nan, math.nan, None
@@ -770,13 +771,14 @@ def scale_check(occ: np.ndarray, ref: np.ndarray, covered: np.ndarray, what: str
     if not kind:
         return math.nan, math.nan, None
     ratio = scaled / given
-    if warn and ratio < FLIP_RATIO and abs(k - 1.0) > SCALE_MIN:
-        cause = ("a strength or intensity knob left on? set it to 1" if kind == "occlusion" else
-                 "a stored working term (XeGTAO's is visibility / 1.5)? undo it")
-        warnings.warn(
-            f"candidate fits the {what} clearly better with its {kind} divided by {k:.4g} "
-            f"(RMSE {scaled:.4g}, {given:.4g} as given): {cause}, or divide the candidate's "
-            f"{kind} by {k:.4g}", CandidateWarning, stacklevel=stacklevel)
+    if not (warn and ratio < FLIP_RATIO and abs(k - 1.0) > SCALE_MIN):
+        return k, ratio, None
+    cause = ("a strength or intensity knob left on? set it to 1" if kind == "occlusion" else
+             "a stored working term (XeGTAO's is visibility / 1.5)? undo it")
+    warnings.warn(
+        f"candidate fits the {what} clearly better with its {kind} divided by {k:.4g} "
+        f"(RMSE {scaled:.4g}, {given:.4g} as given): {cause}, or divide the candidate's "
+        f"{kind} by {k:.4g}", CandidateWarning, stacklevel=stacklevel)
     return k, ratio, kind
 
 

@@ -54,7 +54,6 @@ from .metrics import (
     CANDIDATE_IS,
     FLIP_RATIO,
     RANGE_TOLERANCE,
-    SCALE_MIN,
     CandidateWarning,
     as_image,
     band_masks,
@@ -893,7 +892,8 @@ class Verdict:
         fits better) and its RMSE scaled back over the as-given RMSE (a strength knob or a
         working term is named in a warning).
     scale_of : {"occlusion", "visibility"} or None
-        Which of them the scale is of (None when nothing is covered).
+        What the candidate fits clearly better scaled in, when a warning named it; None
+        otherwise.
     """
 
     consistent: bool
@@ -979,8 +979,7 @@ class Verdict:
             notes.append(f"it fits better read as {other}")
         if self.variant_hint:
             notes.append(f"it fits GTAO's variant={self.variant_hint!r} better")
-        if (self.scale_rmse_ratio < FLIP_RATIO and abs(self.visibility_scale - 1.0) > SCALE_MIN
-                and self.orientation == "given" and not self.swap_rmse_ratio < FLIP_RATIO):
+        if self.scale_of is not None:  # (named by scale_check)
             notes.append(f"it fits better with its {self.scale_of} divided by "
                          f"{self.visibility_scale:.4g}")
         if self.out_of_range:

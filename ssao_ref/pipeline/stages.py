@@ -124,11 +124,28 @@ class GBufferOut:
             The G-buffer on the view enlarged by ``max(base_band, band)``.
         """
         gb = self.gbuffer
-        want = max(gb.camera.guard_band if self.base_band is None else self.base_band, band)
-        if want >= gb.camera.guard_band:
+        return self.at_band(max(gb.camera.guard_band if self.base_band is None
+                                else self.base_band, band))
+
+    def at_band(self, band: int) -> GBuffer:
+        """The G-buffer's central part with a guard band of exactly ``band`` (at most the
+        rasterized one), on the camera a rasterization of it has.
+
+        Parameters
+        ----------
+        band : int
+            The guard band kept (pixels on each side).
+
+        Returns
+        -------
+        GBuffer
+            The central part (a view, no copy).
+        """
+        gb = self.gbuffer
+        if band >= gb.camera.guard_band:
             return gb
-        cam = None if self.view_camera is None else self.view_camera.with_guard_band(want)
-        return gb.crop_guard_band(want, cam)
+        cam = None if self.view_camera is None else self.view_camera.with_guard_band(band)
+        return gb.crop_guard_band(band, cam)
 
 
 @dataclass(frozen=True)
@@ -282,11 +299,7 @@ def _dual_needs(p) -> dict:
 
 def _run_dual(ctx: StageContext) -> DualResolution:
     p = ctx.params
-    gbuffer = ctx.inputs["gbuffer"].gbuffer
-    if gbuffer.camera.guard_band > 2 * p.guard_band:  # widened for another effect
-        view_cam = ctx.inputs["gbuffer"].view_camera
-        gbuffer = gbuffer.crop_guard_band(2 * p.guard_band, None if view_cam is None else
-                                          view_cam.with_guard_band(2 * p.guard_band))
+    gbuffer = ctx.inputs["gbuffer"].at_band(2 * p.guard_band)  # (widened for another effect)
     if gbuffer.camera.guard_band != 2 * p.guard_band:
         raise ValueError(
             f"effects.dual_resolution.guard_band = {p.guard_band} needs a full-resolution guard "
